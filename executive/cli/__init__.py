@@ -1,0 +1,1 @@
+"""The `polar` command line: the composition root that builds the concrete world."""

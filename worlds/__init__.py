@@ -1,0 +1,1 @@
+"""worlds: the simulated POLAR robot, its objects, placing areas and rooms."""

@@ -1,0 +1,118 @@
+"""Turn a :class:`placer_core.shapes.Shape` into one pybullet multi-body."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from placer_core.geometry import FloatArray, matrix_to_quat, quat_to_matrix
+from placer_core.shapes import Part, Shape
+from worlds.bullet.client import BulletClient
+
+_MESH_CACHE = Path.home() / ".cache" / "polar-tidy" / "convex"
+
+
+def _convex_obj(part: Part) -> str:
+    """Write a convex part's hull to a cached OBJ file (pybullet loads meshes from files)."""
+    assert part.vertices is not None
+    mesh = part.local_mesh()
+    key = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes()).hexdigest()[:16]
+    path = _MESH_CACHE / f"{key}.obj"
+    if not path.exists():
+        _MESH_CACHE.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.tmp")
+        mesh.export(tmp, file_type="obj")
+        tmp.replace(path)  # atomic, so parallel workers never read a half-written file
+    return str(path)
+
+
+def _shape_arrays(parts: tuple[Part, ...], com: FloatArray) -> dict[str, list[object]]:
+    """Arguments of create{Collision,Visual}ShapeArray for all parts, frames relative to ``com``."""
+    out: dict[str, list[object]] = {k: [] for k in ("shapeTypes", "halfExtents", "radii", "lengths",
+                                                    "fileNames", "meshScales", "pos", "quat")}
+    kinds = {"box": p.GEOM_BOX, "cylinder": p.GEOM_CYLINDER, "capsule": p.GEOM_CAPSULE,
+             "sphere": p.GEOM_SPHERE, "convex": p.GEOM_MESH}
+    for pt in parts:
+        out["shapeTypes"].append(kinds[pt.kind])
+        out["halfExtents"].append([s / 2 for s in pt.size] if pt.kind == "box" else [0.0, 0.0, 0.0])
+        out["radii"].append(pt.size[0] if pt.kind in ("cylinder", "capsule", "sphere") else 0.0)
+        out["lengths"].append(pt.size[1] if pt.kind in ("cylinder", "capsule") else 0.0)
+        out["fileNames"].append(_convex_obj(pt) if pt.kind == "convex" else "")
+        out["meshScales"].append([1.0, 1.0, 1.0])
+        out["pos"].append((pt.shape2part[:3, 3] - com).tolist())
+        out["quat"].append(matrix_to_quat(pt.shape2part[:3, :3]).tolist())
+    return out
+
+
+def mass_properties(shape: Shape) -> tuple[FloatArray, FloatArray]:
+    """Centre of mass (3,) and principal-diagonal inertia per kg (3,) of a uniform-density shape.
+
+    Overlapping parts are counted twice; the parts of the library overlap only slightly.
+    """
+    meshes = [pt.mesh() for pt in shape.parts]
+    vols = np.array([max(abs(m.volume), 1e-9) for m in meshes])
+    com = np.sum([m.center_mass * v for m, v in zip(meshes, vols, strict=True)], axis=0) / vols.sum()
+    inertia = np.zeros((3, 3))
+    for m, v in zip(meshes, vols, strict=True):
+        m.density = 1.0
+        d = np.asarray(m.center_mass) - com
+        # moment_inertia is per unit density about the part's own centre of mass
+        inertia += np.asarray(m.moment_inertia) + v * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+    return com, np.diag(inertia) / vols.sum()
+
+
+def create_body(client: BulletClient, shape: Shape, mass: float, world2shape: FloatArray,
+                friction: float = 0.8, visual: bool = True) -> tuple[int, FloatArray]:
+    """Create one rigid body whose collision (and visual) geometry is the shape's parts.
+
+    The parts become one compound collision shape, so the body is a single rigid link.
+    pybullet puts a base's frame at its centre of mass; the returned ``shape2com`` offset
+    converts between the two (see :func:`body_pose`).
+
+    Args:
+        client: physics client.
+        shape: the geometry, in the shape frame.
+        mass: kg; 0 makes a fixed body.
+        world2shape: (4, 4) pose of the shape frame in the world.
+        friction: lateral friction coefficient.
+        visual: also create visual shapes (off for stability tests: nothing is rendered).
+
+    Returns:
+        (body unique id, com (3,) in the shape frame).
+    """
+    com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
+    a = _shape_arrays(shape.parts, com)
+    common = {k: a[k] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames", "meshScales")}
+    col = client.createCollisionShapeArray(collisionFramePositions=a["pos"], collisionFrameOrientations=a["quat"],
+                                           **common)
+    vis = -1
+    if visual:
+        vis = client.createVisualShapeArray(visualFramePositions=a["pos"], visualFrameOrientations=a["quat"],
+                                            rgbaColors=[list(pt.rgba) for pt in shape.parts], **common)
+    base_pos = (world2shape[:3, :3] @ com + world2shape[:3, 3]).tolist()
+    body = client.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
+                                  basePosition=base_pos, baseOrientation=matrix_to_quat(world2shape[:3, :3]).tolist())
+    dyn: dict[str, object] = {"lateralFriction": friction, "rollingFriction": 1e-4, "spinningFriction": 1e-4}
+    if mass > 0:
+        dyn["localInertiaDiagonal"] = (inertia * mass).tolist()
+    client.changeDynamics(body, -1, **dyn)
+    return int(body), com
+
+
+def body_pose(client: BulletClient, body: int, com: FloatArray) -> FloatArray:
+    """Pose (4, 4) of the shape frame of a body made by :func:`create_body`, in the world."""
+    pos, quat = client.getBasePositionAndOrientation(body)
+    T = np.eye(4)
+    T[:3, :3] = quat_to_matrix(quat)
+    T[:3, 3] = np.asarray(pos) - T[:3, :3] @ com
+    return T
+
+
+def set_body_pose(client: BulletClient, body: int, com: FloatArray, world2shape: FloatArray) -> None:
+    """Teleport a body so its shape frame is at ``world2shape``, at rest."""
+    client.resetBasePositionAndOrientation(body, (world2shape[:3, :3] @ com + world2shape[:3, 3]).tolist(),
+                                           matrix_to_quat(world2shape[:3, :3]).tolist())
+    client.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])

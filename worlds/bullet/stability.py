@@ -1,0 +1,174 @@
+"""The labels' rigid-body stability test, fast enough to label tens of thousands of placements.
+
+Definition (../shared/labels/README.md): released at rest at its placement pose, after 2 s of
+rigid-body simulation the object is at rest (linear speed < 1 cm/s, angular < 5 deg/s), lies
+within 2 cm and 15 degrees of its release pose, and is still supported by its placing area (or
+by the object it was stacked on), not by the floor below.
+
+Speed comes from three things: a minimal world per test (floor, the one area, the objects
+under the tested one, the object), one physics client per process that keeps the area loaded
+between tests, and an early exit.  The early exit is exact for the definition's outcome: the
+test stops as soon as the pose tolerance is exceeded (the object cannot be within tolerance
+at 2 s without ... it practically never comes back) or once the object has been at rest,
+within tolerance and touching its support for ``settle_window`` seconds (a body at rest in
+Bullet stays at rest: nothing else moves in the minimal world).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, rotation_angle
+from placer_core.shapes import Shape
+from worlds.bullet.bodies import body_pose, create_body, set_body_pose
+from worlds.bullet.client import BulletClient
+from worlds.catalog import AreaModel, ObjectModel
+
+
+class StabilityConfig(BaseModel):
+    """Thresholds of the labels' definition and the speed-ups (defaults = the definition)."""
+
+    model_config = ConfigDict(extra="forbid")
+    duration_s: float = 2.0
+    max_linear_speed: float = 0.01  # m/s
+    max_angular_speed_deg: float = 5.0  # deg/s
+    max_displacement: float = 0.02  # m
+    max_rotation_deg: float = 15.0
+    early_exit: bool = True
+    settle_window_s: float = 0.1
+    check_every: int = 6  # physics steps between checks
+    hz: int = 240
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Outcome of one test.
+
+    Attributes:
+        stable: the labels' verdict.
+        reason: "stable", "moved", "rotated", "moving", "unsupported" or "on_floor".
+        world2obj: (4, 4) final pose of the object's canonical frame.
+        displacement: m, final distance from the release position.
+        rotation_deg: final rotation from the release orientation.
+        steps: physics steps simulated.
+    """
+
+    stable: bool
+    reason: str
+    world2obj: FloatArray
+    displacement: float
+    rotation_deg: float
+    steps: int
+
+
+class StabilityTester:
+    """Runs stability tests in its own DIRECT physics client (one per process).
+
+    Args:
+        config: thresholds; defaults to the labels' definition.
+        client: an existing client to use (it is reset), else a new DIRECT one.
+    """
+
+    def __init__(self, config: StabilityConfig | None = None, client: BulletClient | None = None) -> None:
+        self.config = config or StabilityConfig()
+        self.client = client or BulletClient(timestep=1.0 / self.config.hz)
+        self.client.setPhysicsEngineParameter(deterministicOverlappingPairs=1)
+        self._floor = self.client.createMultiBody(
+            baseMass=0, baseCollisionShapeIndex=self.client.createCollisionShape(p.GEOM_PLANE))
+        self._area_key: tuple[str, bytes] | None = None
+        self._area_body = -1
+
+    def close(self) -> None:
+        """Disconnect the physics client."""
+        self.client.close()
+
+    # Public interface ------------------------------------------------------------------------
+
+    def test(self, obj: ObjectModel, world2obj: FloatArray, area: AreaModel | None = None,
+             world2area: FloatArray | None = None,
+             under: Sequence[tuple[ObjectModel, FloatArray]] = ()) -> StabilityResult:
+        """Test one placement.
+
+        Args:
+            obj: the placed object.
+            world2obj: (4, 4) its release pose (canonical frame in the world).
+            area: the placing area, fixed; None tests on the floor alone (then the floor is the
+                support).
+            world2area: (4, 4) pose of the area frame; identity if None.
+            under: the pile below the object, bottom first, each (model, world2obj), dynamic.
+                The object must end supported by the last of them.
+        """
+        self._set_area(area, np.eye(4) if world2area is None else world2area)
+        pile = [create_body(self.client, m.shape, m.mass, T, m.friction, visual=False) for m, T in under]
+        body, com = create_body(self.client, obj.shape, obj.mass, world2obj, obj.friction, visual=False)
+        try:
+            support = pile[-1][0] if pile else (self._area_body if area is not None else self._floor)
+            return self._simulate(body, com, world2obj, support)
+        finally:
+            self.client.removeBody(body)
+            for b, _ in pile:
+                self.client.removeBody(b)
+
+    # Private interface -----------------------------------------------------------------------
+
+    def _set_area(self, area: AreaModel | None, world2area: FloatArray) -> None:
+        key = None if area is None else (area.id, np.asarray(world2area, dtype=np.float64).tobytes())
+        if key == self._area_key:
+            return
+        if self._area_body >= 0:
+            self.client.removeBody(self._area_body)
+            self._area_body = -1
+        if area is not None:
+            self._area_body, _ = create_body(self.client, area.shape, 0.0, world2area, 0.8, visual=False)
+        self._area_key = key
+
+    def _simulate(self, body: int, com: FloatArray, world2obj: FloatArray, support: int) -> StabilityResult:
+        cfg = self.config
+        n_steps = int(round(cfg.duration_s * cfg.hz))
+        window = max(1, int(round(cfg.settle_window_s * cfg.hz / cfg.check_every)))
+        calm = 0
+        step = 0
+        while step < n_steps:
+            for _ in range(cfg.check_every):
+                self.client.stepSimulation()
+            step += cfg.check_every
+            if not cfg.early_exit:
+                continue
+            verdict = self._verdict(body, com, world2obj, support, step)
+            if verdict.reason in ("moved", "rotated", "on_floor"):
+                return verdict
+            calm = calm + 1 if verdict.stable else 0
+            if calm >= window:
+                return verdict
+        return self._verdict(body, com, world2obj, support, step)
+
+    def _verdict(self, body: int, com: FloatArray, world2obj: FloatArray, support: int, step: int) -> StabilityResult:
+        cfg = self.config
+        T = body_pose(self.client, body, com)
+        disp = float(np.linalg.norm(T[:3, 3] - world2obj[:3, 3]))
+        rot = float(np.degrees(rotation_angle(T[:3, :3], world2obj[:3, :3])))
+        lin, ang = self.client.getBaseVelocity(body)
+        reason = "stable"
+        if disp > cfg.max_displacement:
+            reason = "moved"
+        elif rot > cfg.max_rotation_deg:
+            reason = "rotated"
+        elif support != self._floor and self.client.getContactPoints(body, self._floor):
+            reason = "on_floor"
+        elif np.linalg.norm(lin) > cfg.max_linear_speed or np.degrees(np.linalg.norm(ang)) > cfg.max_angular_speed_deg:
+            reason = "moving"
+        elif not self.client.getContactPoints(body, support):
+            reason = "unsupported"
+        return StabilityResult(reason == "stable", reason, T, disp, rot, step)
+
+
+def floor_area() -> AreaModel:
+    """A plain floor as an area (type "floor"), for tests of objects lying on the ground."""
+    from placer_core.shapes import box  # noqa: PLC0415
+
+    return AreaModel("floor-patch", "floor", Shape((box((4.0, 4.0, 0.02), at=(0, 0, 0.01)),)), ())
