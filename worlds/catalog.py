@@ -74,6 +74,12 @@ class ObjectModel:
 class Region:
     """A volume of an area where an object's placement location may be sampled.
 
+    Semantics (placer_core.candidates.SamplingBox): the object's ORIGIN (its AABB centre) starts
+    anywhere in the box and is lowered until it touches; it must also end inside the box.  So a
+    box spans from just above its supporting surface up to as high as a placed object's centre
+    may be (e.g. a table top: 0.0-0.3 m above the top; a rod: from ~0.35 m below to ~0.05 m
+    below the rod for a hanger whose hook is above its centre).
+
     Attributes:
         kind: "surface" (rests on top), "slot" (stands between spikes/in a slot), "hang"
             (hangs from a rod, hook or holder), "inside" (inside a container or compartment).
