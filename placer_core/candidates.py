@@ -37,10 +37,15 @@ class SamplingBox:
     Attributes:
         area2box: (4, 4) pose of the box centre in the area frame (Z up).
         size: full extents (3,) of the box in its own frame.
+        above: m, the start may also be this far above the box top (to drop into a cup).
+        below: m, the origin may start and end this far below the box bottom (a hanging
+            object's centre is well below the rod it hangs from).
     """
 
     area2box: FloatArray
     size: tuple[float, float, float]
+    above: float = 0.0
+    below: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -127,6 +132,7 @@ class CandidateSampler:
         for b, box in enumerate(self.boxes):
             sel = np.flatnonzero(box_idx == b)
             u = rng.uniform(-0.5, 0.5, size=(len(sel), 3)) * np.asarray(box.size)
+            u[:, 2] = rng.uniform(-0.5 * box.size[2] - box.below, 0.5 * box.size[2] + box.above, size=len(sel))
             starts[sel] = transform_points(self.world2area @ box.area2box, u)
         drop = np.full(n, np.nan)
         for b in range(len(self.boxes)):
@@ -156,6 +162,8 @@ class CandidateSampler:
         """
         world2box = self.world2area @ box.area2box
         corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5) for sz in (-.5, .5)]) * box.size
+        corners[:4, 2] -= box.below
+        corners[4:, 2] += box.above
         cw = transform_points(world2box, corners)
         lo = np.append(cw[:, :2].min(0) - self._radius, cw[:, 2].min() - self._radius) - 2 * _CELL
         hi = np.append(cw[:, :2].max(0) + self._radius, cw[:, 2].max() + self._radius) + 2 * _CELL

@@ -69,12 +69,14 @@ def test_objects_drop_into_a_slot_between_tines():
 
 def test_a_hanger_descends_onto_a_rod_with_its_garment_below_the_rod():
     rod = s.Shape((s.cylinder(0.01, 1.0, at=(0, 0, 1.5), R=np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0.0]])),))
-    hanger = s.Shape((
-        s.box((0.2, 0.08, 0.01), at=(0, 0, 0.095)),  # hook bar on top
-        s.box((0.2, 0.01, 0.06), at=(0, 0.035, 0.06)),  # legs either side of the rod
-        s.box((0.2, 0.01, 0.06), at=(0, -0.035, 0.06)),
-        s.box((0.4, 0.02, 0.3), at=(0, 0, -0.15)),  # garment, hanging below
-    ))
+    hanger = s.Shape(
+        (
+            s.box((0.2, 0.08, 0.01), at=(0, 0, 0.095)),  # hook bar on top
+            s.box((0.2, 0.01, 0.06), at=(0, 0.035, 0.06)),  # legs either side of the rod
+            s.box((0.2, 0.01, 0.06), at=(0, -0.035, 0.06)),
+            s.box((0.4, 0.02, 0.3), at=(0, 0, -0.15)),  # garment, hanging below
+        )
+    )
     box = SamplingBox(transform_from(np.eye(3), [0, 0, 1.44]), (0.6, 0.002, 0.06))
     sampler = CandidateSampler(hanger, rod, np.eye(4), [box])
     c = sampler.sample(600, np.random.default_rng(4))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -64,13 +65,57 @@ def mass_properties(shape: Shape) -> tuple[FloatArray, FloatArray]:
     return com, np.diag(inertia) / vols.sum()
 
 
+@dataclass(frozen=True)
+class BodyTemplate:
+    """Collision (and visual) shapes of a shape registered once in a client, reusable.
+
+    pybullet parses convex OBJ files and builds compound shapes at creation; labelling
+    creates the same object thousands of times, so the shapes are made once per client.
+    """
+
+    collision: int
+    visual: int
+    mass: float
+    com: FloatArray
+    inertia: FloatArray  # (3,) principal-diagonal inertia, kg m^2
+    friction: float
+
+
+def make_template(client: BulletClient, shape: Shape, mass: float, friction: float = 0.8,
+                  visual: bool = True) -> BodyTemplate:
+    """Register the shape's parts as one compound collision shape (and a visual shape)."""
+    com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
+    a = _shape_arrays(shape.parts, com)
+    common = {k: a[k] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames", "meshScales")}
+    col = client.createCollisionShapeArray(collisionFramePositions=a["pos"], collisionFrameOrientations=a["quat"],
+                                           **common)
+    vis = -1
+    if visual:
+        vis = client.createVisualShapeArray(visualFramePositions=a["pos"], visualFrameOrientations=a["quat"],
+                                            rgbaColors=[list(pt.rgba) for pt in shape.parts], **common)
+    return BodyTemplate(int(col), int(vis), float(mass), com, inertia * mass, float(friction))
+
+
+def spawn(client: BulletClient, template: BodyTemplate, world2shape: FloatArray) -> int:
+    """Create a body from a template with its shape frame at ``world2shape``; returns its id."""
+    base_pos = (world2shape[:3, :3] @ template.com + world2shape[:3, 3]).tolist()
+    body = client.createMultiBody(baseMass=template.mass, baseCollisionShapeIndex=template.collision,
+                                  baseVisualShapeIndex=template.visual, basePosition=base_pos,
+                                  baseOrientation=matrix_to_quat(world2shape[:3, :3]).tolist())
+    dyn: dict[str, object] = {"lateralFriction": template.friction, "rollingFriction": 1e-4, "spinningFriction": 1e-4}
+    if template.mass > 0:
+        dyn["localInertiaDiagonal"] = template.inertia.tolist()
+    client.changeDynamics(body, -1, **dyn)
+    return int(body)
+
+
 def create_body(client: BulletClient, shape: Shape, mass: float, world2shape: FloatArray,
                 friction: float = 0.8, visual: bool = True) -> tuple[int, FloatArray]:
     """Create one rigid body whose collision (and visual) geometry is the shape's parts.
 
     The parts become one compound collision shape, so the body is a single rigid link.
-    pybullet puts a base's frame at its centre of mass; the returned ``shape2com`` offset
-    converts between the two (see :func:`body_pose`).
+    pybullet puts a base's frame at its centre of mass; the returned ``com`` offset converts
+    between the two (see :func:`body_pose`).
 
     Args:
         client: physics client.
@@ -83,23 +128,8 @@ def create_body(client: BulletClient, shape: Shape, mass: float, world2shape: Fl
     Returns:
         (body unique id, com (3,) in the shape frame).
     """
-    com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
-    a = _shape_arrays(shape.parts, com)
-    common = {k: a[k] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames", "meshScales")}
-    col = client.createCollisionShapeArray(collisionFramePositions=a["pos"], collisionFrameOrientations=a["quat"],
-                                           **common)
-    vis = -1
-    if visual:
-        vis = client.createVisualShapeArray(visualFramePositions=a["pos"], visualFrameOrientations=a["quat"],
-                                            rgbaColors=[list(pt.rgba) for pt in shape.parts], **common)
-    base_pos = (world2shape[:3, :3] @ com + world2shape[:3, 3]).tolist()
-    body = client.createMultiBody(baseMass=mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
-                                  basePosition=base_pos, baseOrientation=matrix_to_quat(world2shape[:3, :3]).tolist())
-    dyn: dict[str, object] = {"lateralFriction": friction, "rollingFriction": 1e-4, "spinningFriction": 1e-4}
-    if mass > 0:
-        dyn["localInertiaDiagonal"] = (inertia * mass).tolist()
-    client.changeDynamics(body, -1, **dyn)
-    return int(body), com
+    t = make_template(client, shape, mass, friction, visual)
+    return spawn(client, t, world2shape), t.com
 
 
 def body_pose(client: BulletClient, body: int, com: FloatArray) -> FloatArray:

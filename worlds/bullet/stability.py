@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, rotation_angle
 from placer_core.shapes import Shape
-from worlds.bullet.bodies import body_pose, create_body, set_body_pose
+from worlds.bullet.bodies import BodyTemplate, body_pose, create_body, make_template, spawn
 from worlds.bullet.client import BulletClient
 from worlds.catalog import AreaModel, ObjectModel
 
@@ -82,6 +82,7 @@ class StabilityTester:
             baseMass=0, baseCollisionShapeIndex=self.client.createCollisionShape(p.GEOM_PLANE))
         self._area_key: tuple[str, bytes] | None = None
         self._area_body = -1
+        self._templates: dict[tuple[object, ...], BodyTemplate] = {}
 
     def close(self) -> None:
         """Disconnect the physics client."""
@@ -104,17 +105,26 @@ class StabilityTester:
                 The object must end supported by the last of them.
         """
         self._set_area(area, np.eye(4) if world2area is None else world2area)
-        pile = [create_body(self.client, m.shape, m.mass, T, m.friction, visual=False) for m, T in under]
-        body, com = create_body(self.client, obj.shape, obj.mass, world2obj, obj.friction, visual=False)
+        pile = [spawn(self.client, self._template(m), T) for m, T in under]
+        tpl = self._template(obj)
+        body = spawn(self.client, tpl, world2obj)
         try:
-            support = pile[-1][0] if pile else (self._area_body if area is not None else self._floor)
-            return self._simulate(body, com, world2obj, support)
+            support = pile[-1] if pile else (self._area_body if area is not None else self._floor)
+            return self._simulate(body, tpl.com, world2obj, support)
         finally:
             self.client.removeBody(body)
-            for b, _ in pile:
+            for b in pile:
                 self.client.removeBody(b)
 
     # Private interface -----------------------------------------------------------------------
+
+    def _template(self, obj: ObjectModel) -> BodyTemplate:
+        # keyed by id and a geometry fingerprint, so a different model under a reused id is rebuilt
+        key = (obj.id, obj.mass, obj.friction,
+               tuple((pt.kind, pt.size, pt.shape2part.tobytes()) for pt in obj.shape.parts))
+        if key not in self._templates:
+            self._templates[key] = make_template(self.client, obj.shape, obj.mass, obj.friction, visual=False)
+        return self._templates[key]
 
     def _set_area(self, area: AreaModel | None, world2area: FloatArray) -> None:
         key = None if area is None else (area.id, np.asarray(world2area, dtype=np.float64).tobytes())

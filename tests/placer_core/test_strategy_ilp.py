@@ -1,0 +1,162 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from placer_core.strategy import (
+    StrategyInfeasible,
+    StrategyInstance,
+    add_neighbour_conflicts,
+    bench_strategy,
+    check_assignment,
+    matching_optimum,
+    objective_of,
+    one_pile_optimum,
+    prune_top_k,
+    pruning_bound,
+    random_instance,
+    solve_ilp,
+    solve_lp_round,
+)
+
+
+def _from_rows(n_obj, n_area, rows, area, conflicts=()):
+    c = list(zip(*rows, strict=True))
+    return StrategyInstance(
+        n_obj,
+        n_area,
+        np.array(c[0]),
+        np.array(c[1]),
+        np.array(c[2], dtype=bool),
+        np.array(c[3]),
+        np.array(c[4]),
+        np.array(c[5]),
+        np.array(c[6], dtype=float),
+        np.asarray(area, dtype=float),
+        np.asarray(conflicts, dtype=np.int64).reshape(-1, 2),
+    )
+
+
+def _brute_force(inst):
+    adm = np.flatnonzero(inst.admissible())
+    per_obj = [adm[inst.obj[adm] == i] for i in range(inst.n_objects)]
+    best = -np.inf
+    for combo in itertools.product(*per_obj):
+        if not check_assignment(inst, combo):
+            best = max(best, objective_of(inst, combo))
+    return best
+
+
+def test_constraints_on_a_hand_built_instance():
+    # object 0 big, 1 small; one area with one slot. Stacking 0 on 1 is inadmissible.
+    rows = [
+        (0, 0, False, 0, -1, 0, 1.0),
+        (1, 0, False, 0, -1, 0, 5.0),
+        (1, 0, True, 0, 0, 0, 2.0),
+        (0, 0, True, 1, 0, 0, 9.0),  # big on small: never allowed
+    ]
+    inst = _from_rows(2, 1, rows, [[0.1], [0.01]])
+    assert list(inst.admissible()) == [True, True, True, False]
+    for s in ("cbc", "highs"):
+        a = solve_ilp(inst, s)
+        assert a.feasible and a.variables == [0, 2] and a.objective == pytest.approx(3.0)
+        assert a.placements[1].on_object and a.placements[1].base == 0
+    assert check_assignment(inst, [1, 0])  # same slot twice
+    assert check_assignment(inst, [2])  # object 0 missing, base not placed
+    with pytest.raises(StrategyInfeasible):
+        solve_ilp(_from_rows(2, 1, rows[:2], [[0.1], [0.01]]), "highs")
+
+
+def test_equal_areas_cannot_form_a_cycle():
+    rows = [
+        (0, 0, True, 1, 0, 0, 5.0),
+        (1, 0, True, 0, 0, 0, 5.0),
+        (0, 0, False, 0, -1, 0, 0.0),
+        (1, 0, False, 0, -1, 1, 0.0),
+    ]
+    inst = _from_rows(2, 1, rows, [[0.05], [0.05]])
+    a = solve_ilp(inst, "highs")
+    assert a.feasible and a.objective == pytest.approx(5.0)  # one stacks on the other, not both
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_no_stacking_equals_matching(seed):
+    inst = random_instance(
+        7, 3, n_configs=2, n_locations=3, area_fraction=0.6, stack_fraction=0.0, conflict_prob=0.0, seed=seed
+    )
+    ref, chosen = matching_optimum(inst)
+    assert not check_assignment(inst, chosen)
+    for s in ("cbc", "highs"):
+        assert solve_ilp(inst, s).objective == pytest.approx(ref, abs=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_one_pile_equals_dynamic_programming(seed):
+    rng = np.random.default_rng(seed)
+    n, n_cfg = 6, 3
+    # nested projected areas: object k's every configuration is smaller than object k-1's
+    area = np.array([[(n - k) + 0.1 * c for c in range(n_cfg)] for k in range(n)])[rng.permutation(n)]
+    rows = []
+    for i in range(n):
+        for c in range(n_cfg):
+            rows.append((i, c, False, 0, -1, 0, rng.normal()))
+            for r in range(n):
+                for t in range(n_cfg):
+                    if r != i and rng.random() < 0.8:
+                        rows.append((i, c, True, r, t, 0, rng.normal()))
+    inst = _from_rows(n, 1, rows, area)
+    ref, chosen = one_pile_optimum(inst)
+    assert not check_assignment(inst, chosen)
+    for s in ("cbc", "highs"):
+        a = solve_ilp(inst, s)
+        assert a.objective == pytest.approx(ref, abs=1e-7)
+        assert sum(p.on_object for p in a.placements) == n - 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_small_instances_bounds_and_brute_force(seed):
+    inst = random_instance(
+        4, 2, n_configs=2, n_locations=2, area_fraction=0.5, stack_fraction=0.3, conflict_prob=0.5, seed=seed
+    )
+    try:
+        opt = solve_ilp(inst, "cbc")
+    except StrategyInfeasible:
+        assert _brute_force(inst) == -np.inf
+        return
+    hi = solve_ilp(inst, "highs")
+    lp = solve_lp_round(inst, "highs")
+    assert opt.feasible and hi.objective == pytest.approx(opt.objective, abs=1e-7)
+    assert opt.objective == pytest.approx(_brute_force(inst), abs=1e-7)
+    assert lp.lp_bound >= opt.objective - 1e-7 >= lp.objective - 2e-7
+    if lp.feasible:
+        assert not check_assignment(inst, lp.variables)
+    assert lp.gap == pytest.approx(lp.lp_bound - lp.objective)
+
+
+def test_lp_round_feasible_on_medium_instances():
+    for seed in range(3):
+        inst = random_instance(15, 4, n_configs=3, n_locations=5, stack_fraction=0.1, conflict_prob=0.3, seed=seed)
+        lp = solve_lp_round(inst, "cbc")
+        opt = solve_ilp(inst, "highs")
+        assert lp.feasible and not check_assignment(inst, lp.variables)
+        assert lp.lp_bound >= opt.objective - 1e-6 >= lp.objective - 1e-6
+        assert (opt.objective - lp.objective) <= 0.1 * abs(opt.objective) + 1.0
+
+
+def test_pruning_and_bench_on_an_apartment_sized_scene(capfd):
+    big = random_instance(
+        51, 13, n_configs=4, n_locations=8, area_fraction=0.5, stack_fraction=0.05, conflict_prob=0.0, seed=1
+    )
+    pruned = add_neighbour_conflicts(prune_top_k(big, k=30, min_area=3), 0.3, seed=2)
+    assert pruned.n_variables <= 51 * 30
+    kept_admissible = pruned.admissible()
+    assert kept_admissible.all()
+    res = bench_strategy(pruned, time_limit=60)
+    assert res["variables"] == pruned.n_variables and res["constraints"] > 51
+    assert set(res["ilp_seconds"]) == {"cbc", "highs"}
+    assert res["ilp_status"]["highs"] == "Optimal"
+    assert res["ilp_objective"]["cbc"] == pytest.approx(res["ilp_objective"]["highs"], abs=1e-6)
+    assert res["gap"] >= -1e-7 and res["rounding_gap"] >= -1e-7 and res["rounded_feasible"]
+    assert res["ilp_objective"]["highs"] <= pruning_bound(big) + 1e-9
+    assert res["ilp_seconds"]["highs"] < 30 and res["lp_seconds"] < 30
+    assert "HiGHS" not in capfd.readouterr().out  # banner silenced
