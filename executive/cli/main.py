@@ -9,9 +9,10 @@ app = typer.Typer(help="polar-tidy: a POLAR robot that tidies rooms.", no_args_i
 
 
 def _register() -> None:
-    from executive.cli import world  # noqa: PLC0415
+    from executive.cli import bench, world  # noqa: PLC0415
 
     app.add_typer(world.app, name="world")
+    app.add_typer(bench.app, name="bench")
 
 
 def main() -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+import trimesh
 
 from placer_core.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from placer_core.shapes import Part, Shape
@@ -45,6 +46,49 @@ def _shape_arrays(parts: tuple[Part, ...], com: FloatArray) -> dict[str, list[ob
         out["meshScales"].append([1.0, 1.0, 1.0])
         out["pos"].append((pt.shape2part[:3, 3] - com).tolist())
         out["quat"].append(matrix_to_quat(pt.shape2part[:3, :3]).tolist())
+    return out
+
+
+def _mesh_obj(mesh: trimesh.Trimesh) -> str:
+    key = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes()
+                       + np.ascontiguousarray(mesh.faces).tobytes()).hexdigest()[:16]
+    path = _MESH_CACHE / f"v{key}.obj"
+    if not path.exists():
+        _MESH_CACHE.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.tmp")
+        mesh.export(tmp, file_type="obj")
+        tmp.replace(path)
+    return str(path)
+
+
+def _visual_arrays(shape: Shape, com: FloatArray) -> dict[str, list[object]]:
+    """Visual shapes grouped by colour, one mesh per colour.
+
+    pybullet's visual shape arrays crash beyond 16 entries, and a mug has 27 parts; a mesh per
+    colour keeps each part's colour with a handful of entries.
+    """
+    groups: dict[tuple[float, ...], list[Part]] = {}
+    for pt in shape.parts:
+        groups.setdefault(tuple(pt.rgba), []).append(pt)
+    if len(groups) > 16:  # merge the rarest colours into the most common one
+        order = sorted(groups, key=lambda k: -len(groups[k]))
+        for k in order[16:]:
+            groups[order[0]].extend(groups.pop(k))
+    out: dict[str, list[object]] = {k: [] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames",
+                                                    "meshScales", "visualFramePositions",
+                                                    "visualFrameOrientations", "rgbaColors")}
+    for rgba, parts in groups.items():
+        mesh = trimesh.util.concatenate([pt.mesh() for pt in parts])
+        mesh.apply_translation(-com)
+        out["shapeTypes"].append(p.GEOM_MESH)
+        out["halfExtents"].append([0.0, 0.0, 0.0])
+        out["radii"].append(0.0)
+        out["lengths"].append(0.0)
+        out["fileNames"].append(_mesh_obj(mesh))
+        out["meshScales"].append([1.0, 1.0, 1.0])
+        out["visualFramePositions"].append([0.0, 0.0, 0.0])
+        out["visualFrameOrientations"].append([0.0, 0.0, 0.0, 1.0])
+        out["rgbaColors"].append(list(rgba))
     return out
 
 
@@ -89,10 +133,7 @@ def make_template(client: BulletClient, shape: Shape, mass: float, friction: flo
     common = {k: a[k] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames", "meshScales")}
     col = client.createCollisionShapeArray(collisionFramePositions=a["pos"], collisionFrameOrientations=a["quat"],
                                            **common)
-    vis = -1
-    if visual:
-        vis = client.createVisualShapeArray(visualFramePositions=a["pos"], visualFrameOrientations=a["quat"],
-                                            rgbaColors=[list(pt.rgba) for pt in shape.parts], **common)
+    vis = client.createVisualShapeArray(**_visual_arrays(shape, com)) if visual else -1
     return BodyTemplate(int(col), int(vis), float(mass), com, inertia * mass, float(friction))
 
 

@@ -1,0 +1,81 @@
+"""Every blackboard key of the executive, with who writes and who reads it.
+
+All keys live under ``/tidy``; behaviours register each one they touch with READ or WRITE
+access (:func:`executive.behaviours` never uses a key not listed in :data:`ALL_KEYS`).
+Writers/readers name behaviour classes of :mod:`executive.behaviours` and the runner.
+"""
+
+from __future__ import annotations
+
+NAMESPACE = "/tidy"
+
+# -- the mission (written once by the runner before the first tick) -------------------------
+#: tuple[str, ...] | None: objects to tidy (ids, model names or categories), None: all.
+#: Writer: Runner (write_mission). Readers: SkillAction "Segment".
+MISSION_OBJECTS = "/tidy/mission/objects"
+#: dict[str, str]: {category: area_type} constraints. Writer: Runner. Readers: SkillAction infer_strategy.
+MISSION_CONSTRAINTS = "/tidy/mission/constraints"
+#: str | None: every object goes to this area. Writer: Runner. Readers: SkillAction infer_strategy.
+MISSION_TARGET = "/tidy/mission/target"
+#: str | None: only objects from this area. Writer: Runner. Readers: SkillAction "Segment".
+MISSION_SOURCE = "/tidy/mission/source"
+#: int | None: how many objects are expected. Writer: Runner. Readers: SkillAction "Segment".
+MISSION_COUNT = "/tidy/mission/count"
+
+# -- the scene and the strategy --------------------------------------------------------------
+#: list[str]: perceived objects to tidy. Writer: SkillAction "Segment". Readers: SkillAction
+#: "InferStrategy", BuildQueue.
+SCENE_OBJECTS = "/tidy/scene/objects"
+#: dict[str, str | None]: object -> object it rests on now (piles). Writer: "Segment". Readers: BuildQueue.
+SCENE_SUPPORTS = "/tidy/scene/supports"
+#: dict[str, list[Placement]]: ranked candidates per object. Writers: SkillActions on
+#: infer_strategy (merge). Readers: BuildQueue, SelectPlacement.
+PLACEMENTS = "/tidy/strategy/placements"
+#: set[str]: areas found full. Writer: MarkAreaFull. Readers: SelectPlacement, infer_strategy actions.
+FULL_AREAS = "/tidy/strategy/full_areas"
+#: set[str]: rejected placement ids. Writers: StartObject (reset), RejectPlacement. Readers:
+#: SelectPlacement, infer_strategy actions.
+REJECTED = "/tidy/strategy/rejected"
+
+# -- the object loop -------------------------------------------------------------------------
+#: list[str]: objects still to handle, in feasible order. Writers: BuildQueue, PopNextObject.
+#: Readers: QueueEmpty, SkillAction "ReInferRemaining".
+QUEUE = "/tidy/queue"
+#: str: the object being handled. Writers: PopNextObject, SetCurrentObject. Readers: most actions.
+CURRENT_OBJECT = "/tidy/current/object"
+#: Placement | None: the chosen placement. Writers: StartObject (reset), SelectPlacement.
+#: Readers: plan/place/verify actions, RejectPlacement, MarkAreaFull.
+CURRENT_PLACEMENT = "/tidy/current/placement"
+#: int: attempts on the current object so far. Writers: StartObject, StartAttempt. Readers: RecordOutcome.
+ATTEMPT = "/tidy/current/attempt"
+#: object | None: opaque trajectory from ``plan``. Writer: SkillAction "Plan". Readers: SkillAction "Place".
+TRAJECTORY = "/tidy/current/trajectory"
+#: bool: the held object has been perceived and matches. Writers: StartObject, SkillAction
+#: "PerceiveInHand", grasp actions (reset). Readers: condition "Perceived?".
+PERCEIVED = "/tidy/current/perceived"
+#: bool: the perceived object matches what was expected. Writer: "PerceiveInHand". Readers: "AsExpected?".
+MATCHES_EXPECTED = "/tidy/current/matches_expected"
+#: FailureRecord | None: the latest failure. Writers: every SkillAction, SkillTimeout,
+#: SelectPlacement, StartObject (reset). Readers: OnFailure, RecordOutcome.
+LAST_FAILURE = "/tidy/current/last_failure"
+
+# -- the robot --------------------------------------------------------------------------------
+#: str | None: the object in the hand. Writers: SkillActions of grasp/place/put_back/navigate
+#: (and any failure that empties the hand). Readers: IsHolding, NotHolding, SafePutBack, Runner.
+HOLDING = "/tidy/robot/holding"
+#: (4, 4) | None: where the held object was picked from. Writer: SkillAction "Grasp". Readers: put_back actions.
+ORIGIN = "/tidy/robot/origin"
+
+# -- the record ------------------------------------------------------------------------------
+#: dict[str, dict]: per-object outcome {status, reason, attempts, placement, message}.
+#: Writers: RecordOutcome. Readers: Runner (metrics).
+OUTCOMES = "/tidy/record/outcomes"
+#: dict[str, int]: recoveries by kind. Writer: CountRecovery. Readers: Runner.
+RECOVERIES = "/tidy/record/recoveries"
+#: list[dict]: every skill failure {skill, behaviour, object, reason, message}. Writers: every
+#: SkillAction, SkillTimeout. Readers: Runner.
+FAILURE_LOG = "/tidy/record/failure_log"
+
+ALL_KEYS: frozenset[str] = frozenset(
+    v for k, v in dict(globals()).items() if k.isupper() and isinstance(v, str) and v.startswith(NAMESPACE + "/")
+)

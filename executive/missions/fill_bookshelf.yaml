@@ -1,0 +1,5 @@
+kind: fill_bookshelf
+scene: living-1
+objects: [book]
+target: bookshelf
+seed: 0

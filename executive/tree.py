@@ -1,0 +1,330 @@
+"""Pure functions that build the tidy tree (no skills, robot or simulator needed to build/render).
+
+``create_root(cfg)`` is the whole mission; the ``create_*`` pieces are reused by
+:mod:`executive.api`. Recoveries follow Nav2's recovery nodes: ``Retry(Selector(action,
+Sequence(recovery, Failure)))``, so every failure of the action runs its recovery before the
+next try (also after the last try: a re-localisation before giving up is harmless).
+
+Recovery map:
+- navigation failure -> re-localise, navigate again (``navigate_tries``); after a drop, re-grasp
+- grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``)
+- planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
+  re-plans that happen are counted); when exhausted -> next-best placement
+- place/verify failure -> reject the placement, next attempt takes the next-best one
+- area full -> mark it full, re-infer the remaining objects' placements, reorder the queue
+- no placement left -> re-infer the current object
+- object in hand not what was expected -> re-infer its placement
+- ``max_object_attempts`` attempts or ``object_timeout_s`` -> give up, record why, put the
+  held object back (where it came from, else on the floor).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import py_trees
+from py_trees.composites import Selector, Sequence
+from pydantic import BaseModel, ConfigDict, Field
+
+from executive import keys
+from executive.behaviours import (
+    BuildQueue,
+    CheckFlag,
+    CountingRetry,
+    CountRecovery,
+    GoalFn,
+    InitialiseMission,
+    IsHolding,
+    MarkAreaFull,
+    NotHolding,
+    OnFailure,
+    PopNextObject,
+    QueueEmpty,
+    RecordOutcome,
+    RejectPlacement,
+    ResultFn,
+    SelectPlacement,
+    SkillAction,
+    SkillTimeout,
+    StartAttempt,
+)
+from skills.goals import (
+    GraspGoal,
+    InferStrategyGoal,
+    LocaliseGoal,
+    NavigateGoal,
+    PerceiveObjectGoal,
+    PlaceGoal,
+    PlanGoal,
+    PutBackGoal,
+    SegmentGoal,
+    VerifyGoal,
+)
+from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
+
+Behaviour = py_trees.behaviour.Behaviour
+
+_DEFAULT_TIMEOUTS = {"localise": 60.0, "segment": 120.0, "infer_strategy": 120.0, "navigate": 300.0, "grasp": 120.0,
+                     "perceive_object": 120.0, "plan": 120.0, "place": 120.0, "verify": 60.0, "put_back": 300.0}
+
+
+#: Navigation failures a re-localisation may cure (not a drop: then the object must be re-grasped).
+_NAV_RECOVERABLE = frozenset(FailureReason) - HAND_EMPTY_REASONS - {FailureReason.INVALID_GOAL}
+
+
+class TreeConfig(BaseModel):
+    """Bounds of the tidy tree's retries and timeouts (wall-clock seconds)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    max_object_attempts: int = Field(default=3, ge=1, description="attempts per object before giving up")
+    localise_tries: int = Field(default=2, ge=1)
+    segment_tries: int = Field(default=2, ge=1)
+    infer_tries: int = Field(default=2, ge=1)
+    navigate_tries: int = Field(default=3, ge=1, description="navigation tries, each failure re-localises")
+    grasp_tries: int = Field(default=3, ge=1, description="grasp tries, each failure re-approaches")
+    perceive_tries: int = Field(default=2, ge=1)
+    plan_tries: int = Field(default=2, ge=1, description="planning tries per placement")
+    put_back_tries: int = Field(default=3, ge=1)
+    object_timeout_s: float = Field(default=900.0, gt=0, description="wall time per object before giving up")
+    skill_timeouts_s: dict[str, float] = Field(default_factory=lambda: dict(_DEFAULT_TIMEOUTS))
+    skill_max_steps: dict[str, int] = Field(default_factory=dict, description="step budget per skill (sim time)")
+    orientation_tolerance_deg: float = Field(default=15.0, gt=0)
+    perceive_views: int = Field(default=5, ge=1)
+
+
+# ==========================================================================================
+# Goals and results (values are the blackboard values a SkillAction read)
+# ==========================================================================================
+def _obj(v: Mapping[str, Any]) -> str:
+    return str(v[keys.CURRENT_OBJECT])
+
+
+def _infer_goal(objects: tuple[str, ...], v: Mapping[str, Any], in_hand: bool = False) -> InferStrategyGoal:
+    return InferStrategyGoal(object_ids=objects, constraints=dict(v.get(keys.MISSION_CONSTRAINTS) or {}),
+                             target_area=v.get(keys.MISSION_TARGET), full_areas=frozenset(v.get(keys.FULL_AREAS) or ()),
+                             rejected=frozenset(v.get(keys.REJECTED) or ()), in_hand=in_hand)
+
+
+_INFER_READS = (keys.MISSION_CONSTRAINTS, keys.MISSION_TARGET, keys.FULL_AREAS, keys.REJECTED, keys.PLACEMENTS)
+
+
+def _merge_placements(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
+    return {keys.PLACEMENTS: {**(v.get(keys.PLACEMENTS) or {}), **dict(r.data["placements"])}}
+
+
+def _segment_goal(v: Mapping[str, Any]) -> SegmentGoal:
+    objs = v.get(keys.MISSION_OBJECTS)
+    return SegmentGoal(objects=tuple(objs) if objs is not None else None, source_area=v.get(keys.MISSION_SOURCE),
+                       count=v.get(keys.MISSION_COUNT))
+
+
+def _segment_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
+    return {keys.SCENE_OBJECTS: list(r.data["objects"]), keys.SCENE_SUPPORTS: dict(r.data.get("supports") or {})}
+
+
+def _grasp_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
+    return {keys.HOLDING: r.data.get("holding", _obj(v)), keys.ORIGIN: r.data.get("world2obj"),
+            keys.PERCEIVED: False}
+
+
+def _area_goal(v: Mapping[str, Any]) -> NavigateGoal:
+    p = v[keys.CURRENT_PLACEMENT]
+    target = None if p.world2obj is None else tuple(float(x) for x in p.world2obj[:3, 3])
+    return NavigateGoal(target=target, area_id=p.area_id)  # type: ignore[arg-type]
+
+
+def _put_back_goal(v: Mapping[str, Any]) -> PutBackGoal:
+    return PutBackGoal(object_id=str(v[keys.HOLDING]), world2obj_origin=v.get(keys.ORIGIN))
+
+
+# ==========================================================================================
+# Building blocks
+# ==========================================================================================
+def _cfg(cfg: TreeConfig | None) -> TreeConfig:
+    return cfg if cfg is not None else TreeConfig()
+
+
+def skill_action(cfg: TreeConfig | None, name: str, skill: str, goal: GoalFn, reads: tuple[str, ...] = (),
+                 writes: tuple[str, ...] = (), on_result: ResultFn | None = None, hand: bool = False) -> Behaviour:
+    """A :class:`SkillAction` under a :class:`SkillTimeout` of the skill's configured duration."""
+    c = _cfg(cfg)
+    action = SkillAction(name, skill, goal, reads=reads, writes=writes, on_result=on_result, hand=hand,
+                         max_steps=c.skill_max_steps.get(skill))
+    return SkillTimeout(f"{name}Timeout", action, c.skill_timeouts_s.get(skill, 300.0), skill=skill)
+
+
+def create_localise(cfg: TreeConfig | None = None, name: str = "Localise") -> Behaviour:
+    """Localise, retried."""
+    return py_trees.decorators.Retry(f"Retry{name}", skill_action(cfg, name, "localise", lambda v: LocaliseGoal()),
+                                     _cfg(cfg).localise_tries)
+
+
+def create_look_at_room(cfg: TreeConfig | None = None) -> Behaviour:
+    """Localise, then segment the room's areas and objects (mission filters applied)."""
+    segment = skill_action(cfg, "Segment", "segment", _segment_goal,
+                           reads=(keys.MISSION_OBJECTS, keys.MISSION_SOURCE, keys.MISSION_COUNT),
+                           writes=(keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS), on_result=_segment_result)
+    return Sequence("LookAtRoom", memory=True, children=[
+        create_localise(cfg), py_trees.decorators.Retry("RetrySegment", segment, _cfg(cfg).segment_tries)])
+
+
+def create_infer_strategy(cfg: TreeConfig | None = None) -> Behaviour:
+    """Infer the placements of every perceived object once."""
+    infer = skill_action(cfg, "InferStrategy", "infer_strategy",
+                         lambda v: _infer_goal(tuple(v[keys.SCENE_OBJECTS]), v),
+                         reads=(keys.SCENE_OBJECTS, *_INFER_READS), writes=(keys.PLACEMENTS,),
+                         on_result=_merge_placements)
+    return py_trees.decorators.Retry("RetryInferStrategy", infer, _cfg(cfg).infer_tries)
+
+
+def create_navigate(cfg: TreeConfig | None, name: str, goal: GoalFn, reads: tuple[str, ...],
+                    guard_holding: bool = False) -> Behaviour:
+    """Navigate with re-localisation after each failure; ``guard_holding`` stops after a drop."""
+    c = _cfg(cfg)
+    relocalise = Sequence(f"RelocaliseAfter{name}", memory=True, children=[
+        OnFailure(f"{name}Lost?", skills=["navigate"], reasons=_NAV_RECOVERABLE),
+        CountRecovery(f"Count{name}Recovery", "relocalise"),
+        skill_action(cfg, f"Relocalise{name}", "localise", lambda v: LocaliseGoal()),
+        py_trees.behaviours.Failure(f"Retry{name}Now")])
+    body: Behaviour = Selector(f"{name}OrRelocalise", memory=True, children=[
+        skill_action(cfg, name, "navigate", goal, reads=reads, hand=True), relocalise])
+    if guard_holding:
+        body = Sequence(f"{name}IfHolding", memory=True, children=[IsHolding(f"StillHolding{name}?"), body])
+    return py_trees.decorators.Retry(f"Retry{name}", body, c.navigate_tries)
+
+
+def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
+    """Get the current object into the hand: navigate to it, grasp; re-approach and re-grasp on failure."""
+    c = _cfg(cfg)
+
+    def nav_goal(v: Mapping[str, Any]) -> NavigateGoal:
+        return NavigateGoal(object_id=_obj(v))
+
+    grasp = skill_action(cfg, "Grasp", "grasp", lambda v: GraspGoal(_obj(v)), reads=(keys.CURRENT_OBJECT,),
+                         writes=(keys.ORIGIN, keys.PERCEIVED), on_result=_grasp_result, hand=True)
+    regrasp = Sequence("RegraspRecovery", memory=True, children=[
+        CountRecovery("CountRegrasp", "regrasp"),
+        skill_action(cfg, "ReapproachObject", "navigate", nav_goal, reads=(keys.CURRENT_OBJECT,), hand=True),
+        py_trees.behaviours.Failure("RegraspNow")])
+    retry_grasp = py_trees.decorators.Retry("RetryGrasp", Selector("GraspOrRegrasp", memory=True,
+                                                                   children=[grasp, regrasp]), c.grasp_tries)
+    return Selector("Acquire", memory=True, children=[
+        IsHolding("Holding?"),
+        Sequence("FetchObject", memory=True, children=[
+            create_navigate(cfg, "NavigateToObject", nav_goal, (keys.CURRENT_OBJECT,)), retry_grasp])])
+
+
+def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:
+    """Perceive the held object once per grasp; re-infer its placement if it is not what was expected."""
+    c = _cfg(cfg)
+    perceive = skill_action(
+        cfg, "PerceiveInHand", "perceive_object", lambda v: PerceiveObjectGoal(_obj(v), views=c.perceive_views),
+        reads=(keys.CURRENT_OBJECT,), writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED),
+        on_result=lambda r, v: {keys.PERCEIVED: True,
+                                keys.MATCHES_EXPECTED: bool(r.data.get("matches_expected", True))})
+    reinfer = skill_action(cfg, "ReInferHeldObject", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
+                           reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
+                           on_result=_merge_placements)
+    return Selector("PerceiveOnce", memory=True, children=[
+        CheckFlag("Perceived?", keys.PERCEIVED),
+        Sequence("PerceiveAndCheck", memory=True, children=[
+            py_trees.decorators.Retry("RetryPerceive", perceive, c.perceive_tries),
+            Selector("AsExpectedOrReInfer", memory=True, children=[
+                CheckFlag("AsExpected?", keys.MATCHES_EXPECTED),
+                Sequence("ReInferInHand", memory=True, children=[CountRecovery("CountReInferInHand", "reinfer_in_hand"),
+                                                                 reinfer])])])])
+
+
+def create_deliver(cfg: TreeConfig | None = None) -> Behaviour:
+    """Choose a placement, carry the object there, plan, place and verify."""
+    c = _cfg(cfg)
+    pl = (keys.CURRENT_OBJECT, keys.CURRENT_PLACEMENT)
+    plan = skill_action(cfg, "Plan", "plan", lambda v: PlanGoal(_obj(v), v[keys.CURRENT_PLACEMENT]), reads=pl,
+                        writes=(keys.TRAJECTORY,), on_result=lambda r, v: {keys.TRAJECTORY: r.data.get("trajectory")})
+    retry_plan = CountingRetry("Replan", Sequence("PlanIfHolding", memory=True, children=[
+        IsHolding("StillHoldingPlan?"), plan]), c.plan_tries, kind="replan")
+    place = skill_action(cfg, "Place", "place",
+                         lambda v: PlaceGoal(_obj(v), v[keys.CURRENT_PLACEMENT], v.get(keys.TRAJECTORY)),
+                         reads=(*pl, keys.TRAJECTORY), hand=True,
+                         on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    verify = skill_action(cfg, "Verify", "verify",
+                          lambda v: VerifyGoal(_obj(v), v[keys.CURRENT_PLACEMENT], c.orientation_tolerance_deg),
+                          reads=pl)
+    return Sequence("Deliver", memory=True, children=[
+        SelectPlacement("SelectPlacement"),
+        create_navigate(cfg, "NavigateToArea", _area_goal, pl, guard_holding=True),
+        retry_plan, place, verify])
+
+
+def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:
+    """After a failed attempt: re-infer (area full / no placement) or move to the next-best placement."""
+    reinfer_rest = skill_action(
+        cfg, "ReInferRemaining", "infer_strategy",
+        lambda v: _infer_goal((_obj(v), *[o for o in v.get(keys.QUEUE) or [] if o != _obj(v)]), v),
+        reads=(keys.CURRENT_OBJECT, keys.QUEUE, *_INFER_READS), writes=(keys.PLACEMENTS,), on_result=_merge_placements)
+    reinfer_one = skill_action(cfg, "ReInferObject", "infer_strategy", lambda v: _infer_goal((_obj(v),), v),
+                               reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
+                               on_result=_merge_placements)
+    return Selector("AttemptRecovery", memory=True, children=[
+        Sequence("AreaFullRecovery", memory=True, children=[
+            OnFailure("AreaFull?", reasons=[FailureReason.AREA_FULL]), MarkAreaFull("MarkAreaFull"),
+            CountRecovery("CountReInferAreaFull", "reinfer"), reinfer_rest,
+            BuildQueue("ReorderQueue", remaining=True)]),
+        Sequence("NoPlacementRecovery", memory=True, children=[
+            OnFailure("NoPlacement?", reasons=[FailureReason.NO_PLACEMENT]),
+            CountRecovery("CountReInferNoPlacement", "reinfer"), reinfer_one]),
+        Sequence("NextPlacementRecovery", memory=True, children=[
+            OnFailure("PlacementFailed?", skills=["plan", "place", "verify"]), RejectPlacement("RejectPlacement"),
+            CountRecovery("CountNextPlacement", "next_placement")]),
+        py_trees.behaviours.Success("NoAttemptRecovery")])
+
+
+def create_attempt(cfg: TreeConfig | None = None) -> Behaviour:
+    """One attempt at the current object; on failure, its recovery, then FAILURE (for the Retry)."""
+    return Selector("Attempt", memory=True, children=[
+        Sequence("TryObject", memory=True, children=[
+            StartAttempt("StartAttempt"), create_acquire(cfg), create_perceive_in_hand(cfg), create_deliver(cfg),
+            RecordOutcome("RecordPlaced", "placed")]),
+        Sequence("AfterFailedAttempt", memory=True, children=[
+            create_attempt_recovery(cfg), py_trees.behaviours.Failure("RetryObject")])])
+
+
+def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack") -> Behaviour:
+    """Never end holding an object: put the held one back (origin, else floor), retried."""
+    put_back = skill_action(cfg, f"{name}Skill", "put_back", _put_back_goal, reads=(keys.HOLDING, keys.ORIGIN),
+                            hand=True, on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    return Selector(name, memory=True, children=[
+        NotHolding(f"{name}HandEmpty?"),
+        py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries)])
+
+
+def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:
+    """Tidy the current object within bounded attempts and time, else give up and put it back."""
+    c = _cfg(cfg)
+    attempts = py_trees.decorators.Retry("ObjectAttempts", create_attempt(cfg), c.max_object_attempts)
+    return Selector("HandleObject", memory=True, children=[
+        SkillTimeout("ObjectTimeout", attempts, c.object_timeout_s, skill="object"),
+        Sequence("GiveUp", memory=True, children=[RecordOutcome("RecordGiveUp", "gave_up"),
+                                                  create_safe_put_back(cfg)])])
+
+
+def create_object_loop(cfg: TreeConfig | None = None) -> Behaviour:
+    """Handle each queued object in turn; SUCCESS once the queue is empty with an empty hand."""
+    each = py_trees.decorators.Repeat("ForEachObject", Sequence("NextObject", memory=True, children=[
+        PopNextObject("PopNextObject"), create_handle_object(cfg)]), num_success=-1)
+    return Selector("TidyObjects", memory=True, children=[
+        each, Sequence("AllHandled", memory=True, children=[QueueEmpty("QueueEmpty?"), NotHolding("HandEmpty?")])])
+
+
+def create_root(cfg: TreeConfig | None = None) -> Behaviour:
+    """The tidy-room mission: look, infer the strategy once, tidy every object in a feasible order."""
+    return Sequence("Tidy", memory=True, children=[
+        InitialiseMission("InitialiseMission"), create_look_at_room(cfg), create_infer_strategy(cfg),
+        BuildQueue("BuildQueue"), create_object_loop(cfg)])
+
+
+def create_safe_stop(cfg: TreeConfig | None = None) -> Behaviour:
+    """What the runner ticks after a halt: put any held object back."""
+    return create_safe_put_back(cfg, name="SafeStop")

@@ -1,0 +1,211 @@
+"""SkillAction lifecycle, halting, the blackboard contract, the event log and rendering."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from executive import keys
+from executive.behaviours import SkillAction, feasible_order
+from executive.render import RenderError, show_tree, text_tree, write_tree
+from executive.runner import Runner
+from executive.tree import create_root, create_safe_stop
+from skills.base import Fault, FaultInjector, FaultKind, Skill
+from skills.fake import FakeSkill, FakeWorld, make_fake_skills
+from skills.goals import GraspGoal, LocaliseGoal
+from skills.result import FailureReason, SkillResult, SkillStatus
+
+from .conftest import starts
+
+
+def _action(skill: FakeSkill, **kw) -> SkillAction:
+    a = SkillAction("Grasp", "grasp", lambda v: GraspGoal("mug-1"), **kw)
+    a.setup(skills={"grasp": skill})
+    return a
+
+
+def test_skill_action_maps_running_success_failure():
+    skill = FakeSkill("grasp", ["success", FailureReason.GRASP_SLIPPED], steps=2)
+    a = _action(skill, hand=True)
+    a.tick_once()
+    assert a.status == Status.RUNNING and a.feedback_message == "grasp 1/2"
+    a.tick_once()
+    assert a.status == Status.SUCCESS
+    a.tick_once()
+    a.tick_once()
+    assert a.status == Status.FAILURE and a.feedback_message.startswith("grasp_slipped")
+    bb = py_trees.blackboard.Client(name="t")
+    bb.register_key(keys.LAST_FAILURE, access=py_trees.common.Access.READ)
+    bb.register_key(keys.HOLDING, access=py_trees.common.Access.READ)
+    assert bb.get(keys.LAST_FAILURE).reason is FailureReason.GRASP_SLIPPED
+    assert bb.get(keys.HOLDING) is None
+    assert (skill.starts, skill.step_calls, skill.cancel_calls) == (2, 4, 0)
+
+
+def test_halting_mid_skill_cancels_exactly_once():
+    skill = FakeSkill("grasp", steps=10)
+    a = _action(skill)
+    root = py_trees.composites.Sequence("Root", memory=True, children=[a])
+    root.tick_once()
+    root.tick_once()
+    assert skill.running
+    root.stop(Status.INVALID)
+    root.stop(Status.INVALID)
+    assert (skill.cancel_calls, skill.cancels) == (1, 1) and not skill.running
+    assert skill.last is not None and skill.last.reason is FailureReason.CANCELLED
+
+
+def test_finished_skill_is_not_cancelled_on_stop():
+    skill = FakeSkill("grasp")
+    a = _action(skill)
+    a.tick_once()
+    a.stop(Status.INVALID)
+    assert a.status == Status.INVALID and skill.cancel_calls == 0
+
+
+def test_missing_goal_input_is_an_invalid_goal_failure():
+    skill = FakeSkill("grasp")
+    a = SkillAction("Grasp", "grasp", lambda v: GraspGoal(v[keys.CURRENT_OBJECT]), reads=(keys.CURRENT_OBJECT,))
+    a.setup(skills={"grasp": skill})
+    a.tick_once()
+    assert a.status == Status.FAILURE and skill.starts == 0
+    assert "invalid_goal" in a.feedback_message
+
+
+def test_setup_without_the_skill_is_a_clear_error():
+    a = SkillAction("Grasp", "grasp", lambda v: GraspGoal("x"))
+    with pytest.raises(KeyError, match="must provide skill 'grasp'"):
+        a.setup(skills={})
+
+
+def test_undeclared_write_and_unknown_key_are_rejected():
+    with pytest.raises(KeyError, match="not in executive.keys"):
+        SkillAction("X", "grasp", lambda v: None, reads=("/tidy/made_up",))
+    a = _action(FakeSkill("grasp"), on_result=lambda r, v: {keys.QUEUE: []})
+    with pytest.raises(KeyError, match="undeclared key"):
+        a.tick_once()
+
+
+def test_blackboard_contract_every_key_registered_from_keys_module():
+    root = create_root()
+    written: set[str] = set()
+    read: set[str] = set()
+    for node in list(root.iterate()) + list(create_safe_stop().iterate()):
+        for client in node.blackboards:
+            used = client.read | client.write | client.exclusive
+            assert used <= keys.ALL_KEYS, (node.name, used - keys.ALL_KEYS)
+            assert not client.exclusive
+            written |= client.write
+            read |= client.read | client.write
+    runner = Runner(create_root(), skills=make_fake_skills())
+    written |= runner.bb.write
+    read |= runner.bb.read
+    assert written == keys.ALL_KEYS
+    assert read == keys.ALL_KEYS
+
+
+def test_fake_skills_satisfy_the_protocol_and_check_goal_types():
+    skills = make_fake_skills()
+    assert all(isinstance(s, Skill) for s in skills.values())
+    with pytest.raises(TypeError, match="takes GraspGoal"):
+        skills["grasp"].start(LocaliseGoal())
+    with pytest.raises(RuntimeError, match="before start"):
+        FakeSkill("x").step()
+
+
+def test_fault_injector_by_skill_and_attempt():
+    inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=2, at_step=3)])
+    plan = FakeSkill("plan", steps=4, goal_type=object, injector=inj)
+    results = []
+    for _ in range(2):
+        plan.start(object())
+        while not (r := plan.step()).done:
+            pass
+        results.append((r.status, r.reason, plan.steps))
+    assert results == [(SkillStatus.SUCCESS, None, 4), (SkillStatus.FAILURE, FailureReason.PLANNING_TIMEOUT, 3)]
+    assert [f.attempt for f in inj.fired] == [2]
+    with pytest.raises(ValueError, match="same"):
+        FaultInjector([Fault("plan", FaultKind.DROP), Fault("plan", FaultKind.NO_IK)])
+    with pytest.raises(ValueError, match="explicit reason"):
+        Fault("plan")
+
+
+def test_skill_result_invariants():
+    with pytest.raises(ValueError):
+        SkillResult(SkillStatus.FAILURE)
+    with pytest.raises(ValueError):
+        SkillResult(SkillStatus.SUCCESS, FailureReason.DROPPED)
+    r = SkillResult.failure("dropped", "fell", holding=None)
+    assert r.reason is FailureReason.DROPPED and r.done and not r.ok
+    with pytest.raises(TypeError):
+        r.data["x"] = 1  # type: ignore[index]
+
+
+def test_runner_halt_while_holding_cancels_and_puts_back():
+    world = FakeWorld()
+    skills = make_fake_skills(["mug-1", "cup-1"], world=world, scripts={"plan": [("success", 50)]})
+    runner = Runner(create_root(), skills=skills).setup()
+    runner.write_mission()
+    while not skills["plan"].running:
+        runner.tick()
+    assert world.held == "mug-1"
+    runner.halt("user pressed ctrl-c")
+    assert (skills["plan"].cancel_calls, skills["plan"].cancels) == (1, 1)
+    assert starts(skills)["put_back"] == 1 and world.held is None
+    m = runner.metrics()
+    assert m["halted"] == "user pressed ctrl-c" and m["holding_at_end"] is None
+    assert [o["status"] for o in m["per_object"]] == ["halted", "not_attempted"]
+    assert any(e["behaviour"] == "SafeStopSkill" and e["to"] == "SUCCESS" for e in runner.log.events)
+
+
+def test_tick_budget_halts_the_run():
+    skills = make_fake_skills(["mug-1"], steps=5)
+    rep = Runner(create_root(), skills=skills, max_ticks=12).setup().run()
+    assert rep.ticks == 12 and rep.halted == "tick budget of 12 used up"
+    assert all(not s.running for s in skills.values())
+
+
+def test_event_log_records_status_changes_and_is_json():
+    skills = make_fake_skills(["mug-1"], steps=2)
+    runner = Runner(create_root(), skills=skills).setup()
+    rep = runner.run()
+    json.loads(rep.to_json())
+    assert all(set(e) == {"tick", "behaviour", "type", "from", "to", "feedback"} for e in rep.events)
+    grasp = [(e["from"], e["to"]) for e in rep.events if e["behaviour"] == "Grasp"]
+    # the per-object subtree is reset (INVALID) when the loop moves on
+    assert grasp == [("INVALID", "RUNNING"), ("RUNNING", "SUCCESS"), ("SUCCESS", "INVALID")]
+    assert rep.events[-1]["behaviour"] in ("Tidy", "TidyObjects", "AllHandled", "HandEmpty?")
+    assert max(e["tick"] for e in rep.events) == rep.ticks
+
+
+def test_feasible_order_breaks_cycles_in_input_order():
+    assert feasible_order(["a", "b", "c"], {}, {}) == ["a", "b", "c"]
+    assert feasible_order(["a", "b", "c"], {"a": "c"}, {}) == ["b", "c", "a"]
+    assert feasible_order(["a", "b"], {"a": "b"}, {"a": "b"}) == ["a", "b"]  # cycle: keep order
+    assert feasible_order(["a", "b"], {"a": "zzz"}, {}) == ["a", "b"]
+
+
+def test_render_dot_text_and_png_message(tmp_path):
+    root = create_root()
+    dot = write_tree(root, tmp_path / "tree.dot").read_text()
+    assert dot.startswith("digraph") and "Replan" in dot and "SafePutBack" in dot
+    assert "ObjectAttempts" in text_tree(root, unicode=False)
+    if shutil.which("dot") is None:
+        with pytest.raises(RenderError, match="graphviz"):
+            write_tree(root, tmp_path / "tree.png")
+    else:
+        assert write_tree(root, tmp_path / "tree.png").stat().st_size > 0
+    with pytest.raises(RenderError, match="use a .dot"):
+        write_tree(root, tmp_path / "tree.jpeg")
+    assert show_tree("load_dish_rack", tmp_path / "m.dot").exists()
+
+
+def test_time_budget_halts_the_run_with_an_injected_clock():
+    t = iter(range(10**6))
+    skills = make_fake_skills(["mug-1"], steps=50)
+    rep = Runner(create_root(), skills=skills, time_budget_s=5.0, clock=lambda: float(next(t))).setup().run()
+    assert rep.halted == "time budget of 5 s used up" and rep.ticks == 5

@@ -1,0 +1,194 @@
+"""The tidy tree against scripted skills: happy path, every recovery branch, give-up, order."""
+
+from __future__ import annotations
+
+from executive.tree import TreeConfig
+from skills.base import Fault, FaultInjector, FaultKind
+from skills.goals import InferStrategyGoal
+from skills.result import FailureReason, SkillResult
+
+from .conftest import run_tidy, starts
+
+HAPPY = {"localise": 1, "segment": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1, "perceive_object": 1, "plan": 1,
+         "place": 1, "verify": 1, "put_back": 0}
+
+
+def test_happy_path_calls_each_skill_once_per_object():
+    rep, skills, world, _ = run_tidy(["mug-1"], steps=3)
+    assert rep.status == "SUCCESS"
+    assert starts(skills) == HAPPY
+    assert all(s.step_calls == 3 * s.starts for s in skills.values())
+    m = rep.metrics
+    assert (m["objects"], m["placed"], m["gave_up"], m["recoveries"]) == (1, 1, 0, 0)
+    assert m["per_object"][0] == {"object": "mug-1", "status": "placed", "attempts": 1,
+                                  "placement": "mug-1@area-A#0", "area": "area-A"}
+    assert world.held is None and world.placed == {"mug-1": "mug-1@area-A#0"}
+
+
+def test_three_objects_each_placed_once():
+    rep, skills, world, _ = run_tidy(["a", "b", "c"])
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 3
+    s = starts(skills)
+    assert (s["navigate"], s["grasp"], s["place"], s["verify"], s["infer_strategy"]) == (6, 3, 3, 3, 1)
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "b", "c"]
+
+
+def test_navigation_failure_relocalises_then_retries():
+    rep, skills, _, _ = run_tidy(scripts={"navigate": [FailureReason.BLOCKED_PATH]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["localise"], s["navigate"], s["grasp"]) == (2, 3, 1)
+    assert rep.metrics["recoveries_by_kind"] == {"relocalise": 1}
+    assert rep.metrics["skill_failures"] == {"blocked_path": 1}
+
+
+def test_navigation_gives_up_after_navigate_tries():
+    cfg = TreeConfig(navigate_tries=2, max_object_attempts=1)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"navigate": ["localisation_failed"] * 2})
+    assert rep.status == "SUCCESS"  # the mission ends safely; the object is reported
+    s = starts(skills)
+    assert (s["navigate"], s["localise"], s["grasp"]) == (2, 3, 0)
+    assert rep.metrics["failures"] == {"localisation_failed": 1}
+    assert rep.metrics["per_object"][0]["status"] == "gave_up"
+
+
+def test_grasp_slip_reapproaches_and_regrasps():
+    inj = FaultInjector([Fault("grasp", FaultKind.GRASP_SLIP, attempt=1, at_step=2)])
+    rep, skills, world, _ = run_tidy(injector=inj, steps=2)
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["grasp"], s["navigate"], s["place"]) == (2, 3, 1)
+    assert [g.object_id for g in skills["navigate"].goals[:2]] == ["mug-1", "mug-1"]
+    assert rep.metrics["recoveries_by_kind"] == {"regrasp": 1}
+    assert inj.fired[0].reason is FailureReason.GRASP_SLIPPED
+    assert world.held is None
+
+
+def test_planning_timeout_replans_same_placement():
+    inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1)])
+    rep, skills, _, _ = run_tidy(injector=inj)
+    s = starts(skills)
+    assert (s["plan"], s["place"], s["grasp"]) == (2, 1, 1)
+    assert rep.metrics["recoveries_by_kind"] == {"replan": 1}
+    assert skills["place"].goals[0].placement.id == "mug-1@area-A#0"
+
+
+def test_planning_exhausted_moves_to_next_best_placement_without_regrasp():
+    rep, skills, _, _ = run_tidy(scripts={"plan": ["no_ik", "no_ik"]})
+    s = starts(skills)
+    assert (s["plan"], s["grasp"], s["perceive_object"], s["navigate"], s["place"]) == (3, 1, 1, 3, 1)
+    assert skills["place"].goals[0].placement.id == "mug-1@area-B#1"
+    assert rep.metrics["recoveries_by_kind"] == {"replan": 1, "next_placement": 1}  # 2nd no_ik: no 3rd try
+    assert rep.metrics["per_object"][0]["attempts"] == 2
+
+
+def test_failed_verify_retries_with_next_best_placement():
+    rep, skills, world, _ = run_tidy(scripts={"verify": [FailureReason.UNSTABLE]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["grasp"], s["place"], s["verify"], s["navigate"]) == (2, 2, 2, 4)
+    assert [g.placement.id for g in skills["place"].goals] == ["mug-1@area-A#0", "mug-1@area-B#1"]
+    assert world.placed == {"mug-1": "mug-1@area-B#1"}
+    assert rep.metrics["recoveries_by_kind"] == {"next_placement": 1}
+
+
+def test_unexpected_object_in_hand_reinfers_its_placement():
+    unexpected = SkillResult.success("a cup, not a mug", matches_expected=False)
+    rep, skills, _, _ = run_tidy(scripts={"perceive_object": [unexpected]})
+    assert rep.status == "SUCCESS"
+    goals = skills["infer_strategy"].goals
+    assert len(goals) == 2 and goals[1] == InferStrategyGoal(("mug-1",), in_hand=True)
+    assert rep.metrics["recoveries_by_kind"] == {"reinfer_in_hand": 1}
+
+
+def test_full_area_marks_it_and_reinfers_remaining_objects():
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"place": [FailureReason.AREA_FULL]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
+    goals = skills["infer_strategy"].goals
+    assert len(goals) == 2
+    assert goals[1].object_ids == ("a", "b") and goals[1].full_areas == frozenset({"area-A"})
+    assert world.placed == {"a": "a@area-B#0", "b": "b@area-B#0"}
+    assert rep.metrics["recoveries_by_kind"] == {"reinfer": 1}
+    assert starts(skills)["grasp"] == 2  # still held after the area_full place: no re-grasp
+
+
+def test_drop_while_carrying_regrasps():
+    inj = FaultInjector([Fault("navigate", FaultKind.DROP, attempt=2)])
+    rep, skills, world, _ = run_tidy(injector=inj)
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["navigate"], s["grasp"], s["localise"], s["place"]) == (4, 2, 1, 1)
+    assert rep.metrics["skill_failures"] == {"dropped": 1}
+    assert world.held is None
+
+
+def test_gives_up_after_max_attempts_and_reports_why():
+    cfg = TreeConfig(max_object_attempts=3)
+    rep, skills, world, _ = run_tidy(["a", "b"], cfg=cfg, scripts={"verify": ["unstable"] * 3})
+    assert rep.status == "SUCCESS"
+    assert starts(skills)["verify"] == 4  # 3 for a, 1 for b
+    per = {o["object"]: o for o in rep.metrics["per_object"]}
+    assert per["a"]["status"] == "gave_up" and per["a"]["reason"] == "unstable" and per["a"]["attempts"] == 3
+    assert per["b"]["status"] == "placed"
+    assert rep.metrics["failures"] == {"unstable": 1}
+    assert starts(skills)["put_back"] == 0  # not held: nothing to put back
+
+
+def test_give_up_while_holding_puts_the_object_back():
+    cfg = TreeConfig(max_object_attempts=2, plan_tries=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["planning_timeout"] * 4})
+    s = starts(skills)
+    assert (s["plan"], s["place"], s["put_back"], s["grasp"]) == (4, 0, 1, 1)
+    assert rep.status == "SUCCESS"
+    assert rep.metrics["failures"] == {"planning_timeout": 1}
+    assert rep.metrics["holding_at_end"] is None and world.held is None
+    assert world.placed == {"mug-1": "put_back"}
+
+
+def test_failed_put_back_fails_the_mission_rather_than_hide_it():
+    cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"], "put_back": ["collision", "collision"]})
+    assert starts(skills)["put_back"] == 2
+    assert rep.status == "FAILURE"
+    assert rep.metrics["holding_at_end"] == "mug-1"
+
+
+def test_no_placement_left_reinfers_the_object():
+    cfg = TreeConfig(max_object_attempts=3, plan_tries=1)
+    rep, skills, _, _ = run_tidy(cfg=cfg, per_object=1, scripts={"plan": ["no_ik"]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    goals = skills["infer_strategy"].goals
+    assert len(goals) == 2 and goals[1].rejected == frozenset({"mug-1@area-A#0"})
+    assert rep.metrics["recoveries_by_kind"] == {"next_placement": 1, "reinfer": 1}
+    assert rep.metrics["per_object"][0]["attempts"] == 3
+
+
+def test_object_timeout_cancels_the_running_skill_and_gives_up():
+    cfg = TreeConfig(object_timeout_s=1e-9, max_object_attempts=1)
+    rep, skills, world, _ = run_tidy(cfg=cfg, steps=1, scripts={"navigate": [("success", 10**6)]})
+    assert rep.metrics["per_object"][0]["status"] == "gave_up"
+    assert rep.metrics["per_object"][0]["reason"] == "timeout"
+    assert skills["navigate"].cancel_calls == 1 and skills["navigate"].cancels == 1
+    assert starts(skills)["grasp"] == 0
+
+
+def test_step_budget_fails_a_skill_with_timeout():
+    cfg = TreeConfig(skill_max_steps={"plan": 5}, plan_tries=1, max_object_attempts=1)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": [("success", 100)]})
+    assert skills["plan"].step_calls == 5 and skills["plan"].cancels == 1
+    assert rep.metrics["failures"] == {"timeout": 1}
+    assert world.held is None and starts(skills)["put_back"] == 1
+
+
+def test_localisation_failure_at_start_fails_mission_without_moving():
+    rep, skills, _, _ = run_tidy(scripts={"localise": ["localisation_failed"] * 2})
+    assert rep.status == "FAILURE"
+    s = starts(skills)
+    assert s["localise"] == 2 and s["navigate"] == s["grasp"] == 0
+
+
+def test_feasible_order_piles():
+    # a rests on b in the scene (pick a first); c's placement rests on b (place b first)
+    rep, skills, _, _ = run_tidy(["c", "b", "a"], piles={"a": "b"}, place_supports={"c": "b"})
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "b", "c"]
+    assert rep.metrics["placed"] == 3
