@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -218,7 +217,7 @@ def test_multi_layout():
     assert hb[1].sum() > 0 and hb[0].sum() == 0 and hb[2:].sum() == 0  # the plane is in the object's bottom row
 
 
-def test_batch_matches_single_and_is_fast():
+def test_batch_matches_single():
     rng = np.random.default_rng(9)
     local = box_cloud((0.10, 0.06, 0.04), 170, rng, bottom_at=-0.02)  # ~1000 points
     area = plane(0.35, 0.005, rng=rng)  # ~20k points
@@ -227,11 +226,8 @@ def test_batch_matches_single_and_is_fast():
         T[:3, :3] = rz(rng.uniform(0, 2 * np.pi))
         T[:3, 3] = [rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), 0.02]
     fz = StabilityFeaturizer(area)
-    t0 = time.perf_counter()
-    F = fz.batch(local, poses)
-    rate = len(poses) / (time.perf_counter() - t0)
+    F = fz.batch(local, poses)  # (its speed is measured by `polar bench features`, not asserted here)
     assert F.shape == (60, 145)
     T = poses[7]
     np.testing.assert_allclose(F[7], single_features(local @ T[:3, :3].T + T[:3, 3], area))
     np.testing.assert_allclose(F[:, 0], 0.0, atol=1e-9)
-    assert rate > 50  # >= 200/s on an idle core; loose bound for a shared machine

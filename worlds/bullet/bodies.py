@@ -31,67 +31,6 @@ def _convex_obj(part: Part) -> str:
     return str(path)
 
 
-def _shape_arrays(parts: tuple[Part, ...], com: FloatArray) -> dict[str, list[object]]:
-    """Arguments of create{Collision,Visual}ShapeArray for all parts, frames relative to ``com``."""
-    out: dict[str, list[object]] = {k: [] for k in ("shapeTypes", "halfExtents", "radii", "lengths",
-                                                    "fileNames", "meshScales", "pos", "quat")}
-    kinds = {"box": p.GEOM_BOX, "cylinder": p.GEOM_CYLINDER, "capsule": p.GEOM_CAPSULE,
-             "sphere": p.GEOM_SPHERE, "convex": p.GEOM_MESH}
-    for pt in parts:
-        out["shapeTypes"].append(kinds[pt.kind])
-        out["halfExtents"].append([s / 2 for s in pt.size] if pt.kind == "box" else [0.0, 0.0, 0.0])
-        out["radii"].append(pt.size[0] if pt.kind in ("cylinder", "capsule", "sphere") else 0.0)
-        out["lengths"].append(pt.size[1] if pt.kind in ("cylinder", "capsule") else 0.0)
-        out["fileNames"].append(_convex_obj(pt) if pt.kind == "convex" else "")
-        out["meshScales"].append([1.0, 1.0, 1.0])
-        out["pos"].append((pt.shape2part[:3, 3] - com).tolist())
-        out["quat"].append(matrix_to_quat(pt.shape2part[:3, :3]).tolist())
-    return out
-
-
-def _mesh_obj(mesh: trimesh.Trimesh) -> str:
-    key = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes()
-                       + np.ascontiguousarray(mesh.faces).tobytes()).hexdigest()[:16]
-    path = _MESH_CACHE / f"v{key}.obj"
-    if not path.exists():
-        _MESH_CACHE.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.tmp")
-        mesh.export(tmp, file_type="obj")
-        tmp.replace(path)
-    return str(path)
-
-
-def _visual_arrays(shape: Shape, com: FloatArray) -> dict[str, list[object]]:
-    """Visual shapes grouped by colour, one mesh per colour.
-
-    pybullet's visual shape arrays crash beyond 16 entries, and a mug has 27 parts; a mesh per
-    colour keeps each part's colour with a handful of entries.
-    """
-    groups: dict[tuple[float, ...], list[Part]] = {}
-    for pt in shape.parts:
-        groups.setdefault(tuple(pt.rgba), []).append(pt)
-    if len(groups) > 16:  # merge the rarest colours into the most common one
-        order = sorted(groups, key=lambda k: -len(groups[k]))
-        for k in order[16:]:
-            groups[order[0]].extend(groups.pop(k))
-    out: dict[str, list[object]] = {k: [] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames",
-                                                    "meshScales", "visualFramePositions",
-                                                    "visualFrameOrientations", "rgbaColors")}
-    for rgba, parts in groups.items():
-        mesh = trimesh.util.concatenate([pt.mesh() for pt in parts])
-        mesh.apply_translation(-com)
-        out["shapeTypes"].append(p.GEOM_MESH)
-        out["halfExtents"].append([0.0, 0.0, 0.0])
-        out["radii"].append(0.0)
-        out["lengths"].append(0.0)
-        out["fileNames"].append(_mesh_obj(mesh))
-        out["meshScales"].append([1.0, 1.0, 1.0])
-        out["visualFramePositions"].append([0.0, 0.0, 0.0])
-        out["visualFrameOrientations"].append([0.0, 0.0, 0.0, 1.0])
-        out["rgbaColors"].append(list(rgba))
-    return out
-
-
 def mass_properties(shape: Shape) -> tuple[FloatArray, FloatArray]:
     """Centre of mass (3,) and principal-diagonal inertia per kg (3,) of a uniform-density shape.
 
@@ -111,42 +50,84 @@ def mass_properties(shape: Shape) -> tuple[FloatArray, FloatArray]:
 
 @dataclass(frozen=True)
 class BodyTemplate:
-    """Collision (and visual) shapes of a shape registered once in a client, reusable.
+    """A shape written once as a single-link URDF, spawned many times.
 
-    pybullet parses convex OBJ files and builds compound shapes at creation; labelling
-    creates the same object thousands of times, so the shapes are made once per client.
+    pybullet's create*ShapeArray calls silently keep only the first 16 parts (a rack has 40),
+    while a URDF link takes any number of collision and visual elements and an exact inertial
+    block, so every body is loaded from a generated, cached URDF (about 1.3 ms per spawn).
     """
 
-    collision: int
-    visual: int
+    urdf: str
     mass: float
     com: FloatArray
-    inertia: FloatArray  # (3,) principal-diagonal inertia, kg m^2
     friction: float
+
+
+def _rpy(R: FloatArray) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw (fixed XYZ) of a rotation matrix."""
+    pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
+    if abs(np.cos(pitch)) < 1e-9:  # gimbal lock: put everything into yaw
+        return 0.0, pitch, float(np.arctan2(-R[0, 1], R[1, 1]))
+    return float(np.arctan2(R[2, 1], R[2, 2])), pitch, float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def _geometry_xml(part: Part) -> str:
+    if part.kind == "box":
+        return '<box size="{:.6g} {:.6g} {:.6g}"/>'.format(*part.size)
+    if part.kind == "cylinder":
+        return f'<cylinder radius="{part.size[0]:.6g}" length="{part.size[1]:.6g}"/>'
+    if part.kind == "capsule":
+        return f'<capsule radius="{part.size[0]:.6g}" length="{part.size[1]:.6g}"/>'
+    if part.kind == "sphere":
+        return f'<sphere radius="{part.size[0]:.6g}"/>'
+    return f'<mesh filename="{_convex_obj(part)}" scale="1 1 1"/>'
+
+
+def shape_urdf(shape: Shape, mass: float, visual: bool = True) -> tuple[str, FloatArray]:
+    """URDF text of a one-link body with the shape's parts, and its centre of mass (3,)."""
+    com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
+    I = inertia * mass
+    elems = []
+    for pt in shape.parts:
+        T = pt.shape2part
+        origin = '<origin xyz="{:.9g} {:.9g} {:.9g}" rpy="{:.9g} {:.9g} {:.9g}"/>'.format(*T[:3, 3], *_rpy(T[:3, :3]))
+        geom = f"<geometry>{_geometry_xml(pt)}</geometry>"
+        elems.append(f"<collision>{origin}{geom}</collision>")
+        if visual:
+            rgba = "{:.4g} {:.4g} {:.4g} {:.4g}".format(*pt.rgba)
+            elems.append(f'<visual>{origin}{geom}<material name="c{len(elems)}"><color rgba="{rgba}"/></material></visual>')
+    # a fixed body still gets an inertial block: without one pybullet prints a warning per load
+    inertial = '<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'
+    if mass > 0:
+        inertial = ('<inertial><origin xyz="{:.9g} {:.9g} {:.9g}"/><mass value="{:.9g}"/>'
+                    '<inertia ixx="{:.9g}" iyy="{:.9g}" izz="{:.9g}" ixy="0" ixz="0" iyz="0"/></inertial>'
+                    ).format(*com, mass, *I)
+    # one element per line: pybullet's URDF reader fails on very long lines
+    body = "\n".join([inertial, *elems])
+    return f'<?xml version="1.0"?>\n<robot name="shape">\n<link name="body">\n{body}\n</link>\n</robot>\n', com
 
 
 def make_template(client: BulletClient, shape: Shape, mass: float, friction: float = 0.8,
                   visual: bool = True) -> BodyTemplate:
-    """Register the shape's parts as one compound collision shape (and a visual shape)."""
-    com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
-    a = _shape_arrays(shape.parts, com)
-    common = {k: a[k] for k in ("shapeTypes", "halfExtents", "radii", "lengths", "fileNames", "meshScales")}
-    col = client.createCollisionShapeArray(collisionFramePositions=a["pos"], collisionFrameOrientations=a["quat"],
-                                           **common)
-    vis = client.createVisualShapeArray(**_visual_arrays(shape, com)) if visual else -1
-    return BodyTemplate(int(col), int(vis), float(mass), com, inertia * mass, float(friction))
+    """Write (once, cached by content) the shape's URDF; ``client`` is unused but kept for symmetry."""
+    del client
+    text, com = shape_urdf(shape, mass, visual)
+    key = hashlib.sha1(text.encode()).hexdigest()[:16]
+    path = _MESH_CACHE / f"u{key}.urdf"
+    if not path.exists():
+        _MESH_CACHE.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{np.random.default_rng().integers(1 << 30)}.tmp")
+        tmp.write_text(text)
+        tmp.replace(path)  # atomic: parallel workers never read a half-written file
+    return BodyTemplate(str(path), float(mass), com, float(friction))
 
 
 def spawn(client: BulletClient, template: BodyTemplate, world2shape: FloatArray) -> int:
     """Create a body from a template with its shape frame at ``world2shape``; returns its id."""
-    base_pos = (world2shape[:3, :3] @ template.com + world2shape[:3, 3]).tolist()
-    body = client.createMultiBody(baseMass=template.mass, baseCollisionShapeIndex=template.collision,
-                                  baseVisualShapeIndex=template.visual, basePosition=base_pos,
-                                  baseOrientation=matrix_to_quat(world2shape[:3, :3]).tolist())
-    dyn: dict[str, object] = {"lateralFriction": template.friction, "rollingFriction": 1e-4, "spinningFriction": 1e-4}
-    if template.mass > 0:
-        dyn["localInertiaDiagonal"] = template.inertia.tolist()
-    client.changeDynamics(body, -1, **dyn)
+    flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_ENABLE_CACHED_GRAPHICS_SHAPES
+    body = client.loadURDF(template.urdf, world2shape[:3, 3].tolist(), matrix_to_quat(world2shape[:3, :3]).tolist(),
+                           useFixedBase=template.mass == 0, flags=flags)
+    client.changeDynamics(body, -1, lateralFriction=template.friction, rollingFriction=1e-4, spinningFriction=1e-4)
     return int(body)
 
 

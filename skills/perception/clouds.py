@@ -1,0 +1,117 @@
+"""Point-cloud plumbing shared by the perception modules: numpy <-> open3d and basic filters.
+
+All functions take and return numpy arrays in whatever frame the caller uses (the frame is
+preserved); open3d objects stay inside this package.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import ArrayLike, NDArray
+
+from placer_core.geometry import FloatArray, check_points
+
+IntArray = NDArray[np.int64]
+
+
+def to_o3d(points: ArrayLike, colors: ArrayLike | None = None,
+           normals: ArrayLike | None = None) -> o3d.geometry.PointCloud:
+    """An open3d cloud from (N, 3) points (and optional (N, 3) colours in [0, 1] / normals)."""
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
+    if colors is not None and len(colors):
+        pc.colors = o3d.utility.Vector3dVector(np.clip(np.asarray(colors, dtype=np.float64), 0.0, 1.0))
+    if normals is not None and len(normals):
+        pc.normals = o3d.utility.Vector3dVector(np.asarray(normals, dtype=np.float64))
+    return pc
+
+
+def points_of(pc: o3d.geometry.PointCloud) -> FloatArray:
+    """(N, 3) float64 copy of an open3d cloud's points."""
+    return np.asarray(pc.points, dtype=np.float64).copy()
+
+
+def colors_of(pc: o3d.geometry.PointCloud) -> FloatArray:
+    """(N, 3) colours of an open3d cloud, zeros when it has none."""
+    if pc.has_colors():
+        return np.asarray(pc.colors, dtype=np.float64).copy()
+    return np.zeros((len(pc.points), 3))
+
+
+def voxel_down(points: ArrayLike, colors: ArrayLike | None, voxel: float) -> tuple[FloatArray, FloatArray]:
+    """Voxel-grid downsample (centroid per voxel).
+
+    Args:
+        points: (N, 3) points, any frame.
+        colors: (N, 3) colours or None.
+        voxel: voxel edge in metres (> 0).
+
+    Returns:
+        points (M, 3) and colours (M, 3) (zeros without input colours), same frame.
+    """
+    P = check_points(points)
+    if len(P) == 0:
+        return P.copy(), np.zeros((0, 3))
+    pc = to_o3d(P, colors).voxel_down_sample(voxel)
+    return points_of(pc), colors_of(pc)
+
+
+def voxel_down_indices(points: ArrayLike, voxel: float) -> IntArray:
+    """Indices (M,) of one representative input point per occupied voxel (a subset, no averaging)."""
+    P = check_points(points)
+    if len(P) == 0:
+        return np.zeros(0, dtype=np.int64)
+    k = np.floor(P / voxel).astype(np.int64)
+    k -= k.min(axis=0)
+    span = k.max(axis=0) + 1
+    flat = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel
+    _, idx = np.unique(flat, return_index=True)
+    return np.sort(idx).astype(np.int64)
+
+
+def statistical_inliers(points: ArrayLike, nb_neighbors: int = 20, std_ratio: float = 2.0) -> IntArray:
+    """Indices of points kept by statistical outlier removal (mean k-NN distance test)."""
+    P = check_points(points)
+    if len(P) <= nb_neighbors:
+        return np.arange(len(P), dtype=np.int64)
+    _, idx = to_o3d(P).remove_statistical_outlier(nb_neighbors=nb_neighbors, std_ratio=std_ratio)
+    return np.asarray(idx, dtype=np.int64)
+
+
+def with_normals(pc: o3d.geometry.PointCloud, radius: float, max_nn: int = 30,
+                 viewpoint: ArrayLike | None = None) -> o3d.geometry.PointCloud:
+    """Estimate normals in place (hybrid radius/k-NN search) and return the cloud.
+
+    Args:
+        pc: the cloud.
+        radius: search radius in metres.
+        max_nn: neighbour cap.
+        viewpoint: (3,) point in the cloud's frame to orient the normals towards, or None.
+    """
+    pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=max_nn))
+    if viewpoint is not None:
+        pc.orient_normals_towards_camera_location(np.asarray(viewpoint, dtype=np.float64))
+    return pc
+
+
+def nearest_distances(query: ArrayLike, reference: ArrayLike) -> FloatArray:
+    """Distance (Q,) from each query point to its nearest reference point (inf if none)."""
+    Q = check_points(query, "query")
+    R = check_points(reference, "reference")
+    if len(R) == 0:
+        return np.full(len(Q), np.inf)
+    if len(Q) == 0:
+        return np.zeros(0)
+    return np.asarray(to_o3d(Q).compute_point_cloud_distance(to_o3d(R)), dtype=np.float64)
+
+
+def pca_extents(points: ArrayLike) -> FloatArray:
+    """Side lengths (3,), descending, of the bounding box along the cloud's principal axes."""
+    P = check_points(points)
+    if len(P) < 3:
+        return np.zeros(3)
+    C = P - P.mean(axis=0)
+    _, vecs = np.linalg.eigh(C.T @ C)
+    proj = C @ vecs
+    ext = proj.max(axis=0) - proj.min(axis=0)
+    return np.sort(ext)[::-1].copy()

@@ -1,0 +1,379 @@
+"""Model completion: register a fused partial object cloud against a library of model clouds.
+
+Pipeline (partial -> model, because open3d's fitness is relative to the *source*):
+
+1. the library prepares every model once (voxel downsample, normals, 33-D FPFH) and caches it;
+2. candidates are prefiltered by rotation-invariant extents (principal-axis box sides) so only
+   models of a compatible size are tried;
+3. per candidate: global alignment from FPFH correspondences (FGR by default, the faster;
+   RANSAC optional or as a fallback), then point-to-plane ICP coarse -> fine;
+4. candidates are ranked by fitness (fraction of partial points within ``inlier_distance`` of
+   the model), then RMSE; the best is accepted only if fitness >= ``min_fitness``,
+   rmse <= ``max_rmse`` and model coverage >= ``min_coverage`` (fraction of model points that
+   the partial explains, which rejects a small partial "fitting" inside a bigger model).
+
+Frames: the partial cloud is in the HAND frame; library models are in their canonical object
+frame.  ICP returns ``obj2hand`` (maps hand points into the model frame), so
+``hand2obj = inv(obj2hand)`` and the completed cloud is ``hand2obj @ model_points``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import ArrayLike
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, check_points, invert_transform, transform_points
+from placer_core.shapes import Shape
+from skills.perception.clouds import pca_extents, to_o3d, with_normals
+from skills.perception.results import ObjectObservation, Reason
+
+_reg = o3d.pipelines.registration
+
+
+class RegistrationConfig(BaseModel):
+    """Parameters of model completion (metres unless named otherwise)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    voxel: float = 0.005
+    normal_radius_factor: float = 2.0
+    fpfh_radius_factor: float = 5.0
+    global_method: Literal["fgr", "ransac"] = "fgr"
+    fallback_to_ransac: bool = True
+    fallback_candidates: int = 2
+    pca_hypotheses: bool = True
+    early_accept_fitness: float = 0.97
+    ransac_iterations: int = 50_000
+    ransac_confidence: float = 0.999
+    inlier_distance: float = 0.008
+    min_fitness: float = 0.85
+    max_rmse: float = 0.003
+    min_coverage: float = 0.4
+    coverage_distance: float = 0.01
+    extent_rel_tol: float = 0.15
+    extent_abs_tol: float = 0.015
+    min_extent_ratio: float = 0.7
+    max_candidates: int = 5
+    min_points: int = 60
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PreparedModel:
+    """A library model prepared once for registration (all in the model's canonical frame).
+
+    Attributes:
+        id: model id.
+        points: (M, 3) full-resolution model cloud.
+        colors: (M, 3) its colours (zeros when unknown).
+        down: open3d cloud downsampled at the config voxel, with normals.
+        fpfh: open3d FPFH features of ``down``.
+        extents: (3,) principal-axis box sides, descending.
+        dense: open3d cloud at ``voxel / 2.5`` used to score fits (fitness, rmse).
+    """
+
+    id: str
+    points: FloatArray
+    colors: FloatArray
+    down: o3d.geometry.PointCloud
+    fpfh: o3d.pipelines.registration.Feature
+    extents: FloatArray
+    dense: o3d.geometry.PointCloud
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One model's registration of the partial cloud.
+
+    Attributes:
+        model_id: the model.
+        obj2hand: (4, 4) transform mapping partial (hand-frame) points into the model frame.
+        fitness: fraction of partial points within ``inlier_distance`` of the model.
+        rmse: RMS inlier distance (m).
+        coverage: fraction of model points within ``coverage_distance`` of the partial.
+        seconds: time spent on this candidate.
+    """
+
+    model_id: str
+    obj2hand: FloatArray
+    fitness: float
+    rmse: float
+    coverage: float
+    seconds: float
+
+    def accepted(self, cfg: RegistrationConfig) -> bool:
+        """Whether this candidate passes the acceptance thresholds of ``cfg``."""
+        return self.fitness >= cfg.min_fitness and self.rmse <= cfg.max_rmse and self.coverage >= cfg.min_coverage
+
+
+def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig,
+             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
+    v = cfg.voxel
+    down = to_o3d(points, None, normals).voxel_down_sample(v)
+    if normals is None or not down.has_normals():
+        with_normals(down, cfg.normal_radius_factor * v)
+        down.orient_normals_towards_camera_location(np.asarray(points).mean(axis=0))
+        # Normals pointing to the centroid: flip so they point outwards (sign is irrelevant for
+        # point-to-plane ICP, but keeps FPFH consistent between model and partial).
+        down.normals = o3d.utility.Vector3dVector(-np.asarray(down.normals))
+    fpfh = _reg.compute_fpfh_feature(down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v,
+                                                                                 max_nn=100))
+    return down, fpfh
+
+
+class ModelLibrary:
+    """Object model clouds, prepared lazily once and cached.
+
+    Args:
+        models: id -> (M, 3) points, or (points, normals) / (points, normals, colors) with
+            (M, 3) arrays (normals may be None), all in the model's canonical object frame.
+        config: registration parameters (the voxel used for the cache).
+    """
+
+    def __init__(self, models: Mapping[str, ArrayLike | tuple], config: RegistrationConfig | None = None) -> None:
+        self.config = config or RegistrationConfig()
+        self._raw: dict[str, tuple[FloatArray, FloatArray | None, FloatArray]] = {}
+        for mid, m in models.items():
+            if isinstance(m, tuple):
+                pts = check_points(m[0], f"model {mid} points")
+                nrm = None if len(m) < 2 or m[1] is None else check_points(m[1], f"model {mid} normals")
+                col = np.zeros_like(pts) if len(m) < 3 or m[2] is None else check_points(m[2], f"model {mid} colors")
+            else:
+                pts, nrm, col = check_points(m, f"model {mid} points"), None, None
+                col = np.zeros_like(pts)
+            if len(pts) < 10:
+                raise ValueError(f"registration.ModelLibrary: model {mid!r} has only {len(pts)} points")
+            self._raw[mid] = (pts, nrm, col)
+        self._prepared: dict[str, PreparedModel] = {}
+
+    @classmethod
+    def from_shapes(cls, shapes: Mapping[str, Shape], n_points: int = 20_000, seed: int = 0,
+                    config: RegistrationConfig | None = None) -> ModelLibrary:
+        """Build a library by sampling each :class:`Shape`'s outer surface (canonical frame)."""
+        rng = np.random.default_rng(seed)
+        models: dict[str, tuple] = {}
+        for mid, s in shapes.items():
+            P, C = s.sample_surface(n_points, rng)
+            models[mid] = (P, None, C)
+        return cls(models, config)
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        """Model ids in insertion order."""
+        return tuple(self._raw)
+
+    def prepared(self, model_id: str) -> PreparedModel:
+        """The cached prepared model (prepared on first use)."""
+        if model_id not in self._prepared:
+            pts, nrm, col = self._raw[model_id]
+            down, fpfh = _prepare(pts, nrm, self.config)
+            dense = to_o3d(pts).voxel_down_sample(self.config.voxel / 2.5)
+            self._prepared[model_id] = PreparedModel(model_id, pts, col, down, fpfh, pca_extents(pts), dense)
+        return self._prepared[model_id]
+
+    def prepare_all(self) -> float:
+        """Prepare every model now; returns the seconds it took."""
+        t0 = time.perf_counter()
+        for mid in self._raw:
+            self.prepared(mid)
+        return time.perf_counter() - t0
+
+    def candidates(self, partial_extents: ArrayLike) -> list[str]:
+        """Model ids whose extents can contain a partial of ``partial_extents`` (3,), best first.
+
+        A partial view is smaller than its model along every principal axis (within noise) and,
+        after fusing several views, not much smaller along the largest one.
+        """
+        cfg = self.config
+        e = np.sort(np.asarray(partial_extents, dtype=np.float64))[::-1]
+        scored: list[tuple[float, str]] = []
+        for mid in self._raw:
+            me = self.prepared(mid).extents
+            fits = bool(np.all(e[:2] <= me[:2] * (1 + cfg.extent_rel_tol) + cfg.extent_abs_tol))
+            big_enough = e[0] >= cfg.min_extent_ratio * me[0] - cfg.extent_abs_tol
+            if fits and big_enough:
+                scored.append((float(np.linalg.norm(me - e)), mid))
+        scored.sort()
+        return [mid for _, mid in scored[: cfg.max_candidates]]
+
+
+def _global(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, dst: o3d.geometry.PointCloud,
+            fd: o3d.pipelines.registration.Feature, method: str, cfg: RegistrationConfig) -> FloatArray:
+    v = cfg.voxel
+    if method == "fgr":
+        opt = _reg.FastGlobalRegistrationOption(maximum_correspondence_distance=1.5 * v)
+        res = _reg.registration_fgr_based_on_feature_matching(src, dst, fs, fd, opt)
+    else:
+        o3d.utility.random.seed(cfg.seed)
+        res = _reg.registration_ransac_based_on_feature_matching(
+            src, dst, fs, fd, False, 1.5 * v, _reg.TransformationEstimationPointToPoint(False), 3,
+            [_reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), _reg.CorrespondenceCheckerBasedOnDistance(1.5 * v)],
+            _reg.RANSACConvergenceCriteria(cfg.ransac_iterations, cfg.ransac_confidence))
+    return np.asarray(res.transformation, dtype=np.float64)
+
+
+def _principal_frame(points: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Centroid (3,) and principal axes (3, 3) (columns, descending variance, right-handed)."""
+    c = points.mean(axis=0)
+    _, vecs = np.linalg.eigh(np.cov((points - c).T))
+    axes = vecs[:, ::-1].copy()
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    return c, axes
+
+
+def _pca_hypotheses(partial: FloatArray, model: FloatArray) -> list[FloatArray]:
+    """The 4 transforms aligning the partial's principal frame with the model's (sign flips).
+
+    A good initialiser where FPFH is weak (flat, thin or rotationally symmetric objects such
+    as plates and bottles, whose features are all alike).
+    """
+    cp, Ap = _principal_frame(partial)
+    cm, Am = _principal_frame(model)
+    out = []
+    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        F = np.diag([sx, sy, sx * sy]).astype(np.float64)
+        R = Am @ F @ Ap.T
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = cm - R @ cp
+        out.append(T)
+    return out
+
+
+def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray,
+            cfg: RegistrationConfig) -> FloatArray:
+    v = cfg.voxel
+    T = init
+    for dist, iters in ((4 * v, 15), (1.5 * v, 10)):
+        est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=dist))
+        res = _reg.registration_icp(src, dst, dist, T, est, _reg.ICPConvergenceCriteria(max_iteration=iters))
+        T = np.asarray(res.transformation, dtype=np.float64)
+    return T
+
+
+def _score(src: o3d.geometry.PointCloud, model: PreparedModel, T: FloatArray,
+           cfg: RegistrationConfig) -> tuple[float, float, float]:
+    """(fitness, rmse, coverage) of ``T`` against the model's dense cloud."""
+    ev = _reg.evaluate_registration(src, model.dense, cfg.inlier_distance, T)
+    moved = o3d.geometry.PointCloud(src).transform(T)
+    d = np.asarray(model.down.compute_point_cloud_distance(moved))
+    cov = float(np.mean(d <= cfg.coverage_distance)) if len(d) else 0.0
+    rmse = float(ev.inlier_rmse) if ev.fitness > 0 else float("inf")
+    return float(ev.fitness), rmse, cov
+
+
+def _register_one(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, P: FloatArray,
+                  m: PreparedModel, method: str, cfg: RegistrationConfig, pca: bool) -> Candidate:
+    """Best of the global alignment (``method``) and, with ``pca``, the 4 principal-frame hypotheses.
+
+    Each is refined by ICP and scored on the model's dense cloud.
+    """
+    t0 = time.perf_counter()
+    inits = [_global(src, fs, m.down, m.fpfh, method, cfg)]
+    if pca:
+        inits += _pca_hypotheses(P, m.points)
+    best: Candidate | None = None
+    for init in inits:
+        T = _refine(src, m.down, init, cfg)
+        c = Candidate(m.id, T, *_score(src, m, T, cfg), 0.0)
+        if best is None or _key(c, cfg) > _key(best, cfg):
+            best = c
+        if best.accepted(cfg) and best.fitness >= cfg.early_accept_fitness:
+            break  # good enough: skip the remaining hypotheses
+    assert best is not None
+    return Candidate(best.model_id, best.obj2hand, best.fitness, best.rmse, best.coverage, time.perf_counter() - t0)
+
+
+def _key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
+    return (c.accepted(cfg), round(c.fitness * min(1.0, c.coverage / max(cfg.min_coverage, 1e-9)), 3), -c.rmse)
+
+
+def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None = None,
+                        method: str | None = None) -> list[Candidate]:
+    """Register a partial cloud against candidate models; best first.
+
+    Args:
+        partial: (N, 3) fused partial cloud, hand frame.
+        library: the prepared model library (its config is used).
+        model_ids: models to try; default the extent prefilter's candidates.
+        method: "fgr" or "ransac"; default the config's ``global_method``.
+
+    Returns:
+        candidates sorted by (accepted, fitness, -rmse), each with ``obj2hand``.
+    """
+    cfg = library.config
+    P = check_points(partial, "partial")
+    if len(P) < cfg.min_points:
+        return []
+    src, fs = _prepare(P, None, cfg)
+    ids = library.candidates(pca_extents(P)) if model_ids is None else list(model_ids)
+    meth = method or cfg.global_method
+    out: list[Candidate] = []
+    pca = cfg.pca_hypotheses
+    for mid in ids:  # best extent match first
+        out.append(_register_one(src, fs, P, library.prepared(mid), meth, cfg, pca))
+        if out[-1].accepted(cfg) and out[-1].fitness >= cfg.early_accept_fitness:
+            pca = False  # a strong match exists: rivals only get the (cheap) global hypothesis
+    out.sort(key=lambda c: _key(c, cfg), reverse=True)
+    if out and not out[0].accepted(cfg) and cfg.fallback_to_ransac and meth == "fgr":
+        # Second chance for the best-ranked few: RANSAC is slower but more robust than FGR.
+        redo = [_register_one(src, fs, P, library.prepared(c.model_id), "ransac", cfg, False)
+                for c in out[: cfg.fallback_candidates]]
+        merged = {c.model_id: c for c in out}
+        for r in redo:
+            old = merged[r.model_id]
+            if _key(r, cfg) > _key(old, cfg):
+                merged[r.model_id] = Candidate(r.model_id, r.obj2hand, r.fitness, r.rmse, r.coverage,
+                                               r.seconds + old.seconds)
+        out = sorted(merged.values(), key=lambda c: _key(c, cfg), reverse=True)
+    return out
+
+
+def unmodelled_pose(points_hand: FloatArray) -> FloatArray:
+    """hand2obj (4, 4) of a raw cloud: its hand-frame bounding-box centre, hand orientation."""
+    T = np.eye(4)
+    if len(points_hand):
+        T[:3, 3] = (points_hand.min(axis=0) + points_hand.max(axis=0)) / 2
+    return T
+
+
+def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: ModelLibrary | None,
+                    method: str | None = None) -> ObjectObservation:
+    """Replace a fused partial cloud by the best-fitting complete model, or keep it raw.
+
+    Args:
+        partial: (N, 3) fused partial cloud in the hand frame.
+        colors: (N, 3) its colours or None.
+        library: models to try; None keeps the raw cloud ("without object models" mode).
+        method: global registration method override ("fgr" or "ransac").
+
+    Returns:
+        an :class:`ObjectObservation`: modelled (model cloud in the hand frame, reason None),
+        or raw with ``model_id=None`` and reason ``no_model_fits``/``no_candidate``, or
+        ``too_few_points``.
+    """
+    P = check_points(partial, "partial")
+    C = np.zeros_like(P) if colors is None else check_points(colors, "colors")
+    min_pts = library.config.min_points if library is not None else 1
+    if len(P) < min_pts:
+        return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.TOO_FEW_POINTS)
+    if library is None:
+        return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.NO_MODEL_FITS)
+    cands = register_candidates(P, library, method=method)
+    if not cands:
+        return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.NO_CANDIDATE)
+    best = cands[0]
+    if not best.accepted(library.config):
+        return ObjectObservation(P, C, unmodelled_pose(P), None, best.fitness, best.rmse, Reason.NO_MODEL_FITS)
+    m = library.prepared(best.model_id)
+    hand2obj = invert_transform(best.obj2hand)
+    return ObjectObservation(transform_points(hand2obj, m.points), m.colors.copy(), hand2obj, best.model_id,
+                             best.fitness, best.rmse, None)

@@ -1,0 +1,100 @@
+"""Area re-observation: crop a view to an area's box and compare with what was planned.
+
+:func:`observe_area` crops a world-frame cloud to the area's box (given in the area frame)
+and returns an :class:`~skills.perception.results.AreaObservation` (cloud in the area frame).
+:func:`compare_placement` checks an expected object cloud at its planned pose against the
+observation: the fraction of expected points (optionally only those visible from the
+camera) with an observed neighbour within ``tolerance``, and the ICP pose of the object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import ArrayLike
+
+from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform, transform_points
+from skills.perception.clouds import nearest_distances, to_o3d, with_normals
+from skills.perception.results import AreaObservation, Reason
+from skills.perception.synthetic import hidden_point_removal
+
+_reg = o3d.pipelines.registration
+
+
+@dataclass(frozen=True)
+class PlacementCheck:
+    """How well the observed area matches an object placed at its planned pose.
+
+    Attributes:
+        matched_fraction: fraction of expected (visible) points with an observed point within tolerance.
+        world2obj_observed: (4, 4) object pose after ICP of the expected cloud to the observation.
+        shift_m: translation between planned and observed pose (m).
+        rot_deg: rotation between planned and observed pose (deg).
+        icp_fitness: fraction of expected points within tolerance after ICP.
+        reason: None, ``empty_area`` or ``not_found``.
+    """
+
+    matched_fraction: float
+    world2obj_observed: FloatArray
+    shift_m: float
+    rot_deg: float
+    icp_fitness: float
+    reason: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the object was found near its planned pose."""
+        return self.reason is None
+
+
+def crop_box(points_world: ArrayLike, world2box: ArrayLike, box_min: ArrayLike, box_max: ArrayLike) -> np.ndarray:
+    """Boolean (N,) mask of world points (N, 3) inside a box given by min/max (3,) in the box frame."""
+    P = transform_points(invert_transform(check_transform(world2box, "world2box")), check_points(points_world))
+    return np.all((P >= np.asarray(box_min)) & (P <= np.asarray(box_max)), axis=1)
+
+
+def observe_area(area_id: str, points_world: ArrayLike, world2area: ArrayLike, box_min: ArrayLike,
+                 box_max: ArrayLike, min_points: int = 30) -> AreaObservation:
+    """Crop a world-frame view (N, 3) to the area's box (min/max (3,), area frame)."""
+    P = check_points(points_world, "points_world")
+    T = check_transform(world2area, "world2area")
+    inside = transform_points(invert_transform(T), P[crop_box(P, T, box_min, box_max)])
+    return AreaObservation(area_id, inside, T, None if len(inside) >= min_points else Reason.EMPTY_AREA)
+
+
+def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2obj_planned: ArrayLike,
+                      tolerance: float = 0.01, viewpoint_world: ArrayLike | None = None,
+                      min_fraction: float = 0.5, icp_distance: float = 0.03) -> PlacementCheck:
+    """Compare an observed (cropped) area cloud with an object expected at its planned pose.
+
+    Args:
+        observed_world: (N, 3) observed points in/around the area, world frame.
+        expected_obj: (M, 3) the object's cloud in its own frame (model or captured cloud).
+        world2obj_planned: (4, 4) planned object pose.
+        tolerance: neighbour distance (m) for a match.
+        viewpoint_world: (3,) camera position; when given only expected points visible from
+            it (hidden point removal) are counted.
+        min_fraction: below this matched fraction (after ICP) the object is ``not_found``.
+        icp_distance: ICP correspondence distance (m).
+    """
+    obs = check_points(observed_world, "observed_world")
+    T = check_transform(world2obj_planned, "world2obj_planned")
+    E = transform_points(T, check_points(expected_obj, "expected_obj"))
+    if viewpoint_world is not None and len(E) >= 4:
+        E = E[hidden_point_removal(E, viewpoint_world)]
+    if len(obs) < 10 or len(E) == 0:
+        return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
+    frac = float(np.mean(nearest_distances(E, obs) <= tolerance))
+    tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
+    res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
+                                _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
+                                _reg.ICPConvergenceCriteria(max_iteration=30))
+    D = np.asarray(res.transformation, dtype=np.float64)  # world correction: observed = D @ planned
+    W = D @ T
+    fit = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D).fitness)
+    rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
+    shift = float(np.linalg.norm(W[:3, 3] - T[:3, 3]))
+    reason = None if max(frac, fit) >= min_fraction else Reason.NOT_FOUND
+    return PlacementCheck(frac, W, shift, rot, fit, reason)

@@ -1,0 +1,262 @@
+"""Perception layer on synthetic raycast clouds (no simulator)."""
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import invert_transform, random_rotation, rot_x, rot_y, rot_z, transform_points
+from placer_core.shapes import Shape, box, cylinder
+from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, capture_object, fuse_views
+from skills.perception.evaluation import (
+    LocalisationCase,
+    RegistrationCase,
+    SegmentationCase,
+    evaluate_localisation,
+    evaluate_registration,
+    evaluate_segmentation,
+    perception_report,
+)
+from skills.perception.localisation import MapLocaliser, RoomMap, ScanOdometry, pose_error
+from skills.perception.registration import ModelLibrary, complete_object
+from skills.perception.results import Reason
+from skills.perception.segmentation import area_iou, object_recall, segment_scene
+from skills.perception.symmetry import detect_symmetry, rotation_error_deg
+from skills.perception.synthetic import PinholeCamera, RaycastScene, look_at, synthetic_room
+from skills.perception.verification import compare_placement, observe_area
+
+SHAPES = {
+    "mug": Shape((cylinder(0.04, 0.10), box((0.03, 0.012, 0.06), at=(0.052, 0, 0)))),
+    "box": Shape((box((0.12, 0.07, 0.04)), box((0.03, 0.03, 0.02), at=(0.03, 0.01, 0.03)))),
+    "bottle": Shape((cylinder(0.035, 0.16, at=(0, 0, -0.02)), cylinder(0.015, 0.05, at=(0, 0, 0.085)))),
+    "lshape": Shape((box((0.15, 0.03, 0.03)), box((0.03, 0.03, 0.10), at=(0.06, 0, 0.065)))),
+}
+CAM = look_at((0.8, 0.0, 1.2), (0.0, 0.0, 1.0))
+HAND = Shape((box((0.08, 0.08, 0.03), at=(0, 0, -0.09)), box((0.015, 0.015, 0.06), at=(0.0, 0.06, -0.05))))
+
+
+def _world2hand(k: int) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = rot_z(2 * np.pi * k / 5) @ rot_x(0.4 * (k % 2))
+    T[:3, 3] = [0.0, 0.0, 1.0]
+    return T
+
+
+def _views(shape: Shape, hand2obj: np.ndarray, rng: np.random.Generator, noise: float = 1.425e-3,
+           hand: Shape | None = None) -> list[CaptureView]:
+    out = []
+    for k in range(5):
+        W = _world2hand(k)
+        sc = RaycastScene()
+        m = shape.mesh()
+        m.apply_transform(W @ hand2obj)
+        sc.add(m, 1)
+        if hand is not None:
+            h = hand.mesh()
+            h.apply_transform(W)
+            sc.add(h, 2)
+        v = sc.render(CAM, rng, noise_coeff=noise)
+        out.append(CaptureView(v.points_world, W))
+    return out
+
+
+def _partial(shape: Shape, hand2obj: np.ndarray, rng: np.random.Generator, noise: float = 1.425e-3) -> np.ndarray:
+    return fuse_views(_views(shape, hand2obj, rng, noise)).points
+
+
+@pytest.fixture(scope="module")
+def library() -> ModelLibrary:
+    lib = ModelLibrary.from_shapes(SHAPES)
+    lib.prepare_all()
+    return lib
+
+
+@pytest.mark.parametrize("name", ["lshape", "mug"])
+def test_registration_recovers_known_transform(library: ModelLibrary, name: str) -> None:
+    rng = np.random.default_rng(3)
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = random_rotation(rng)
+    hand2obj[:3, 3] = [0.01, -0.02, 0.03]
+    obs = complete_object(_partial(SHAPES[name], hand2obj, rng), None, library)
+    assert obs.model_id == name and obs.reason is None
+    sym = detect_symmetry(library.prepared(name).points)
+    assert rotation_error_deg(obs.hand2obj[:3, :3], hand2obj[:3, :3], sym) < 5.0
+    assert np.linalg.norm(obs.hand2obj[:3, 3] - hand2obj[:3, 3]) < 0.01
+    assert obs.fitness > 0.9 and obs.rmse < 0.003
+    # completed cloud is the model in the hand frame: it covers the whole model, not just the partial
+    assert len(obs.cloud) == len(library.prepared(name).points)
+
+
+def test_ransac_global_registration_also_works(library: ModelLibrary) -> None:
+    rng = np.random.default_rng(5)
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = rot_y(0.7) @ rot_z(2.0)
+    obs = complete_object(_partial(SHAPES["lshape"], hand2obj, rng), None, library, method="ransac")
+    assert obs.model_id == "lshape"
+    assert rotation_error_deg(obs.hand2obj[:3, :3], hand2obj[:3, :3]) < 5.0
+
+
+def test_new_object_is_reported_unmodelled(library: ModelLibrary) -> None:
+    rng = np.random.default_rng(1)
+    cup = Shape((cylinder(0.03, 0.08),))
+    P = _partial(cup, np.eye(4), rng)
+    obs = complete_object(P, None, library)
+    assert obs.model_id is None and obs.reason in (Reason.NO_MODEL_FITS, Reason.NO_CANDIDATE)
+    assert len(obs.cloud) == len(P)  # the raw cloud is kept
+    assert np.allclose(obs.hand2obj[:3, 3], (P.min(0) + P.max(0)) / 2)
+    few = complete_object(P[:10], None, library)
+    assert few.reason == Reason.TOO_FEW_POINTS and not few.ok
+
+
+def test_capture_fusion_removes_hand_points(library: ModelLibrary) -> None:
+    rng = np.random.default_rng(2)
+    views = _views(SHAPES["box"], np.eye(4), rng, hand=HAND)
+    raw = np.concatenate([transform_points(invert_transform(v.world2hand), v.points_world) for v in views])
+    in_hand = np.zeros(len(raw), dtype=bool)
+    for p in HAND.parts:
+        in_hand |= p.contains(raw, margin=-0.002)
+    assert in_hand.sum() > 200  # the views do see the hand
+    hand = HandGeometry(shape=HAND)
+    fused = fuse_views(views, hand, CaptureConfig())
+    assert fused.reason is None and fused.n_hand_removed >= in_hand.sum() * 0.9
+    left = np.zeros(len(fused.points), dtype=bool)
+    for p in HAND.parts:
+        left |= p.contains(fused.points, margin=-0.002)
+    assert left.mean() < 0.01
+    # without removal the hand pollutes the cloud
+    assert fuse_views(views, None).points[:, 2].min() < -0.05 < fused.points[:, 2].min()
+    obs = capture_object(views, hand, library)
+    assert obs.model_id == "box"
+    assert np.linalg.norm(obs.hand2obj[:3, 3]) < 0.01
+
+
+@pytest.fixture(scope="module")
+def room_view() -> tuple:
+    room = synthetic_room()
+    v = room.scene.render(look_at((-0.5, -1.0, 1.5), (0.8, 1.5, 0.5)), np.random.default_rng(0))
+    return room, v
+
+
+def test_segmentation_finds_every_area(room_view: tuple) -> None:
+    room, v = room_view
+    seg = segment_scene(v.points_world)
+    ious = area_iou(seg, v.labels, room.kinds)
+    names = {room.names[k] for k in ious}
+    assert {"floor", "table", "shelf", "table_rack"} <= names
+    assert min(ious.values()) > 0.75, {room.names[k]: x for k, x in ious.items()}
+    found = object_recall(seg, v.labels, room.kinds)
+    assert {room.names[k] for k in found} == {"mug", "box"} and all(found.values())
+    # objects rest on the table plane
+    table = max(seg.areas, key=lambda s: int(np.sum(v.labels[s.indices] == 10)))
+    for o in seg.objects:
+        if np.mean(v.labels[o.indices] >= 20) > 0.5:
+            assert seg.segments[o.support] is table
+    # walls are not areas
+    assert all(np.mean(v.labels[s.indices] <= 4) < 0.5 or s.structure == "floor" for s in seg.areas)
+
+
+def _base(x: float, y: float, yaw: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = rot_z(yaw)
+    T[:3, 3] = [x, y, 0.0]
+    return T
+
+
+@pytest.fixture(scope="module")
+def mapped_room() -> tuple:
+    room = synthetic_room()
+    rng = np.random.default_rng(0)
+    cam = PinholeCamera().decimated(4)
+    opt = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)
+    b2s = np.eye(4)
+    b2s[:3, :3] = rot_y(np.radians(25)) @ opt
+    b2s[:3, 3] = [0.1, 0.0, 1.4]
+    scans = []
+    for x, y in ((0.0, 0.0), (-1.0, -0.5)):
+        for yaw in np.linspace(0, 2 * np.pi, 6, endpoint=False):
+            W = _base(x, y, yaw) @ b2s
+            scans.append((room.scene.render(W, rng, cam).points_camera, W))
+    return room, cam, b2s, RoomMap.from_scans(scans)
+
+
+def test_localisation_recovers_injected_error(mapped_room: tuple) -> None:
+    room, cam, b2s, rmap = mapped_room
+    rng = np.random.default_rng(7)
+    loc = MapLocaliser(rmap, b2s)
+    cases, errs = [], []
+    for yaw in (0.5, 2.2, -2.0):
+        true = _base(rng.uniform(-1.2, 0.8), rng.uniform(-0.8, 0.4), yaw)
+        d = rng.normal(size=2)
+        d *= 0.1 / np.linalg.norm(d)
+        guess = true @ _base(d[0], d[1], np.radians(5))
+        scan = room.scene.render(true @ b2s, rng, cam).points_camera
+        assert pose_error(true, guess)[0] == pytest.approx(0.1) and pose_error(true, guess)[1] == pytest.approx(5.0)
+        L = loc.localise(scan, guess)
+        assert L.ok and L.covariance is not None and np.all(np.diag(L.covariance) > 0)
+        errs.append(pose_error(true, L.world2base))
+        cases.append(LocalisationCase(scan, true, guess))
+    # KNOWN LIMITATION: single scans from some poses are degenerate (about 1 in 5 random poses
+    # converges 4-25 cm off); the majority must be within 2 cm / 1 deg.
+    good = [t < 0.02 and r < 1.0 for t, r in errs]
+    assert sum(good) >= 2, errs
+    rep = evaluate_localisation(cases, loc)
+    assert rep["odometry_err_m"] == pytest.approx(0.1) and rep["icp_err_m"] < 0.02
+    assert loc.localise(np.zeros((5, 3)) + 1.0, np.eye(4)).reason == Reason.TOO_FEW_POINTS
+
+
+def test_kiss_frame_to_frame_tracks_motion(mapped_room: tuple) -> None:
+    room, cam, b2s, _ = mapped_room
+    rng = np.random.default_rng(9)
+    true0 = _base(0.2, -0.3, 0.4)
+    odo = ScanOdometry(true0, b2s)
+    for k in range(3):
+        true = true0 @ _base(0.1 * k, 0.0, np.radians(3) * k)
+        scan = room.scene.render(true @ b2s, rng, cam).points_camera
+        L = odo.update(scan, true0 @ _base(0.11 * k, 0.01 * k, 0.06 * k))
+    t, r = pose_error(true, L.world2base)
+    assert t < 0.02 and r < 1.0
+
+
+def test_verification_measures_placement_error() -> None:
+    rng = np.random.default_rng(4)
+    obj = SHAPES["box"]
+    planned = np.eye(4)
+    planned[:3, 3] = [0.5, 0.0, 0.72 + 0.02]
+    actual = planned.copy()
+    actual[:3, 3] += [0.02, 0.0, 0.0]
+    sc = RaycastScene()
+    m = obj.mesh()
+    m.apply_transform(actual)
+    sc.add(m, 1)
+    eye = (0.0, -0.8, 1.5)
+    v = sc.render(look_at(eye, (0.5, 0.0, 0.74)), rng)
+    model, _ = obj.sample_surface(8000, rng)
+    chk = compare_placement(v.points_world, model, planned, viewpoint_world=eye)
+    assert chk.ok and abs(chk.shift_m - 0.02) < 0.006 and chk.rot_deg < 3.0
+    far = planned.copy()
+    far[:3, 3] += [0.5, 0.0, 0.0]
+    assert compare_placement(v.points_world, model, far, viewpoint_world=eye).reason == Reason.NOT_FOUND
+    area = np.eye(4)
+    area[:3, 3] = [0.5, 0.0, 0.72]
+    ao = observe_area("table", v.points_world, area, (-0.3, -0.3, 0.0), (0.3, 0.3, 0.3))
+    assert ao.ok and np.all(ao.cloud[:, 2] >= 0.0) and len(ao.cloud) >= 0.98 * len(v.points_world)
+    assert observe_area("x", v.points_world, area, (1, 1, 1), (2, 2, 2)).reason == Reason.EMPTY_AREA
+
+
+def test_evaluate_functions_report_issue_json(library: ModelLibrary, room_view: tuple) -> None:
+    rng = np.random.default_rng(11)
+    cases = []
+    for level in (1.0, 2.0):
+        T = np.eye(4)
+        T[:3, :3] = random_rotation(rng)
+        cases.append(RegistrationCase(_partial(SHAPES["lshape"], T, rng, 1.425e-3 * level), "lshape", T, level))
+    cases.append(RegistrationCase(_partial(Shape((cylinder(0.03, 0.08),)), np.eye(4), rng), None, np.eye(4), 1.0))
+    reg = evaluate_registration(cases, library)
+    assert reg["success_rate"] == 1.0 and reg["unmodelled_correct_rate"] == 1.0
+    assert [p["noise_level"] for p in reg["per_noise_level"]] == [1.0, 2.0]
+    room, v = room_view
+    seg = evaluate_segmentation([SegmentationCase(v.points_world, v.labels, room.kinds)])
+    assert seg["area_iou"] > 0.8 and seg["object_recall"] == 1.0
+    loc = {"odometry_err_m": 0.1, "icp_err_m": 0.002, "icp_err_deg": 0.02, "timing_ms": {"localisation": 100.0}}
+    rep = perception_report(reg, seg, loc)
+    assert set(rep) == {"registration", "segmentation", "localisation", "timing_ms"}
+    assert {"registration", "segmentation", "localisation"} <= set(rep["timing_ms"])
+    assert {"success_rate", "median_rmse_m", "median_rot_err_deg", "per_noise_level"} <= set(rep["registration"])
