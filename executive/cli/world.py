@@ -94,3 +94,25 @@ def cloud(scene: str = typer.Argument(..., help="scene name or YAML file"),
     if not o3d.io.write_point_cloud(str(out), pc):
         raise typer.BadParameter(f"could not write {out}")
     typer.echo(f"wrote {out}: {len(frame.points)} points seen from the robot's Kinect")
+
+
+@app.command("sheet")
+def sheet(kind: str = typer.Argument(..., help="'objects' or 'areas'"),
+          out: Path = typer.Option(..., "--out", help="PNG file to write"),
+          tile: int = typer.Option(200, help="tile size in pixels")) -> None:
+    """A contact sheet of every object model or every placing area."""
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.render import contact_sheet, render_shape  # noqa: PLC0415
+    from worlds.library.areas import all_areas  # noqa: PLC0415
+    from worlds.library.objects import all_objects  # noqa: PLC0415
+
+    if kind == "objects":
+        items = [(o.id, o.shape, o.category or "?") for o in all_objects().values()]
+    elif kind == "areas":
+        items = [(a.id, a.shape, a.type) for a in all_areas().values()]
+    else:
+        raise typer.BadParameter(f"kind: expected 'objects' or 'areas', got {kind!r}")
+    with BulletClient() as client:
+        tiles = [render_shape(client, shape, tile) for _, shape, _ in items]
+    contact_sheet(tiles, [f"{i}\n({c})" for i, _, c in items], out, cols=10 if kind == "objects" else 8)
+    typer.echo(f"wrote {out}: {len(items)} {kind}")

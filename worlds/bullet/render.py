@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from placer_core.shapes import Shape
 from worlds.bullet.client import BulletClient
 
 
@@ -34,3 +35,40 @@ def save_png(rgb: NDArray[np.uint8], path: Path) -> None:
 
     path.parent.mkdir(parents=True, exist_ok=True)
     mpimg.imsave(path, rgb)
+
+
+def render_shape(client: BulletClient, shape: Shape, size: int = 200) -> NDArray[np.uint8]:
+    """A tile picture of one shape on a grey ground, seen from the front-left above (removed after)."""
+    from worlds.bullet.bodies import create_body  # noqa: PLC0415
+
+    lo, hi = shape.bounds()
+    ext = float(np.max(hi - lo))
+    T = np.eye(4)
+    T[2, 3] = -lo[2]  # stand it on z = 0
+    body, _ = create_body(client, shape, 0.0, T, visual=True)
+    try:
+        c = np.array([0.0, 0.0, (hi[2] - lo[2]) / 2])
+        eye = c + ext * np.array([0.9, -1.5, 0.9])
+        return render(client, tuple(eye), tuple(c), size, size, fov_deg=40.0)
+    finally:
+        client.removeBody(body)
+
+
+def contact_sheet(tiles: list[NDArray[np.uint8]], labels: list[str], path: Path, cols: int = 10) -> None:
+    """Write a grid of labelled tiles to a PNG (matplotlib, headless)."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    rows = int(np.ceil(len(tiles) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * 1.6, rows * 1.75))
+    for ax in np.asarray(axes).ravel():
+        ax.axis("off")
+    for ax, tile, label in zip(np.asarray(axes).ravel(), tiles, labels, strict=False):
+        ax.imshow(tile)
+        ax.set_title(label, fontsize=6, y=-0.22)  # caption under its own tile
+    fig.tight_layout(pad=0.2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
