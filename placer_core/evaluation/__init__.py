@@ -1,0 +1,1 @@
+"""Offline experiments of the paper, as pure functions over clouds and labels (no pybullet)."""
