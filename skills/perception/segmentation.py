@@ -266,8 +266,9 @@ def segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
             groups.append(g)
         else:
             objects.append(c)
-    groups = [g for g in groups if not (g.structure == "plane" and planes.index(g) in absorbed_planes)] \
-        if absorbed_planes else groups
+    # by identity: _Group holds arrays, so == (and list.index) would compare them elementwise
+    absorbed = {id(planes[i]) for i in absorbed_planes}
+    groups = [g for g in groups if not (g.structure == "plane" and id(g) in absorbed)]
 
     # Assemble ---------------------------------------------------------------------------
     seg_sub = np.full(n, UNASSIGNED, dtype=np.int64)
