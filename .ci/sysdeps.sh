@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# Install the one system library the Python stack needs (open3d imports libusb-1.0).
+# System packages the Python stack needs: libusb-1.0-0 (open3d imports it) and graphviz
+# (`polar bt show --out tree.png` renders with its `dot` program).
 set -euo pipefail
-if ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then exit 0; fi
-if dpkg -s libusb-1.0-0 >/dev/null 2>&1; then exit 0; fi
-echo "installing libusb-1.0-0 (needed by open3d)..." >&2
+need=()
+ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0' || dpkg -s libusb-1.0-0 >/dev/null 2>&1 || need+=(libusb-1.0-0)
+command -v dot >/dev/null 2>&1 || need+=(graphviz)
+[ ${#need[@]} -eq 0 ] && exit 0
+echo "installing ${need[*]}..." >&2
+install() { "$@" apt-get install -y -qq "${need[@]}" >/dev/null 2>&1 || { "$@" apt-get update -qq >/dev/null && "$@" apt-get install -y -qq "${need[@]}" >/dev/null; }; }
 if [ "$(id -u)" = 0 ]; then
-  (apt-get install -y -qq libusb-1.0-0 >/dev/null 2>&1 || { apt-get update -qq >/dev/null && apt-get install -y -qq libusb-1.0-0 >/dev/null; })
+  install
 elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
-  (sudo apt-get install -y -qq libusb-1.0-0 >/dev/null 2>&1 || { sudo apt-get update -qq >/dev/null && sudo apt-get install -y -qq libusb-1.0-0 >/dev/null; })
+  install sudo
 else
-  echo "error: open3d needs the system package libusb-1.0-0; install it as root: apt-get install libusb-1.0-0" >&2
-  exit 1
+  echo "error: please install the system packages: apt-get install ${need[*]}" >&2
+  echo "       (libusb-1.0-0 is needed by open3d; graphviz only for PNG trees)" >&2
+  # open3d cannot import without libusb; graphviz alone is optional
+  case " ${need[*]} " in *" libusb-1.0-0 "*) exit 1 ;; esac
 fi
