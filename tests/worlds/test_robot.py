@@ -130,8 +130,8 @@ def test_urdf_chain_matches_kinematics_fk(client: BulletClient) -> None:
         robot.arm.reset(q)
         worst = max(worst, float(np.abs(robot.true_world2base() @ robot.arm.fk() - robot.true_world2hand()).max()))
     assert worst < 1e-3  # measured ~3e-7
-    # reach from the shoulder ~0.91 m to the flange, shoulder 0.346 m above the mount
-    assert urdf.base2shoulder()[2, 3] == pytest.approx(urdf.BASE_TOP + 0.346)
+    # shoulder 0.346 m above the WAM's own mount, which stands on the riser
+    assert urdf.base2shoulder()[2, 3] == pytest.approx(urdf.BASE_TOP + urdf.ARM_RISER + 0.346)
 
 
 def test_ik_solves_random_reachable_targets() -> None:
@@ -165,7 +165,7 @@ def test_hand_closes_on_mug_and_holds_it_while_the_arm_moves(client: BulletClien
     assert st.contacts == (True, True, True) and st.holding and robot.hand.grasped()
     assert robot.hand.held_body == mug
     hand2obj = invert_transform(robot.true_world2hand()) @ body_pose(client, mug, com)
-    _move_hand(robot, (0.6, 0.2, 0.9), secs=4.0)
+    _move_hand(robot, (0.7, 0.2, 0.95), secs=4.0)
     q0 = robot.arm.joint_positions()
     worst = 0.0
     for k in range(30):  # a swinging joint trajectory, wrist roll included

@@ -131,7 +131,14 @@ def ik(shoulder2tool: FloatArray, q0: FloatArray | None = None, flange2tool: Flo
     total = 0
     w_rot = 0.0 if position_only else 0.5  # metres per radian in the weighted error
     for attempt in range(restarts + 1):
-        q = seed.copy() if attempt == 0 else rng.uniform(lower, upper)
+        # the caller's seed, then a neutral elbow-bent seed (away from the limits a seed near a
+        # previous solution often sits on), then random ones
+        if attempt == 0:
+            q = seed.copy()
+        elif attempt == 1:
+            q = np.clip(np.array([0.0, 0.3, 0.0, 1.6, 0.0, 0.8, 0.0]), lower, upper)
+        else:
+            q = rng.uniform(lower, upper)
         for _ in range(max_iter):
             total += 1
             T, J = jacobian(q, flange2tool)
@@ -150,7 +157,9 @@ def ik(shoulder2tool: FloatArray, q0: FloatArray | None = None, flange2tool: Flo
             n = np.linalg.norm(e)
             if n > 0.2:
                 e = e * (0.2 / n)
-            lam = damping * max(1.0, 10.0 * float(n))
+            # damping shrinks with the error: a fixed lambda stalls the last millimetres near
+            # joint limits (measured: 4-8 mm left after 1800 iterations); it still grows far away
+            lam = damping * float(np.clip(10.0 * n, 0.1, 2.0))
             dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + lam**2 * np.eye(len(e)), e)
             q = np.clip(q + dq, lower, upper)
     assert best is not None

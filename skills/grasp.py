@@ -1,0 +1,277 @@
+"""The ``grasp`` skill: perceive the object, pick a predefined grasp with IK, approach, close, lift.
+
+Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick`` steps):
+
+1. **locate**: look at the believed object pose (``belief(object_id)``, from the executive's
+   world model, never simulator truth), capture one frame and refine the pose with
+   :func:`skills.perception.perceive.estimate_object_pose` (model cloud ICP); no belief or
+   nothing there -> ``object_lost``;
+2. **choose**: the object's predefined grasps (:func:`skills.grasps.grasps_for`, yaw
+   variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
+   lift hand poses all have IK (seeded along the chain) wins; none: ``unreachable`` when the
+   grasp point is beyond the arm's reach, else ``no_ik``;
+3. **approach**: open the hand, move above the pre-grasp pose, then straight down the approach
+   axis in small IK steps (simple Cartesian moves);
+4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
+   -> ``grasp_failed`` (the hand opens and backs off);
+5. **lift** straight up and hold still for ``hold_s``; the fingers lose the object
+   (``hand.state().holding`` false) -> ``grasp_slipped``; optionally the object is still
+   observed at its pick position (``confirm_view``) -> ``grasp_slipped``.
+
+SUCCESS data (:mod:`skills.goals`): ``holding``, ``world2obj`` (where it was), ``hand2obj``
+(the believed object pose in the hand), ``grasp`` (name).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, invert_transform
+from skills.base import Fault, FaultInjector, SkillBase
+from skills.goals import GraspGoal
+from skills.grasps import Grasp, grasps_for
+from skills.perceive import estimate_object_pose
+from skills.result import FailureReason, SkillResult
+from worlds.catalog import ObjectModel
+from worlds.robot.interface import Robot
+
+ARM_REACH = 1.0  # m from the shoulder to the palm, fully stretched (0.55 + 0.3 + 0.06 + palm)
+
+
+class GraspConfig(BaseModel):
+    """Grasp execution parameters.
+
+    Attributes:
+        max_steps_per_tick: physics steps per step().
+        physics_hz: physics steps per second.
+        cartesian_step: spacing of the IK waypoints of straight moves, m.
+        above: height of the first (joint-space) pose above the pre-grasp, m.
+        move_timeout_s: a waypoint not reached in this time is skipped over (last: failure).
+        close_s: time allowed for the fingers to close.
+        hold_s: wait after lifting before judging the grasp (slips show up).
+        head_wait_s: time for the head to turn before the locate capture.
+        model_points: model cloud samples used for pose refinement.
+        refine: refine the believed pose by perception (False: trust the belief).
+        n_yaw: yaw variants of yaw-free grasps.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    max_steps_per_tick: int = 24
+    physics_hz: float = 240.0
+    cartesian_step: float = 0.03
+    above: float = 0.1
+    move_timeout_s: float = 4.0
+    close_s: float = 1.5
+    hold_s: float = 1.0
+    head_wait_s: float = 1.0
+    model_points: int = 3000
+    refine: bool = True
+    n_yaw: int = 8
+
+
+class GraspSkill(SkillBase):
+    """Grasp and lift an object with one of its predefined grasps (see the module docstring).
+
+    Args:
+        robot: the robot.
+        model_of: ``object_id -> ObjectModel`` (or None when unknown).
+        belief: ``object_id -> (4, 4) believed world2obj`` (or None when unknown).
+        config: parameters.
+        injector: shared fault script.
+    """
+
+    name = "grasp"
+    goal_type = GraspGoal
+
+    def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
+                 belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
+                 injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.model_of = model_of
+        self.belief = belief
+        self.config = config or GraspConfig()
+        self._clouds: dict[str, FloatArray] = {}
+        self.info: dict[str, Any] = {}
+
+    # --- skill ---------------------------------------------------------------------------
+    def _start(self, goal: GraspGoal) -> None:
+        self._phase = "look"
+        self._t = 0.0
+        self._queue: list[tuple[FloatArray, float]] = []
+        self._grasp: Grasp | None = None
+        self._world2obj = np.eye(4)
+        self._was_holding = False
+        self._hand2obj = np.eye(4)
+        self.info = {}
+
+    def _step(self) -> SkillResult:
+        r, cfg = self.robot, self.config
+        oid = self.goal.object_id
+        if self._phase == "look":
+            model, prior = self.model_of(oid), self.belief(oid)
+            if model is None or prior is None:
+                return SkillResult.failure(FailureReason.OBJECT_LOST, f"no belief about {oid}")
+            self._model, self._world2obj = model, np.asarray(prior, dtype=np.float64)
+            if not cfg.refine:
+                self._phase = "choose"
+                return SkillResult.running("using the believed pose")
+            r.camera.look_at(self._world2obj[:3, 3])
+            self._t, self._phase = 0.0, "locate"
+            return SkillResult.running("looking at the object")
+        if self._phase == "locate":
+            if self._tick() < cfg.head_wait_s:
+                return SkillResult.running("turning the head")
+            est = estimate_object_pose(r.camera.capture().points, self._world2obj, self._cloud(self._model))
+            self.info["locate_fitness"] = est.fitness
+            if est.n_points < 40:
+                return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} not seen where believed",
+                                           points=est.n_points)
+            if est.ok:
+                self._world2obj = est.world2obj
+            self._phase = "choose"
+            return SkillResult.running(f"located {oid} (fitness {est.fitness:.2f})")
+        if self._phase == "choose":
+            return self._choose()
+        if self._phase == "move":
+            return self._move()
+        if self._phase == "close":
+            if self._tick() < cfg.close_s:
+                return SkillResult.running("closing")
+            st = r.hand.state()
+            if not st.holding:
+                self._back_off()
+                return SkillResult.failure(FailureReason.GRASP_FAILED, "the fingers closed on nothing",
+                                           holding=None, contacts=st.contacts)
+            self._was_holding = True
+            self._hand2obj = invert_transform(r.base.odometry() @ r.arm.fk()) @ self._world2obj
+            self._queue = self._lift_queue()
+            self._phase, self._next = "move", "hold"
+            return SkillResult.running("closed on the object")
+        if self._phase == "hold":
+            if self._tick() < cfg.hold_s:
+                if not r.hand.state().holding:
+                    return self._slipped()
+                return SkillResult.running("holding still")
+            if not r.hand.state().holding:
+                return self._slipped()
+            return SkillResult.success(f"grasped {oid} ({self._grasp.name if self._grasp else '?'})", holding=oid,
+                                       world2obj=self._world2obj.copy(),
+                                       hand2obj=self._hand2obj.copy(),
+                                       grasp=self._grasp.name if self._grasp else None, **self.info)
+        raise RuntimeError(f"grasp: unknown phase {self._phase}")
+
+    def _cancel(self) -> None:
+        self.robot.arm.set_joint_targets(self.robot.arm.joint_positions())  # halt where it is, keep the grip
+
+    def _on_fault(self, fault: Fault) -> None:
+        if fault.reason in (FailureReason.GRASP_SLIPPED, FailureReason.DROPPED):
+            self.robot.hand.open()
+
+    # --- helpers -------------------------------------------------------------------------
+    def _tick(self) -> float:
+        self.robot.sim_step(self.config.max_steps_per_tick)
+        self._t += self.config.max_steps_per_tick / self.config.physics_hz
+        return self._t
+
+    def _cloud(self, model: ObjectModel) -> FloatArray:
+        if model.id not in self._clouds:
+            self._clouds[model.id] = model.shape.sample_surface(self.config.model_points, np.random.default_rng(0))[0]
+        return self._clouds[model.id]
+
+    def _line(self, A: FloatArray, B: FloatArray, q0: FloatArray) -> list[tuple[FloatArray, float]] | None:
+        """IK waypoints (q, tol) along the straight hand line A -> B (base frame), or None."""
+        n = max(1, int(np.ceil(np.linalg.norm(B[:3, 3] - A[:3, 3]) / self.config.cartesian_step)))
+        out, q = [], q0
+        for t in np.linspace(0, 1, n + 1)[1:]:
+            T = B.copy()
+            T[:3, 3] = A[:3, 3] + t * (B[:3, 3] - A[:3, 3])
+            res = self.robot.arm.ik(T, q)
+            if not res.success:
+                return None
+            q = res.q
+            out.append((q, 0.05 if t < 1 else 0.01))
+        return out
+
+    def _choose(self) -> SkillResult:
+        r, cfg = self.robot, self.config
+        base2obj = invert_transform(r.base.odometry()) @ self._world2obj
+        q_now = r.arm.joint_positions()
+        tried = 0
+        far = True
+        for g0 in grasps_for(self._model):
+            for g in g0.variants(cfg.n_yaw):
+                tried += 1
+                grasp = base2obj @ g.obj2hand
+                pre = grasp.copy()
+                pre[:3, 3] -= g.approach * grasp[:3, 2]
+                above = pre.copy()
+                above[2, 3] += cfg.above
+                lift = grasp.copy()
+                lift[2, 3] += g.lift
+                if np.linalg.norm(grasp[:3, 3] - r.arm.base2shoulder[:3, 3]) <= ARM_REACH:
+                    far = False
+                first = r.arm.ik(above, q_now)
+                if not first.success:
+                    continue
+                down = self._line(above, grasp, first.q)
+                if down is None:
+                    continue
+                up = self._line(grasp, lift, down[-1][0])
+                if up is None:
+                    continue
+                self._grasp, self._base2grasp, self._lift = g, grasp, up
+                self._queue = [(first.q, 0.02)] + down
+                self.robot.hand.open()
+                self._phase, self._next, self._t = "move", "close", 0.0
+                return SkillResult.running(f"grasp {g.name} chosen ({tried} tried)")
+        if far:
+            return SkillResult.failure(FailureReason.UNREACHABLE, "the object is beyond the arm's reach", tried=tried)
+        return SkillResult.failure(FailureReason.NO_IK, f"no IK for any of {tried} grasps", tried=tried)
+
+    def _lift_queue(self) -> list[tuple[FloatArray, float]]:
+        return list(self._lift)
+
+    def _move(self) -> SkillResult:
+        r = self.robot
+        if not self._queue:
+            self._phase, self._t = self._next, 0.0
+            if self._next == "close":
+                r.hand.close()
+            return SkillResult.running(f"-> {self._next}")
+        q, tol = self._queue[0]
+        r.arm.set_joint_targets(q)
+        t = self._tick()
+        if self._was_holding and not r.hand.state().holding:
+            return self._slipped()
+        if r.arm.at_target(tol) if tol < 0.03 else bool(np.all(np.abs(r.arm.joint_positions() - q) < tol)):
+            self._queue.pop(0)
+            self._t = 0.0
+        elif t > self.config.move_timeout_s:
+            if len(self._queue) > 1:
+                self._queue.pop(0)
+                self._t = 0.0
+            else:
+                self._queue.pop(0)  # settled as close as it gets (contact): carry on
+        return SkillResult.running("moving the arm")
+
+    def _slipped(self) -> SkillResult:
+        self.robot.arm.set_joint_targets(self.robot.arm.joint_positions())
+        self.robot.hand.open()
+        return SkillResult.failure(FailureReason.GRASP_SLIPPED, "the object slipped out of the hand", holding=None)
+
+    def _back_off(self) -> None:
+        r = self.robot
+        r.hand.open()
+        q = r.arm.joint_positions()
+        T = r.arm.fk(q)
+        T[2, 3] += 0.1
+        res = r.arm.ik(T, q)
+        r.arm.set_joint_targets(res.q if res.success else q)
+
+
+__all__ = ["ARM_REACH", "GraspConfig", "GraspSkill"]

@@ -1,0 +1,134 @@
+"""Grasps defined in advance per object model (as the paper did), in the object's canonical frame.
+
+A :class:`Grasp` is the hand's pose in the object frame (``obj2hand``; its inverse is the
+held object's pose in the hand, ``hand2obj``) plus how to approach it.  The hand frame is the
+BarrettHand palm frame: z out of the palm along the fingers (the approach direction), x from
+finger F3 towards F1/F2, i.e. the fingers close along hand x, so x goes across the part that
+is gripped (at most ~0.1 m wide).  Families:
+
+- ``top``: mugs and cups: palm 3 cm above the rim, centred on the body's axis, fingers closing
+  across the body (hand x perpendicular to the handle); two yaws.
+- ``rim``: bowls and plates (too wide for the hand): a pinch of the wall at the rim, hand x
+  radial so one finger is inside and one outside; any yaw about the object's z.
+- ``side``: tall bottles and glasses: palm facing the axis at 60 % height; any yaw.
+- ``top`` (generic): everything else: a top-down grasp at the bounding-box centre closing
+  across the narrower horizontal extent, palm 3 cm above the top.
+- ``edge``: objects wider than the hand both ways (big boxes, shoes lying flat): a top-down
+  pinch of the +x / -x end, fingers across the end face.
+
+``yaw_free`` grasps may be rotated about the object's z by any angle (the grasp skill tries
+several).  Only geometry of the model is used (no simulator).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from placer_core.geometry import FloatArray, invert_transform, rot_z
+from worlds.catalog import ObjectModel
+
+FINGER_REACH = 0.12  # m, palm to fingertip with the fingers open (proximal 0.07 + distal 0.05)
+MAX_SPAN = 0.10  # m, widest part the open fingers straddle
+
+#: hand z down (-z_obj), hand x along +y_obj
+_TOP = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+#: hand z along +x_obj (approach from -x), hand x along +y_obj
+_SIDE = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """One predefined grasp.
+
+    Attributes:
+        name: e.g. "top", "rim", "side".
+        obj2hand: (4, 4) palm pose in the object's canonical frame.
+        yaw_free: may be rotated about the object's z.
+        approach: distance of the pre-grasp pose back along hand z, m.
+        lift: lift height after closing, m.
+    """
+
+    name: str
+    obj2hand: FloatArray
+    yaw_free: bool = False
+    approach: float = 0.12
+    lift: float = 0.15
+
+    @property
+    def hand2obj(self) -> FloatArray:
+        """(4, 4) object pose in the hand when the grasp is made."""
+        return invert_transform(self.obj2hand)
+
+    def rotated(self, yaw: float) -> Grasp:
+        """The grasp turned by ``yaw`` about the object's z axis."""
+        T = np.eye(4)
+        T[:3, :3] = rot_z(yaw)
+        return Grasp(self.name, T @ self.obj2hand, self.yaw_free, self.approach, self.lift)
+
+    def variants(self, n_yaw: int = 8) -> list[Grasp]:
+        """The grasp and, when ``yaw_free``, its turns about z (``n_yaw`` in all)."""
+        if not self.yaw_free:
+            return [self]
+        return [self.rotated(2 * np.pi * k / n_yaw) for k in range(n_yaw)]
+
+
+def _pose(R: FloatArray, p: tuple[float, float, float] | FloatArray) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def _body_axis(model: ObjectModel) -> tuple[float, float, float]:
+    """(x, y, radius) of the widest cylinder part (a mug's bottom disc), else the bbox centre."""
+    cyl = [p for p in model.shape.parts if p.kind == "cylinder"]
+    if cyl:
+        p = max(cyl, key=lambda c: c.size[0])
+        return float(p.shape2part[0, 3]), float(p.shape2part[1, 3]), float(p.size[0])
+    e = model.shape.extents()
+    return 0.0, 0.0, float(min(e[0], e[1]) / 2)
+
+
+def grasps_for(model: ObjectModel) -> list[Grasp]:
+    """The predefined grasps of an object model, preferred first."""
+    e = np.asarray(model.shape.extents(), dtype=np.float64)
+    top = e[2] / 2
+    kind = model.single or model.category or ""
+    out: list[Grasp] = []
+    if kind in ("mug",) or (model.category == "dishware" and e[0] <= 0.13 and e[2] > 0.04):
+        x, y, r = _body_axis(model)
+        for s in (1.0, -1.0):
+            R = _TOP if s > 0 else _TOP @ np.diag([-1.0, -1.0, 1.0])
+            out.append(Grasp("top", _pose(R, (x, y, top + 0.03))))
+        return out
+    if kind in ("bowl", "plate") or model.category == "dishware":
+        x, y, _ = _body_axis(model)
+        r_rim = float(min(e[0], e[1]) / 2) - 0.01
+        # hand x radial (towards the centre is -x_obj here), palm over the wall
+        R = np.column_stack([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+        z = max(top + 0.02, -top + FINGER_REACH + 0.005)  # fingertips stay just above the support
+        out.append(Grasp("rim", _pose(R, (x + r_rim, y, z)), yaw_free=True))
+        return out
+    if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
+        r = float(max(e[0], e[1]) / 2)
+        out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
+    if e[1] <= MAX_SPAN:
+        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, top + 0.03))))
+        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, top + 0.03))))
+    elif e[0] <= MAX_SPAN:
+        R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        out.append(Grasp("top", _pose(R, (0.0, 0.0, top + 0.03))))
+    if not out:  # wider than the hand both ways: pinch an end
+        R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+        z = max(top + 0.02, -top + FINGER_REACH + 0.005)
+        for s in (1.0, -1.0):
+            Rs = R if s > 0 else rot_z(np.pi) @ R
+            out.append(Grasp("edge", _pose(Rs, (s * (e[0] / 2 - 0.01), 0.0, z))))
+    if model.category in ("martini_glass", "big_bottle", "small_bottle") and not any(g.name == "side" for g in out):
+        r = float(max(e[0], e[1]) / 2)
+        out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
+    return out
+
+
+__all__ = ["FINGER_REACH", "Grasp", "MAX_SPAN", "grasps_for"]

@@ -1,0 +1,285 @@
+"""The ``navigate`` skill: choose a base pose, plan in SE(2), follow with velocity control, re-localise.
+
+Phases, each :meth:`step` advancing the simulation at most ``max_steps_per_tick`` physics steps:
+
+1. **goal**: a given ``world2base_target``, or for a ``target`` point (or an object/area the
+   injected ``resolve_target`` turns into a point) a base pose from which the arm reaches it
+   (:func:`skills.navigation.reach.select_base_pose`: free footprint + IK of a top-down hand
+   pose above the point); none -> ``unreachable``;
+2. **plan**: OMPL RRTConnect in ``SE2StateSpace`` against the footprint map (straight line
+   first); no path -> ``unreachable``;
+3. **follow**: holonomic pure pursuit on the believed (odometry) pose; a base that stays
+   stalled -> ``blocked_path``; over the time budget -> ``timeout``;
+4. **re-localise** (look-around scan registration, :class:`skills.localise.LocaliseSkill`);
+   failure -> ``localisation_failed``.  If the corrected pose is still off the goal by more
+   than the tolerance, a short corrective segment (re-planned) follows and the robot
+   re-localises again, up to ``max_corrections`` times.
+
+SUCCESS data: ``world2base`` (the corrected estimate), ``goal`` (4, 4), ``plan_seconds``,
+``path_length_m``, ``corrections``, ``error_m``/``error_deg`` (believed distance to the goal).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, invert_transform, rot_z
+from skills.base import Fault, FaultInjector, SkillBase
+from skills.goals import NavigateGoal
+from skills.localise import LocaliseSkill
+from skills.navigation.follower import FollowerConfig, PathFollower
+from skills.navigation.footprint import FootprintMap
+from skills.navigation.planner import PlannerConfig, plan_se2, wrap
+from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
+from skills.result import FailureReason, SkillResult
+from worlds.robot.interface import Robot
+
+#: hand z pointing at the floor, hand x along the base's x
+TOP_DOWN: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+class NavigateConfig(BaseModel):
+    """Navigation parameters.
+
+    Attributes:
+        max_steps_per_tick: physics steps per :meth:`step`.
+        physics_hz: physics steps per second.
+        relocalise: re-localise at the end (and correct).
+        goal_tol_m: believed position error accepted after re-localisation, m.
+        goal_tol_deg: believed heading error accepted, deg.
+        max_corrections: corrective segments at most.
+        stall_ticks: consecutive stalled ticks that mean a blocked path.
+        settle_s: wait after stopping before scanning, s.
+        time_factor: time budget = time_factor * path length / max speed + time_slack_s.
+        time_slack_s: see above.
+        reach_heights: heights above the target point whose top-down hand pose must have IK, m.
+        planner: SE(2) planner settings.
+        follower: path follower settings.
+        reach: base pose candidate settings.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    max_steps_per_tick: int = 24
+    physics_hz: float = 240.0
+    relocalise: bool = True
+    goal_tol_m: float = 0.015
+    goal_tol_deg: float = 1.0
+    max_corrections: int = 4
+    stall_ticks: int = 4
+    settle_s: float = 0.3
+    time_factor: float = 3.0
+    time_slack_s: float = 8.0
+    reach_heights: tuple[float, ...] = (0.05, 0.2)
+    planner: PlannerConfig = PlannerConfig()
+    follower: FollowerConfig = FollowerConfig()
+    reach: ReachConfig = ReachConfig()
+
+
+def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = (0.05, 0.2),
+                ) -> Callable[[FloatArray], bool]:
+    """An IK reachability test ``world2base -> bool`` for top-down hand poses above ``world_point``.
+
+    Two hand yaws are tried per height (hand x along, and across, the base-to-point line).
+    """
+    p = np.append(np.asarray(world_point, dtype=np.float64), 1.0)
+
+    def test(world2base: FloatArray) -> bool:
+        pb = (invert_transform(world2base) @ p)[:3]
+        yaw = float(np.arctan2(pb[1], pb[0]))
+        for dyaw in (0.0, np.pi / 2):
+            ok = True
+            for h in heights:
+                T = np.eye(4)
+                T[:3, :3] = rot_z(yaw + dyaw) @ TOP_DOWN
+                T[:3, 3] = pb + [0.0, 0.0, h]
+                if not robot.arm.ik(T).success:
+                    ok = False
+                    break
+            if ok:
+                return True
+        return False
+
+    return test
+
+
+class NavigateSkill(SkillBase):
+    """Drive the base to a goal pose or to where the arm reaches a point (see the module docstring).
+
+    Args:
+        robot: the robot.
+        footprint_map: the room's footprint occupancy map.
+        localiser: the look-around localisation used at the end (its own attempts are not
+            counted by the injector), None to skip re-localisation.
+        resolve_target: ``goal -> (3,) world point`` for goals given by ``object_id`` or
+            ``area_id`` only (from the executive's belief), None if unsupported.
+        config: parameters.
+        injector: shared fault script.
+    """
+
+    name = "navigate"
+    goal_type = NavigateGoal
+
+    def __init__(self, robot: Robot, footprint_map: FootprintMap, localiser: LocaliseSkill | None = None,
+                 resolve_target: Callable[[NavigateGoal], FloatArray | None] | None = None,
+                 config: NavigateConfig | None = None, injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.map = footprint_map
+        self.localiser = localiser
+        self.resolve_target = resolve_target
+        self.config = config or NavigateConfig()
+        self._phase = "idle"
+        self._goal_pose = np.zeros(3)
+        self._follower: PathFollower | None = None
+        self.stats: dict[str, Any] = {}
+
+    # --- skill ---------------------------------------------------------------------------
+    def _start(self, goal: NavigateGoal) -> None:
+        self._phase = "goal"
+        self._follower = None
+        self._stalled = 0
+        self._wait = 0
+        self._corrections = 0
+        self._sim_budget = 0.0
+        self._sim_t0 = self.robot.time()
+        self.stats = {"plan_seconds": 0.0, "path_length_m": 0.0, "corrections": 0, "ik_checks": 0,
+                      "localisations": []}
+
+    def _step(self) -> SkillResult:
+        r, cfg = self.robot, self.config
+        if self._phase == "goal":
+            return self._choose_goal()
+        if self._phase == "plan":
+            return self._plan()
+        if self._phase == "follow":
+            if r.time() - self._sim_t0 > self._sim_budget:
+                r.base.stop()
+                return SkillResult.failure(FailureReason.TIMEOUT, "navigation ran out of time", **self.stats)
+            assert self._follower is not None
+            pose = se2_of(r.base.odometry())
+            if self._follower.done(pose):
+                r.base.stop()
+                self._phase, self._wait = "settle", int(cfg.settle_s * cfg.physics_hz)
+                return SkillResult.running("arrived (believed)")
+            r.base.command_velocity(*self._follower.command(pose))
+            r.sim_step(cfg.max_steps_per_tick)
+            self._stalled = self._stalled + 1 if r.base.is_stalled() else 0
+            if self._stalled >= cfg.stall_ticks:
+                r.base.stop()
+                return SkillResult.failure(FailureReason.BLOCKED_PATH, "the base is stalled: path blocked",
+                                           world2base=r.base.odometry(), **self.stats)
+            return SkillResult.running("driving")
+        if self._phase == "settle":
+            n = min(self._wait, cfg.max_steps_per_tick)
+            r.sim_step(max(n, 0))
+            self._wait -= n
+            if self._wait > 0:
+                return SkillResult.running("settling")
+            if self.localiser is None or not cfg.relocalise:
+                return self._finish()
+            self.localiser.start(self.localiser.goal_type())
+            self._phase = "localise"
+            return SkillResult.running("re-localising")
+        if self._phase == "localise":
+            assert self.localiser is not None
+            res = self.localiser.step()
+            if not res.done:
+                return res
+            self.stats["localisations"].append(dict(self.localiser.last_report))
+            if not res.ok:
+                return SkillResult.failure(FailureReason.LOCALISATION_FAILED, res.message,
+                                           world2base=r.base.odometry(), **self.stats)
+            return self._finish()
+        raise RuntimeError(f"navigate: unknown phase {self._phase}")
+
+    def _cancel(self) -> None:
+        self.robot.base.stop()
+        if self.localiser is not None:
+            self.localiser.cancel()
+        self._phase = "idle"
+
+    def _on_fault(self, fault: Fault) -> None:
+        self.robot.base.stop()
+
+    # --- phases --------------------------------------------------------------------------
+    def _choose_goal(self) -> SkillResult:
+        g: NavigateGoal = self.goal
+        cfg = self.config
+        current = se2_of(self.robot.base.odometry())
+        if g.world2base_target is not None:
+            pose = se2_of(np.asarray(g.world2base_target, dtype=np.float64))
+            if not self.map.is_free(pose, cfg.planner.plan_extra_margin):
+                return SkillResult.failure(FailureReason.UNREACHABLE, "goal pose is in collision or outside the map")
+        else:
+            point = np.asarray(g.target, dtype=np.float64) if g.target is not None else (
+                self.resolve_target(g) if self.resolve_target is not None else None)
+            if point is None:
+                return SkillResult.failure(FailureReason.INVALID_GOAL, "no target point for this goal")
+            dists = tuple(d for d in cfg.reach.distances if d <= g.reach + 0.1) or cfg.reach.distances
+            rc = cfg.reach.model_copy(update={"distances": dists})
+            found, checks = select_base_pose(point[:2], self.map, current,
+                                             arm_reaches(self.robot, point, cfg.reach_heights), rc)
+            self.stats["ik_checks"] = checks
+            if found is None:
+                return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
+                                           **self.stats)
+            pose = found
+        self._goal_pose = np.asarray(pose, dtype=np.float64)
+        self._phase = "plan"
+        return SkillResult.running("goal chosen", goal=se2_matrix(self._goal_pose))
+
+    def _plan(self) -> SkillResult:
+        cfg = self.config
+        start = se2_of(self.robot.base.odometry())
+        if not self.map.is_free(start, cfg.planner.plan_extra_margin):
+            start = self._free_start(start)
+            if start is None:
+                return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
+        res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
+        self.stats["plan_seconds"] += res.seconds
+        if not res.ok:
+            reason = FailureReason.PLANNING_TIMEOUT if res.status == "timeout" else FailureReason.UNREACHABLE
+            if res.status == "timeout":
+                reason = FailureReason.UNREACHABLE  # no path within the limit: the goal cannot be reached
+            return SkillResult.failure(reason, f"no base path ({res.status})", **self.stats)
+        path = res.path
+        if np.linalg.norm(path[0, :2] - se2_of(self.robot.base.odometry())[:2]) > 1e-6:
+            path = np.vstack([se2_of(self.robot.base.odometry()), path])
+        self.stats["path_length_m"] += res.length_m
+        self._follower = PathFollower(path, cfg.follower)
+        yaw_travel = float(np.sum(np.abs(wrap(np.diff(path[:, 2])))))
+        self._sim_budget = (self.robot.time() - self._sim_t0) + cfg.time_factor * (
+            res.length_m / cfg.follower.max_speed + yaw_travel / cfg.follower.max_yaw_rate) + cfg.time_slack_s
+        self._stalled = 0
+        self._phase = "follow"
+        return SkillResult.running(f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
+
+    def _free_start(self, start: FloatArray) -> FloatArray | None:
+        for r in (0.03, 0.06, 0.1, 0.15):
+            for a in np.linspace(-np.pi, np.pi, 12, endpoint=False):
+                p = start + [r * np.cos(a), r * np.sin(a), 0.0]
+                if self.map.is_free(p, self.config.planner.plan_extra_margin):
+                    return p
+        return None
+
+    def _finish(self) -> SkillResult:
+        cfg = self.config
+        now = se2_of(self.robot.base.odometry())
+        err = float(np.hypot(*(now[:2] - self._goal_pose[:2])))
+        err_deg = abs(float(np.degrees(wrap(now[2] - self._goal_pose[2]))))
+        self.stats.update(corrections=self._corrections, error_m=err, error_deg=err_deg)
+        if (err <= cfg.goal_tol_m and err_deg <= cfg.goal_tol_deg) or not cfg.relocalise \
+                or self._corrections >= cfg.max_corrections or self.localiser is None:
+            return SkillResult.success(f"at goal ({err * 100:.1f} cm, {err_deg:.1f} deg believed)",
+                                       world2base=self.robot.base.odometry(), goal=se2_matrix(self._goal_pose),
+                                       **self.stats)
+        self._corrections += 1
+        self._phase = "plan"
+        return SkillResult.running(f"correcting {err * 100:.1f} cm")
+
+
+__all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches"]

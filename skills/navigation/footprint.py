@@ -1,0 +1,164 @@
+"""A 2D footprint occupancy map of a room, and the base's footprint collision test.
+
+The map is rasterised from the room's *static* geometry (floor, walls, furniture; a list of
+``(Shape, world2shape)``), the same geometry the simulator builds, never from simulator
+state.  Every convex part whose vertical extent overlaps ``[min_height, max_height]`` (above
+the floor, below the robot's top) marks the grid cells under its XY convex hull as occupied;
+thin things lying on the floor (a rug, the floor slab) are traversable.  A Euclidean distance
+transform gives each cell's clearance to the nearest obstacle, so testing a footprint is a
+lookup of its sample points.
+
+Frames: world XY (m); an SE(2) pose is ``(x, y, yaw)`` of the base frame (origin under the
+base centre, x forward).  The grid cell ``(i, j)`` covers ``x in origin[0] + [i, i+1) * res``,
+``y in origin[1] + [j, j+1) * res``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from matplotlib.path import Path as MplPath
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict
+from scipy.ndimage import distance_transform_edt
+from scipy.spatial import ConvexHull, QhullError
+
+from placer_core.geometry import FloatArray, transform_points
+from placer_core.shapes import Shape
+
+
+class FootprintConfig(BaseModel):
+    """Map and footprint parameters (metres).
+
+    Attributes:
+        resolution: grid cell size.
+        min_height: parts entirely below this (rugs, the floor) are traversable.
+        max_height: parts entirely above this do not block the base.
+        base_length: footprint along base x (the RMP base with the arm folded over it).
+        base_width: footprint along base y.
+        margin: extra clearance required around the footprint.
+        sample_step: spacing of the footprint's test points.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    resolution: float = 0.02
+    min_height: float = 0.03
+    max_height: float = 1.8
+    base_length: float = 0.65
+    base_width: float = 0.55
+    margin: float = 0.05
+    sample_step: float = 0.05
+
+
+def footprint_samples(cfg: FootprintConfig) -> FloatArray:
+    """(K, 2) test points of the base rectangle (boundary and interior) in the base frame."""
+    hx, hy = cfg.base_length / 2, cfg.base_width / 2
+    xs = np.linspace(-hx, hx, max(2, int(np.ceil(2 * hx / cfg.sample_step)) + 1))
+    ys = np.linspace(-hy, hy, max(2, int(np.ceil(2 * hy / cfg.sample_step)) + 1))
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+class FootprintMap:
+    """Occupancy grid + clearance field over a rectangle of the world.
+
+    Args:
+        occupied: (NX, NY) bool, True where an obstacle stands.
+        origin: (2,) world XY of the grid's lower-left corner.
+        config: parameters.
+        bounds: (2, 2) [[xmin, ymin], [xmax, ymax]] of the drivable area (the room interior).
+    """
+
+    def __init__(self, occupied: NDArray[np.bool_], origin: Sequence[float], config: FootprintConfig | None = None,
+                 bounds: FloatArray | None = None) -> None:
+        self.config = config or FootprintConfig()
+        occ = np.asarray(occupied, dtype=bool)
+        if occ.ndim != 2 or min(occ.shape) < 2:
+            raise ValueError(f"footprint.FootprintMap: occupied: expected a 2D grid, got shape {occ.shape}")
+        self.occupied = occ
+        self.origin = np.asarray(origin, dtype=np.float64)
+        res = self.config.resolution
+        self.clearance: FloatArray = distance_transform_edt(~occ) * res  # m to the nearest occupied cell
+        ext = self.origin + np.array(occ.shape) * res
+        self.bounds = np.array([self.origin, ext]) if bounds is None else np.asarray(bounds, dtype=np.float64)
+        self._samples = footprint_samples(self.config)
+        # the footprint rectangle is sampled every sample_step; a point's clearance must also
+        # cover the gap to its neighbours
+        self._need = self.config.margin + 0.5 * self.config.sample_step * np.sqrt(2) / 2
+
+    @classmethod
+    def from_geometry(cls, pieces: Iterable[tuple[Shape, FloatArray]], bounds: FloatArray,
+                      config: FootprintConfig | None = None) -> FootprintMap:
+        """Rasterise static pieces.
+
+        Args:
+            pieces: (shape, world2shape (4, 4)) of the floor, walls and furniture.
+            bounds: (2, 2) [[xmin, ymin], [xmax, ymax]] drivable rectangle (room interior);
+                everything outside it counts as occupied.
+            config: parameters.
+        """
+        cfg = config or FootprintConfig()
+        b = np.asarray(bounds, dtype=np.float64)
+        pad = 0.2
+        origin = b[0] - pad
+        shape = np.ceil((b[1] - b[0] + 2 * pad) / cfg.resolution).astype(int)
+        occ = np.zeros(tuple(shape), dtype=bool)
+        cx = origin[0] + (np.arange(shape[0]) + 0.5) * cfg.resolution
+        cy = origin[1] + (np.arange(shape[1]) + 0.5) * cfg.resolution
+        X, Y = np.meshgrid(cx, cy, indexing="ij")
+        occ |= (X < b[0, 0]) | (X > b[1, 0]) | (Y < b[0, 1]) | (Y > b[1, 1])
+        centres = np.column_stack([X.ravel(), Y.ravel()])
+        for shape_, T in pieces:
+            for part in shape_.parts:
+                V = transform_points(np.asarray(T, dtype=np.float64), np.asarray(part.mesh().vertices))
+                if V[:, 2].max() < cfg.min_height or V[:, 2].min() > cfg.max_height:
+                    continue
+                xy = V[:, :2]
+                lo, hi = xy.min(axis=0), xy.max(axis=0)
+                sel = ((centres[:, 0] >= lo[0] - cfg.resolution) & (centres[:, 0] <= hi[0] + cfg.resolution)
+                       & (centres[:, 1] >= lo[1] - cfg.resolution) & (centres[:, 1] <= hi[1] + cfg.resolution))
+                if not np.any(sel):
+                    continue
+                try:
+                    hull = xy[ConvexHull(xy).vertices]
+                    inside = MplPath(hull).contains_points(centres[sel], radius=cfg.resolution)
+                except QhullError:  # degenerate (a vertical sheet): mark its bounding box
+                    inside = np.ones(int(sel.sum()), dtype=bool)
+                flat = occ.reshape(-1)
+                idx = np.flatnonzero(sel)[inside]
+                flat[idx] = True
+        return cls(occ, origin, cfg, b)
+
+    # --- queries -------------------------------------------------------------------------
+    def cell(self, xy: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Grid indices (i, j) of world points (N, 2), clipped to the grid."""
+        ij = np.floor((np.asarray(xy, dtype=np.float64) - self.origin) / self.config.resolution).astype(np.int64)
+        return (np.clip(ij[..., 0], 0, self.occupied.shape[0] - 1), np.clip(ij[..., 1], 0, self.occupied.shape[1] - 1))
+
+    def clearance_at(self, xy: FloatArray) -> FloatArray:
+        """Clearance (m) of world points (N, 2) (0 inside obstacles and outside the grid)."""
+        P = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        i, j = self.cell(P)
+        c = self.clearance[i, j]
+        top = self.origin + np.array(self.occupied.shape) * self.config.resolution
+        outside = np.any((P < self.origin) | (P >= top), axis=1)
+        return np.where(outside, 0.0, c)
+
+    def footprint_points(self, pose: Sequence[float]) -> FloatArray:
+        """(K, 2) world XY of the footprint's test points at ``pose`` (x, y, yaw)."""
+        x, y, yaw = (float(v) for v in pose)
+        c, s = np.cos(yaw), np.sin(yaw)
+        S = self._samples
+        return np.column_stack([x + c * S[:, 0] - s * S[:, 1], y + s * S[:, 0] + c * S[:, 1]])
+
+    def footprint_clearance(self, pose: Sequence[float]) -> float:
+        """Smallest clearance (m) of the footprint's test points at ``pose``."""
+        return float(self.clearance_at(self.footprint_points(pose)).min())
+
+    def is_free(self, pose: Sequence[float], extra: float = 0.0) -> bool:
+        """True when the base footprint at ``pose`` (x, y, yaw) keeps ``margin + extra`` from every obstacle."""
+        return bool(self.footprint_clearance(pose) >= self._need + extra)
+
+
+__all__ = ["FootprintConfig", "FootprintMap", "footprint_samples"]

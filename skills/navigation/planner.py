@@ -1,0 +1,166 @@
+"""SE(2) base planning with OMPL (holonomic base: ``ob.SE2StateSpace`` + RRTConnect).
+
+The validity checker is the footprint test of :class:`~skills.navigation.footprint.FootprintMap`.
+Planning happens inside one function that returns plain numpy (no OMPL object outlives the
+call: avoids nanobind's shutdown leak warnings, see the notes, section 4).  The simplified
+path is re-checked at ``check_step`` spacing before it is returned.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray
+from skills.navigation.footprint import FootprintMap
+
+ou.setLogLevel(ou.LOG_ERROR)
+_SEEDED = False
+
+
+class PlannerConfig(BaseModel):
+    """SE(2) planning parameters.
+
+    Attributes:
+        time_limit_s: OMPL solve limit.
+        resolution: state validity checking resolution (fraction of the space's extent).
+        simplify_s: path simplification time.
+        check_step: spacing (m, and 0.1 rad counted as 0.1 m) of the final dense re-check.
+        seed: OMPL's RNG seed (OMPL accepts it once per process, before its first sample).
+        plan_extra_margin: extra clearance the sampler requires (m), so the simplified path
+            passes the dense final check at the plain margin.
+        yaw_weight: m per rad when measuring path length.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    time_limit_s: float = 2.0
+    resolution: float = 0.004
+    simplify_s: float = 0.3
+    check_step: float = 0.02
+    seed: int = 0
+    plan_extra_margin: float = 0.015
+    yaw_weight: float = 0.3
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Outcome of one SE(2) plan.
+
+    Attributes:
+        path: (K, 3) waypoints (x, y, yaw), start first; empty when failed.
+        status: "ok", "start_invalid", "goal_invalid", "timeout" or "invalid_path".
+        seconds: wall time of planning + simplification.
+        length_m: translational length of the path.
+    """
+
+    path: FloatArray
+    status: Literal["ok", "start_invalid", "goal_invalid", "timeout", "invalid_path"]
+    seconds: float
+    length_m: float
+
+    @property
+    def ok(self) -> bool:
+        """True when a checked path was found."""
+        return self.status == "ok"
+
+
+def wrap(a: float | FloatArray) -> float | FloatArray:
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi if isinstance(a, np.ndarray) else \
+        float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def densify(path: FloatArray, step: float, yaw_weight: float = 1.0) -> FloatArray:
+    """(M, 3) poses along the piecewise-linear SE(2) path (yaw interpolated the short way)."""
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        dyaw = float(wrap(b[2] - a[2]))
+        n = max(1, int(np.ceil(max(np.hypot(*(b[:2] - a[:2])), yaw_weight * abs(dyaw)) / step)))
+        for t in np.linspace(0, 1, n + 1)[1:]:
+            out.append(np.array([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), wrap(a[2] + t * dyaw)]))
+    return np.array(out)
+
+
+def path_length(path: FloatArray) -> float:
+    """Translational length (m) of an (K, 3) path."""
+    return float(np.sum(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1))) if len(path) > 1 else 0.0
+
+
+def path_valid(fmap: FootprintMap, path: FloatArray, step: float) -> bool:
+    """Every pose along the path (densified at ``step``) has a free footprint."""
+    return all(fmap.is_free(p) for p in densify(path, step, 1.0))
+
+
+def plan_se2(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
+             config: PlannerConfig | None = None) -> PlanResult:
+    """Plan a collision-free holonomic base path.
+
+    Args:
+        fmap: the footprint map.
+        start: (3,) x, y, yaw (world).
+        goal: (3,) x, y, yaw (world).
+        config: parameters.
+    """
+    cfg = config or PlannerConfig()
+    t0 = time.perf_counter()
+    start, goal = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    empty = np.zeros((0, 3))
+    if not fmap.is_free(start, cfg.plan_extra_margin):
+        return PlanResult(empty, "start_invalid", time.perf_counter() - t0, 0.0)
+    if not fmap.is_free(goal, cfg.plan_extra_margin):
+        return PlanResult(empty, "goal_invalid", time.perf_counter() - t0, 0.0)
+    direct = np.array([start, goal])
+    if path_valid(fmap, direct, cfg.check_step):  # straight line: no sampling needed
+        return PlanResult(direct, "ok", time.perf_counter() - t0, path_length(direct))
+    path = _ompl_plan(fmap, start, goal, cfg)
+    secs = time.perf_counter() - t0
+    if path is None:
+        return PlanResult(empty, "timeout", secs, 0.0)
+    if not path_valid(fmap, path, cfg.check_step):
+        return PlanResult(empty, "invalid_path", secs, 0.0)
+    return PlanResult(path, "ok", secs, path_length(path))
+
+
+def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: PlannerConfig) -> FloatArray | None:
+    global _SEEDED
+    if not _SEEDED:
+        ou.RNG.setSeed(int(cfg.seed) + 1)
+        _SEEDED = True
+    space = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    lo, hi = fmap.bounds
+    b.setLow(0, float(lo[0]))
+    b.setHigh(0, float(hi[0]))
+    b.setLow(1, float(lo[1]))
+    b.setHigh(1, float(hi[1]))
+    space.setBounds(b)
+    ss = og.SimpleSetup(space)
+    extra = float(cfg.plan_extra_margin)
+    ss.setStateValidityChecker(lambda s: fmap.is_free((s.getX(), s.getY(), s.getYaw()), extra))
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(cfg.resolution)
+    a, g = space.allocState(), space.allocState()
+    a.setXY(float(start[0]), float(start[1]))
+    a.setYaw(float(start[2]))
+    g.setXY(float(goal[0]), float(goal[1]))
+    g.setYaw(float(goal[2]))
+    ss.setStartAndGoalStates(a, g)
+    ss.setPlanner(og.RRTConnect(si))
+    solved = ss.solve(cfg.time_limit_s)
+    if not solved or "Exact" not in str(ss.getLastPlannerStatus()):
+        return None
+    ss.simplifySolution(cfg.simplify_s)
+    p = ss.getSolutionPath()
+    out = np.array([[s.getX(), s.getY(), s.getYaw()] for s in p.getStates()], dtype=np.float64)
+    del p, ss
+    return out
+
+
+__all__ = ["PlanResult", "PlannerConfig", "densify", "path_length", "path_valid", "plan_se2", "wrap"]

@@ -1,0 +1,108 @@
+"""Reachability-based base pose selection: where to stand so the arm reaches a point.
+
+Candidates lie on rings around the target point (distances from the base centre), with the
+base facing the target (plus small heading offsets).  Each is kept only if its footprint is
+free in the :class:`~skills.navigation.footprint.FootprintMap`; the survivors are ranked by
+travel from the current pose and closeness to the preferred distance, and tested in that
+order with the caller's IK check (``reachable(world2base) -> bool``, the target expressed
+in the candidate base frame by the caller) until one passes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray
+from skills.navigation.footprint import FootprintMap
+from skills.navigation.planner import wrap
+
+
+class ReachConfig(BaseModel):
+    """Candidate generation (metres, radians).
+
+    Attributes:
+        distances: base centre to target, m (the arm is mounted 0.17 m ahead of the centre).
+        preferred: preferred distance.
+        n_angles: candidates per ring.
+        yaw_offsets: heading offsets from facing the target, rad.
+        travel_weight: cost per metre of travel from the current pose.
+        max_ik_checks: IK tests at most.
+        extra_margin: extra footprint clearance required of candidates (the planner's), m.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    distances: tuple[float, ...] = (0.55, 0.65, 0.75, 0.85)
+    preferred: float = 0.65
+    n_angles: int = 24
+    yaw_offsets: tuple[float, ...] = (0.0, 0.3, -0.3)
+    travel_weight: float = 0.5
+    max_ik_checks: int = 40
+    extra_margin: float = 0.015
+
+
+def candidate_poses(target_xy: Sequence[float], fmap: FootprintMap, current: Sequence[float],
+                    config: ReachConfig | None = None) -> FloatArray:
+    """(K, 3) free candidate base poses (x, y, yaw) around ``target_xy``, best first."""
+    cfg = config or ReachConfig()
+    tx, ty = float(target_xy[0]), float(target_xy[1])
+    rows: list[tuple[float, float, float, float]] = []
+    for r in cfg.distances:
+        for a in np.linspace(-np.pi, np.pi, cfg.n_angles, endpoint=False):
+            x, y = tx + r * np.cos(a), ty + r * np.sin(a)
+            face = float(np.arctan2(ty - y, tx - x))
+            for off in cfg.yaw_offsets:
+                pose = (x, y, float(wrap(face + off)))
+                if not fmap.is_free(pose, cfg.extra_margin):
+                    continue
+                travel = float(np.hypot(x - current[0], y - current[1])) + 0.3 * abs(float(wrap(pose[2] - current[2])))
+                cost = cfg.travel_weight * travel + abs(r - cfg.preferred) + 0.2 * abs(off)
+                rows.append((cost, *pose))
+    rows.sort()
+    return np.array([r[1:] for r in rows]) if rows else np.zeros((0, 3))
+
+
+def select_base_pose(target_xy: Sequence[float], fmap: FootprintMap, current: Sequence[float],
+                     reachable: Callable[[FloatArray], bool], config: ReachConfig | None = None,
+                     ) -> tuple[FloatArray | None, int]:
+    """The best free base pose from which ``reachable`` holds.
+
+    Args:
+        target_xy: (2,) world XY of the target.
+        fmap: footprint map.
+        current: (3,) current believed pose (x, y, yaw).
+        reachable: ``world2base (4, 4) -> bool`` (e.g. an IK test of the grasp pose).
+        config: parameters.
+
+    Returns:
+        (pose (3,) or None when none passes, number of IK checks made).
+    """
+    cfg = config or ReachConfig()
+    checks = 0
+    for pose in candidate_poses(target_xy, fmap, current, cfg):
+        if checks >= cfg.max_ik_checks:
+            break
+        checks += 1
+        if reachable(se2_matrix(pose)):
+            return pose, checks
+    return None, checks
+
+
+def se2_matrix(pose: Sequence[float]) -> FloatArray:
+    """(4, 4) world2base of an (x, y, yaw) pose."""
+    x, y, yaw = (float(v) for v in pose)
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[0, 3], T[1, 3] = x, y
+    return T
+
+
+def se2_of(T: FloatArray) -> FloatArray:
+    """(3,) x, y, yaw of a (4, 4) pose."""
+    return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+
+
+__all__ = ["ReachConfig", "candidate_poses", "se2_matrix", "se2_of", "select_base_pose"]

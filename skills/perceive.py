@@ -1,0 +1,276 @@
+"""The ``perceive_object`` skill (held object from 5 views) and single-view object/area perception.
+
+:class:`PerceiveObjectSkill` presents the held object to the Kinect: the palm axis is held
+horizontal across the view, ``present`` ahead of the mast, and each view turns the hand about
+its approach axis (``-90 .. 90`` deg); the head looks at the object.  The arm is stepped
+towards each view pose (bounded physics steps per tick), one frame is captured there, and the
+views are fused in the HAND frame with the hand's own points removed
+(:func:`skills.perception.capture.capture_object`), then completed against the model library
+("with models") or kept raw (``library=None``, "without models").  Too few points or no frame
+(sensor dropout) -> ``perception_failed``.
+
+:func:`estimate_object_pose` refines a believed object pose from one world-frame view (crop
+around the belief, drop the support plane, keep the nearest cluster, ICP of the model cloud
+from a few yaw hypotheses): what the grasp skill uses instead of ground truth.
+:func:`observe_area_frame` crops a view to an area's box (an ``AreaObservation``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_points
+from skills.base import FaultInjector, SkillBase
+from skills.goals import PerceiveObjectGoal
+from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, capture_object
+from skills.perception.clouds import to_o3d
+from skills.perception.registration import ModelLibrary
+from skills.perception.results import AreaObservation, ObjectObservation
+from skills.perception.verification import observe_area
+from skills.result import FailureReason, SkillResult
+from worlds.robot import urdf
+from worlds.robot.interface import CameraFrame, Robot
+
+_reg = o3d.pipelines.registration
+
+
+def hand_geometry(finger_angles: tuple[float, float, float], spread: float = 0.0, n: int = 8) -> HandGeometry:
+    """The BarrettHand's palm and fingers in the hand frame (for removing them from views).
+
+    Args:
+        finger_angles: proximal angles of F1, F2, F3 (rad); distal links follow at 1/3.
+        spread: F1/F2 spread angle (rad).
+        n: samples along each link.
+    """
+    from placer_core.shapes import Shape, cylinder  # noqa: PLC0415
+
+    palm = Shape((cylinder(urdf.PALM_RADIUS + 0.01, urdf.PALM_HEIGHT + 0.04,
+                           at=(0.0, 0.0, -urdf.PALM_HEIGHT / 2 - 0.02)),))
+    pts = []
+    bases = [(urdf.FINGER_X, urdf.SPREAD_Y, 1.0), (urdf.FINGER_X, -urdf.SPREAD_Y, 1.0), (-urdf.FINGER_X, 0.0, -1.0)]
+    for (x0, y0, side), a in zip(bases, finger_angles, strict=True):
+        d1 = np.array([-side * np.sin(a), 0.0, np.cos(a)])
+        a2 = a + urdf.DISTAL_RATIO * a
+        d2 = np.array([-side * np.sin(a2), 0.0, np.cos(a2)])
+        o = np.array([x0, y0, 0.0])
+        for t in np.linspace(0, urdf.PROXIMAL_LEN, n):
+            pts.append(o + t * d1)
+        k = o + urdf.PROXIMAL_LEN * d1
+        for t in np.linspace(0, urdf.DISTAL_LEN, n):
+            pts.append(k + t * d2)
+    _ = spread
+    return HandGeometry(shape=palm, link_points=np.array(pts))
+
+
+class PerceiveConfig(BaseModel):
+    """Held-object capture parameters.
+
+    Attributes:
+        present: (3,) presentation point in the BASE frame, m.
+        max_steps_per_tick: physics steps per :meth:`step`.
+        view_timeout_s: give a view up after this long without reaching its pose.
+        settle_s: wait after reaching a view pose, s.
+        physics_hz: physics steps per second.
+        joint_tol: joint tolerance for "reached", rad.
+        min_views: fewer captured views is a failure.
+        capture: fusion parameters.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    present: tuple[float, float, float] = (0.73, -0.06, 1.15)
+    max_steps_per_tick: int = 24
+    view_timeout_s: float = 3.0
+    settle_s: float = 0.2
+    physics_hz: float = 240.0
+    joint_tol: float = 0.01
+    min_views: int = 3
+    capture: CaptureConfig = CaptureConfig()
+
+
+class PerceiveObjectSkill(SkillBase):
+    """Capture the held object from several wrist angles and complete it (see the module docstring).
+
+    Args:
+        robot: the robot.
+        library: object models, or None for the "without object models" mode.
+        expected_model: ``object_id -> model id or None`` (what the executive believes it holds).
+        config: parameters.
+        injector: shared fault script.
+
+    SUCCESS data: ``observation`` (:class:`ObjectObservation`), ``hand2obj``, ``model_id``,
+    ``matches_expected``, ``fitness``, ``rmse``, ``views``.
+    """
+
+    name = "perceive_object"
+    goal_type = PerceiveObjectGoal
+
+    def __init__(self, robot: Robot, library: ModelLibrary | None,
+                 expected_model: Callable[[str], str | None] | None = None, config: PerceiveConfig | None = None,
+                 injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.library = library
+        self.expected_model = expected_model
+        self.config = config or PerceiveConfig()
+
+    def _start(self, goal: PerceiveObjectGoal) -> None:
+        cfg = self.config
+        n = max(1, goal.views)
+        angles = np.linspace(-np.pi / 2, np.pi / 2, n) if n > 1 else np.zeros(1)
+        R0 = np.column_stack([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # hand z along base +y
+        q = self.robot.arm.joint_positions()
+        self._targets: list[FloatArray] = []
+        for a in angles:
+            T = np.eye(4)
+            T[:3, :3] = R0 @ rot_z(float(a))
+            T[:3, 3] = cfg.present
+            res = self.robot.arm.ik(T, q)
+            if res.success:
+                q = res.q
+                self._targets.append(q)
+        self._k = 0
+        self._phase = "move"
+        self._t = 0.0
+        self._views: list[CaptureView] = []
+        self._angles: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def _step(self) -> SkillResult:
+        r, cfg = self.robot, self.config
+        if self._phase == "move":
+            if self._k >= len(self._targets):
+                return self._finish()
+            r.arm.set_joint_targets(self._targets[self._k])
+            look = r.base.odometry() @ np.append(np.asarray(cfg.present) + [0.0, 0.06, 0.0], 1.0)
+            r.camera.look_at(look[:3])
+            self._t, self._phase = 0.0, "wait"
+            return SkillResult.running(f"view {self._k + 1}/{len(self._targets)}")
+        # wait for the arm, then capture
+        r.sim_step(cfg.max_steps_per_tick)
+        self._t += cfg.max_steps_per_tick / cfg.physics_hz
+        if not r.arm.at_target(cfg.joint_tol) and self._t < cfg.view_timeout_s:
+            return SkillResult.running("moving the wrist")
+        r.sim_step(int(cfg.settle_s * cfg.physics_hz))
+        frame = r.camera.capture()
+        if len(frame.points):
+            self._views.append(CaptureView(frame.points, r.base.odometry() @ r.arm.fk(), frame.colors))
+        self._angles = r.hand.state().finger_angles
+        self._k += 1
+        self._phase = "move"
+        return SkillResult.running(f"captured {len(self._views)}")
+
+    def _finish(self) -> SkillResult:
+        if len(self._views) < self.config.min_views:
+            return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"only {len(self._views)} views captured",
+                                       views=len(self._views))
+        obs = capture_object(self._views, hand_geometry(self._angles), self.library, self.config.capture)
+        if not obs.ok:
+            return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"capture failed ({obs.reason})",
+                                       views=len(self._views))
+        expected = self.expected_model(self.goal.object_id) if self.expected_model is not None else None
+        matches = True if expected is None or self.library is None or expected not in self.library.ids \
+            else obs.model_id == expected
+        return SkillResult.success(f"perceived {obs.model_id or 'a new object'}", observation=obs,
+                                   hand2obj=obs.hand2obj, model_id=obs.model_id, matches_expected=matches,
+                                   fitness=obs.fitness, rmse=obs.rmse, views=len(self._views))
+
+    def _cancel(self) -> None:
+        self.robot.arm.set_joint_targets(self.robot.arm.joint_positions())
+
+
+# --- single-view perception -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """A refined object pose from one view.
+
+    Attributes:
+        world2obj: (4, 4) estimated pose (the prior when ``ok`` is False).
+        fitness: fraction of observed cluster points within 1 cm of the model at the pose.
+        n_points: observed cluster size.
+        ok: enough points and a good fit.
+    """
+
+    world2obj: FloatArray
+    fitness: float
+    n_points: int
+    ok: bool
+
+
+def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
+                         radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
+                         yaw_hypotheses: int = 4) -> PoseEstimate:
+    """Refine a believed object pose from a world-frame view.
+
+    Args:
+        points_world: (N, 3) the view, world frame (believed).
+        prior_world2obj: (4, 4) believed object pose (e.g. from scene segmentation).
+        model_points: (M, 3) the object's model cloud in its canonical frame.
+        radius: horizontal crop radius around the prior, m.
+        min_points: fewer observed points is a failure.
+        min_fitness: worse fits are failures.
+        yaw_hypotheses: initial yaws about the world z tried around the prior.
+    """
+    P = check_points(points_world, "points_world")
+    prior = np.asarray(prior_world2obj, dtype=np.float64)
+    M = check_points(model_points, "model_points")
+    h = float(np.ptp(transform_points(prior, M)[:, 2])) if len(M) else 0.2
+    c = prior[:3, 3]
+    sel = (np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius) & (P[:, 2] > c[2] - h) & (P[:, 2] < c[2] + h)
+    Q = P[sel]
+    if len(Q) < min_points:
+        return PoseEstimate(prior, 0.0, len(Q), False)
+    pc = to_o3d(Q)
+    # drop a horizontal support plane under the object
+    if len(Q) > 3 * min_points:
+        plane, idx = pc.segment_plane(0.006, 3, 200)
+        if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
+            z0 = -plane[3] / plane[2]
+            Q = Q[Q[:, 2] > z0 + 0.008]
+    if len(Q) < min_points:
+        return PoseEstimate(prior, 0.0, len(Q), False)
+    labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))
+    if labels.max() >= 0:
+        best, bd = -1, np.inf
+        for lab in range(int(labels.max()) + 1):
+            d = float(np.linalg.norm(Q[labels == lab].mean(axis=0)[:2] - c[:2]))
+            if d < bd:
+                best, bd = lab, d
+        Q = Q[labels == best]
+    if len(Q) < min_points:
+        return PoseEstimate(prior, 0.0, len(Q), False)
+    src = to_o3d(Q)
+    out: PoseEstimate | None = None
+    shift = np.eye(4)
+    shift[:2, 3] = Q.mean(axis=0)[:2] - c[:2]
+    for k in range(max(1, yaw_hypotheses)):
+        init = prior.copy()
+        init[:3, :3] = rot_z(2 * np.pi * k / max(1, yaw_hypotheses)) @ prior[:3, :3]
+        init = shift @ init
+        dst = to_o3d(transform_points(init, M))
+        T = np.eye(4)
+        for d in (0.04, 0.015, 0.006):
+            res = _reg.registration_icp(src, dst, d, T, _reg.TransformationEstimationPointToPoint(),
+                                        _reg.ICPConvergenceCriteria(max_iteration=30))
+            T = np.asarray(res.transformation, dtype=np.float64)
+        fit = float(_reg.evaluate_registration(src, dst, 0.01, T).fitness)
+        est = invert_transform(T) @ init  # observed = inv(T) @ model-at-init
+        if out is None or fit > out.fitness:
+            out = PoseEstimate(est, fit, len(Q), fit >= min_fitness)
+    assert out is not None
+    return out
+
+
+def observe_area_frame(frame: CameraFrame, area_id: str, world2area: FloatArray, box_min: FloatArray,
+                       box_max: FloatArray, min_points: int = 30) -> AreaObservation:
+    """Crop one captured frame to an area's box (area frame min/max (3,)) -> AreaObservation."""
+    return observe_area(area_id, frame.points, world2area, box_min, box_max, min_points)
+
+
+__all__ = ["PerceiveConfig", "PerceiveObjectSkill", "PoseEstimate", "ObjectObservation", "estimate_object_pose",
+           "hand_geometry", "observe_area_frame"]

@@ -1,0 +1,313 @@
+"""The ``plan`` skill: IK for pre-place, place and retreat poses, then an OMPL path to pre-place.
+
+Given a placement ``world2obj`` for the held object and an approach direction, the skill
+
+1. computes the palm pose at the placement (``world2obj @ inv(hand2obj)``), solves
+   collision-free IK for it (several seeded restarts, closest to the current arm
+   configuration first) and, from each solution, the straight descent (reversed: a lift of
+   ``preplace_distance`` against the approach) and the straight retreat after release;
+2. plans a joint path from the current configuration to pre-place with OMPL (planner and
+   time limit from the goal), simplified and re-checked densely;
+3. time-parameterises the transit, descent and retreat within the joint limits.
+
+Every step is pure computation (no simulation steps): IK on the first step, OMPL on the
+second, timing on the third. The obstacles come from the robot's knowledge, through a
+``scene_fn`` the executive supplies (static map + perceived objects), never from the
+simulator.
+
+Frames: ``world`` is the robot's believed world frame (odometry / localisation); everything is
+converted to the base frame with ``robot.base.odometry()`` at the start of planning.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, invert_transform
+from placer_core.shapes import Shape
+from skills.base import FaultInjector, SkillBase
+from skills.goals import PlanGoal
+from skills.motion.collision import ArmCollisionChecker
+from skills.motion.ik import solve_ik, straight_line_ik
+from skills.motion.ompl_adapter import PlanOutcome, plan_joint_path
+from skills.motion.trajectory import Trajectory, time_parameterise
+from skills.result import FailureReason, SkillResult
+from worlds.robot.arm_model import ArmModel
+from worlds.robot.interface import Robot
+
+
+@dataclass(frozen=True)
+class MotionScene:
+    """What the robot knows when it plans a place motion.
+
+    Attributes:
+        obstacles: (shape, world2shape) in the believed world frame: the static map of
+            furniture and the perceived objects (boxes/hulls of their clouds). The held
+            object must not be among them.
+        held: (shape, hand2obj) of the object in the hand (from grasp/perceive_object).
+        finger_angles: proximal finger angles (rad) to model the closed hand with; None: the
+            hand's measured angles.
+    """
+
+    obstacles: Sequence[tuple[Shape, FloatArray]] = ()
+    held: tuple[Shape, FloatArray] | None = None
+    finger_angles: tuple[float, float, float] | None = None
+
+
+class PlanConfig(BaseModel):
+    """Settings of the plan skill.
+
+    Attributes:
+        preplace_distance: pre-place is this far back along the approach, m.
+        retreat_distance: retreat this far after release, m.
+        margin: clearance of arm and hand from obstacles during transit, m.
+        descent_margin: clearance of arm and hand during the descent and retreat, m.
+        held_margin: clearance of the held object from obstacles, m.
+        ik_restarts: random IK restarts per pose.
+        ik_solutions: distinct collision-free place solutions tried.
+        resolution: planner edge-check step, rad.
+        check_resolution: dense re-check step of the final path, rad.
+        max_reach: shoulder-to-palm distance beyond which a target is unreachable, m.
+        start_escape_rad: self-collisions present at the start are ignored within this
+            joint distance (L-inf) of the start (e.g. leaving a stowed pose), rad.
+        velocity_scale: fraction of the joint limits used in transit.
+        descent_velocity_scale: fraction used in the descent and retreat.
+        seed: IK restarts and OMPL seed.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    preplace_distance: float = 0.10
+    retreat_distance: float = 0.10
+    margin: float = 0.01
+    descent_margin: float = 0.0
+    held_margin: float = 0.0
+    ik_restarts: int = 10
+    ik_solutions: int = 3
+    resolution: float = 0.05
+    check_resolution: float = 0.01
+    max_reach: float = 1.10
+    start_escape_rad: float = 0.35
+    velocity_scale: float = 0.8
+    descent_velocity_scale: float = 0.25
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PlacePlan:
+    """The ``trajectory`` a successful plan hands to ``place``.
+
+    Attributes:
+        world2base: (4, 4) believed base pose the plan was made at.
+        world2obj: (4, 4) target object pose (world).
+        hand2obj: (4, 4) the grasp it assumes.
+        approach_base: (3,) unit direction of the descent in the base frame.
+        q_start: (7,) configuration at planning time.
+        transit: timed path q_start -> pre-place.
+        descent: timed straight path pre-place -> place.
+        retreat: timed straight path place -> retreat (hand open).
+        stats: planning figures (ik_s, plan_s, path_length, checks, ...).
+    """
+
+    world2base: FloatArray
+    world2obj: FloatArray
+    hand2obj: FloatArray
+    approach_base: FloatArray
+    q_start: FloatArray
+    transit: Trajectory
+    descent: Trajectory
+    retreat: Trajectory
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def q_preplace(self) -> FloatArray:
+        """(7,) pre-place configuration."""
+        return self.descent.waypoints[0]
+
+    @property
+    def q_place(self) -> FloatArray:
+        """(7,) place configuration."""
+        return self.descent.waypoints[-1]
+
+
+@dataclass
+class _Poses:
+    q_place: FloatArray
+    descent: FloatArray      # (N, 7) pre-place -> place
+    retreat: FloatArray      # (M, 7) place -> retreat
+
+
+def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base: FloatArray, q_ref: FloatArray,
+                descend_valid: Callable[[FloatArray], bool], transit_valid: Callable[[FloatArray], bool],
+                retreat_valid: Callable[[FloatArray], bool], cfg: PlanConfig,
+                lower: FloatArray, upper: FloatArray) -> tuple[_Poses | None, FailureReason | None, str]:
+    """Place, pre-place and retreat configurations (and the straight paths between them).
+
+    Returns:
+        (poses, None, "") or (None, reason, message): NO_IK when no IK solution exists for the
+        place pose (or none has a feasible descent/retreat), COLLISION when every IK solution
+        of the place pose collides.
+    """
+    sols = solve_ik(base2hand_place, q_ref, descend_valid, lower, upper, restarts=cfg.ik_restarts, seed=cfg.seed,
+                    max_solutions=cfg.ik_solutions)
+    if not sols.reachable:
+        return None, FailureReason.NO_IK, "no IK solution for the place pose"
+    if sols.q is None:
+        return None, FailureReason.COLLISION, "every IK solution of the place pose collides"
+    why = "no collision-free straight descent from pre-place"
+    for q_place in sols.solutions:
+        lift = straight_line_ik(q_place, base2hand_place, -approach_base, cfg.preplace_distance, descend_valid,
+                                lower=lower, upper=upper)
+        if lift is None or not transit_valid(lift[-1]):
+            continue
+        retreat = straight_line_ik(q_place, base2hand_place, -approach_base, cfg.retreat_distance, retreat_valid,
+                                   lower=lower, upper=upper)
+        if retreat is None:
+            why = "no collision-free straight retreat"
+            continue
+        return _Poses(q_place, lift[::-1].copy(), retreat), None, ""
+    return None, FailureReason.NO_IK, why
+
+
+class PlanSkill(SkillBase):
+    """Plan a placement of the held object (see the module docstring).
+
+    Args:
+        robot: the robot (arm, hand, base odometry are read; nothing is moved).
+        scene_fn: ``goal -> MotionScene``, the robot's knowledge of obstacles and the grasp.
+        config: settings.
+        injector: shared fault script.
+        arm_model: link geometry (default :class:`ArmModel`).
+    """
+
+    name = "plan"
+    goal_type = PlanGoal
+
+    def __init__(self, robot: Robot, scene_fn: Callable[[PlanGoal], MotionScene], config: PlanConfig | None = None,
+                 injector: FaultInjector | None = None, arm_model: ArmModel | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.scene_fn = scene_fn
+        self.config = config if config is not None else PlanConfig()
+        self.arm_model = arm_model if arm_model is not None else ArmModel()
+        self._phase = "ik"
+        self._ctx: dict[str, Any] = {}
+
+    # -- SkillBase ------------------------------------------------------------------------
+    def _start(self, goal: PlanGoal) -> None:
+        self._phase = "ik"
+        self._ctx = {}
+
+    def _step(self) -> SkillResult:
+        if self._phase == "ik":
+            return self._step_ik()
+        if self._phase == "ompl":
+            return self._step_ompl()
+        return self._step_time()
+
+    def _cancel(self) -> None:
+        self._phase = "ik"
+        self._ctx = {}
+
+    # -- phases ---------------------------------------------------------------------------
+    def _step_ik(self) -> SkillResult:
+        import time  # noqa: PLC0415
+
+        goal: PlanGoal = self.goal
+        cfg = self.config
+        pl = goal.placement
+        if pl.world2obj is None:
+            return SkillResult.failure(FailureReason.INVALID_GOAL, f"placement {pl.id} has no world2obj")
+        scene = self.scene_fn(goal)
+        if scene.held is None:
+            return SkillResult.failure(FailureReason.OBJECT_LOST, "no held object to place")
+        arm = self.robot.arm
+        world2base = np.asarray(self.robot.base.odometry(), dtype=np.float64)
+        base2world = invert_transform(world2base)
+        hand2obj = np.asarray(scene.held[1], dtype=np.float64)
+        base2obj = base2world @ np.asarray(pl.world2obj, dtype=np.float64)
+        base2hand = base2obj @ invert_transform(hand2obj)
+        approach_w = np.asarray(pl.extra.get("approach", (0.0, 0.0, -1.0)), dtype=np.float64)
+        approach = base2world[:3, :3] @ (approach_w / np.linalg.norm(approach_w))
+        shoulder = arm.base2shoulder[:3, 3]
+        far = [float(np.linalg.norm(base2hand[:3, 3] - k * approach * d - shoulder))
+               for k, d in ((0, 0.0), (1, cfg.preplace_distance))]
+        if max(far) > cfg.max_reach:
+            return SkillResult.failure(FailureReason.UNREACHABLE,
+                                       f"target {max(far):.2f} m from the shoulder (reach {cfg.max_reach} m)")
+        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        obstacles = list(scene.obstacles)
+        mk = ArmCollisionChecker
+        transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers)
+        descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers)
+        retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
+        q0 = arm.joint_positions()
+        t0 = time.perf_counter()
+        poses, reason, msg = place_poses(self.arm_model, base2hand, approach, q0, descend.is_valid, transit.is_valid,
+                                         retreat.is_valid, cfg, arm.lower, arm.upper)
+        ik_s = time.perf_counter() - t0
+        if poses is None:
+            assert reason is not None
+            return SkillResult.failure(reason, msg, ik_s=ik_s)
+        self._ctx = dict(world2base=world2base, hand2obj=hand2obj, approach=approach, q0=q0, poses=poses,
+                         transit=transit, ik_s=ik_s, world2obj=np.asarray(pl.world2obj, dtype=np.float64))
+        self._phase = "ompl"
+        return SkillResult.running("IK done", ik_s=ik_s)
+
+    def _step_ompl(self) -> SkillResult:
+        goal: PlanGoal = self.goal
+        cfg, c = self.config, self._ctx
+        checker: ArmCollisionChecker = c["transit"]
+        q0: FloatArray = c["q0"]
+        is_valid = start_tolerant(checker, q0, cfg.start_escape_rad)
+        out: PlanOutcome = plan_joint_path(q0, c["poses"].descent[0], is_valid, self.robot.arm.lower,
+                                           self.robot.arm.upper, goal.planner, goal.time_limit_s, cfg.resolution,
+                                           cfg.check_resolution, cfg.seed)
+        c["ompl"] = out
+        if not out.ok:
+            assert out.reason is not None
+            return SkillResult.failure(out.reason, f"OMPL {goal.planner}: {out.status}", plan_s=out.plan_s)
+        self._phase = "time"
+        return SkillResult.running("path found", plan_s=out.plan_s)
+
+    def _step_time(self) -> SkillResult:
+        cfg, c = self.config, self._ctx
+        out: PlanOutcome = c["ompl"]
+        poses: _Poses = c["poses"]
+        assert out.path is not None
+        vmax = self.robot.arm.max_velocity
+        plan = PlacePlan(
+            world2base=c["world2base"], world2obj=c["world2obj"], hand2obj=c["hand2obj"], approach_base=c["approach"],
+            q_start=c["q0"], transit=time_parameterise(out.path, vmax, velocity_scale=cfg.velocity_scale),
+            descent=time_parameterise(poses.descent, vmax, velocity_scale=cfg.descent_velocity_scale),
+            retreat=time_parameterise(poses.retreat, vmax, velocity_scale=cfg.descent_velocity_scale),
+            stats={"ik_s": c["ik_s"], "plan_s": out.plan_s, "simplify_s": out.simplify_s, "checks": out.checks,
+                   "path_length": out.length, "waypoints": len(out.path), "status": out.status})
+        return SkillResult.success("planned", trajectory=plan, **plan.stats)
+
+
+def start_tolerant(checker: ArmCollisionChecker, q_start: FloatArray, radius: float) -> Callable[[FloatArray], bool]:
+    """A validity function that forgives the self-collisions present at ``q_start`` near it.
+
+    Leaving a stowed pose whose links already touch (pybullet does not simulate self-collision)
+    must not make every plan fail: within ``radius`` rad (L-inf) of the start, the pairs in
+    self-collision at the start are ignored; collisions with the world never are.
+    """
+    rep = checker.report(q_start)
+    if rep.world or not rep.self_pairs:
+        return checker.is_valid
+    ignore = frozenset(frozenset(p) for p in rep.self_pairs)
+
+    def is_valid(q: FloatArray) -> bool:
+        if float(np.max(np.abs(np.asarray(q) - q_start))) < radius:
+            return checker.is_valid(q, ignore)
+        return checker.is_valid(q)
+
+    return is_valid
+
+
+__all__ = ["MotionScene", "PlacePlan", "PlanConfig", "PlanSkill", "place_poses", "start_tolerant"]

@@ -1,0 +1,183 @@
+"""The grasp skill and the predefined grasps: fake-robot failure reasons, pybullet lift and slip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import invert_transform
+from skills.goals import GraspGoal
+from skills.grasp import GraspConfig, GraspSkill
+from skills.grasps import grasps_for
+from skills.result import FailureReason, SkillResult
+from worlds.library.objects import all_objects, get_object
+from worlds.robot import kinematics as kin
+from worlds.robot import urdf
+from worlds.robot.interface import HandState, IKResult
+
+
+def _run(skill: GraspSkill, n: int = 2000) -> SkillResult:
+    for _ in range(n):
+        r = skill.step()
+        if r.done:
+            return r
+    raise AssertionError("grasp did not finish")
+
+
+def test_every_library_object_has_a_grasp_with_fingers_across_a_narrow_part() -> None:
+    objs = all_objects()
+    for oid, m in objs.items():
+        gs = grasps_for(m)
+        assert gs, oid
+        for g in gs:
+            R = g.obj2hand[:3, :3]
+            assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
+    mug = grasps_for(get_object("mug"))[0]
+    assert mug.name == "top" and mug.obj2hand[2, 2] == pytest.approx(-1.0)  # approach straight down
+    assert grasps_for(get_object("plate"))[0].name == "rim" and grasps_for(get_object("plate"))[0].yaw_free
+    assert np.allclose(mug.hand2obj @ mug.obj2hand, np.eye(4))
+
+
+class _Arm:
+    def __init__(self, reach_ok: bool) -> None:
+        self.q = np.zeros(7)
+        self.reach_ok = reach_ok
+        self.base2shoulder = urdf.base2shoulder()
+
+    def joint_positions(self) -> np.ndarray:
+        return self.q.copy()
+
+    def set_joint_targets(self, q: np.ndarray) -> None:
+        self.q = np.asarray(q, dtype=np.float64).copy()
+
+    def at_target(self, tol: float = 0.01) -> bool:
+        return True
+
+    def fk(self, q: np.ndarray | None = None) -> np.ndarray:
+        return kin.fk(self.q if q is None else q, self.base2shoulder, urdf.flange2hand())
+
+    def ik(self, T: np.ndarray, q0: np.ndarray | None = None) -> IKResult:
+        return IKResult(np.zeros(7), self.reach_ok, 0.0, 0.0, 1)
+
+
+class _Hand:
+    def __init__(self, holds: bool, slips_after: int | None) -> None:
+        self.closed, self.holds, self.slips_after, self.ticks = False, holds, slips_after, 0
+
+    def open(self) -> None:
+        self.closed = False
+
+    def close(self) -> None:
+        self.closed = True
+        self.ticks = 0
+
+    def state(self) -> HandState:
+        hold = self.closed and self.holds and (self.slips_after is None or self.ticks < self.slips_after)
+        return HandState(self.closed, (1.0, 1.0, 1.0), (hold, hold, hold), hold)
+
+
+class _Base:
+    def odometry(self) -> np.ndarray:
+        return np.eye(4)
+
+
+class FakeRobot:
+    def __init__(self, reach_ok: bool = True, holds: bool = True, slips_after: int | None = None) -> None:
+        self.arm, self.hand, self.base = _Arm(reach_ok), _Hand(holds, slips_after), _Base()
+
+    def sim_step(self, n: int = 1) -> None:
+        self.hand.ticks += 1
+
+
+def _skill(robot: FakeRobot, pose: tuple[float, float, float] = (0.7, 0.0, 0.5), known: bool = True) -> GraspSkill:
+    mug = get_object("mug-01")
+    W = np.eye(4)
+    W[:3, 3] = pose
+    return GraspSkill(robot, lambda o: mug, lambda o: W if known else None,  # type: ignore[arg-type]
+                      GraspConfig(refine=False))
+
+
+@pytest.mark.parametrize(("robot", "pose", "known", "reason"), [
+    (FakeRobot(), (0.7, 0.0, 0.5), False, FailureReason.OBJECT_LOST),
+    (FakeRobot(reach_ok=False), (0.7, 0.0, 0.5), True, FailureReason.NO_IK),
+    (FakeRobot(reach_ok=False), (2.5, 0.0, 0.5), True, FailureReason.UNREACHABLE),
+    (FakeRobot(holds=False), (0.7, 0.0, 0.5), True, FailureReason.GRASP_FAILED),
+    (FakeRobot(slips_after=20), (0.7, 0.0, 0.5), True, FailureReason.GRASP_SLIPPED),
+])
+def test_grasp_failure_reasons(robot: FakeRobot, pose: tuple[float, float, float], known: bool,
+                               reason: FailureReason) -> None:
+    sk = _skill(robot, pose, known)
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.reason is reason, res.message
+    if reason in (FailureReason.GRASP_FAILED, FailureReason.GRASP_SLIPPED):
+        assert not robot.hand.closed  # opened: safe
+
+
+def test_grasp_success_on_fake_and_cancel_idempotent() -> None:
+    robot = FakeRobot()
+    sk = _skill(robot)
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.ok and res.data["holding"] == "mug-01" and res.data["hand2obj"].shape == (4, 4)
+    sk.start(GraspGoal("mug-01"))
+    sk.step()
+    sk.cancel()
+    sk.cancel()
+    assert sk.last is not None and sk.last.reason is FailureReason.CANCELLED
+
+
+# --- pybullet ---------------------------------------------------------------------------------
+
+
+def _table_mug(slip: bool):  # type: ignore[no-untyped-def]
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+    from worlds.bullet.bodies import create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+    from worlds.robot.interface import FaultPlan  # noqa: PLC0415
+
+    c = BulletClient()
+    robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)),
+                       faults=FaultPlan(grasp_slip_prob=1.0) if slip else None)
+    T = np.eye(4)
+    T[:3, 3] = (0.75, 0.0, 0.225)
+    create_body(c, Shape((box((0.6, 0.6, 0.45)),)), 0.0, T)
+    mug = get_object("mug-01")
+    W = np.eye(4)
+    W[:3, 3] = (0.72, 0.03, 0.45 + mug.shape.extents()[2] / 2 + 0.002)
+    body, com = create_body(c, mug.shape, mug.mass, W, mug.friction)
+    robot.sim_step(120)
+    belief = W.copy()
+    belief[:2, 3] += (0.02, -0.015)  # the executive's belief is 2.5 cm off: perception refines it
+    return c, robot, mug, body, com, belief
+
+
+@pytest.mark.sim
+def test_grasp_lifts_a_mug_from_a_table() -> None:
+    from worlds.bullet.bodies import body_pose  # noqa: PLC0415
+
+    c, robot, mug, body, com, belief = _table_mug(slip=False)
+    with c:
+        z0 = body_pose(c, body, com)[2, 3]
+        sk = GraspSkill(robot, lambda o: mug, lambda o: belief)
+        sk.start(GraspGoal("mug-01"))
+        res = _run(sk)
+        assert res.ok, res.message
+        W = body_pose(c, body, com)  # ground truth: scoring only
+        assert W[2, 3] - z0 > 0.1 and robot.hand.state().holding
+        assert np.linalg.norm(res.data["world2obj"][:2, 3] - (0.72, 0.03)) < 0.015  # refined belief
+        h2o_true = invert_transform(robot.true_world2hand()) @ W
+        assert np.linalg.norm(res.data["hand2obj"][:3, 3] - h2o_true[:3, 3]) < 0.03
+
+
+@pytest.mark.sim
+def test_slipped_grasp_is_reported() -> None:
+    c, robot, mug, body, com, belief = _table_mug(slip=True)
+    with c:
+        sk = GraspSkill(robot, lambda o: mug, lambda o: belief)
+        sk.start(GraspGoal("mug-01"))
+        res = _run(sk)
+        assert res.reason is FailureReason.GRASP_SLIPPED, res.message
+        assert not robot.hand.state().holding

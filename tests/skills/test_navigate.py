@@ -1,0 +1,247 @@
+"""Navigation: footprint map, SE(2) planning, following, reach; the navigate/localise skills."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import invert_transform
+from placer_core.shapes import Shape, box
+from skills.base import Fault, FaultInjector, FaultKind
+from skills.goals import LocaliseGoal, NavigateGoal
+from skills.navigate import NavigateConfig, NavigateSkill
+from skills.navigation import FootprintMap, PathFollower, plan_se2
+from skills.navigation.planner import densify
+from skills.navigation.reach import se2_matrix, se2_of, select_base_pose
+from skills.result import FailureReason, SkillResult, SkillStatus
+from worlds.robot.interface import IKResult
+
+BOUNDS = np.array([[-2.5, -2.0], [2.5, 2.0]])
+
+
+def _wall_map() -> FootprintMap:
+    """A room with a wall across the middle leaving a 1.2 m gap at y > 0.8."""
+    wall = Shape((box((0.1, 2.8, 1.0), at=(0.0, -0.6, 0.5)),))
+    rug = Shape((box((1.0, 1.0, 0.01), at=(1.5, 0.0, 0.005)),))
+    return FootprintMap.from_geometry([(wall, np.eye(4)), (rug, np.eye(4))], BOUNDS)
+
+
+def _run(skill: NavigateSkill, max_steps: int = 5000) -> SkillResult:
+    for _ in range(max_steps):
+        res = skill.step()
+        if res.done:
+            return res
+    raise AssertionError("skill did not finish")
+
+
+class _Base:
+    def __init__(self, pose: tuple[float, float, float], blocked_after_m: float | None = None) -> None:
+        self.true = np.array(pose, dtype=np.float64)
+        self.odom = self.true.copy()
+        self.cmd = np.zeros(3)
+        self.travel = 0.0
+        self.blocked_after_m = blocked_after_m
+
+    def command_velocity(self, vx: float, vy: float, wz: float) -> None:
+        self.cmd = np.array([vx, vy, wz])
+
+    def stop(self) -> None:
+        self.cmd = np.zeros(3)
+
+    def odometry(self) -> np.ndarray:
+        return se2_matrix(self.odom)
+
+    def reset_odometry(self, T: np.ndarray) -> None:
+        self.odom = se2_of(T)
+
+    def is_stalled(self) -> bool:
+        return bool(np.any(self.cmd)) and self.blocked_after_m is not None and self.travel >= self.blocked_after_m
+
+    def update(self, dt: float, true_scale: float) -> None:
+        for s, k in ((self.odom, 1.0), (self.true, true_scale)):
+            c, sn = np.cos(s[2]), np.sin(s[2])
+            if s is self.true and self.is_stalled():
+                continue
+            v = np.array([c * self.cmd[0] - sn * self.cmd[1], sn * self.cmd[0] + c * self.cmd[1], self.cmd[2]])
+            s += k * dt * v
+        self.travel += dt * float(np.hypot(*self.cmd[:2]))
+
+
+class _Arm:
+    def ik(self, base2hand: np.ndarray, q0: np.ndarray | None = None) -> IKResult:
+        ok = float(np.hypot(*base2hand[:2, 3])) < 0.9 and base2hand[0, 3] > 0.3
+        return IKResult(np.zeros(7), ok, 0.0, 0.0, 1)
+
+
+class FakeRobot:
+    """Kinematic base (exact odometry unless told), IK = a reach disc in front of the base."""
+
+    def __init__(self, pose: tuple[float, float, float] = (-1.5, -1.0, 0.0), blocked_after_m: float | None = None,
+                 speed_scale: float = 1.0, true_scale: float = 1.0) -> None:
+        self.base = _Base(pose, blocked_after_m)
+        self.arm = _Arm()
+        self._t = 0.0
+        self.speed_scale = speed_scale
+        self.true_scale = true_scale
+
+    def sim_step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.base.update(self.speed_scale / 240.0, self.true_scale)
+            self._t += 1 / 240.0
+
+    def time(self) -> float:
+        return self._t
+
+
+class _Localiser:
+    """Stands in for LocaliseSkill: writes the true pose back (or fails)."""
+
+    goal_type = LocaliseGoal
+
+    def __init__(self, robot: FakeRobot, fail: bool = False) -> None:
+        self.robot, self.fail, self.last_report, self.calls = robot, fail, {"fitness": 1.0}, 0
+
+    def start(self, goal: LocaliseGoal) -> None:
+        self.calls += 1
+
+    def step(self) -> SkillResult:
+        if self.fail:
+            return SkillResult.failure(FailureReason.LOCALISATION_FAILED, "no fit")
+        self.robot.base.reset_odometry(se2_matrix(self.robot.base.true))
+        return SkillResult.success()
+
+    def cancel(self) -> None:
+        pass
+
+
+def test_footprint_map_marks_walls_not_rugs() -> None:
+    fm = _wall_map()
+    assert not fm.is_free((0.0, -0.5, 0.0))  # on the wall
+    assert fm.is_free((1.5, 0.0, 0.0))  # the rug is traversable
+    assert not fm.is_free((2.4, 0.0, 0.0))  # footprint sticks out of the room
+    assert fm.is_free((-1.5, -1.0, 0.0))
+
+
+def test_planner_detours_around_the_wall_and_path_is_collision_free() -> None:
+    fm = _wall_map()
+    res = plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([1.5, -1.0, np.pi / 2]))
+    assert res.ok and len(res.path) > 2
+    assert res.length_m > 3.0 + 1.0  # straight line would be 3 m: it must go round through the gap
+    dense = densify(res.path, 0.01)
+    assert all(fm.is_free(p) for p in dense)
+    assert np.max(dense[:, 1]) > 0.8  # went through the gap
+    assert plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([0.0, -0.5, 0.0])).status == "goal_invalid"
+
+
+def test_follower_converges_on_a_kinematic_base() -> None:
+    robot = FakeRobot()
+    f = PathFollower(np.array([[-1.5, -1.0, 0.0], [0.0, 1.2, 1.0], [1.5, -1.0, 2.0]]))
+    for _ in range(4000):
+        pose = se2_of(robot.base.odometry())
+        if f.done(pose):
+            break
+        robot.base.command_velocity(*f.command(pose))
+        robot.sim_step(6)
+    assert f.done(se2_of(robot.base.odometry()))
+
+
+def test_reach_selects_free_pose_with_ik() -> None:
+    fm = _wall_map()
+    calls: list[np.ndarray] = []
+
+    def reachable(T: np.ndarray) -> bool:
+        calls.append(T)
+        p = invert_transform(T) @ np.array([0.3, -0.5, 0.8, 1.0])
+        return 0.45 < p[0] < 0.9 and abs(p[1]) < 0.05
+
+    pose, n = select_base_pose((0.3, -0.5), fm, (1.5, -1.0, 0.0), reachable)
+    assert pose is not None and fm.is_free(pose) and pose[0] > 0.3  # on the robot's side of the wall
+    assert n == len(calls) >= 1
+
+
+def test_navigate_to_pose_and_to_point_succeeds() -> None:
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, -1.0, 1.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert np.linalg.norm(robot.base.true[:2] - [1.5, -1.0]) < 0.02
+    nav.start(NavigateGoal(target=(1.0, 1.0, 0.8)))
+    res = _run(nav)
+    assert res.ok, res.message
+    p = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
+    assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9
+
+
+def test_navigate_corrects_after_relocalisation() -> None:
+    robot = FakeRobot(true_scale=1.05)  # the base really goes 5 % further than odometry says
+    loc = _Localiser(robot)
+    nav = NavigateSkill(robot, _wall_map(), loc)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.5, 1.4, 0.0))))
+    res = _run(nav)
+    assert res.ok and res.data["corrections"] >= 1 and loc.calls >= 2
+    assert np.linalg.norm(robot.base.true[:2] - [-1.5, 1.4]) < 0.02
+
+
+@pytest.mark.parametrize(("case", "reason"), [
+    ("blocked", FailureReason.BLOCKED_PATH), ("unreachable_pose", FailureReason.UNREACHABLE),
+    ("unreachable_point", FailureReason.UNREACHABLE), ("localisation", FailureReason.LOCALISATION_FAILED),
+    ("timeout", FailureReason.TIMEOUT), ("injected", FailureReason.BLOCKED_PATH),
+])
+def test_navigate_failure_reasons(case: str, reason: FailureReason) -> None:
+    robot = FakeRobot(blocked_after_m=0.5 if case == "blocked" else None,
+                      speed_scale=0.02 if case == "timeout" else 1.0)
+    inj = FaultInjector([Fault("navigate", FaultKind.BLOCKED_PATH, at_step=3)]) if case == "injected" else None
+    cfg = NavigateConfig(time_slack_s=1.0, time_factor=1.0) if case == "timeout" else NavigateConfig()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot, fail=case == "localisation"), config=cfg,  # type: ignore[arg-type]
+                        injector=inj)
+    target = {"unreachable_pose": (0.0, -0.5, 0.0)}.get(case, (1.5, -1.0, 0.0))
+    goal = NavigateGoal(world2base_target=se2_matrix(target))
+    if case == "unreachable_point":
+        goal = NavigateGoal(target=(0.0, -3.5, 0.8))  # outside the room
+    nav.start(goal)
+    res = _run(nav)
+    assert res.status is SkillStatus.FAILURE and res.reason is reason
+    assert not np.any(robot.base.cmd)  # left stopped
+
+
+def test_navigate_cancel_is_idempotent_and_stops() -> None:
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, -1.0, 0.0))))
+    for _ in range(10):
+        nav.step()
+    assert np.any(robot.base.cmd)
+    nav.cancel()
+    nav.cancel()
+    assert not np.any(robot.base.cmd) and nav.last is not None and nav.last.reason is FailureReason.CANCELLED
+
+
+# --- pybullet ---------------------------------------------------------------------------------
+
+
+@pytest.mark.sim
+def test_navigate_reaches_goal_in_office2_after_relocalisation() -> None:
+    from skills.localise import LocaliseSkill, room_map_from_geometry  # noqa: PLC0415
+    from skills.perception.localisation import pose_error  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+    from worlds.bullet.room import build_room  # noqa: PLC0415
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    scene = load_scene("office-2")
+    with BulletClient() as c:
+        room = build_room(c, scene, 0)
+        sx, sy = scene.room.size
+        b = np.array([[-sx / 2, -sy / 2], [sx / 2, sy / 2]])
+        pieces = [(p.shape, p.world2shape) for p in room.static]
+        robot = PolarRobot(c, scene.world2robot(), PolarConfig(seed=3, kinect=KinectConfig(resolution_scale=0.5)))
+        nav = NavigateSkill(robot, FootprintMap.from_geometry(pieces, b),
+                            LocaliseSkill(robot, room_map_from_geometry(pieces, b)))
+        goal = se2_matrix((1.0, 0.1, 2.7))
+        nav.start(NavigateGoal(world2base_target=goal))
+        res = _run(nav)
+        assert res.ok, res.message
+        t, r = pose_error(goal, robot.true_world2base())  # ground truth: scoring only
+        assert t < 0.03 and r < 2.0

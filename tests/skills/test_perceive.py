@@ -1,0 +1,170 @@
+"""Perception skills: single-view pose refinement, held-object capture failure, localisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import rot_z, transform_points
+from skills.goals import LocaliseGoal, PerceiveObjectGoal
+from skills.perceive import PerceiveObjectSkill, estimate_object_pose, hand_geometry
+from skills.result import FailureReason, SkillResult
+from worlds.library.objects import get_object
+from worlds.robot import kinematics as kin
+from worlds.robot import urdf
+from worlds.robot.interface import CameraFrame, CameraIntrinsics, HandState, IKResult
+
+
+def _run(skill, n: int = 3000) -> SkillResult:  # type: ignore[no-untyped-def]
+    for _ in range(n):
+        r = skill.step()
+        if r.done:
+            return r
+    raise AssertionError
+
+
+def test_estimate_object_pose_refines_a_belief_from_a_partial_view() -> None:
+    mug = get_object("mug-01")
+    rng = np.random.default_rng(1)
+    M = mug.shape.sample_surface(3000, rng)[0]
+    true = np.eye(4)
+    true[:3, :3] = rot_z(0.3)
+    true[:3, 3] = (0.7, 0.1, 0.5)
+    P = transform_points(true, M)
+    P = P[P[:, 0] < 0.71]  # the side facing the robot only
+    table = np.column_stack([rng.uniform(0.5, 0.9, 800), rng.uniform(-0.1, 0.3, 800),
+                             np.full(800, 0.5 - mug.shape.extents()[2] / 2)])
+    P = np.vstack([P + rng.normal(0, 0.001, P.shape), table])
+    prior = true.copy()
+    prior[:2, 3] += (0.025, -0.02)
+    prior[:3, :3] = rot_z(0.1) @ prior[:3, :3]
+    est = estimate_object_pose(P, prior, M)
+    assert est.ok and np.linalg.norm(est.world2obj[:3, 3] - true[:3, 3]) < 0.008
+    far = estimate_object_pose(P, np.array([[1, 0, 0, 3.0], [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1.0]]), M)
+    assert not far.ok and far.n_points == 0
+
+
+def test_hand_geometry_covers_palm_and_fingers() -> None:
+    g = hand_geometry((0.0, 0.0, 0.0))
+    assert g.link_points is not None and g.shape is not None
+    m = g.mask(np.array([[urdf.FINGER_X, urdf.SPREAD_Y, 0.05], [0.0, 0.0, -0.04], [0.0, 0.0, 0.15]]), 0.005, 0.02)
+    assert m.tolist() == [True, True, False]
+
+
+class _FakeRobot:
+    """Arm from the real kinematics; a camera that sees nothing (sensor dropout)."""
+
+    def __init__(self) -> None:
+        b2s, f2h = urdf.base2shoulder(), urdf.flange2hand()
+        outer = self
+
+        class Arm:
+            q = np.zeros(7)
+
+            def joint_positions(self) -> np.ndarray:
+                return self.q.copy()
+
+            def set_joint_targets(self, q: np.ndarray) -> None:
+                self.q = np.asarray(q).copy()
+
+            def at_target(self, tol: float = 0.01) -> bool:
+                return True
+
+            def fk(self, q: np.ndarray | None = None) -> np.ndarray:
+                return kin.fk(self.q if q is None else q, b2s, f2h)
+
+            def ik(self, T: np.ndarray, q0: np.ndarray | None = None) -> IKResult:
+                return kin.ik(np.linalg.inv(b2s) @ T, q0, flange2tool=f2h)
+
+        class Cam:
+            def look_at(self, p: np.ndarray) -> None:
+                pass
+
+            def capture(self) -> CameraFrame:
+                z = np.zeros((2, 2))
+                e = np.zeros((0, 3))
+                return CameraFrame(z, np.zeros((2, 2, 3), np.uint8), e, e, np.zeros(0, np.int64), np.eye(4),
+                                   np.eye(4), CameraIntrinsics(), 0.0, np.zeros((2, 2), np.int64),
+                                   np.zeros((2, 2), np.int64), np.eye(4))
+
+        class Hand:
+            def state(self) -> HandState:
+                return HandState(True, (1.0, 1.0, 1.0), (True, True, True), True)
+
+        class Base:
+            def odometry(self) -> np.ndarray:
+                return np.eye(4)
+
+        self.arm, self.camera, self.hand, self.base = Arm(), Cam(), Hand(), Base()
+        _ = outer
+
+    def sim_step(self, n: int = 1) -> None:
+        pass
+
+
+def test_perceive_reports_perception_failed_without_depth() -> None:
+    sk = PerceiveObjectSkill(_FakeRobot(), None)  # type: ignore[arg-type]
+    sk.start(PerceiveObjectGoal("mug-01"))
+    res = _run(sk)
+    assert res.reason is FailureReason.PERCEPTION_FAILED
+
+
+# --- pybullet ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def office2():  # type: ignore[no-untyped-def]
+    from skills.localise import room_map_from_geometry  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.room import build_room  # noqa: PLC0415
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    scene = load_scene("office-2")
+    c = BulletClient()
+    room = build_room(c, scene, 0)
+    sx, sy = scene.room.size
+    rmap = room_map_from_geometry([(p.shape, p.world2shape) for p in room.static],
+                                  np.array([[-sx / 2, -sy / 2], [sx / 2, sy / 2]]))
+    yield c, scene, rmap
+    c.close()
+
+
+@pytest.mark.sim
+def test_localisation_recovers_injected_10cm_5deg_error(office2) -> None:  # type: ignore[no-untyped-def]
+    from skills.localise import LocaliseSkill  # noqa: PLC0415
+    from skills.perception.localisation import pose_error  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+
+    c, scene, rmap = office2
+    robot = PolarRobot(c, scene.world2robot(), PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
+    true = robot.true_world2base()  # ground truth: to inject the error and to score
+    guess = true.copy()
+    guess[:2, 3] += (0.08, -0.06)
+    guess[:3, :3] = rot_z(np.radians(5.0)) @ guess[:3, :3]
+    robot.base.reset_odometry(guess)
+    sk = LocaliseSkill(robot, rmap)
+    sk.start(LocaliseGoal())
+    res = _run(sk)
+    assert res.ok, res.message
+    t, r = pose_error(true, robot.base.odometry())
+    assert t < 0.02 and r < 0.5
+    assert pose_error(true, guess)[0] == pytest.approx(0.1)
+
+
+@pytest.mark.sim
+def test_localisation_fails_on_sensor_dropout(office2) -> None:  # type: ignore[no-untyped-def]
+    from skills.localise import LocaliseSkill  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+    from worlds.robot.interface import FaultPlan  # noqa: PLC0415
+
+    c, scene, rmap = office2
+    robot = PolarRobot(c, scene.world2robot(), PolarConfig(kinect=KinectConfig(resolution_scale=0.5)),
+                       faults=FaultPlan(sensor_dropout_prob=1.0))
+    before = robot.base.odometry()
+    sk = LocaliseSkill(robot, rmap)
+    sk.start(LocaliseGoal())
+    res = _run(sk)
+    assert res.reason is FailureReason.LOCALISATION_FAILED
+    assert np.allclose(robot.base.odometry(), before)  # odometry untouched on failure

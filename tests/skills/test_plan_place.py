@@ -1,0 +1,247 @@
+"""Plan and place skills against a kinematic fake robot: success and every failure reason."""
+
+import numpy as np
+
+from placer_core.geometry import invert_transform, transform_from
+from placer_core.shapes import Shape, box
+from skills.base import Fault, FaultInjector, FaultKind
+from skills.goals import PlaceGoal, Placement, PlanGoal
+from skills.place import PlaceSkill
+from skills.plan import MotionScene, PlacePlan, PlanSkill
+from skills.result import FailureReason
+from worlds.robot import kinematics as kin
+from worlds.robot.arm_model import ArmModel
+from worlds.robot.interface import HandState
+
+READY = np.array([0.0, 0.6, 0.0, 1.6, 0.0, 0.9, 0.0])
+MODEL = ArmModel()
+OBJ = Shape((box((0.06, 0.06, 0.10)),))
+H2O = transform_from(np.diag([1.0, -1.0, -1.0]), (0, 0, 0.10))   # box hanging below the palm, upside down
+
+
+class FakeArm:
+    def __init__(self):
+        self.q = READY.copy()
+        self.target = READY.copy()
+        self.blocked_after: int | None = None
+        self.steps = 0
+        lower, upper, max_velocity = kin.WAM_LOWER, kin.WAM_UPPER, kin.WAM_MAX_VELOCITY
+        self.lower, self.upper, self.max_velocity = lower, upper, max_velocity
+        self.base2shoulder = MODEL.base2shoulder
+
+    def joint_positions(self):
+        return self.q.copy()
+
+    def set_joint_targets(self, q):
+        self.target = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+
+    def at_target(self, tol=0.01):
+        return bool(np.all(np.abs(self.q - self.target) < tol))
+
+    def fk(self, q=None):
+        return MODEL.base2hand(self.q if q is None else q)
+
+    def step(self):
+        self.steps += 1
+        if self.blocked_after is not None and self.steps > self.blocked_after:
+            return
+        d = np.clip(self.target - self.q, -self.max_velocity / 240, self.max_velocity / 240)
+        self.q = self.q + d
+
+
+class FakeHand:
+    def __init__(self):
+        self.closed, self.holding = True, True
+        self.drop_after: int | None = None
+        self.opened = 0
+
+    def open(self):
+        self.closed, self.holding = False, False
+        self.opened += 1
+
+    def close(self):
+        self.closed = True
+
+    def is_closed(self):
+        return self.closed
+
+    def state(self):
+        return HandState(self.closed, (0.2, 0.2, 0.2), (self.holding,) * 3, self.holding)
+
+    def finger_contacts(self):
+        return (self.holding,) * 3
+
+    def grasped(self):
+        return self.holding
+
+
+class FakeBase:
+    def odometry(self):
+        return transform_from(np.eye(3), (1.0, 2.0, 0.0))
+
+
+class FakeRobot:
+    def __init__(self):
+        self.arm, self.hand, self.base = FakeArm(), FakeHand(), FakeBase()
+        self.t = 0.0
+        self.n = 0
+
+    def sim_step(self, n=1):
+        for _ in range(n):
+            self.arm.step()
+            self.n += 1
+            if self.hand.drop_after is not None and self.n > self.hand.drop_after:
+                self.hand.holding = False
+            self.t += 1 / 240
+
+    def time(self):
+        return self.t
+
+
+def _target(robot, dx=0.05, dy=0.08, dz=-0.12):
+    """World pose of the held object with the hand moved by (dx, dy, dz) from READY (base frame)."""
+    b2h = MODEL.base2hand(READY)
+    b2h[:3, 3] += [dx, dy, dz]
+    return robot.base.odometry() @ b2h @ H2O
+
+
+def _plan(robot, world2obj, obstacles=(), held=(OBJ, H2O), injector=None, **goal):
+    skill = PlanSkill(robot, lambda g: MotionScene(list(obstacles), held), injector=injector)
+    skill.start(PlanGoal("box-1", Placement("p", "box-1", "table", world2obj=world2obj), **goal))
+    for _ in range(10):
+        res = skill.step()
+        if res.done:
+            return res
+    raise AssertionError("plan did not finish in 10 steps")
+
+
+def _table_under(world2obj, gap=0.003):
+    top = world2obj[2, 3] - 0.05 - gap
+    return (Shape((box((0.6, 0.6, 0.04)),)), transform_from(np.eye(3), (world2obj[0, 3], world2obj[1, 3], top - 0.02)))
+
+
+def test_plan_success_contract():
+    robot = FakeRobot()
+    w2o = _target(robot)
+    res = _plan(robot, w2o, [_table_under(w2o)])
+    assert res.ok, res.message
+    plan = res.data["trajectory"]
+    assert isinstance(plan, PlacePlan)
+    assert np.allclose(plan.transit.waypoints[0], READY) and np.allclose(plan.transit.waypoints[-1], plan.q_preplace)
+    # the place configuration puts the object at the target (in the believed world frame)
+    w2o_plan = robot.base.odometry() @ MODEL.base2hand(plan.q_place) @ H2O
+    assert np.linalg.norm(w2o_plan[:3, 3] - w2o[:3, 3]) < 3e-3
+    # pre-place is 10 cm above, along the approach (-z)
+    pre = robot.base.odometry() @ MODEL.base2hand(plan.q_preplace) @ H2O
+    assert np.allclose(pre[:3, 3] - w2o[:3, 3], [0, 0, 0.10], atol=3e-3)
+    assert res.data["path_length"] >= 0 and plan.transit.duration > 0
+
+
+def test_plan_unreachable_no_ik_collision_lost_invalid():
+    robot = FakeRobot()
+    far = _target(robot, dx=2.5)
+    assert _plan(robot, far).reason is FailureReason.UNREACHABLE
+    # the palm inside the shoulder: within reach radius, no IK
+    b2h = transform_from(np.eye(3), MODEL.base2shoulder[:3, 3] + [0.05, 0.0, 0.05])
+    assert _plan(robot, robot.base.odometry() @ b2h @ H2O).reason is FailureReason.NO_IK
+    # the target pose is inside a known obstacle
+    w2o = _target(robot)
+    blocker = (Shape((box((0.3, 0.3, 0.3)),)), w2o)
+    assert _plan(robot, w2o, [blocker]).reason is FailureReason.COLLISION
+    assert _plan(robot, w2o, held=None).reason is FailureReason.OBJECT_LOST
+    skill = PlanSkill(robot, lambda g: MotionScene([], (OBJ, H2O)))
+    skill.start(PlanGoal("box-1", Placement("p", "box-1", "table")))
+    assert skill.step().reason is FailureReason.INVALID_GOAL
+
+
+def test_plan_timeout_injected():
+    robot = FakeRobot()
+    inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1, at_step=2)])
+    res = _plan(robot, _target(robot), injector=inj)
+    assert res.reason is FailureReason.PLANNING_TIMEOUT and res.data["injected"] == "planner_timeout"
+    assert _plan(robot, _target(robot), injector=inj).ok      # attempt 2 is not scripted
+
+
+def _planned(robot):
+    w2o = _target(robot)
+    res = _plan(robot, w2o, [_table_under(w2o)])
+    assert res.ok
+    return res.data["trajectory"], w2o
+
+
+def _run(skill, max_ticks=2000):
+    for _ in range(max_ticks):
+        res = skill.step()
+        if res.done:
+            return res
+    raise AssertionError("did not finish")
+
+
+def test_place_success_opens_and_retreats():
+    robot = FakeRobot()
+    plan, w2o = _planned(robot)
+    skill = PlaceSkill(robot)
+    skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o), plan))
+    res = _run(skill)
+    assert res.ok and res.data["holding"] is None
+    assert robot.hand.opened == 1
+    # ended at the retreat, 10 cm above the place pose
+    end = MODEL.base2hand(robot.arm.q)[:3, 3]
+    assert np.allclose(end - MODEL.base2hand(plan.q_place)[:3, 3], [0, 0, 0.10], atol=0.01)
+    assert skill.steps < 400                                 # bounded: <= 24 physics steps per tick
+    assert robot.n <= skill.steps * 24
+
+
+def test_place_dropped_collision_lost_and_injected():
+    robot = FakeRobot()
+    plan, w2o = _planned(robot)
+    goal = PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o), plan)
+    robot.hand.drop_after = 30
+    skill = PlaceSkill(robot)
+    skill.start(goal)
+    assert _run(skill).reason is FailureReason.DROPPED
+
+    robot = FakeRobot()
+    far_w2o = _target(robot, dx=0.1, dy=0.35, dz=-0.15)
+    far = _plan(robot, far_w2o, [_table_under(far_w2o)])
+    assert far.ok and far.data["trajectory"].transit.duration > 0.5
+    robot.arm.blocked_after = 20
+    skill = PlaceSkill(robot)
+    skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=far_w2o), far.data["trajectory"]))
+    res = _run(skill)
+    assert res.reason is FailureReason.COLLISION
+    assert np.allclose(robot.arm.target, robot.arm.q)        # stopped where it is
+    assert robot.hand.closed                                 # the object is still held
+
+    robot = FakeRobot()
+    robot.hand.holding = False
+    skill = PlaceSkill(robot)
+    skill.start(goal)
+    assert _run(skill).reason is FailureReason.OBJECT_LOST
+
+    robot = FakeRobot()
+    skill = PlaceSkill(robot, injector=FaultInjector([Fault("place", FaultKind.DROP, at_step=3)]))
+    skill.start(goal)
+    res = _run(skill)
+    assert res.reason is FailureReason.DROPPED and robot.hand.opened == 1
+
+    robot = FakeRobot()
+    robot.arm.q = READY + 0.2
+    skill = PlaceSkill(robot)
+    skill.start(goal)
+    assert _run(skill).reason is FailureReason.INVALID_GOAL  # the arm moved since planning
+
+
+def test_place_cancel_is_safe():
+    robot = FakeRobot()
+    plan, w2o = _planned(robot)
+    skill = PlaceSkill(robot)
+    skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o), plan))
+    for _ in range(3):
+        skill.step()
+    q = robot.arm.q.copy()
+    skill.cancel()
+    assert skill.last.reason is FailureReason.CANCELLED
+    assert np.allclose(robot.arm.target, q) and robot.hand.closed and robot.hand.opened == 0
+    skill.cancel()   # idempotent
+    assert invert_transform(np.eye(4)).shape == (4, 4)

@@ -1,0 +1,112 @@
+"""The verify skill (fake camera) and the paper's simulate-before-execute protocol."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import rot_x, rot_z, transform_points
+from skills.goals import Placement, VerifyGoal
+from skills.result import FailureReason, SkillResult
+from skills.verify import VerifySkill, first_passing_placement
+from worlds.library.objects import get_object
+from worlds.robot.interface import CameraFrame, CameraIntrinsics
+
+CLOUD = get_object("mug-01").shape.sample_surface(3000, np.random.default_rng(0))[0]
+
+
+def _pose(R: np.ndarray, p: tuple[float, float, float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+class _Camera:
+    def __init__(self, robot: FakeRobot) -> None:
+        self.r = robot
+
+    def look_at(self, p: np.ndarray) -> None:
+        pass
+
+    def capture(self) -> CameraFrame:
+        W = self.r.pose_at(self.r.t)
+        P = np.zeros((0, 3)) if W is None else transform_points(W, CLOUD)
+        P = P + np.random.default_rng(int(self.r.t * 100)).normal(0, 0.001, P.shape)
+        z = np.zeros((2, 2))
+        cam = _pose(np.eye(3), (0.0, 0.0, 1.5))
+        return CameraFrame(z, np.zeros((2, 2, 3), np.uint8), P, np.zeros_like(P), np.zeros(len(P), np.int64), cam,
+                           np.eye(4), CameraIntrinsics(), self.r.t, np.zeros((2, 2), np.int64),
+                           np.zeros((2, 2), np.int64), cam)
+
+
+class FakeRobot:
+    def __init__(self, pose_at) -> None:  # type: ignore[no-untyped-def]
+        self.t = 0.0
+        self.pose_at = pose_at
+        self.camera = _Camera(self)
+
+    def sim_step(self, n: int = 1) -> None:
+        self.t += n / 240.0
+
+
+PLANNED = _pose(np.eye(3), (0.8, 0.0, 0.5))
+
+
+def _verify(pose_at) -> SkillResult:  # type: ignore[no-untyped-def]
+    sk = VerifySkill(FakeRobot(pose_at), lambda o: CLOUD)  # type: ignore[arg-type]
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    for _ in range(500):
+        r = sk.step()
+        if r.done:
+            return r
+    raise AssertionError
+
+
+def test_verify_success() -> None:
+    res = _verify(lambda t: _pose(rot_z(0.05), (0.805, 0.0, 0.5)))
+    assert res.ok and res.data["stable"] and res.data["angle_deg"] < 5.0
+
+
+@pytest.mark.parametrize(("pose_at", "reason"), [
+    (lambda t: _pose(np.eye(3), (0.8 + 0.015 * t, 0.0, 0.5)), FailureReason.UNSTABLE),
+    (lambda t: _pose(rot_x(np.radians(25)), (0.8, 0.0, 0.5)), FailureReason.WRONG_ORIENTATION),
+    (lambda t: None, FailureReason.OBJECT_LOST),
+    (lambda t: _pose(np.eye(3), (0.8, 0.0, 0.5)) if t < 1.0 else None, FailureReason.OBJECT_LOST),
+])
+def test_verify_failures(pose_at, reason: FailureReason) -> None:  # type: ignore[no-untyped-def]
+    assert _verify(pose_at).reason is reason
+
+
+def test_first_passing_placement_takes_the_next_until_one_passes() -> None:
+    ps = [Placement(f"p{k}", "mug-01", "table", world2obj=_pose(np.eye(3), (k, 0, 0)), score=1.0 - 0.1 * k)
+          for k in range(4)]
+    calls: list[float] = []
+
+    def check(model_id: str, W: np.ndarray, area: str) -> bool:
+        calls.append(W[0, 3])
+        return W[0, 3] >= 2
+
+    chosen, rejected = first_passing_placement(list(reversed(ps)), "mug-01", check)
+    assert chosen is not None and chosen.id == "p2" and rejected == ["p0", "p1"] and calls == [0, 1, 2]
+    assert first_passing_placement(ps, None, check)[0] is ps[0]  # unmodelled: no simulation
+    assert first_passing_placement(ps, "mug-01", lambda m, W, a: False)[0] is None
+
+
+@pytest.mark.sim
+def test_stability_tester_as_check_placement() -> None:
+    from worlds.bullet.stability import StabilityTester, floor_area  # noqa: PLC0415
+
+    tester = StabilityTester()
+    try:
+        mug = get_object("mug-01")
+        h = mug.shape.extents()[2] / 2
+
+        def check(model_id: str, W: np.ndarray, area: str) -> bool:
+            return tester.test(get_object(model_id), W, floor_area()).stable
+
+        upright = Placement("up", "mug-01", "floor", world2obj=_pose(np.eye(3), (0, 0, 0.02 + h + 0.001)), score=0.5)
+        tilted = Placement("tilt", "mug-01", "floor", world2obj=_pose(rot_x(0.6), (0, 0, 0.02 + h + 0.03)), score=0.9)
+        chosen, rejected = first_passing_placement([upright, tilted], "mug-01", check)
+        assert chosen is upright and rejected == ["tilt"]
+    finally:
+        tester.close()
