@@ -50,7 +50,7 @@ import numpy as np
 from placer_core.features.stability import MULTI_CONFIG, StabilityFeaturizer
 from placer_core.geometry import FloatArray, axis_aligned_rotations, invert_transform, random_rotation, rot_z
 from placer_core.parallel import Executor, SerialExecutor
-from worlds.datasets.single import cache_root
+from worlds.datasets.cache import cache_root
 
 _ROOT = Path(__file__).resolve().parents[2]
 _DEPENDS = [
