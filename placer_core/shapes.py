@@ -105,7 +105,9 @@ class Shape:
 
     def mesh(self) -> trimesh.Trimesh:
         """All parts as one (possibly self-intersecting) triangle mesh, shape frame."""
-        return trimesh.util.concatenate([p.mesh() for p in self.parts])
+        out = trimesh.util.concatenate([p.mesh() for p in self.parts])
+        assert isinstance(out, trimesh.Trimesh)  # concatenating meshes gives a mesh
+        return out
 
     def bounds(self) -> FloatArray:
         """Axis-aligned bounds (2, 3) in the shape frame: [min, max]."""
@@ -171,7 +173,8 @@ def box(size: tuple[float, float, float], at: tuple[float, float, float] = (0, 0
 def cylinder(radius: float, length: float, at: tuple[float, float, float] = (0, 0, 0),
              R: FloatArray | None = None, rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)) -> Part:
     """A cylinder along its local Z, centred at ``at`` (rotated by ``R``)."""
-    return Part("cylinder", (float(radius), float(length)), transform_from(np.eye(3) if R is None else R, at), None, rgba)
+    pose = transform_from(np.eye(3) if R is None else R, at)
+    return Part("cylinder", (float(radius), float(length)), pose, None, rgba)
 
 
 def sphere(radius: float, at: tuple[float, float, float] = (0, 0, 0),
@@ -183,7 +186,8 @@ def sphere(radius: float, at: tuple[float, float, float] = (0, 0, 0),
 def capsule(radius: float, length: float, at: tuple[float, float, float] = (0, 0, 0),
             R: FloatArray | None = None, rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)) -> Part:
     """A capsule along its local Z (``length`` between cap centres)."""
-    return Part("capsule", (float(radius), float(length)), transform_from(np.eye(3) if R is None else R, at), None, rgba)
+    pose = transform_from(np.eye(3) if R is None else R, at)
+    return Part("capsule", (float(radius), float(length)), pose, None, rgba)
 
 
 def convex(vertices: FloatArray, rgba: tuple[float, float, float, float] = (0.7, 0.7, 0.7, 1.0)) -> Part:

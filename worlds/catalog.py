@@ -33,7 +33,9 @@ AREA_TYPES: tuple[str, ...] = (
 )
 
 #: Names of the 8 objects of the single-object experiments (orientation_preferences.csv).
-SINGLE_OBJECTS: tuple[str, ...] = ("plate", "mug", "martini_glass", "bowl", "spoon", "candy_cane", "disc", "tuning_fork")
+SINGLE_OBJECTS: tuple[str, ...] = (
+    "plate", "mug", "martini_glass", "bowl", "spoon", "candy_cane", "disc", "tuning_fork",
+)
 
 #: Area kinds of the single-object experiments ("rack" covers rack1-3).
 SINGLE_AREAS: tuple[str, ...] = ("rack", "flat", "pen_holder", "hook", "stemware_holder")

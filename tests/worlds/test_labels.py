@@ -2,6 +2,7 @@ from pathlib import Path
 
 import pytest
 
+from placer_core.geometry import rot_x
 from worlds.labels import (
     LABELS_DIR,
     category_rule,
@@ -10,7 +11,6 @@ from worlds.labels import (
     semantically_correct,
     stacked_correct,
 )
-from placer_core.geometry import rot_x
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "labels"
 

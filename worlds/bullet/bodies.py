@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
-import trimesh
 
 from placer_core.geometry import FloatArray, matrix_to_quat, quat_to_matrix
 from placer_core.shapes import Part, Shape
@@ -86,7 +85,7 @@ def _geometry_xml(part: Part) -> str:
 def shape_urdf(shape: Shape, mass: float, visual: bool = True) -> tuple[str, FloatArray]:
     """URDF text of a one-link body with the shape's parts, and its centre of mass (3,)."""
     com, inertia = mass_properties(shape) if mass > 0 else (np.zeros(3), np.zeros(3))
-    I = inertia * mass
+    inertia_kg = inertia * mass
     elems = []
     for pt in shape.parts:
         T = pt.shape2part
@@ -95,13 +94,14 @@ def shape_urdf(shape: Shape, mass: float, visual: bool = True) -> tuple[str, Flo
         elems.append(f"<collision>{origin}{geom}</collision>")
         if visual:
             rgba = "{:.4g} {:.4g} {:.4g} {:.4g}".format(*pt.rgba)
-            elems.append(f'<visual>{origin}{geom}<material name="c{len(elems)}"><color rgba="{rgba}"/></material></visual>')
+            material = f'<material name="c{len(elems)}"><color rgba="{rgba}"/></material>'
+            elems.append(f"<visual>{origin}{geom}{material}</visual>")
     # a fixed body still gets an inertial block: without one pybullet prints a warning per load
     inertial = '<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>'
     if mass > 0:
         inertial = ('<inertial><origin xyz="{:.9g} {:.9g} {:.9g}"/><mass value="{:.9g}"/>'
                     '<inertia ixx="{:.9g}" iyy="{:.9g}" izz="{:.9g}" ixy="0" ixz="0" iyz="0"/></inertial>'
-                    ).format(*com, mass, *I)
+                    ).format(*com, mass, *inertia_kg)
     # one element per line: pybullet's URDF reader fails on very long lines
     body = "\n".join([inertial, *elems])
     return f'<?xml version="1.0"?>\n<robot name="shape">\n<link name="body">\n{body}\n</link>\n</robot>\n', com
