@@ -236,9 +236,10 @@ class NavigateSkill(SkillBase):
         cfg = self.config
         start = se2_of(self.robot.base.odometry())
         if not self.map.is_free(start, cfg.planner.plan_extra_margin):
-            start = self._free_start(start)
-            if start is None:
+            free = self._free_start(start)
+            if free is None:
                 return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
+            start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds
         if not res.ok:

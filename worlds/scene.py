@@ -314,6 +314,8 @@ def _mesh_object(id: str, path: Path, scale: float, category: str | None, mass: 
     import trimesh  # noqa: PLC0415
 
     mesh = trimesh.load(path, force="mesh")
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise ValueError(f"{path}: mesh: expected a single triangle mesh, got {type(mesh).__name__}")
     v = np.asarray(mesh.vertices, dtype=np.float64) * scale
     v = v - (v.min(axis=0) + v.max(axis=0)) / 2
     return ObjectModel(id, category, Shape((convex(v),)), mass, source=str(path))
@@ -379,7 +381,7 @@ def _resolve(spec: SceneSpec, path: Path, area_lib: Mapping[str, AreaModel], obj
 
     # areas ---------------------------------------------------------------------------------
     ids = [a.id or a.model for a in spec.areas]
-    index = {}
+    index: dict[str, int] = {}
     for i, (a, aid) in enumerate(zip(spec.areas, ids, strict=True)):
         if aid in index:
             raise fail(f"areas[{i}].id", f"duplicate area id {aid!r} (also areas[{index[aid]}])")
@@ -430,12 +432,12 @@ def _resolve(spec: SceneSpec, path: Path, area_lib: Mapping[str, AreaModel], obj
                                                                                                 strict=True))]
     for j, b in enumerate(placed):
         for i in range(j):
-            a = placed[i]
-            if a.on != b.on:
+            pa = placed[i]
+            if pa.on != b.on:
                 continue  # different supports (floor vs a table, or two different tables)
-            if _overlap(a.footprint_world(), b.footprint_world()):
-                where = "on the floor" if a.on is None else f"on {a.on!r}"
-                raise fail(f"areas[{j}].pose", f"area {b.id!r} overlaps area {a.id!r} (areas[{i}]) {where}")
+            if _overlap(pa.footprint_world(), b.footprint_world()):
+                where = "on the floor" if pa.on is None else f"on {pa.on!r}"
+                raise fail(f"areas[{j}].pose", f"area {b.id!r} overlaps area {pa.id!r} (areas[{i}]) {where}")
 
     # objects -------------------------------------------------------------------------------
     objs: list[SceneObject] = []
@@ -503,9 +505,9 @@ def _resolve(spec: SceneSpec, path: Path, area_lib: Mapping[str, AreaModel], obj
                      for t in np.linspace(0, 2 * math.pi, 16, endpoint=False)])
     if not _inside(disk, room_rect):
         raise fail("robot.pose", f"robot base (radius {ROBOT_RADIUS} m) does not fit in the room there")
-    for a in placed:
-        if a.on is None and _overlap(disk, a.footprint_world()):
-            raise fail("robot.pose", f"robot base overlaps area {a.id!r}")
+    for pa in placed:
+        if pa.on is None and _overlap(disk, pa.footprint_world()):
+            raise fail("robot.pose", f"robot base overlaps area {pa.id!r}")
 
     scene = Scene(spec.name, path, spec, spec.room, tuple(placed), tuple(objs), scatter, (rx, ry, math.radians(ryaw)))
     try:

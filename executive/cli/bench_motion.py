@@ -150,9 +150,13 @@ def run_motion_bench(scenes: list[str], per_area: int, planner: str, time_limit:
                 pl = Placement(f"{obj.id}@{area.id}#{attempt}", obj.id, area.id, world2obj=w2o)
                 t0 = time.perf_counter()
                 for pitch in (0.0, 0.6, 1.0):   # grasp variants, palm down first
-                    held = (obj.shape, top_grasp(w2o, top, yaw, pitch=pitch))
-                    skill = PlanSkill(robot, lambda g, h=held, o=obstacles: MotionScene(o, h, (0.2, 0.2, 0.2)),
-                                      PlanConfig(seed=seed, ik_restarts=6))
+                    motion_scene = MotionScene(obstacles, (obj.shape, top_grasp(w2o, top, yaw, pitch=pitch)),
+                                               (0.2, 0.2, 0.2))
+
+                    def scene_fn(_goal: PlanGoal, ms: MotionScene = motion_scene) -> MotionScene:
+                        return ms
+
+                    skill = PlanSkill(robot, scene_fn, PlanConfig(seed=seed, ik_restarts=6))
                     skill.start(PlanGoal(obj.id, pl, planner=planner, time_limit_s=time_limit))
                     res = skill.step()
                     while not res.done:

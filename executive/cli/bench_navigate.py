@@ -8,11 +8,13 @@ pybullet (final pose error before and after re-localisation, against the true po
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 import typer
 
 from executive.cli.output import emit
+from placer_core.geometry import FloatArray
 
 
 def navigate(goals: int = typer.Option(5, help="random goals per scene"),
@@ -35,7 +37,7 @@ def navigate(goals: int = typer.Option(5, help="random goals per scene"),
 
     rng = np.random.default_rng(seed)
     names = [s for s in scenes.split(",") if s] or list_scenes()
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in names:
         scene = load_scene(name)
         with BulletClient() as c:
@@ -45,7 +47,7 @@ def navigate(goals: int = typer.Option(5, help="random goals per scene"),
             pieces = [(p.shape, p.world2shape) for p in room.static]
             fmap = FootprintMap.from_geometry(pieces, b)
             start = np.array(scene.robot_pose)
-            picked = []
+            picked: list[FloatArray] = []
             while len(picked) < goals:
                 g = np.array([rng.uniform(*b[:, 0]), rng.uniform(*b[:, 1]), rng.uniform(-np.pi, np.pi)])
                 if fmap.is_free(g, 0.015):
@@ -53,8 +55,8 @@ def navigate(goals: int = typer.Option(5, help="random goals per scene"),
             robot = nav = None
             for k, g in enumerate(picked):
                 res = plan_se2(fmap, start, g)
-                row = {"scene": name, "plan_ok": res.ok, "plan_status": res.status, "plan_ms": 1000 * res.seconds,
-                       "path_length_m": res.length_m}
+                row: dict[str, Any] = {"scene": name, "plan_ok": res.ok, "plan_status": res.status,
+                                       "plan_ms": 1000 * res.seconds, "path_length_m": res.length_m}
                 if k < drive and res.ok:
                     if robot is None:
                         robot = PolarRobot(c, scene.world2robot(),
@@ -85,16 +87,21 @@ def navigate(goals: int = typer.Option(5, help="random goals per scene"),
         v = [r[key] for r in rows if r.get(key) is not None]
         return float(np.median(v)) if v else None
 
-    out = {"n_goals": len(rows), "plan_success_rate": float(np.mean([r["plan_ok"] for r in rows])),
-           "median_plan_ms": med("plan_ms"), "median_path_length_m": med("path_length_m"),
-           "drives": sum("drive_ok" in r for r in rows),
-           "drive_success_rate": float(np.mean([r["drive_ok"] for r in rows if "drive_ok" in r]))
-           if any("drive_ok" in r for r in rows) else None,
-           "median_err_before_m": med("err_before_m"), "median_err_after_m": med("err_after_m"),
-           "median_err_after_deg": med("err_after_deg"), "rows": rows, "seed": seed}
+    def fmt(v: float | None, spec: str) -> str:
+        return "n/a" if v is None else format(v, spec)
+
+    plan_rate = float(np.mean([r["plan_ok"] for r in rows])) if rows else None
+    out: dict[str, Any] = {"n_goals": len(rows), "plan_success_rate": plan_rate,
+                           "median_plan_ms": med("plan_ms"), "median_path_length_m": med("path_length_m"),
+                           "drives": sum("drive_ok" in r for r in rows),
+                           "drive_success_rate": float(np.mean([r["drive_ok"] for r in rows if "drive_ok" in r]))
+                           if any("drive_ok" in r for r in rows) else None,
+                           "median_err_before_m": med("err_before_m"), "median_err_after_m": med("err_after_m"),
+                           "median_err_after_deg": med("err_after_deg"), "rows": rows, "seed": seed}
     emit(out) if json_out else typer.echo(
-        f"{len(rows)} goals: plan {100 * out['plan_success_rate']:.0f}% in {out['median_plan_ms']:.0f} ms median; "
-        f"error {out['median_err_before_m']} m -> {out['median_err_after_m']} m after re-localisation")
+        f"{len(rows)} goals: plan {fmt(None if plan_rate is None else 100 * plan_rate, '.0f')}% in "
+        f"{fmt(out['median_plan_ms'], '.0f')} ms median; error {fmt(out['median_err_before_m'], '.3f')} m -> "
+        f"{fmt(out['median_err_after_m'], '.3f')} m after re-localisation")
 
 
 __all__ = ["navigate"]

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import typer
 
 from executive.cli.output import emit
+
+if TYPE_CHECKING:
+    from worlds.bullet.client import BulletClient
+    from worlds.bullet.polar import PolarRobot
+    from worlds.bullet.room import Room
+    from worlds.scene import Scene
 
 app = typer.Typer(help="The simulated world: objects, areas, scenes.", no_args_is_help=True)
 
@@ -33,11 +40,11 @@ def list_cmd(json_out: bool = typer.Option(False, "--json", help="print JSON")) 
         emit(data)
         return
     typer.echo(f"{len(objects)} objects, {len(areas)} areas, {len(scenes)} scenes")
-    for s in scenes:
-        typer.echo(f"  {s['id']:18s} {s['n_areas']:3d} areas {s['n_objects']:3d} objects")
+    for row in scenes:
+        typer.echo(f"  {row['id']:18s} {row['n_areas']:3d} areas {row['n_objects']:3d} objects")
 
 
-def _build(scene_name: str, seed: int, visual: bool = True):  # type: ignore[no-untyped-def]
+def _build(scene_name: str, seed: int, visual: bool = True) -> tuple[Scene, BulletClient, Room, PolarRobot]:
     # The composition root: the only place the concrete pybullet world is built.
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
@@ -61,7 +68,7 @@ def show(scene: str = typer.Argument(..., help="scene name or YAML file"),
 
     sc, client, _, _ = _build(scene, seed)
     try:
-        save_png(overview(client, tuple(sc.room.size), width, height), out)  # type: ignore[arg-type]
+        save_png(overview(client, sc.room.size, width, height), out)
     finally:
         client.close()
     typer.echo(f"wrote {out}")
@@ -91,7 +98,7 @@ def cloud(scene: str = typer.Argument(..., help="scene name or YAML file"),
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(frame.points))
     pc.colors = o3d.utility.Vector3dVector(frame.colors)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if not o3d.io.write_point_cloud(str(out), pc):
+    if not o3d.io.write_point_cloud(out, pc):
         raise typer.BadParameter(f"could not write {out}")
     typer.echo(f"wrote {out}: {len(frame.points)} points seen from the robot's Kinect")
 

@@ -132,7 +132,8 @@ class ArmCollisionChecker:
         self.margin = float(margin)
         self.held_margin = float(held_margin)
         self.world2base = np.eye(4) if world2base is None else np.asarray(world2base, dtype=np.float64)
-        self.finger_angles = tuple(float(a) for a in finger_angles)
+        f1, f2, f3 = (float(a) for a in finger_angles)
+        self.finger_angles = (f1, f2, f3)
         self.spread = float(spread)
         self.self_collision = self_collision
         self.check_body = check_body

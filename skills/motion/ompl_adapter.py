@@ -219,16 +219,17 @@ def _solve(q0: FloatArray, q1: FloatArray, valid: Callable[[Any], bool], lower: 
         path = np.array([[s[i] for i in range(dof)] for s in path_obj.getStates()])
         del path_obj
         path[0], path[-1] = q0, q1
+    final: FloatArray | None = path
     if simplify and not path_is_valid(path, is_valid, check_resolution):
         # OMPL's shortcuts can graze an obstacle between its checks: fall back to the raw
         # path shortened by shortcuts that pass the fine check themselves
-        path = shortcut(raw, is_valid, check_resolution, np.random.default_rng(len(raw))) \
+        final = shortcut(raw, is_valid, check_resolution, np.random.default_rng(len(raw))) \
             if path_is_valid(raw, is_valid, check_resolution) else None
         text += "; simplified path failed the dense check, raw path shortcut"
     simplify_s = time.perf_counter() - t1
-    if path is None or not path_is_valid(path, is_valid, check_resolution):
+    if final is None or not path_is_valid(final, is_valid, check_resolution):
         return PlanOutcome(None, FailureReason.PLANNING_FAILED, plan_s, simplify_s, 0, text + "; dense re-check failed")
-    return PlanOutcome(path, None, plan_s, simplify_s, 0, text, _length(path))
+    return PlanOutcome(final, None, plan_s, simplify_s, 0, text, _length(final))
 
 
 def shortcut(path: FloatArray, is_valid: Callable[[FloatArray], bool], resolution: float,

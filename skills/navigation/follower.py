@@ -8,12 +8,11 @@ of the furthest path point reached, so stepping it is cheap and deterministic.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray
+from skills.navigation.footprint import FloatsLike
 from skills.navigation.planner import densify, wrap
 
 
@@ -65,14 +64,14 @@ class PathFollower:
         """(3,) the path's last pose."""
         return self.path[-1]
 
-    def done(self, pose: Sequence[float]) -> bool:
+    def done(self, pose: FloatsLike) -> bool:
         """Believed pose within the goal tolerances."""
         x, y, yaw = pose
         g = self.goal
         return bool(np.hypot(g[0] - x, g[1] - y) <= self.config.pos_tol
                     and abs(float(wrap(g[2] - yaw))) <= self.config.yaw_tol)
 
-    def command(self, pose: Sequence[float]) -> tuple[float, float, float]:
+    def command(self, pose: FloatsLike) -> tuple[float, float, float]:
         """Body-frame (vx, vy, wz) towards the look-ahead point from ``pose`` (x, y, yaw)."""
         cfg = self.config
         x, y, yaw = (float(v) for v in pose)

@@ -16,6 +16,7 @@ base centre, x forward).  The grid cell ``(i, j)`` covers ``x in origin[0] + [i,
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.path import Path as MplPath
@@ -26,6 +27,9 @@ from scipy.spatial import ConvexHull, QhullError
 
 from placer_core.geometry import FloatArray, transform_points
 from placer_core.shapes import Shape
+
+#: A short float vector (an SE(2) pose ``(x, y, yaw)``, an XY point): a tuple/list or a float array.
+FloatsLike = Sequence[float] | NDArray[np.floating[Any]]
 
 
 class FootprintConfig(BaseModel):
@@ -145,20 +149,20 @@ class FootprintMap:
         outside = np.any((P < self.origin) | (P >= top), axis=1)
         return np.where(outside, 0.0, c)
 
-    def footprint_points(self, pose: Sequence[float]) -> FloatArray:
+    def footprint_points(self, pose: FloatsLike) -> FloatArray:
         """(K, 2) world XY of the footprint's test points at ``pose`` (x, y, yaw)."""
         x, y, yaw = (float(v) for v in pose)
         c, s = np.cos(yaw), np.sin(yaw)
         S = self._samples
         return np.column_stack([x + c * S[:, 0] - s * S[:, 1], y + s * S[:, 0] + c * S[:, 1]])
 
-    def footprint_clearance(self, pose: Sequence[float]) -> float:
+    def footprint_clearance(self, pose: FloatsLike) -> float:
         """Smallest clearance (m) of the footprint's test points at ``pose``."""
         return float(self.clearance_at(self.footprint_points(pose)).min())
 
-    def is_free(self, pose: Sequence[float], extra: float = 0.0) -> bool:
+    def is_free(self, pose: FloatsLike, extra: float = 0.0) -> bool:
         """True when the base footprint at ``pose`` (x, y, yaw) keeps ``margin + extra`` from every obstacle."""
         return bool(self.footprint_clearance(pose) >= self._need + extra)
 
 
-__all__ = ["FootprintConfig", "FootprintMap", "footprint_samples"]
+__all__ = ["FloatsLike", "FootprintConfig", "FootprintMap", "footprint_samples"]

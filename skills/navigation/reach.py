@@ -10,13 +10,13 @@ in the candidate base frame by the caller) until one passes.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray
-from skills.navigation.footprint import FootprintMap
+from skills.navigation.footprint import FloatsLike, FootprintMap
 from skills.navigation.planner import wrap
 
 
@@ -43,7 +43,7 @@ class ReachConfig(BaseModel):
     extra_margin: float = 0.015
 
 
-def candidate_poses(target_xy: Sequence[float], fmap: FootprintMap, current: Sequence[float],
+def candidate_poses(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLike,
                     config: ReachConfig | None = None) -> FloatArray:
     """(K, 3) free candidate base poses (x, y, yaw) around ``target_xy``, best first."""
     cfg = config or ReachConfig()
@@ -64,7 +64,7 @@ def candidate_poses(target_xy: Sequence[float], fmap: FootprintMap, current: Seq
     return np.array([r[1:] for r in rows]) if rows else np.zeros((0, 3))
 
 
-def select_base_pose(target_xy: Sequence[float], fmap: FootprintMap, current: Sequence[float],
+def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLike,
                      reachable: Callable[[FloatArray], bool], config: ReachConfig | None = None,
                      ) -> tuple[FloatArray | None, int]:
     """The best free base pose from which ``reachable`` holds.
@@ -90,7 +90,7 @@ def select_base_pose(target_xy: Sequence[float], fmap: FootprintMap, current: Se
     return None, checks
 
 
-def se2_matrix(pose: Sequence[float]) -> FloatArray:
+def se2_matrix(pose: FloatsLike) -> FloatArray:
     """(4, 4) world2base of an (x, y, yaw) pose."""
     x, y, yaw = (float(v) for v in pose)
     T = np.eye(4)

@@ -19,10 +19,12 @@ def to_o3d(points: ArrayLike, colors: ArrayLike | None = None,
            normals: ArrayLike | None = None) -> o3d.geometry.PointCloud:
     """An open3d cloud from (N, 3) points (and optional (N, 3) colours in [0, 1] / normals)."""
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
-    if colors is not None and len(colors):
-        pc.colors = o3d.utility.Vector3dVector(np.clip(np.asarray(colors, dtype=np.float64), 0.0, 1.0))
-    if normals is not None and len(normals):
-        pc.normals = o3d.utility.Vector3dVector(np.asarray(normals, dtype=np.float64))
+    C = None if colors is None else np.asarray(colors, dtype=np.float64)
+    N = None if normals is None else np.asarray(normals, dtype=np.float64)
+    if C is not None and len(C):
+        pc.colors = o3d.utility.Vector3dVector(np.clip(C, 0.0, 1.0))
+    if N is not None and len(N):
+        pc.normals = o3d.utility.Vector3dVector(N)
     return pc
 
 

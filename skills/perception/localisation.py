@@ -183,9 +183,9 @@ class MapLocaliser:
         if fit < cfg.min_fitness or dt > cfg.max_correction_m or dr > cfg.max_correction_deg:
             return Localisation(guess, fit, rmse, None, Reason.DIVERGED)
         info = np.asarray(_reg.get_information_matrix_from_point_clouds(src, self.map.cloud, cfg.fitness_distance, T))
-        cov = None
+        cov: FloatArray | None = None
         if np.linalg.matrix_rank(info) == 6:
-            cov = np.linalg.inv(info) * max(rmse, 1e-4) ** 2
+            cov = np.asarray(np.linalg.inv(info) * max(rmse, 1e-4) ** 2, dtype=np.float64)
         return Localisation(est_pose, fit, rmse, cov, None)
 
 

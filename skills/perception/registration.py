@@ -123,8 +123,10 @@ def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationCo
         # Normals pointing to the centroid: flip so they point outwards (sign is irrelevant for
         # point-to-plane ICP, but keeps FPFH consistent between model and partial).
         down.normals = o3d.utility.Vector3dVector(-np.asarray(down.normals))
-    fpfh = _reg.compute_fpfh_feature(down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v,
-                                                                                 max_nn=100))
+    # open3d 0.20's generated stub drops the default of ``indices`` (None: every point); passing
+    # ``[]`` instead would compute no features at all, hence the ignore.
+    fpfh = _reg.compute_fpfh_feature(  # type: ignore[call-arg]
+        down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v, max_nn=100))
     return down, fpfh
 
 
@@ -146,7 +148,7 @@ class ModelLibrary:
                 nrm = None if len(m) < 2 or m[1] is None else check_points(m[1], f"model {mid} normals")
                 col = np.zeros_like(pts) if len(m) < 3 or m[2] is None else check_points(m[2], f"model {mid} colors")
             else:
-                pts, nrm, col = check_points(m, f"model {mid} points"), None, None
+                pts, nrm = check_points(m, f"model {mid} points"), None
                 col = np.zeros_like(pts)
             if len(pts) < 10:
                 raise ValueError(f"registration.ModelLibrary: model {mid!r} has only {len(pts)} points")
@@ -263,7 +265,8 @@ def _score(src: o3d.geometry.PointCloud, model: PreparedModel, T: FloatArray,
            cfg: RegistrationConfig) -> tuple[float, float, float]:
     """(fitness, rmse, coverage) of ``T`` against the model's dense cloud."""
     ev = _reg.evaluate_registration(src, model.dense, cfg.inlier_distance, T)
-    moved = o3d.geometry.PointCloud(src).transform(T)
+    moved = o3d.geometry.PointCloud(src)
+    moved.transform(T)  # in place (the stub types the returned self as Geometry3D)
     d = np.asarray(model.down.compute_point_cloud_distance(moved))
     cov = float(np.mean(d <= cfg.coverage_distance)) if len(d) else 0.0
     rmse = float(ev.inlier_rmse) if ev.fitness > 0 else float("inf")

@@ -110,15 +110,17 @@ class RaycastScene:
         T = check_transform(world2camera, "world2camera")
         cam = camera or PinholeCamera()
         scene = o3d.t.geometry.RaycastingScene()
+        cpu = o3d.core.Device("CPU:0")  # dtype and device passed explicitly: open3d's stub lacks their defaults
         ids: list[int] = []
         for m, _, _ in self.meshes:
-            ids.append(scene.add_triangles(o3d.core.Tensor(np.asarray(m.vertices, dtype=np.float32)),
-                                           o3d.core.Tensor(np.asarray(m.faces, dtype=np.uint32))))
+            ids.append(scene.add_triangles(
+                o3d.core.Tensor(np.asarray(m.vertices, dtype=np.float32), o3d.core.float32, cpu),
+                o3d.core.Tensor(np.asarray(m.faces, dtype=np.uint32), o3d.core.uint32, cpu)))
         u, v = np.meshgrid(np.arange(cam.width), np.arange(cam.height))
         d_cam = np.stack([(u.ravel() - cam.cx) / cam.fx, (v.ravel() - cam.cy) / cam.fy, np.ones(u.size)], 1)
         d_world = d_cam @ T[:3, :3].T
         rays = np.hstack([np.tile(T[:3, 3], (len(d_world), 1)), d_world]).astype(np.float32)
-        ans = scene.cast_rays(o3d.core.Tensor(rays))
+        ans = scene.cast_rays(o3d.core.Tensor(rays, o3d.core.float32, cpu))
         t = ans["t_hit"].numpy().astype(np.float64)  # ray parameter == depth z since d_cam.z == 1
         gid = ans["geometry_ids"].numpy().astype(np.int64)
         normals = ans["primitive_normals"].numpy().astype(np.float64)

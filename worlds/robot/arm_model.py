@@ -149,7 +149,8 @@ class ArmModel:
     def flange2fingers(self, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0), spread: float = 0.0,
                        distal_ratio: float = urdf.DISTAL_RATIO) -> FloatArray:
         """(8, 4, 4) finger link frames in the flange frame (cached per hand configuration)."""
-        key = (tuple(float(a) for a in finger_angles), float(spread), float(distal_ratio))
+        a1, a2, a3 = (float(a) for a in finger_angles)
+        key = ((a1, a2, a3), float(spread), float(distal_ratio))
         F = self._finger_cache.get(key)
         if F is None:
             F = self.finger_frames(np.eye(4), key[0], key[1], key[2])

@@ -301,6 +301,10 @@ class Camera(Protocol):
         """Command the head (rad; tilt > 0 looks down)."""
         ...
 
+    def at_target(self, tol: float = 0.005) -> bool:
+        """The head is within ``tol`` rad of its commanded pan/tilt."""
+        ...
+
     def look_at(self, world_point: FloatArray) -> None:
         """Command the head to point the optical axis at a (3,) point in the believed world frame."""
         ...
@@ -314,10 +318,29 @@ class Camera(Protocol):
 class Robot(Protocol):
     """The whole robot: parts, the clock, and the two capture protocols."""
 
-    base: Base
-    arm: Arm
-    hand: Hand
-    camera: Camera
+    # Read-only members: skills use the parts but never replace them. As properties they are
+    # covariant, so an implementation may expose its concrete classes (``PolarArm`` ...); plain
+    # mutable attributes would be invariant and demand exactly ``Arm`` etc.
+
+    @property
+    def base(self) -> Base:
+        """The mobile base."""
+        ...
+
+    @property
+    def arm(self) -> Arm:
+        """The arm."""
+        ...
+
+    @property
+    def hand(self) -> Hand:
+        """The hand."""
+        ...
+
+    @property
+    def camera(self) -> Camera:
+        """The head camera."""
+        ...
 
     def sim_step(self, n: int = 1) -> None:
         """Advance the simulation ``n`` physics steps (controllers, faults included)."""
