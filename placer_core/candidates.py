@@ -68,11 +68,23 @@ class Candidates:
         return len(self.box)
 
 
+#: Share of each orientation kind (axis-aligned, axis-aligned + random yaw, uniformly random).
+#: Areas' slots, pegs and rails are aligned with the area frame, and the preferred poses of the
+#: labels (upright, upside down, on edge) are axis-aligned, so a uniform 1/3 mix left almost no
+#: positives in racks, hooks and holders (e.g. 0 of 14 kept martini glasses on the stemware
+#: holder); weighting the axis-aligned poses keeps every kind in the data (random ones remain
+#: the hard negatives) while giving the rare good placements a fair chance to be drawn.
+ORIENTATION_MIX: tuple[float, float, float] = (0.6, 0.2, 0.2)
+
+
 def sample_orientations(n: int, rng: np.random.Generator, world2area: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    """``n`` world rotations (n, 3, 3) and their kinds (see :class:`Candidates`)."""
+    """``n`` world rotations (n, 3, 3) and their kinds (see :class:`Candidates`).
+
+    Kinds are drawn with the probabilities :data:`ORIENTATION_MIX`.
+    """
     aligned = axis_aligned_rotations()
     Ra = world2area[:3, :3]
-    kinds = rng.integers(0, 3, size=n)
+    kinds = rng.choice(3, size=n, p=ORIENTATION_MIX)
     out = np.empty((n, 3, 3))
     for i, k in enumerate(kinds):
         if k == 2:

@@ -9,10 +9,31 @@ app = typer.Typer(help="polar-tidy: a POLAR robot that tidies rooms.", no_args_i
 
 
 def _register() -> None:
-    from executive.cli import bench, world  # noqa: PLC0415
+    from executive.cli import (  # noqa: PLC0415  # noqa: PLC0415
+        bench,
+        bench_motion,
+        bench_navigate,
+        bt,
+        data,
+        eval_perception,
+        eval_raw,
+        evaluate,
+        tidy,
+        world,
+    )
 
+    # commands that live in their own modules join their sub-apps here
+    bench.app.command("motion")(bench_motion.motion)
+    bench.app.command("navigate")(bench_navigate.navigate)
+    evaluate.app.command("stability-raw")(eval_raw.stability_raw)
+    evaluate.app.command("perception")(eval_perception.perception)
+
+    app.command("tidy")(tidy.tidy)
     app.add_typer(world.app, name="world")
     app.add_typer(bench.app, name="bench")
+    app.add_typer(data.app, name="data")
+    app.add_typer(evaluate.app, name="eval")
+    app.add_typer(bt.app, name="bt")
 
 
 def main() -> None:
