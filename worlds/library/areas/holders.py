@@ -80,7 +80,10 @@ def dish_rack(id: str, sx: float, sy: float, pitch: float, tine_h: float, rows: 
     for ry in rows:
         parts += _tine_row_x(x0, -x0, pitch, ry, base_t, tine_h, 0.003, CHROME)
     top = base_t + rail_h
-    regions = (region("slot", x0, -x0, -rail_y - 0.03, rail_y + 0.03, top, base_t + tine_h + 0.1),)
+    # The whole tray, and the band over the cradle's V where a standing plate is held (measured:
+    # a plate released upright more than ~2 cm off the V's mid-line slides in and moves > 2 cm).
+    regions = (region("slot", x0, -x0, -rail_y - 0.03, rail_y + 0.03, top, base_t + tine_h + 0.1),
+               region("slot", x0, -x0, -0.015, 0.015, top, base_t + tine_h + 0.1))
     return AreaModel(id, "dish_rack", Shape(tuple(parts)), regions, single="rack")
 
 
@@ -106,6 +109,7 @@ def rack3() -> AreaModel:
         parts.append(cylinder(0.006, 0.13, (px, py, base_t + 0.065), rgba=STEEL))
     top = base_t + rail_h
     regions = (region("slot", cx - 0.075, cx + 0.075, -0.16, 0.16, top, base_t + 0.24),
+               region("slot", cx - 0.015, cx + 0.015, -0.16, 0.16, top, base_t + 0.24),  # over the V
                region("slot", 0.05, 0.23, -0.15, 0.15, base_t, base_t + 0.18))
     return AreaModel("rack3", "dish_rack", Shape(tuple(parts)), regions, single="rack")
 
