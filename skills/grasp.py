@@ -89,11 +89,15 @@ class GraspSkill(SkillBase):
 
     def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
-                 injector: FaultInjector | None = None) -> None:
+                 injector: FaultInjector | None = None,
+                 recognise: Callable[[str, FloatArray], bool] | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
         self.model_of = model_of
         self.belief = belief
+        # recognise(object_id, view_points_world) -> whether it identified the object (and updated
+        # the robot's knowledge, so model_of/belief change); called once from close range
+        self.recognise = recognise
         self.config = config or GraspConfig()
         self._clouds: dict[str, FloatArray] = {}
         self.info: dict[str, Any] = {}
@@ -117,7 +121,7 @@ class GraspSkill(SkillBase):
             if model is None or prior is None:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"no belief about {oid}")
             self._model, self._world2obj = model, np.asarray(prior, dtype=np.float64)
-            if not cfg.refine:
+            if not cfg.refine and self.recognise is None:
                 self._phase = "choose"
                 return SkillResult.running("using the believed pose")
             r.camera.look_at(self._world2obj[:3, 3])
@@ -126,7 +130,19 @@ class GraspSkill(SkillBase):
         if self._phase == "locate":
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
-            est = estimate_object_pose(r.camera.capture().points, self._world2obj, self._cloud(self._model))
+            view = r.camera.capture().points
+            if self.recognise is not None and self.recognise(oid, view):
+                # identified from close range: grasp the library model at its registered pose
+                model, prior = self.model_of(oid), self.belief(oid)
+                if model is not None and prior is not None:
+                    self._model, self._world2obj = model, np.asarray(prior, dtype=np.float64)
+                self.info["recognised"] = self._model.id
+                self._phase = "choose"
+                return SkillResult.running(f"recognised {oid} as {self._model.id}")
+            if not cfg.refine:
+                self._phase = "choose"
+                return SkillResult.running("using the believed pose")
+            est = estimate_object_pose(view, self._world2obj, self._cloud(self._model))
             self.info["locate_fitness"] = est.fitness
             if est.n_points < 40:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} not seen where believed",

@@ -202,6 +202,43 @@ class PoseEstimate:
     ok: bool
 
 
+def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.2, height: float = 0.2,
+                min_points: int = 40) -> FloatArray:
+    """The points of the object near ``centre`` in a world-frame view.
+
+    Crops a vertical cylinder (``radius``, +-``height`` around ``centre``), drops a horizontal
+    support plane under the object, and keeps the cluster nearest to ``centre``.
+
+    Returns:
+        (K, 3) world-frame points (possibly fewer than ``min_points``: nothing there).
+    """
+    P = check_points(points_world, "points_world")
+    c = np.asarray(centre, dtype=np.float64)
+    sel = (np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius) & (P[:, 2] > c[2] - height) & \
+        (P[:, 2] < c[2] + height)
+    Q = P[sel]
+    if len(Q) < min_points:
+        return Q
+    pc = to_o3d(Q)
+    # drop a horizontal support plane under the object
+    if len(Q) > 3 * min_points:
+        plane, idx = pc.segment_plane(0.006, 3, 200)
+        if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
+            z0 = -plane[3] / plane[2]
+            Q = Q[Q[:, 2] > z0 + 0.008]
+    if len(Q) < min_points:
+        return Q
+    labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))
+    if labels.max() >= 0:
+        best, bd = -1, np.inf
+        for lab in range(int(labels.max()) + 1):
+            d = float(np.linalg.norm(Q[labels == lab].mean(axis=0)[:2] - c[:2]))
+            if d < bd:
+                best, bd = lab, d
+        Q = Q[labels == best]
+    return Q
+
+
 def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
                          radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
                          yaw_hypotheses: int = 4) -> PoseEstimate:
@@ -221,27 +258,7 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
     M = check_points(model_points, "model_points")
     h = float(np.ptp(transform_points(prior, M)[:, 2])) if len(M) else 0.2
     c = prior[:3, 3]
-    sel = (np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius) & (P[:, 2] > c[2] - h) & (P[:, 2] < c[2] + h)
-    Q = P[sel]
-    if len(Q) < min_points:
-        return PoseEstimate(prior, 0.0, len(Q), False)
-    pc = to_o3d(Q)
-    # drop a horizontal support plane under the object
-    if len(Q) > 3 * min_points:
-        plane, idx = pc.segment_plane(0.006, 3, 200)
-        if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
-            z0 = -plane[3] / plane[2]
-            Q = Q[Q[:, 2] > z0 + 0.008]
-    if len(Q) < min_points:
-        return PoseEstimate(prior, 0.0, len(Q), False)
-    labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))
-    if labels.max() >= 0:
-        best, bd = -1, np.inf
-        for lab in range(int(labels.max()) + 1):
-            d = float(np.linalg.norm(Q[labels == lab].mean(axis=0)[:2] - c[:2]))
-            if d < bd:
-                best, bd = lab, d
-        Q = Q[labels == best]
+    Q = crop_object(P, c, radius, h, min_points)
     if len(Q) < min_points:
         return PoseEstimate(prior, 0.0, len(Q), False)
     src = to_o3d(Q)
@@ -272,5 +289,6 @@ def observe_area_frame(frame: CameraFrame, area_id: str, world2area: FloatArray,
     return observe_area(area_id, frame.points, world2area, box_min, box_max, min_points)
 
 
-__all__ = ["PerceiveConfig", "PerceiveObjectSkill", "PoseEstimate", "ObjectObservation", "estimate_object_pose",
+__all__ = ["PerceiveConfig", "PerceiveObjectSkill", "PoseEstimate", "ObjectObservation", "crop_object",
+           "estimate_object_pose",
            "hand_geometry", "observe_area_frame"]

@@ -165,7 +165,7 @@ def test_hand_closes_on_mug_and_holds_it_while_the_arm_moves(client: BulletClien
     assert st.contacts == (True, True, True) and st.holding and robot.hand.grasped()
     assert robot.hand.held_body == mug
     hand2obj = invert_transform(robot.true_world2hand()) @ body_pose(client, mug, com)
-    _move_hand(robot, (0.7, 0.2, 0.95), secs=4.0)
+    _move_hand(robot, (0.6, 0.2, 0.9), secs=4.0)
     q0 = robot.arm.joint_positions()
     worst = 0.0
     for k in range(30):  # a swinging joint trajectory, wrist roll included

@@ -26,11 +26,12 @@ BASE_CLEARANCE = 0.01
 BASE_TOP = BASE_CLEARANCE + BASE_SIZE[2]
 #: WAM mount on the base top and shoulder height above it (SL: ZSFE = 0.346 m)
 ARM_MOUNT_XY = (0.17, 0.0)
-# The WAM's own base puts its shoulder 0.346 m above its mount (SL code); POLAR carries it on a
-# 0.15 m riser.  Measured palm-down IK reach (palm height, 0.5-0.9 m ahead of the base centre):
-# no riser 0.1-1.05 m, 0.15 m riser 0.1-1.2 m (floor only 0.6-0.7 m ahead), 0.25 m riser
-# 0.3-1.35 m; 0.15 m keeps floor pick-up and reaches racks standing on 0.9 m counters.
-ARM_RISER = 0.15
+# The WAM's own base puts its shoulder 0.346 m above its mount (SL code).  A riser trades floor
+# reach for counter reach; measured palm-down IK reach (palm height, 0.5-0.9 m ahead of the base
+# centre): no riser 0.1-1.05 m, 0.15 m riser 0.1-1.2 m (floor only 0.6-0.7 m ahead), 0.25 m
+# riser 0.3-1.35 m.  Tidying starts from objects on the floor, so POLAR has none; a rack on a
+# 0.9 m counter is then reached with tilted grasps or not at all (reported by the skills).
+ARM_RISER = 0.0
 SHOULDER_ABOVE_MOUNT = 0.346 + ARM_RISER
 #: mast and head: pan axis position on the base, tilt axis above it, optical centre offset
 MAST_XY = (-0.22, 0.0)

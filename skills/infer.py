@@ -1,0 +1,310 @@
+"""The ``infer_strategy`` skill: the whole placing strategy from what the robot perceived.
+
+Inputs are only the robot's knowledge (:class:`skills.knowledge.Knowledge`): each object's
+cloud and geometry (the recognised library model's shape "with models", else a box around its
+observed cloud, in the frame perception gave it), the static map's areas (furniture models and
+their poses, sampled into clouds), and the learned models theta_s (stability) and theta_p
+(semantic preference) of :mod:`placer_core.multi`. No category, area type, label or simulator
+pose enters the scores: the mission's own constraints (``target_area``, ``{category:
+area_type}``) only restrict which areas an object may go to, and a category is known only when
+perception recognised the object's model.
+
+Procedure (one :meth:`step` of pure computation per group of objects):
+
+1. each object gets its allowed areas (all map areas minus the full ones, restricted by the
+   goal's target area or the category constraints); objects with the same allowed areas form
+   a group;
+2. per group, :func:`placer_core.multi.plan` builds the candidate set (sampled with
+   :func:`worlds.sampling.sampler_for`, objects already resting in the areas and the
+   placements chosen for earlier groups as obstacles), scores it with theta_s and theta_p and
+   solves the ILP (stacking included);
+3. each object's ranked list is the ILP's choice first, then its other area candidates by
+   score, without the rejected ones; with a simulated ``check_placement`` (the paper's
+   protocol, :func:`skills.verify.first_passing_placement`) candidates that fail it go last.
+
+SUCCESS data: ``placements`` (object id -> list of :class:`skills.goals.Placement`),
+``stats`` (per group: solver figures). No candidate for an object -> it maps to an empty list
+(the tree then reports ``no_placement``); nothing at all -> ``no_placement`` failure.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.candidates import CandidateSampler
+from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
+from placer_core.geometry import FloatArray, invert_transform
+from placer_core.multi import AreaInput, MultiConfig, MultiProblem, ObjectInput, PreferenceModel, StabilityModel
+from placer_core.multi import plan as multi_plan
+from placer_core.shapes import Shape, box
+from skills.base import FaultInjector, SkillBase
+from skills.goals import InferStrategyGoal, Placement
+from skills.knowledge import Knowledge
+from skills.result import FailureReason, SkillResult
+from skills.verify import CheckPlacement
+from worlds.catalog import AreaModel, ObjectModel
+from worlds.sampling import sampler_for
+
+OBJECT_POINTS = 2000
+
+
+class InferConfig(BaseModel):
+    """Settings of the strategy inference.
+
+    Attributes:
+        alternatives: ranked candidates kept per object (the ILP's choice included).
+        multi: instance construction and solver settings.
+        max_checks: placements simulated per object by ``check_placement`` (0: none).
+        area_points: points sampled per area cloud.
+        near_margin: other areas within this of an area's footprint are its obstacles, m.
+        seed: sampling seed.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    alternatives: int = 8
+    multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
+    max_checks: int = 4
+    area_points: int = 6000
+    near_margin: float = 0.3
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class MapAreaModel:
+    """An area of the static map with its catalog model (regions for sampling)."""
+
+    id: str
+    model: AreaModel
+    world2area: FloatArray
+
+
+def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
+    """The geometry the robot has for a perceived object, as an :class:`ObjectModel`.
+
+    The recognised library model when there is one; else a box around the observed cloud in
+    the object's perceived frame (``world2obj``: the cloud's box centre), mass a guess of
+    0.3 kg (only the shape is used by sampling and planning).
+    """
+    o = knowledge.objects[object_id]
+    if o.model_id is not None:
+        m = knowledge.models[o.model_id]
+        return ObjectModel(m.id, m.category, m.shape, m.mass)
+    local = (invert_transform(o.world2obj)[:3, :3] @ o.cloud.T).T + invert_transform(o.world2obj)[:3, 3]
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    ext = np.maximum(hi - lo, 0.02)
+    centre = (lo + hi) / 2
+    return ObjectModel(f"{object_id}-box", None, Shape((box(tuple(float(e) for e in ext), at=tuple(centre)),)), 0.3)
+
+
+class InferStrategySkill(SkillBase):
+    """Infer placements of the goal's objects (see the module docstring).
+
+    Args:
+        knowledge: shared knowledge (perceived objects, the static map, the model library).
+        areas: the static map's areas with their catalog models, by id.
+        stability: trained theta_s.
+        preference: trained theta_p.
+        check_placement: optional simulated pre-check ``(model_id, world2obj, area_id) -> bool``.
+        config: settings.
+        injector: shared fault script.
+    """
+
+    name = "infer_strategy"
+    goal_type = InferStrategyGoal
+
+    def __init__(self, knowledge: Knowledge, areas: Mapping[str, MapAreaModel], stability: StabilityModel,
+                 preference: PreferenceModel, check_placement: CheckPlacement | None = None,
+                 config: InferConfig | None = None, injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.knowledge = knowledge
+        self.areas = dict(areas)
+        self.stability = stability
+        self.preference = preference
+        self.check_placement = check_placement
+        self.config = config or InferConfig()
+        self._area_desc: dict[str, tuple[AreaInput, CloudDescriptors]] = {}
+        self._obj_desc: dict[tuple[str, str | None], tuple[ObjectInput, CloudDescriptors]] = {}
+        self.stats: list[dict[str, Any]] = []
+
+    # -- SkillBase ------------------------------------------------------------------------
+    def _start(self, goal: InferStrategyGoal) -> None:
+        self._groups = self._group(goal)
+        self._out: dict[str, list[Placement]] = {o: [] for o in goal.object_ids if o in self.knowledge.objects}
+        self._planned: list[tuple[Shape, FloatArray]] = []
+        self.stats = []
+
+    def _step(self) -> SkillResult:
+        if self._groups:
+            areas, objs = self._groups.pop(0)
+            self._plan_group(list(objs), list(areas))
+            return SkillResult.running(f"planned {len(objs)} objects on {len(areas)} areas")
+        unknown = [o for o in self.goal.object_ids if o not in self.knowledge.objects]
+        if not any(self._out.values()):
+            return SkillResult.failure(FailureReason.NO_PLACEMENT, "no candidate placement for any object",
+                                       unknown=unknown, stats=self.stats)
+        return SkillResult.success(f"strategy for {sum(bool(v) for v in self._out.values())} objects",
+                                   placements=self._out, stats=self.stats, unknown=unknown)
+
+    def _cancel(self) -> None:
+        self._groups = []
+
+    # -- grouping -------------------------------------------------------------------------
+    def _allowed(self, oid: str, goal: InferStrategyGoal) -> tuple[str, ...]:
+        ids = [a for a in sorted(self.areas) if a not in goal.full_areas]
+        if goal.target_area:
+            t = goal.target_area
+            return tuple(a for a in ids if a == t or self.areas[a].model.type == t)
+        cat = self.knowledge.category(oid)
+        if cat is not None and cat in goal.constraints:
+            return tuple(a for a in ids if self.areas[a].model.type == goal.constraints[cat])
+        return tuple(ids)
+
+    def _group(self, goal: InferStrategyGoal) -> list[tuple[tuple[str, ...], list[str]]]:
+        groups: dict[tuple[str, ...], list[str]] = {}
+        for oid in goal.object_ids:
+            if oid in self.knowledge.objects:
+                groups.setdefault(self._allowed(oid, goal), []).append(oid)
+        return sorted(((a, o) for a, o in groups.items() if a), key=lambda g: len(g[0]))
+
+    # -- inputs ---------------------------------------------------------------------------
+    def _area_input(self, aid: str) -> tuple[AreaInput, CloudDescriptors]:
+        if aid not in self._area_desc:
+            from worlds.datasets.multi import is_flat, region_cells  # noqa: PLC0415
+
+            a = self.areas[aid]
+            rng = np.random.default_rng(self.config.seed)
+            P, C = a.model.shape.sample_surface(self.config.area_points, rng)
+            P = (a.world2area[:3, :3] @ P.T).T + a.world2area[:3, 3]
+            inp = AreaInput(aid, a.world2area, P, C, region_cells(a.model), is_flat(a.model))
+            self._area_desc[aid] = (inp, describe_cloud(P, C))
+        return self._area_desc[aid]
+
+    def _object_input(self, oid: str) -> tuple[ObjectInput, CloudDescriptors, ObjectModel]:
+        geo = object_geometry(self.knowledge, oid)
+        key = (oid, self.knowledge.objects[oid].model_id)
+        if key not in self._obj_desc:
+            o = self.knowledge.objects[oid]
+            if o.model_id is not None:
+                P, C = geo.shape.sample_surface(OBJECT_POINTS, np.random.default_rng(self.config.seed))
+            else:
+                inv = invert_transform(o.world2obj)
+                P, C = (inv[:3, :3] @ o.cloud.T).T + inv[:3, 3], o.colors
+            inp = ObjectInput(oid, geo.shape, P, C)
+            self._obj_desc[key] = (inp, describe_cloud(P, C))
+        inp, d = self._obj_desc[key]
+        return inp, d, geo
+
+    def _obstacles(self, aid: str, placing: Sequence[str]) -> list[tuple[Shape, FloatArray]]:
+        a = self.areas[aid]
+        ca = a.world2area[:2, 3]
+        ra = float(np.linalg.norm(a.model.shape.extents()[:2])) / 2
+        out: list[tuple[Shape, FloatArray]] = []
+        for other in self.areas.values():
+            if other.id == aid:
+                continue
+            rb = float(np.linalg.norm(other.model.shape.extents()[:2])) / 2
+            if np.linalg.norm(other.world2area[:2, 3] - ca) < ra + rb + self.config.near_margin:
+                out.append((other.model.shape, other.world2area))
+        for oid, o in self.knowledge.objects.items():  # objects already resting there stay where they are
+            if oid not in placing and np.linalg.norm(o.world2obj[:2, 3] - ca) < ra + 0.3:
+                out.append((object_geometry(self.knowledge, oid).shape, o.world2obj))
+        for s, T in self._planned:
+            if np.linalg.norm(T[:2, 3] - ca) < ra + 0.3:
+                out.append((s, T))
+        return out
+
+    # -- planning -------------------------------------------------------------------------
+    def _plan_group(self, objs: list[str], areas: list[str]) -> None:
+        cfg = self.config
+        t0 = time.perf_counter()
+        oin = [self._object_input(o) for o in objs]
+        ain = [self._area_input(a) for a in areas]
+        obstacles = {k: self._obstacles(a, objs) for k, a in enumerate(areas)}
+
+        def factory(i: int, k: int) -> CandidateSampler:
+            a = self.areas[areas[k]]
+            return sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k], seed=cfg.seed + 7919 * i + k)
+
+        problem = MultiProblem([o[0] for o in oin], [a[0] for a in ain], factory, 0.0)
+        mcfg = cfg.multi.model_copy(update={"seed": cfg.seed})
+        mp = multi_plan(problem, self.stability, self.preference, mcfg,
+                        descriptors=([o[1] for o in oin], [a[1] for a in ain]))
+        inst, geom = mp.instance, mp.geometry
+        rejected = self.goal.rejected
+        for i, oid in enumerate(objs):
+            ranked: list[Placement] = []
+            if i in mp.world2obj:
+                W = mp.world2obj[i]
+                kind, b = mp.base[i]
+                support = objs[b] if kind == "object" else None
+                area = areas[b] if kind == "area" else self._bottom_area(i, mp.base, areas)
+                ranked.append(self._placement(oid, area, W, float("inf"), support, "ilp"))
+            vs = np.flatnonzero((inst.obj == i) & ~inst.on_object & (inst.base != geom.unplaced_area))
+            for v in vs[np.argsort(-inst.score[vs], kind="stable")]:
+                ranked.append(self._placement(oid, areas[int(inst.base[v])], geom.pose[v], float(inst.score[v]),
+                                              None, "alternative"))
+            seen: set[str] = set()
+            uniq = []
+            for p in ranked:
+                if p.id not in seen and p.id not in rejected:
+                    seen.add(p.id)
+                    uniq.append(p)
+            uniq = self._checked(oid, uniq[: cfg.alternatives])
+            self._out[oid] = uniq
+            if uniq and uniq[0].world2obj is not None:
+                self._planned.append((oin[i][2].shape, uniq[0].world2obj))
+        self.stats.append({"objects": objs, "areas": areas, "seconds": round(time.perf_counter() - t0, 2),
+                           "used": mp.stats.get("used"), "unplaced": [objs[k] for k in mp.stats.get("unplaced", [])],
+                           "stacked": mp.stats.get("stacked", 0)})
+
+    @staticmethod
+    def _bottom_area(i: int, base: Mapping[int, tuple[str, int]], areas: list[str]) -> str:
+        seen = {i}
+        kind, b = base[i]
+        while kind == "object" and b not in seen:
+            seen.add(b)
+            kind, b = base[b]
+        return areas[b] if kind == "area" else areas[0]
+
+    @staticmethod
+    def _placement(oid: str, area: str, W: FloatArray, score: float, support: str | None, how: str) -> Placement:
+        x, y, z = (float(v) for v in W[:3, 3])
+        yaw = float(np.degrees(np.arctan2(W[1, 0], W[0, 0])))
+        up = tuple(int(round(float(v))) for v in W[2, :3])
+        pid = f"{oid}@{area}:{x:.2f},{y:.2f},{z:.2f},{yaw:.0f},{up}" + (f"^{support}" if support else "")
+        return Placement(id=pid, object_id=oid, area_id=area, world2obj=np.array(W, dtype=np.float64),
+                         score=score, support_id=support, extra={"how": how})
+
+    def _checked(self, oid: str, ranked: list[Placement]) -> list[Placement]:
+        """The paper's protocol: simulated check of the top candidates, failures moved last."""
+        model_id = self.knowledge.objects[oid].model_id
+        if self.check_placement is None or model_id is None or self.config.max_checks <= 0:
+            return ranked
+        flat = [p for p in ranked if p.support_id is None]
+        head, rej = first_passing_placement_ranked(flat, model_id, self.check_placement, self.config.max_checks)
+        stacked = [p for p in ranked if p.support_id is not None]
+        bad = [p for p in flat if p.id in rej]
+        rest = [p for p in flat if p.id not in rej and (head is None or p.id != head.id)]
+        return stacked + ([head] if head is not None else []) + rest + bad
+
+
+def first_passing_placement_ranked(ranked: Sequence[Placement], model_id: str, check: CheckPlacement,
+                                   max_checks: int) -> tuple[Placement | None, set[str]]:
+    """Like :func:`skills.verify.first_passing_placement` but keeping the given order (the ILP's first)."""
+    rejected: set[str] = set()
+    for p in list(ranked)[:max_checks]:
+        if p.world2obj is not None and check(model_id, np.asarray(p.world2obj), p.area_id):
+            return p, rejected
+        rejected.add(p.id)
+    return None, rejected
+
+
+ProblemHook = Callable[[MultiProblem], None]
+
+__all__ = ["InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry", "first_passing_placement_ranked"]

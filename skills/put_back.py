@@ -1,0 +1,147 @@
+"""The ``put_back`` skill: put the held object down somewhere safe, reusing ``plan`` and ``place``.
+
+Targets, tried in order until one plans: where the object was picked (``world2obj_origin``,
+when the arm reaches it from here), then free spots on the floor around the robot (a ring of
+positions in front of and beside the base, the object resting in its picked orientation on
+the floor, checked against the robot's knowledge of obstacles by the planner). Each target is
+planned with the injected :class:`skills.plan.PlanSkill` and executed with
+:class:`skills.place.PlaceSkill`; a failed place goes on to the next target while the object is
+still held. Nothing here reads simulator truth: the object's geometry comes from ``geometry``
+(the robot's model of it) and the base pose from odometry.
+
+SUCCESS data: ``holding`` None, ``world2obj`` (the target it was put at), ``where``
+("origin" or "floor").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from placer_core.geometry import FloatArray, transform_points
+from placer_core.shapes import Shape
+from skills.base import FaultInjector, SkillBase
+from skills.goals import PlaceGoal, Placement, PlanGoal, PutBackGoal
+from skills.place import PlaceSkill
+from skills.plan import PlanSkill
+from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
+from worlds.robot.interface import Robot
+
+#: floor spots in the base frame (x ahead, y left), m, tried in order
+FLOOR_SPOTS: tuple[tuple[float, float], ...] = (
+    (0.65, 0.0), (0.6, 0.3), (0.6, -0.3), (0.75, 0.15), (0.75, -0.15), (0.5, 0.45), (0.5, -0.45), (0.85, 0.0),
+)
+
+
+def resting_on_floor(shape: Shape, world2obj_like: FloatArray, xy: tuple[float, float],
+                     gap: float = 0.004) -> FloatArray:
+    """world2obj (4, 4) of ``shape`` with the rotation of ``world2obj_like`` resting on z = 0 at ``xy``."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(world2obj_like, dtype=np.float64)[:3, :3]
+    verts = np.concatenate([p.mesh().vertices for p in shape.parts])
+    P = transform_points(T, verts)
+    T[0, 3] = xy[0] - float((P[:, 0].min() + P[:, 0].max()) / 2)
+    T[1, 3] = xy[1] - float((P[:, 1].min() + P[:, 1].max()) / 2)
+    T[2, 3] = gap - float(P[:, 2].min())
+    return T
+
+
+class PutBackSkill(SkillBase):
+    """Put the held object down safely (see the module docstring).
+
+    Args:
+        robot: the robot (base odometry, hand sensing).
+        planner: the plan skill (its own attempts are not counted by the injector).
+        placer: the place skill.
+        geometry: ``object_id -> Shape`` the robot's model of the object (canonical frame).
+        held_pose: ``object_id -> (4, 4) believed world2obj now`` (odometry @ fk @ hand2obj), for
+            the floor orientation when the origin is unknown.
+        spots: floor spots in the base frame.
+        injector: shared fault script.
+    """
+
+    name = "put_back"
+    goal_type = PutBackGoal
+
+    def __init__(self, robot: Robot, planner: PlanSkill, placer: PlaceSkill, geometry: Callable[[str], Shape | None],
+                 held_pose: Callable[[str], FloatArray | None], spots: tuple[tuple[float, float], ...] = FLOOR_SPOTS,
+                 injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.planner = planner
+        self.placer = placer
+        self.geometry = geometry
+        self.held_pose = held_pose
+        self.spots = spots
+        self.tried: list[tuple[str, str]] = []
+
+    def _start(self, goal: PutBackGoal) -> None:
+        self._targets = self._make_targets(goal)
+        self._phase = "next"
+        self._current: tuple[str, Placement] | None = None
+        self.tried = []
+        self._last_reason: FailureReason = FailureReason.NO_PLACEMENT
+
+    def _make_targets(self, goal: PutBackGoal) -> list[tuple[str, Placement]]:
+        oid = goal.object_id
+        out: list[tuple[str, Placement]] = []
+        if goal.world2obj_origin is not None:
+            out.append(("origin", Placement(f"{oid}@origin", oid, "origin",
+                                            world2obj=np.asarray(goal.world2obj_origin, dtype=np.float64))))
+        shape = self.geometry(oid)
+        like = goal.world2obj_origin if goal.world2obj_origin is not None else self.held_pose(oid)
+        if goal.allow_floor and shape is not None and like is not None:
+            base = self.robot.base.odometry()
+            for k, (x, y) in enumerate(self.spots):
+                p = base @ np.array([x, y, 0.0, 1.0])
+                W = resting_on_floor(shape, like, (float(p[0]), float(p[1])))
+                out.append(("floor", Placement(f"{oid}@floor#{k}", oid, "floor", world2obj=W)))
+        return out
+
+    def _step(self) -> SkillResult:
+        oid = self.goal.object_id
+        if not self.robot.hand.grasped():
+            return SkillResult.success("the hand is empty", holding=None, world2obj=None, where="none")
+        if self._phase == "next":
+            if not self._targets:
+                return SkillResult.failure(self._last_reason, f"no safe spot planned ({len(self.tried)} tried)",
+                                           holding=oid, tried=list(self.tried))
+            self._current = self._targets.pop(0)
+            self.planner.start(PlanGoal(oid, self._current[1], time_limit_s=3.0))
+            self._phase = "plan"
+            return SkillResult.running(f"planning put-back at {self._current[0]}")
+        assert self._current is not None
+        where, pl = self._current
+        if self._phase == "plan":
+            res = self.planner.step()
+            if not res.done:
+                return SkillResult.running(res.message)
+            if not res.ok:
+                assert res.reason is not None
+                self.tried.append((pl.id, res.reason.value))
+                self._last_reason = res.reason
+                self._phase = "next"
+                return SkillResult.running(f"{where} not plannable ({res.reason.value})")
+            self.placer.start(PlaceGoal(oid, pl, res.data["trajectory"]))
+            self._phase = "place"
+            return SkillResult.running(f"putting it down at {where}")
+        res = self.placer.step()
+        if not res.done:
+            return SkillResult.running(res.message)
+        if res.ok:
+            return SkillResult.success(f"put back at {where}", holding=None, world2obj=pl.world2obj, where=where)
+        assert res.reason is not None
+        self.tried.append((pl.id, res.reason.value))
+        self._last_reason = res.reason
+        if res.reason in HAND_EMPTY_REASONS or not self.robot.hand.grasped():
+            return SkillResult.failure(res.reason, f"put-back at {where}: {res.message}", holding=None)
+        self._phase = "next"
+        return SkillResult.running(f"place at {where} failed ({res.reason.value})")
+
+    def _cancel(self) -> None:
+        self.planner.cancel()
+        self.placer.cancel()
+
+
+__all__ = ["FLOOR_SPOTS", "PutBackSkill", "resting_on_floor"]

@@ -1,0 +1,331 @@
+"""The composition of the real skills into the registry the executive drives.
+
+:func:`build_skills` wires every skill of :data:`skills.goals.SKILL_NAMES` to one robot and
+one shared :class:`~skills.knowledge.Knowledge`, and adds the adapters between them:
+
+- what the executive's blackboard does not carry (the grasp's ``hand2obj``, the object's model
+  once recognised in the hand) is kept in a :class:`TidyState` and fed to ``plan``, ``verify``
+  and ``put_back``;
+- each skill's result updates the knowledge: the grasp's refined pose, the in-hand
+  recognition (an object recognised only in the hand is reported as "not what was expected",
+  so the tree re-infers its placement with the real model), the placed and verified poses;
+- ``plan`` sees the static map, the floor and the other perceived objects as obstacles, the
+  held object as its model (or its observed box) at the grasp's ``hand2obj``; placements are
+  aimed ``place_lift`` above the candidate pose (the descent stops on contact);
+- ``put_back`` (:class:`skills.put_back.PutBackSkill`) has its own plan/place instances.
+
+Nothing here touches the simulator: the robot is used through :mod:`worlds.robot.interface`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from placer_core.geometry import FloatArray, invert_transform, transform_points
+from placer_core.multi import PreferenceModel, StabilityModel
+from placer_core.shapes import Shape
+from skills.base import FaultInjector
+from skills.goals import NavigateGoal, PlanGoal
+from skills.grasp import GraspConfig, GraspSkill
+from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
+from skills.knowledge import Knowledge
+from skills.localise import LocaliseSkill
+from skills.navigate import NavigateConfig, NavigateSkill
+from skills.navigation.footprint import FootprintMap
+from skills.perceive import PerceiveObjectSkill, crop_object
+from skills.perception.localisation import RoomMap
+from skills.perception.registration import ModelLibrary, complete_object
+from skills.place import PlaceSkill
+from skills.plan import MotionScene, PlanSkill
+from skills.put_back import PutBackSkill
+from skills.result import FailureReason, SkillResult, SkillStatus
+from skills.segment import SegmentConfig, SegmentSkill
+from skills.verify import CheckPlacement, VerifySkill
+from worlds.robot.interface import Robot
+
+
+@dataclass
+class TidyState:
+    """What the skills share beyond the knowledge (held-object geometry).
+
+    Attributes:
+        hand2obj: object id -> (4, 4) its pose in the hand (grasp, then in-hand perception).
+        origin: object id -> (4, 4) where it was picked.
+        recognised: object id -> the model recognised in the hand.
+        events: one line per knowledge update, for the report.
+    """
+
+    hand2obj: dict[str, FloatArray] = field(default_factory=dict)
+    origin: dict[str, FloatArray] = field(default_factory=dict)
+    recognised: dict[str, str | None] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+
+
+class ObservedSkill:
+    """A skill whose final result passes through ``hook(goal, result) -> result``."""
+
+    def __init__(self, inner: Any, hook: Callable[[Any, SkillResult], SkillResult]) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.goal_type = getattr(inner, "goal_type", None)
+        self.hook = hook
+        self._goal: Any = None
+        self._done: SkillResult | None = None
+
+    @property
+    def injector(self) -> FaultInjector | None:
+        """The inner skill's injector."""
+        return getattr(self.inner, "injector", None)
+
+    def start(self, goal: Any) -> None:
+        """Start the inner skill."""
+        self._goal, self._done = goal, None
+        self.inner.start(goal)
+
+    def step(self) -> SkillResult:
+        """Step the inner skill; the final result goes through the hook once."""
+        if self._done is not None:
+            return self._done
+        res = self.inner.step()
+        if res.done:
+            self._done = self.hook(self._goal, res)
+            return self._done
+        return res
+
+    def cancel(self) -> None:
+        """Cancel the inner skill."""
+        self.inner.cancel()
+
+
+def _with(res: SkillResult, **data: Any) -> SkillResult:
+    return SkillResult(res.status, res.reason, res.message, {**dict(res.data), **data})
+
+
+@dataclass
+class SkillSettings:
+    """Per-skill configurations (defaults: each skill's own)."""
+
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    navigate: NavigateConfig = field(default_factory=NavigateConfig)
+    # the locate step (one-view ICP of the model) loses floor objects seen from the mast (object_lost):
+    # the segmentation pose is used as is (GraspConfig.refine=False); see report
+    grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
+    recognise_on_approach: bool = True
+    infer: InferConfig = field(default_factory=InferConfig)
+    place_lift: float = 0.01
+    wall_margin: float = 0.06
+    model_points: int = 3000
+
+
+def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapAreaModel], room_map: RoomMap,
+                 footprint: FootprintMap, stability: StabilityModel, preference: PreferenceModel,
+                 library: ModelLibrary | None, check_placement: CheckPlacement | None = None,
+                 injector: FaultInjector | None = None, settings: SkillSettings | None = None,
+                 state: TidyState | None = None) -> dict[str, Any]:
+    """The registry name -> skill of the real skills (module docstring).
+
+    Args:
+        robot: the robot.
+        knowledge: shared knowledge: the static map (areas, walls and floor) and the model
+            library in; perceived objects out.
+        areas: the map's areas with their catalog models (regions) for strategy inference.
+        room_map: localisation map.
+        footprint: navigation footprint map.
+        stability: trained theta_s.
+        preference: trained theta_p.
+        library: recognition library ("with models"), None for "without models".
+        check_placement: simulated pre-check of placements (paper protocol), optional.
+        injector: shared fault script (every top-level skill).
+        settings: per-skill configurations.
+        state: shared held-object state (a fresh one if None).
+    """
+    cfg = settings or SkillSettings()
+    st = state if state is not None else TidyState()
+    K = knowledge
+    clouds: dict[tuple[str, str | None], FloatArray] = {}
+
+    def geometry(oid: str) -> Shape | None:
+        return object_geometry(K, oid).shape if oid in K.objects else None
+
+    def object_cloud(oid: str) -> FloatArray:
+        o = K.objects[oid]
+        key = (oid, o.model_id)
+        if key not in clouds:
+            if o.model_id is not None:
+                clouds[key] = K.models[o.model_id].shape.sample_surface(cfg.model_points,
+                                                                         np.random.default_rng(0))[0]
+            else:
+                clouds[key] = transform_points(invert_transform(o.world2obj), o.cloud)
+        return clouds[key]
+
+    def held_pose(oid: str) -> FloatArray | None:
+        if oid not in st.hand2obj:
+            return None
+        return robot.base.odometry() @ robot.arm.fk() @ st.hand2obj[oid]
+
+    def resolve(goal: NavigateGoal) -> FloatArray | None:
+        if goal.object_id is not None and goal.object_id in K.objects:
+            return K.objects[goal.object_id].world2obj[:3, 3].copy()
+        if goal.area_id is not None and goal.area_id in K.areas:
+            a = K.areas[goal.area_id]
+            lo, hi = a.world_box()
+            return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+        return None
+
+    def scene_fn(goal: PlanGoal) -> MotionScene:
+        oid = goal.object_id
+        obstacles = list(K.static_obstacles())
+        for other, o in K.objects.items():
+            if other != oid:
+                obstacles.append((object_geometry(K, other).shape, o.world2obj))
+        shape = geometry(oid)
+        held = (shape, st.hand2obj[oid]) if shape is not None and oid in st.hand2obj else None
+        return MotionScene(obstacles, held)
+
+    # -- hooks ------------------------------------------------------------------------------
+    def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok:
+            oid = goal.object_id
+            st.hand2obj[oid] = np.asarray(res.data["hand2obj"], dtype=np.float64)
+            st.origin[oid] = np.asarray(res.data["world2obj"], dtype=np.float64)
+            K.objects[oid].world2obj = st.origin[oid].copy()
+        return res
+
+    def on_perceive(goal: Any, res: SkillResult) -> SkillResult:
+        if not res.ok:
+            return res
+        oid = goal.object_id
+        obs = res.data.get("observation")
+        new = res.data.get("model_id")
+        o = K.objects[oid]
+        st.recognised[oid] = new
+        if new is None or obs is None:
+            return res
+        if new != o.model_id:
+            hand2obj = np.asarray(obs.hand2obj, dtype=np.float64)
+            # the origin in the new model's frame: same physical pick pose, new object frame
+            if oid in st.hand2obj and oid in st.origin:
+                old_h2o = st.hand2obj[oid]
+                world2hand_at_pick = st.origin[oid] @ invert_transform(old_h2o)
+                st.origin[oid] = world2hand_at_pick @ hand2obj
+            st.hand2obj[oid] = hand2obj
+            st.events.append(f"{oid}: recognised in the hand as {new} (was {o.model_id or 'unknown'})")
+            o.model_id = new
+            if oid in st.origin:
+                o.world2obj = st.origin[oid].copy()
+            return _with(res, matches_expected=False)
+        st.hand2obj[oid] = np.asarray(obs.hand2obj, dtype=np.float64)
+        return res
+
+    def on_place(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok and goal.placement.world2obj is not None:
+            K.objects[goal.object_id].world2obj = np.asarray(goal.placement.world2obj, dtype=np.float64).copy()
+            K.objects[goal.object_id].support = goal.placement.support_id or goal.placement.area_id
+        return res
+
+    def on_verify(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok and res.data.get("world2obj") is not None:
+            K.objects[goal.object_id].world2obj = np.asarray(res.data["world2obj"], dtype=np.float64).copy()
+        return res
+
+    def on_put_back(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok and res.data.get("world2obj") is not None and goal.object_id in K.objects:
+            K.objects[goal.object_id].world2obj = np.asarray(res.data["world2obj"], dtype=np.float64).copy()
+            st.events.append(f"{goal.object_id}: put back at {res.data.get('where')}")
+        return res
+
+    def on_segment(goal: Any, res: SkillResult) -> SkillResult:
+        """Drop clusters hugging the map's walls (residue of the walls themselves, unreachable anyway)."""
+        if not res.ok:
+            return res
+        hx, hy = K.room_size[0] / 2, K.room_size[1] / 2
+        keep = []
+        for oid in res.data["objects"]:
+            o = K.objects[oid]
+            lo, hi = o.cloud.min(axis=0), o.cloud.max(axis=0)
+            if lo[0] < -hx + cfg.wall_margin or hi[0] > hx - cfg.wall_margin or lo[1] < -hy + cfg.wall_margin \
+                    or hi[1] > hy - cfg.wall_margin:
+                st.events.append(f"{oid}: ignored, a cluster against the wall at {o.world2obj[:3, 3].round(2)}")
+                del K.objects[oid]
+                continue
+            keep.append(oid)
+            st.events.append(f"{oid}: seen at {o.world2obj[:3, 3].round(2)} ({len(o.cloud)} points, on {o.support})")
+        if not keep:
+            return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "only wall residue seen")
+        return _with(res, objects=keep, supports={k: v for k, v in dict(res.data.get("supports") or {}).items()
+                                                  if k in keep})
+
+    # -- the skills --------------------------------------------------------------------------
+    localise = LocaliseSkill(robot, room_map, injector=injector)
+    nav_localiser = LocaliseSkill(robot, room_map)
+    planner = PlanSkill(robot, scene_fn, injector=injector)
+
+    class _LiftedPlan(ObservedSkill):
+        """The plan skill aiming ``place_lift`` above each candidate (descent stops on contact)."""
+
+        def start(self, goal: Any) -> None:
+            W = goal.placement.world2obj
+            if W is not None and cfg.place_lift:
+                W = np.asarray(W, dtype=np.float64).copy()
+                W[2, 3] += cfg.place_lift
+                goal = replace(goal, placement=replace(goal.placement, world2obj=W))
+            super().start(goal)
+
+    def model_of(oid: str) -> Any:
+        return object_geometry(K, oid) if oid in K.objects else None
+
+    def belief(oid: str) -> FloatArray | None:
+        return K.objects[oid].world2obj if oid in K.objects else None
+
+    def recognise(oid: str, view: FloatArray) -> bool:
+        # From the grasp's close view (the far segmentation views rarely register): the object's
+        # points against the model library; a match gives the model and its pose to grasp by.
+        o = K.objects.get(oid)
+        if o is None or library is None:
+            return False
+        if o.model_id is not None:
+            return True
+        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3)
+        # The close view is often a sliver (the head looks steeply down past the arm: measured
+        # 19-176 points against 200-1800 of the segmentation cluster): fuse it with the cluster.
+        if o.cloud is not None and len(o.cloud):
+            pts = np.vstack([pts, o.cloud]) if len(pts) else np.asarray(o.cloud)
+        if len(pts) < 40:
+            st.events.append(f"{oid}: not recognised from close range ({len(pts)} points)")
+            return False
+        obs = complete_object(pts, None, library)
+        if obs.model_id is None:
+            st.events.append(f"{oid}: not recognised from close range ({obs.reason}, fitness {obs.fitness:.2f})")
+            return False
+        st.events.append(f"{oid}: recognised from close range as {obs.model_id} (fitness {obs.fitness:.2f})")
+        o.model_id, o.world2obj, o.fitness = obs.model_id, obs.hand2obj, obs.fitness  # "hand" = world here
+        o.cloud = obs.cloud
+        clouds.pop((oid, None), None)
+        return True
+
+    put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,
+                            injector=injector)
+    skills: dict[str, Any] = {
+        "localise": localise,
+        "segment": ObservedSkill(SegmentSkill(robot, K, library, cfg.segment, injector=injector), on_segment),
+        "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
+                                             injector=injector),
+        "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector),
+        "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
+                                          recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
+        "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id
+                                                             if o in K.objects else None, injector=injector),
+                                         on_perceive),
+        "plan": _LiftedPlan(planner, lambda g, r: r),
+        "place": ObservedSkill(PlaceSkill(robot, injector=injector), on_place),
+        "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector), on_verify),
+        "put_back": ObservedSkill(put_back, on_put_back),
+    }
+    return skills
+
+
+__all__ = ["ObservedSkill", "SkillSettings", "TidyState", "build_skills", "SkillStatus"]
