@@ -9,7 +9,7 @@ app = typer.Typer(help="polar-tidy: a POLAR robot that tidies rooms.", no_args_i
 
 
 def _register() -> None:
-    from executive.cli import (  # noqa: PLC0415  # noqa: PLC0415
+    from executive.cli import (  # noqa: PLC0415
         bench,
         bench_motion,
         bench_navigate,
@@ -17,6 +17,7 @@ def _register() -> None:
         data,
         eval_perception,
         eval_raw,
+        eval_robot,
         evaluate,
         tidy,
         world,
@@ -27,6 +28,7 @@ def _register() -> None:
     bench.app.command("navigate")(bench_navigate.navigate)
     evaluate.app.command("stability-raw")(eval_raw.stability_raw)
     evaluate.app.command("perception")(eval_perception.perception)
+    evaluate.app.command("robot")(eval_robot.robot)
 
     app.command("tidy")(tidy.tidy)
     app.add_typer(world.app, name="world")

@@ -1,0 +1,61 @@
+"""The robotic experiment: one short trial in pybullet, and the aggregation into the robot.json contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.evaluation.robot import summarise_trials
+from worlds.bullet.robot_trials import TASKS
+
+CONTRACT = {"object", "area", "scenario", "models", "R0", "P_s", "P_p", "failures"}
+
+
+def test_the_paper_tasks() -> None:
+    assert len(TASKS) == 10 and len(set(TASKS)) == 10
+    assert sum(o == "martini_glass" for o, _ in TASKS) == 4 and ("plate", "stemware-holder") not in TASKS
+
+
+def _trial(stable: bool, preferred: bool, r0: int | None, failure: str | None = None, models: str = "with"
+           ) -> dict[str, object]:
+    return {"object": "plate", "area": "flat", "scenario": "SESO", "models": models, "stable": stable,
+            "preferred": preferred, "R0": r0, "executed_rank": r0, "failure": failure,
+            "stage": "plan" if failure else None, "stability_reason": "stable" if stable else "moved"}
+
+
+def test_summarise_rates_r0_and_failures() -> None:
+    ts = [_trial(True, True, 1), _trial(True, False, 3), _trial(False, False, None, "no_ik"),
+          _trial(False, False, 2), _trial(True, True, None, models="without")]
+    out = summarise_trials(ts, [("plate", "flat")])
+    with_row = next(r for r in out["tasks"] if r["models"] == "with")
+    assert CONTRACT <= set(with_row)
+    assert with_row["P_s"] == pytest.approx(50.0) and with_row["P_p"] == pytest.approx(25.0)
+    assert with_row["R0"] == pytest.approx(2.0)
+    assert with_row["failures"] == {"plan:no_ik": 1, "ground_truth:moved": 1, "ground_truth:not_preferred": 1}
+    without = next(r for r in out["tasks"] if r["models"] == "without")
+    assert without["R0"] is None and without["P_s"] == 100.0
+    assert set(out["average"]) == {"with/SESO", "without/SESO"}
+
+
+class _Upright:
+    """Scores candidates by how upright the object's z axis is (a stand-in for a trained scorer)."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def decision_function(self, X: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        return -np.arange(len(X), dtype=np.float64)
+
+
+@pytest.mark.sim
+def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
+    from worlds.bullet.robot_trials import TrialJob, run_trial  # noqa: PLC0415
+
+    out = run_trial(TrialJob("plate", "flat", "SESO", "without", 3, _Upright()))
+    assert {"object", "area", "scenario", "models", "R0", "stable", "preferred", "failure", "seconds"} <= set(out)
+    assert out["object"] == "plate" and out["models"] == "without" and out["R0"] is None
+    assert out["failure"] is not None or out["verify"] == "ok"
+    assert out["preferred"] <= out["stable"]            # preferred counts only stable placements
+    row = summarise_trials([out], [("plate", "flat")])["tasks"][0]
+    assert CONTRACT <= set(row) and row["P_s"] in (0.0, 100.0)
