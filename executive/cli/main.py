@@ -15,6 +15,7 @@ def _register() -> None:
         bench_navigate,
         bt,
         data,
+        eval_multi,
         eval_perception,
         eval_raw,
         eval_robot,
@@ -29,6 +30,9 @@ def _register() -> None:
     evaluate.app.command("stability-raw")(eval_raw.stability_raw)
     evaluate.app.command("perception")(eval_perception.perception)
     evaluate.app.command("robot")(eval_robot.robot)
+    evaluate.app.command("multi-area")(eval_multi.multi_area)
+    evaluate.app.command("scenes")(eval_multi.scenes)
+    bench.app.command("strategy")(eval_multi.bench_strategy)
 
     app.command("tidy")(tidy.tidy)
     app.add_typer(world.app, name="world")

@@ -1,0 +1,237 @@
+"""`polar eval multi-area`, `polar eval scenes`, `polar bench strategy`: the multi-object experiments.
+
+The lead registers the three command functions (``multi_area``, ``scenes``, ``bench_strategy``).
+Inference (:mod:`placer_core.multi`) sees clouds only; theta_s and theta_p are trained per test
+set on the library objects whose models are not in it (:func:`worlds.datasets.multi.train_models`);
+the simulator's ground truth is used to label training data and to score
+(:mod:`worlds.bullet.realise`), never as inference input.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+
+from executive.cli.output import emit
+
+SCENES = ("office-1", "office-2", "office-3", "apt-1", "apt-2")
+PAPER_SCENES: dict[str, dict[str, dict[str, float]]] = {
+    "office-1": {"vert": {"St": 36, "Co": 60, "Sc": 2.4}, "hori": {"St": 50, "Co": 62, "Sc": 2.9},
+                 "prior": {"St": 45, "Co": 52, "Sc": 2.4}, "ours": {"St": 78, "Co": 79, "Sc": 4.4}},
+    "office-2": {"vert": {"St": 33, "Co": 52, "Sc": 2.4}, "hori": {"St": 57, "Co": 52, "Sc": 2.7},
+                 "prior": {"St": 64, "Co": 59, "Sc": 2.8}, "ours": {"St": 83, "Co": 88, "Sc": 4.9}},
+    "office-3": {"vert": {"St": 52, "Co": 59, "Sc": 2.8}, "hori": {"St": 69, "Co": 60, "Sc": 3.4},
+                 "prior": {"St": 69, "Co": 60, "Sc": 3.5}, "ours": {"St": 90, "Co": 81, "Sc": 4.5}},
+    "apt-1": {"vert": {"St": 38, "Co": 41, "Sc": 1.9}, "hori": {"St": 54, "Co": 50, "Sc": 2.5},
+              "prior": {"St": 44, "Co": 43, "Sc": 2.3}, "ours": {"St": 81, "Co": 80, "Sc": 3.8}},
+    "apt-2": {"vert": {"St": 46, "Co": 59, "Sc": 3.0}, "hori": {"St": 60, "Co": 53, "Sc": 2.7},
+              "prior": {"St": 61, "Co": 55, "Sc": 2.7}, "ours": {"St": 80, "Co": 71, "Sc": 4.2}},
+    "average": {"vert": {"St": 39, "Co": 59, "Sc": 2.4}, "hori": {"St": 57, "Co": 58, "Sc": 2.7},
+                "prior": {"St": 55, "Co": 53, "Sc": 2.7}, "ours": {"St": 83, "Co": 82, "Sc": 4.4}},
+}
+METHODS = ("ours", "vert", "hori", "prior")
+_MODELS: dict[frozenset[str], Any] = {}
+
+
+def _models(exclude: set[str], seed: int) -> Any:
+    from worlds.datasets.multi import train_models  # noqa: PLC0415
+
+    key = frozenset(exclude)
+    if key not in _MODELS:
+        t0 = time.perf_counter()
+        stab, pref, info = train_models(exclude, seed)
+        info["seconds"] = round(time.perf_counter() - t0, 1)
+        _MODELS[key] = (stab, pref, info)
+    return _MODELS[key]
+
+
+def _instances_dir() -> Path:
+    from worlds.datasets.single import cache_root  # noqa: PLC0415
+
+    return cache_root() / "multi-instances"
+
+
+def save_instance(inst: Any, path: Path) -> None:
+    """Write a StrategyInstance to npz (for ``polar bench strategy``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, n=np.array([inst.n_objects, inst.n_areas]), obj=inst.obj, config=inst.config,
+                        on_object=inst.on_object, base=inst.base, base_config=inst.base_config,
+                        location=inst.location, score=inst.score, projected_area=inst.projected_area,
+                        conflicts=inst.conflicts)
+
+
+def load_instance(path: Path) -> Any:
+    """Inverse of :func:`save_instance`."""
+    from placer_core.strategy import StrategyInstance  # noqa: PLC0415
+
+    with np.load(path) as z:
+        n = z["n"]
+        return StrategyInstance(int(n[0]), int(n[1]), z["obj"], z["config"], z["on_object"], z["base"],
+                                z["base_config"], z["location"], z["score"], z["projected_area"], z["conflicts"])
+
+
+def _planned(problem: Any, world: dict[int, np.ndarray], base: dict[int, tuple[str, int]]) -> dict[str, Any]:
+    from worlds.bullet.realise import Planned  # noqa: PLC0415
+
+    out = {}
+    for i, T in world.items():
+        kind, b = base[i]
+        bid = problem.areas[b].id if kind == "area" else problem.objects[b].id
+        out[problem.objects[i].id] = Planned(T, kind, bid)  # type: ignore[arg-type]
+    return out
+
+
+def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, object_ids: list[str] | None = None,
+              stacking: bool = True, baselines: bool = True, pictures: Path | None = None, name: str | None = None,
+              seed: int = 0, quick: bool = False, save_as: str | None = None) -> dict[str, Any]:
+    """Infer, realise and score our strategy (and the baselines) on one scene."""
+    from placer_core.evaluation.scenes import BASELINES, baseline_plan  # noqa: PLC0415
+    from placer_core.multi import MultiConfig, plan  # noqa: PLC0415
+    from worlds.bullet.realise import realise  # noqa: PLC0415
+    from worlds.datasets.multi import problem_from_scene  # noqa: PLC0415
+
+    stab, pref, info = _models(exclude, seed)
+    problem = problem_from_scene(scene, area_ids, object_ids, seed)
+    cfg = MultiConfig(stacking=stacking, seed=seed)
+    if quick:
+        cfg = cfg.model_copy(update={"n_raw": 80, "max_per_pair": 30})
+    t0 = time.perf_counter()
+    mp = plan(problem, stab, pref, cfg)
+    t_plan = time.perf_counter() - t0
+    if save_as:
+        save_instance(mp.instance, _instances_dir() / f"{save_as}.npz")
+    planned = _planned(problem, mp.world2obj, mp.base)
+    order = [problem.objects[i].id for i in mp.order]
+    res = realise(scene, planned, order, seed, pictures=pictures, name=name)
+    stats = {k: v for k, v in mp.stats.items() if k != "semantic_area_scores"}
+    out: dict[str, Any] = {"ours": res.summary(), "plan_seconds": round(t_plan, 1), "strategy": stats,
+                           "training": info,
+                           "objects": [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred,
+                                        "area": s.bottom_area, "reason": s.reason,
+                                        "on": planned[s.id].base_id if s.id in planned else None}
+                                       for s in res.objects],
+                           "pictures": res.pictures}
+    if baselines:
+        cache: dict[Any, Any] = {}
+        for b in BASELINES:
+            world, base = baseline_plan(problem, b, seed, cache=cache)
+            out[b] = realise(scene, _planned(problem, world, base), None, seed).summary()
+    return out
+
+
+def _scene_from(name: str, objects: list[dict[str, str]] | None) -> Any:
+    from worlds.scene import SCENE_DIR, load_scene  # noqa: PLC0415
+
+    if objects is None:
+        return load_scene(name)
+    # text surgery on the objects block (yaml.safe_load would read the key "on" as True)
+    text = (SCENE_DIR / f"{name}.yaml").read_text()
+    head, rest = text.split("\nobjects:\n", 1)
+    tail = rest[rest.index("\nscatter:"):]
+    body = "".join("  - " + ", ".join(f"{k}: {v}" for k, v in o.items()).replace(", ", "\n    ") + "\n"
+                   for o in objects)
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / f"{name}.yaml"
+        path.write_text(head + "\nobjects:\n" + body + tail.lstrip("\n"))
+        return load_scene(path)
+
+
+def multi_area(json_path: Path = typer.Option(..., "--json", help="write the results JSON here"),  # noqa: B008
+               pictures: Path = typer.Option(Path("docs/results"), "--pictures", help="folder of the PNGs"),  # noqa: B008
+               quick: bool = typer.Option(False, "--quick", help="fewer candidates"),
+               seed: int = typer.Option(0, "--seed")) -> None:
+    """Multiple objects on one area: 14 plates in a dish rack, 17 objects on a small table, 5 clothes on a rod."""
+    from worlds.library.objects import all_objects  # noqa: PLC0415
+
+    objs = all_objects()
+    plates = sorted(k for k, o in objs.items() if o.category == "dishware" and float(o.shape.extents()[2]) < 0.04)
+    rack_objects = [{"id": f"plate-{k:02d}", "model": plates[k % len(plates)]} for k in range(14)]
+    rod_objects = [{"model": f"clothes-{k:02d}"} for k in range(1, 6)]
+    runs = {
+        "dish_rack": ("dish-rack", rack_objects, ["rack1"], False),
+        "small_table": ("table-small", None, ["table-small"], True),
+        "closet_rod": ("closet-rod", rod_objects, ["closet"], False),
+    }
+    result: dict[str, Any] = {}
+    t0 = time.perf_counter()
+    for key, (scene_name, objects, areas, stacking) in runs.items():
+        scene = _scene_from(scene_name, objects)
+        exclude = {o.model.id for o in scene.objects}
+        r = run_scene(scene, exclude, areas, None, stacking, baselines=False, pictures=pictures,
+                      name=f"multi_area_{key}", seed=seed, quick=quick)
+        n = len(r["objects"])
+        result[key] = {"scene": scene_name, "objects": n, "areas": areas, "stacking": stacking,
+                       "stable": r["ours"]["St"], "preferred": r["ours"]["preferred"],
+                       "stable_and_preferred": round(100.0 * sum(o["stable"] and o["preferred"] for o in r["objects"])
+                                                     / max(1, n), 1),
+                       "correct": r["ours"]["Co"], "stacked": r["strategy"]["stacked"],
+                       "unplaced": len(r["strategy"]["unplaced"]), "strategy": r["strategy"],
+                       "per_object": r["objects"], "pictures": r["pictures"]}
+        typer.echo(f"{key}: {n} objects, stable {r['ours']['St']:.0f}%, preferred {r['ours']['preferred']:.0f}%, "
+                   f"stacked {r['strategy']['stacked']}, {time.perf_counter() - t0:.0f} s")
+    emit(result, json_path)
+
+
+def scenes(json_path: Path = typer.Option(..., "--json", help="write the results JSON here"),  # noqa: B008
+           pictures: Path = typer.Option(Path("docs/results/scenes"), "--pictures"),  # noqa: B008
+           only: str = typer.Option("", "--only", help="comma-separated scene names (default: all five)"),
+           quick: bool = typer.Option(False, "--quick", help="fewer candidates"),
+           seed: int = typer.Option(0, "--seed")) -> None:
+    """End-to-end test (paper Table "scenes"): St, Co, Sc of ours and the vert / hori / prior baselines."""
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    names = [s for s in only.split(",") if s] or list(SCENES)
+    out: dict[str, Any] = {"scenes": {}}
+    details: dict[str, Any] = {}
+    t0 = time.perf_counter()
+    for name in names:
+        scene = load_scene(name)
+        exclude = {o.model.id for o in scene.objects}
+        r = run_scene(scene, exclude, pictures=pictures, name=name, seed=seed, quick=quick, save_as=name)
+        out["scenes"][name] = {m: {k: r[m][k] for k in ("St", "Co", "Sc")} for m in METHODS}
+        details[name] = {k: v for k, v in r.items() if k not in METHODS} | {"ours_preferred": r["ours"]["preferred"]}
+        s = out["scenes"][name]
+        typer.echo(f"{name}: " + "  ".join(f"{m} St {s[m]['St']:.0f} Co {s[m]['Co']:.0f} Sc {s[m]['Sc']:.1f}"
+                                           for m in METHODS) + f"  ({time.perf_counter() - t0:.0f} s)")
+    out["average"] = {m: {k: round(float(np.mean([out["scenes"][n][m][k] for n in names])), 2)
+                          for k in ("St", "Co", "Sc")} for m in METHODS}
+    emit(out, json_path)
+    emit({"details": details, "paper": PAPER_SCENES}, json_path.with_name(json_path.stem + "_details.json"))
+
+
+def bench_strategy(json_path: Path | None = typer.Option(None, "--json", help="write JSON here (else stdout)"),  # noqa: B008
+                   time_limit: float = typer.Option(60.0, "--time-limit"),
+                   only: str = typer.Option("", "--only")) -> None:
+    """Variables, constraints, LP and ILP seconds (CBC, HiGHS) and the LP-ILP gap of every scene's instance.
+
+    Instances are the pruned ones saved by ``polar eval scenes``; a scene without one is built
+    (trains its models first).
+    """
+    from placer_core.strategy import bench_strategy as bench  # noqa: PLC0415
+
+    names = [s for s in only.split(",") if s] or list(SCENES)
+    out: dict[str, Any] = {}
+    for name in names:
+        path = _instances_dir() / f"{name}.npz"
+        if not path.exists():
+            from placer_core.multi import MultiConfig, build_instance  # noqa: PLC0415
+            from worlds.datasets.multi import problem_from_scene  # noqa: PLC0415
+            from worlds.scene import load_scene  # noqa: PLC0415
+
+            scene = load_scene(name)
+            stab, pref, _ = _models({o.model.id for o in scene.objects}, 0)
+            inst, _, _ = build_instance(problem_from_scene(scene), stab, pref, MultiConfig())
+            save_instance(inst, path)
+        inst = load_instance(path)
+        b = bench(inst, time_limit)
+        b["objects"], b["areas"] = inst.n_objects, inst.n_areas - 1
+        out[name] = b
+        typer.echo(f"{name}: {b['variables']} vars, {b['constraints']} cons, LP {b['lp_seconds']:.2f} s, "
+                   f"ILP cbc {b['ilp_seconds'].get('cbc', float('nan')):.2f} s "
+                   f"highs {b['ilp_seconds'].get('highs', float('nan')):.2f} s, gap {b['gap']}", err=True)
+    emit(out, json_path)

@@ -1,0 +1,79 @@
+"""Multi-object instance construction and the ILP on real scene geometry (small, fast)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from placer_core.collision import shapes_collide
+from placer_core.multi import MultiConfig, PreferenceModel, StabilityModel, build_instance, decode, paper_weight
+from placer_core.multi.build import describe_problem
+from placer_core.strategy import check_assignment, solve_ilp
+from worlds.datasets.multi import problem_from_scene
+from worlds.scene import load_scene
+
+
+def test_paper_weight_is_a_soft_and() -> None:
+    w = paper_weight(np.array([3.0, 3.0, -3.0, -3.0]), np.array([3.0, -3.0, 3.0, -3.0]))
+    assert w[0] > 0 > w[1]
+    assert w[1] == pytest.approx(w[2])
+    assert w[3] < w[1]
+    # exact value: a + b - log(1 + e^a + e^b)
+    assert w[0] == pytest.approx(6.0 - np.log(1 + 2 * np.exp(3.0)))
+    np.testing.assert_allclose(paper_weight([1.0], [2.0], "sum"), [3.0])
+
+
+@pytest.fixture(scope="module")
+def tiny() -> tuple:
+    scene = load_scene("table-small")
+    ids = ["book-01", "book-02", "box-01", "dishware-01"]
+    problem = problem_from_scene(scene, ["table-small"], ids, seed=0)
+    od, ad = describe_problem(problem)
+    # cheap stand-ins for the learned models: theta_s prefers low placements with contacts
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(200, 178))
+    stab = StabilityModel("linear", 1.0).fit(X, X[:, 0] > 0)
+    others = [(i, j) for i in range(4) for j in range(4) if i != j]
+    pairs = [(od[i], ad[0], 0.5) for i in range(4)] + [(od[i], od[j], 0.0) for i, j in others]
+    y = np.array([True] * 4 + [j in (0, 1, 2) for _, j in others])
+    pref = PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+    return scene, problem, stab, pref, (od, ad)
+
+
+def test_instance_construction_on_a_tiny_scene(tiny: tuple) -> None:
+    _, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    inst, geom, stats = build_instance(problem, stab, pref, cfg, desc)
+    assert inst.n_objects == 4 and inst.n_areas == 2  # the table + the virtual "unplaced" area
+    assert geom.pose.shape == (inst.n_variables, 4, 4)
+    real = ~inst.on_object & (inst.base == 0)
+    for i in range(4):
+        assert real[inst.obj == i].sum() >= 4  # every object has real placements on the table
+        assert (~inst.on_object & (inst.base == 1) & (inst.obj == i)).sum() == 1
+    assert inst.on_object.sum() > 0  # stacking variables exist
+    assert stats["variables_pruned"] <= 4 * 20 + 4
+    # area variables lie above the table top and within its footprint
+    top = problem.areas[0].cloud[:, 2].max()
+    z = geom.pose[real, 2, 3]
+    assert np.all(z > top - 0.01)
+    assert inst.conflicts.shape[1] == 2
+
+
+def test_ilp_respects_non_overlap_and_chain_stacking(tiny: tuple) -> None:
+    scene, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    inst, geom, _ = build_instance(problem, stab, pref, cfg, desc)
+    a = solve_ilp(inst, "highs", 30.0)
+    assert check_assignment(inst, a.variables) == []
+    world, base, order = decode(inst, geom, a)
+    assert len(world) == 4
+    on_area = [i for i in world if base[i][0] == "area"]
+    for i, j in itertools.combinations(on_area, 2):
+        assert not shapes_collide(problem.objects[i].shape, world[i], problem.objects[j].shape, world[j])
+    below = [b for k, b in base.values() if k == "object"]
+    assert len(below) == len(set(below))  # chain stacking: at most one object directly on another
+    for i in order:  # bottom first
+        if base[i][0] == "object":
+            assert order.index(base[i][1]) < order.index(i)
