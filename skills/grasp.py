@@ -243,6 +243,9 @@ class GraspSkill(SkillBase):
                 self._grasp, self._base2grasp, self._lift = g, grasp, up
                 self._queue = [(first.q, 0.02)] + down
                 self.robot.hand.open()
+                spread = getattr(self.robot.hand, "set_spread", None)  # hands without a spread: fixed
+                if spread is not None:
+                    spread(g.spread)
                 self._phase, self._next, self._t = "move", "close", 0.0
                 return SkillResult.running(f"grasp {g.name} chosen ({tried} tried)")
         if far:

@@ -12,7 +12,9 @@ is gripped (at most ~0.1 m wide).  Families:
   radial so one finger is inside and one outside; any yaw about the object's z.
 - ``side``: tall bottles and glasses: palm facing the axis at 60 % height; any yaw.
 - ``top`` (generic): everything else: a top-down grasp at the bounding-box centre closing
-  across the narrower horizontal extent, palm 3 cm above the top.
+  across the narrower horizontal extent, palm 3 cm above the top but never lower than keeps
+  the open fingertips ``FLOOR_CLEARANCE`` above the support; objects thinner than ``NARROW``
+  both ways get a yaw-free tripod (F1/F2 spread ``TRIPOD_SPREAD``).
 - ``edge``: objects wider than the hand both ways (big boxes, shoes lying flat): a top-down
   pinch of the +x / -x end, fingers across the end face.
 
@@ -31,6 +33,9 @@ from worlds.catalog import ObjectModel
 
 FINGER_REACH = 0.12  # m, palm to fingertip with the fingers open (proximal 0.07 + distal 0.05)
 MAX_SPAN = 0.10  # m, widest part the open fingers straddle
+NARROW = 0.06  # m, objects thinner than this are gripped from the side first (see grasps_for)
+TRIPOD_SPREAD = np.pi / 3  # rad, F1/F2 spread of the tripod grasp of small objects
+FLOOR_CLEARANCE = 0.02  # m, open fingertips above the support (the fingers hinge 12 mm below the palm)
 
 #: hand z down (-z_obj), hand x along +y_obj
 _TOP = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -48,6 +53,8 @@ class Grasp:
         yaw_free: may be rotated about the object's z.
         approach: distance of the pre-grasp pose back along hand z, m.
         lift: lift height after closing, m.
+        spread: F1/F2 spread, rad (0: both opposite F3; pi/3: a tripod around small round
+            objects, which slip through between F1 and F2 otherwise).
     """
 
     name: str
@@ -55,6 +62,7 @@ class Grasp:
     yaw_free: bool = False
     approach: float = 0.12
     lift: float = 0.15
+    spread: float = 0.0
 
     @property
     def hand2obj(self) -> FloatArray:
@@ -65,7 +73,7 @@ class Grasp:
         """The grasp turned by ``yaw`` about the object's z axis."""
         T = np.eye(4)
         T[:3, :3] = rot_z(yaw)
-        return Grasp(self.name, T @ self.obj2hand, self.yaw_free, self.approach, self.lift)
+        return Grasp(self.name, T @ self.obj2hand, self.yaw_free, self.approach, self.lift, self.spread)
 
     def variants(self, n_yaw: int = 8) -> list[Grasp]:
         """The grasp and, when ``yaw_free``, its turns about z (``n_yaw`` in all)."""
@@ -113,12 +121,18 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
     if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
         r = float(max(e[0], e[1]) / 2)
         out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
-    if e[1] <= MAX_SPAN:
-        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, top + 0.03))))
-        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, top + 0.03))))
+    # palm 3 cm above the top, but never so low that the open fingertips hit the support
+    # (a 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
+    z_top = max(top + 0.03, -top + FINGER_REACH + FLOOR_CLEARANCE)
+    if max(e[0], e[1]) < NARROW:  # small and round-ish: a tripod, any yaw
+        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, z_top)), yaw_free=True, spread=TRIPOD_SPREAD))
+    elif e[1] <= MAX_SPAN and (e[1] <= e[0] or e[0] > MAX_SPAN):  # close across the narrower side
+        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, z_top))))
+        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, z_top))))
     elif e[0] <= MAX_SPAN:
         R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-        out.append(Grasp("top", _pose(R, (0.0, 0.0, top + 0.03))))
+        out.append(Grasp("top", _pose(R, (0.0, 0.0, z_top))))
+        out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, z_top))))
     if not out:  # wider than the hand both ways: pinch an end
         R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
         z = max(top + 0.02, -top + FINGER_REACH + 0.005)
@@ -127,8 +141,13 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
             out.append(Grasp("edge", _pose(Rs, (s * (e[0] / 2 - 0.01), 0.0, z))))
     if model.category in ("martini_glass", "big_bottle", "small_bottle") and not any(g.name == "side" for g in out):
         r = float(max(e[0], e[1]) / 2)
-        out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
+        side = Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True)
+        # thinner than the F1-F2 gap (their inner edges are 2 * (SPREAD_Y - FINGER_WIDTH / 2) =
+        # 3.2 cm apart, plus play): from above F1 and F2 straddle it and only two fingers touch
+        # (measured on the 4.4 cm small bottle: no grasp constraint), from the side they are
+        # stacked along its axis and all three touch
+        out.insert(0, side) if max(e[0], e[1]) < NARROW else out.append(side)
     return out
 
 
-__all__ = ["FINGER_REACH", "Grasp", "MAX_SPAN", "grasps_for"]
+__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "TRIPOD_SPREAD", "grasps_for"]

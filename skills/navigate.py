@@ -28,6 +28,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, invert_transform, rot_z
+from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import NavigateGoal
 from skills.localise import LocaliseSkill
@@ -57,6 +58,7 @@ class NavigateConfig(BaseModel):
         time_factor: time budget = time_factor * path length / max speed + time_slack_s.
         time_slack_s: see above.
         reach_heights: heights above the target point whose top-down hand pose must have IK, m.
+        object_margin: clearance kept from perceived objects (``obstacles``), m.
         planner: SE(2) planner settings.
         follower: path follower settings.
         reach: base pose candidate settings.
@@ -74,6 +76,7 @@ class NavigateConfig(BaseModel):
     time_factor: float = 3.0
     time_slack_s: float = 8.0
     reach_heights: tuple[float, ...] = (0.05, 0.2)
+    object_margin: float = 0.05
     planner: PlannerConfig = PlannerConfig()
     follower: FollowerConfig = FollowerConfig()
     reach: ReachConfig = ReachConfig()
@@ -118,6 +121,9 @@ class NavigateSkill(SkillBase):
             ``area_id`` only (from the executive's belief), None if unsupported.
         config: parameters.
         injector: shared fault script.
+        obstacles: ``goal -> [(Shape, world2shape)]`` perceived objects to keep clear of (the
+            caller leaves out the goal's own object and the held one); they are added to the
+            static footprint map, grown by ``config.object_margin``, for this goal.
     """
 
     name = "navigate"
@@ -125,10 +131,13 @@ class NavigateSkill(SkillBase):
 
     def __init__(self, robot: Robot, footprint_map: FootprintMap, localiser: LocaliseSkill | None = None,
                  resolve_target: Callable[[NavigateGoal], FloatArray | None] | None = None,
-                 config: NavigateConfig | None = None, injector: FaultInjector | None = None) -> None:
+                 config: NavigateConfig | None = None, injector: FaultInjector | None = None,
+                 obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
+        self.static_map = footprint_map
         self.map = footprint_map
+        self.obstacles = obstacles
         self.localiser = localiser
         self.resolve_target = resolve_target
         self.config = config or NavigateConfig()
@@ -147,14 +156,25 @@ class NavigateSkill(SkillBase):
         self._sim_budget = 0.0
         self._sim_t0 = self.robot.time()
         self.stats = {"plan_seconds": 0.0, "path_length_m": 0.0, "corrections": 0, "ik_checks": 0,
-                      "localisations": []}
+                      "localisations": [], "object_obstacles": 0}
+        self.map = self.static_map
+        if self.obstacles is not None:
+            pieces = list(self.obstacles(goal))
+            if pieces:
+                self.map = self.static_map.with_obstacles(pieces, self.config.object_margin)
+                self.stats["object_obstacles"] = len(pieces)
 
     def _step(self) -> SkillResult:
         r, cfg = self.robot, self.config
-        if self._phase == "goal":
-            return self._choose_goal()
-        if self._phase == "plan":
-            return self._plan()
+        if self._phase in ("goal", "plan"):
+            res = self._choose_goal() if self._phase == "goal" else self._plan()
+            if res.done and not res.ok and self.map is not self.static_map and res.reason in (
+                    FailureReason.UNREACHABLE, FailureReason.PLANNING_TIMEOUT):
+                # boxed in by perceived objects (or stood among them): the static map alone, reported
+                self.map = self.static_map
+                self.stats["object_obstacles_ignored"] = res.message
+                return SkillResult.running(f"{res.message} among the objects: trying the static map")
+            return res
         if self._phase == "follow":
             if r.time() - self._sim_t0 > self._sim_budget:
                 r.base.stop()

@@ -9,6 +9,7 @@ one shared :class:`~skills.knowledge.Knowledge`, and adds the adapters between t
 - each skill's result updates the knowledge: the grasp's refined pose, the in-hand
   recognition (an object recognised only in the hand is reported as "not what was expected",
   so the tree re-infers its placement with the real model), the placed and verified poses;
+- ``navigate`` keeps clear of the perceived objects but the approached and the held one;
 - ``plan`` sees the static map, the floor and the other perceived objects as obstacles, the
   held object as its model (or its observed box) at the grasp's ``hand2obj``; placements are
   aimed ``place_lift`` above the candidate pose (the descent stops on contact);
@@ -37,8 +38,10 @@ from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
 from skills.perceive import PerceiveObjectSkill, crop_object
+from skills.perception.clouds import pca_extents
 from skills.perception.localisation import RoomMap
-from skills.perception.registration import ModelLibrary, complete_object
+from skills.perception.registration import ModelLibrary, complete_object, register_candidates, unmodelled_pose
+from skills.perception.results import ObjectObservation, Reason
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
 from skills.put_back import PutBackSkill
@@ -57,12 +60,16 @@ class TidyState:
         origin: object id -> (4, 4) where it was picked.
         recognised: object id -> the model recognised in the hand.
         events: one line per knowledge update, for the report.
+        cluster: object id -> (segmented cloud, box pose) before a close-range recognition.
+        rejected: object id -> models a failed grasp disproved.
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
     origin: dict[str, FloatArray] = field(default_factory=dict)
     recognised: dict[str, str | None] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
+    cluster: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    rejected: dict[str, set[str]] = field(default_factory=dict)
 
 
 class ObservedSkill:
@@ -101,6 +108,51 @@ class ObservedSkill:
         self.inner.cancel()
 
 
+def _recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set[str]) -> ObjectObservation:
+    """:func:`complete_object` (world frame as the "hand") over the library less ``rejected``."""
+    if not rejected:
+        return complete_object(points, None, library)
+    ids = [m for m in library.candidates(pca_extents(points)) if m not in rejected]
+    cands = register_candidates(points, library, ids) if ids else []
+    C = np.zeros_like(points)
+    if not cands or not cands[0].accepted(library.config):
+        return ObjectObservation(points, C, unmodelled_pose(points), None, cands[0].fitness if cands else 0.0,
+                                 float("inf"), Reason.NO_MODEL_FITS)
+    best = cands[0]
+    m = library.prepared(best.model_id)
+    w2o = invert_transform(best.obj2hand)
+    return ObjectObservation(transform_points(w2o, m.points), m.colors.copy(), w2o, best.model_id, best.fitness,
+                             best.rmse, None)
+
+
+def _upright(world2obj: FloatArray, observed: FloatArray, model_cloud: FloatArray, slack: float = 1.5) -> FloatArray:
+    """The registered pose, or the same turned upright when that explains the view about as well.
+
+    A partial view of a near-symmetric object (a mug seen from above: a disc and a ring)
+    registers upside down as readily as upright (measured: tidy-small's mug came out with its z
+    down, leaving its top grasp under the floor).  Objects found resting stand upright far more
+    often, so the flip about the object's x axis is kept when its mean point-to-model distance
+    is within ``slack`` times that of the registered pose.
+
+    Args:
+        world2obj: (4, 4) registered pose.
+        observed: (N, 3) world points of the object.
+        model_cloud: (M, 3) model surface samples (object frame).
+        slack: tolerated ratio of mean distances.
+    """
+    if world2obj[2, 2] > -0.5:
+        return world2obj
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    tree = cKDTree(model_cloud)
+    flipped = world2obj @ np.diag([1.0, -1.0, -1.0, 1.0])
+
+    def fit(T: FloatArray) -> float:
+        return float(tree.query(transform_points(invert_transform(T), observed))[0].mean())
+
+    return flipped if fit(flipped) <= slack * fit(world2obj) else world2obj
+
+
 def _with(res: SkillResult, **data: Any) -> SkillResult:
     return SkillResult(res.status, res.reason, res.message, {**dict(res.data), **data})
 
@@ -115,6 +167,9 @@ class SkillSettings:
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
     grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
     recognise_on_approach: bool = True
+    # forget a close-range recognition after a failed grasp (off: measured on tidy-small it also
+    # rejected right models, the object having been knocked or dropped since)
+    doubt_recognition: bool = False
     infer: InferConfig = field(default_factory=InferConfig)
     place_lift: float = 0.01
     wall_margin: float = 0.06
@@ -176,6 +231,17 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
         return None
 
+    def nav_obstacles(goal: NavigateGoal) -> list[tuple[Shape, FloatArray]]:
+        # every perceived object but the one approached and the one in the hand (its believed
+        # pose is still where it was picked) keeps the base away (else it is pushed aside)
+        holding = robot.hand.state().holding
+        out = []
+        for oid, o in K.objects.items():
+            if oid == goal.object_id or (holding and oid in st.hand2obj):
+                continue
+            out.append((object_geometry(K, oid).shape, o.world2obj))
+        return out
+
     def scene_fn(goal: PlanGoal) -> MotionScene:
         oid = goal.object_id
         obstacles = list(K.static_obstacles())
@@ -188,6 +254,17 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
+        oid = goal.object_id
+        if cfg.doubt_recognition and not res.ok and oid in st.cluster and oid in K.objects and res.reason in (
+                FailureReason.GRASP_FAILED, FailureReason.NO_IK, FailureReason.GRASP_SLIPPED):
+            # a close-range recognition the grasp disproved (measured: the book taken for book-02,
+            # the bottle for food-05): forget it; the next attempt registers against the others
+            o = K.objects[oid]
+            st.rejected.setdefault(oid, set()).add(str(o.model_id))
+            st.events.append(f"{oid}: {o.model_id} doubted after {res.reason.value if res.reason else 'failure'}")
+            o.cloud, o.world2obj = st.cluster.pop(oid)
+            o.model_id, o.fitness = None, 0.0
+            clouds.pop((oid, None), None)
         if res.ok:
             oid = goal.object_id
             st.hand2obj[oid] = np.asarray(res.data["hand2obj"], dtype=np.float64)
@@ -292,16 +369,31 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3)
         # The close view is often a sliver (the head looks steeply down past the arm: measured
         # 19-176 points against 200-1800 of the segmentation cluster): fuse it with the cluster.
+        # (the fused cloud first, then the cluster alone: measured, the small bottle registers
+        # from its cluster at fitness 0.96, fused with a 19-point sliver at 0.65)
+        tries = [pts]
         if o.cloud is not None and len(o.cloud):
-            pts = np.vstack([pts, o.cloud]) if len(pts) else np.asarray(o.cloud)
-        if len(pts) < 40:
-            st.events.append(f"{oid}: not recognised from close range ({len(pts)} points)")
+            tries = [np.vstack([pts, o.cloud]), np.asarray(o.cloud)] if len(pts) else [np.asarray(o.cloud)]
+        obs = None
+        for cand in tries:
+            if len(cand) < 40:
+                continue
+            pts = cand
+            obs = _recognise_excluding(pts, library, st.rejected.get(oid, set()))
+            if obs.model_id is not None:
+                break
+        if obs is None:
+            st.events.append(f"{oid}: not recognised from close range (too few points)")
             return False
-        obs = complete_object(pts, None, library)
         if obs.model_id is None:
             st.events.append(f"{oid}: not recognised from close range ({obs.reason}, fitness {obs.fitness:.2f})")
             return False
+        world2obj = _upright(obs.hand2obj, pts, K.models[obs.model_id].shape.sample_surface(
+            2000, np.random.default_rng(0))[0])
+        obs = replace(obs, hand2obj=world2obj, cloud=transform_points(world2obj @ invert_transform(obs.hand2obj),
+                                                                      obs.cloud))
         st.events.append(f"{oid}: recognised from close range as {obs.model_id} (fitness {obs.fitness:.2f})")
+        st.cluster[oid] = (o.cloud, o.world2obj.copy())
         o.model_id, o.world2obj, o.fitness = obs.model_id, obs.hand2obj, obs.fitness  # "hand" = world here
         o.cloud = obs.cloud
         clouds.pop((oid, None), None)
@@ -314,7 +406,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "segment": ObservedSkill(SegmentSkill(robot, K, library, cfg.segment, injector=injector), on_segment),
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
                                              injector=injector),
-        "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector),
+        "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
+                                  obstacles=nav_obstacles),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id

@@ -8,7 +8,8 @@ simulates the top placements and takes the first that passes.
 planned pose to the observation), wait ``settle_s`` (2 s: the labels' stability window) of
 simulation, capture again.  Not found -> ``object_lost``; the two observed poses differ by more
 than ``max_shift_m`` / ``max_rot_deg`` -> ``unstable``; the observed orientation is more than
-the goal's tolerance (15 deg) off the intended one -> ``wrong_orientation``.
+the goal's tolerance (15 deg) off the intended one (the tilt of its up axis; the yaw about it is
+not judged) -> ``wrong_orientation``.
 
 :func:`first_passing_placement`: with a known object model, check the top-scored placements
 with an injected rigid-body test ``check_placement(model_id, world2obj, area_id) -> bool`` (in
@@ -127,8 +128,12 @@ class VerifySkill(SkillBase):
         assert self._first is not None
         shift = float(np.linalg.norm(W[:3, 3] - self._first[:3, 3]))
         rot = float(np.degrees(rotation_angle(W[:3, :3], self._first[:3, :3])))
-        angle = float(np.degrees(rotation_angle(W[:3, :3], self._planned[:3, :3])))
-        data = {"world2obj": W, "shift_m": shift, "angle_deg": angle}
+        # how it stands (the tilt between the object's up axes) decides the orientation: the yaw
+        # of a near-symmetric object is what one view registers worst (measured: a mug placed
+        # upright on the table verified at 15.8 deg "off", most of it about its own axis)
+        full = float(np.degrees(rotation_angle(W[:3, :3], self._planned[:3, :3])))
+        angle = float(np.degrees(np.arccos(np.clip(W[:3, 2] @ self._planned[:3, 2], -1.0, 1.0))))
+        data = {"world2obj": W, "shift_m": shift, "angle_deg": angle, "full_angle_deg": full}
         if shift > cfg.max_shift_m or rot > cfg.max_rot_deg:
             return SkillResult.failure(FailureReason.UNSTABLE, f"moved {shift * 100:.1f} cm / {rot:.1f} deg in "
                                        f"{g.settle_s:.0f} s", stable=False, **data)

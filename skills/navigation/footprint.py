@@ -112,27 +112,24 @@ class FootprintMap:
         cy = origin[1] + (np.arange(shape[1]) + 0.5) * cfg.resolution
         X, Y = np.meshgrid(cx, cy, indexing="ij")
         occ |= (X < b[0, 0]) | (X > b[1, 0]) | (Y < b[0, 1]) | (Y > b[1, 1])
-        centres = np.column_stack([X.ravel(), Y.ravel()])
-        for shape_, T in pieces:
-            for part in shape_.parts:
-                V = transform_points(np.asarray(T, dtype=np.float64), np.asarray(part.mesh().vertices))
-                if V[:, 2].max() < cfg.min_height or V[:, 2].min() > cfg.max_height:
-                    continue
-                xy = V[:, :2]
-                lo, hi = xy.min(axis=0), xy.max(axis=0)
-                sel = ((centres[:, 0] >= lo[0] - cfg.resolution) & (centres[:, 0] <= hi[0] + cfg.resolution)
-                       & (centres[:, 1] >= lo[1] - cfg.resolution) & (centres[:, 1] <= hi[1] + cfg.resolution))
-                if not np.any(sel):
-                    continue
-                try:
-                    hull = xy[ConvexHull(xy).vertices]
-                    inside = MplPath(hull).contains_points(centres[sel], radius=cfg.resolution)
-                except QhullError:  # degenerate (a vertical sheet): mark its bounding box
-                    inside = np.ones(int(sel.sum()), dtype=bool)
-                flat = occ.reshape(-1)
-                idx = np.flatnonzero(sel)[inside]
-                flat[idx] = True
+        _rasterise(occ, origin, pieces, cfg, cfg.min_height)
         return cls(occ, origin, cfg, b)
+
+    def with_obstacles(self, pieces: Iterable[tuple[Shape, FloatArray]], margin: float = 0.05) -> FootprintMap:
+        """A copy with extra (movable, perceived) obstacles, each grown by ``margin``.
+
+        Unlike the static map, nothing is too low: a book lying flat is still in the way of a
+        base with 1 cm ground clearance.
+
+        Args:
+            pieces: (shape, world2shape (4, 4)) of the perceived objects.
+            margin: extra clearance kept from them, m (on top of the footprint's own margin).
+        """
+        extra = np.zeros_like(self.occupied)
+        _rasterise(extra, self.origin, pieces, self.config, -np.inf)
+        if margin > 0 and extra.any():
+            extra = distance_transform_edt(~extra) * self.config.resolution <= margin
+        return FootprintMap(self.occupied | extra, self.origin, self.config, self.bounds)
 
     # --- queries -------------------------------------------------------------------------
     def cell(self, xy: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -163,6 +160,33 @@ class FootprintMap:
     def is_free(self, pose: FloatsLike, extra: float = 0.0) -> bool:
         """True when the base footprint at ``pose`` (x, y, yaw) keeps ``margin + extra`` from every obstacle."""
         return bool(self.footprint_clearance(pose) >= self._need + extra)
+
+
+def _rasterise(occ: NDArray[np.bool_], origin: FloatArray, pieces: Iterable[tuple[Shape, FloatArray]],
+               cfg: FootprintConfig, min_height: float) -> None:
+    """Mark (in place) the cells of ``occ`` under the XY hull of every part between the heights."""
+    cx = origin[0] + (np.arange(occ.shape[0]) + 0.5) * cfg.resolution
+    cy = origin[1] + (np.arange(occ.shape[1]) + 0.5) * cfg.resolution
+    X, Y = np.meshgrid(cx, cy, indexing="ij")
+    centres = np.column_stack([X.ravel(), Y.ravel()])
+    flat = occ.reshape(-1)
+    for shape_, T in pieces:
+        for part in shape_.parts:
+            V = transform_points(np.asarray(T, dtype=np.float64), np.asarray(part.mesh().vertices))
+            if V[:, 2].max() < min_height or V[:, 2].min() > cfg.max_height:
+                continue
+            xy = V[:, :2]
+            lo, hi = xy.min(axis=0), xy.max(axis=0)
+            sel = ((centres[:, 0] >= lo[0] - cfg.resolution) & (centres[:, 0] <= hi[0] + cfg.resolution)
+                   & (centres[:, 1] >= lo[1] - cfg.resolution) & (centres[:, 1] <= hi[1] + cfg.resolution))
+            if not np.any(sel):
+                continue
+            try:
+                hull = xy[ConvexHull(xy).vertices]
+                inside = MplPath(hull).contains_points(centres[sel], radius=cfg.resolution)
+            except QhullError:  # degenerate (a vertical sheet): mark its bounding box
+                inside = np.ones(int(sel.sum()), dtype=bool)
+            flat[np.flatnonzero(sel)[inside]] = True
 
 
 __all__ = ["FloatsLike", "FootprintConfig", "FootprintMap", "footprint_samples"]

@@ -181,3 +181,24 @@ def test_slipped_grasp_is_reported() -> None:
         res = _run(sk)
         assert res.reason is FailureReason.GRASP_SLIPPED, res.message
         assert not robot.hand.state().holding
+
+
+def test_top_grasps_keep_open_fingertips_above_the_support() -> None:
+    from skills.grasps import FINGER_REACH, FLOOR_CLEARANCE, NARROW  # noqa: PLC0415
+
+    for oid in ("small_bottle-01", "mug-01", "book-01"):
+        m = get_object(oid)
+        bottom = float(m.shape.bounds()[0][2])
+        tops = [g for g in grasps_for(m) if g.name == "top"]
+        assert tops, oid
+        for g in tops:
+            # palm height above the object's bottom minus the open fingers' reach
+            assert g.obj2hand[2, 3] - bottom - FINGER_REACH >= FLOOR_CLEARANCE - 1e-9, oid
+    # the 8 cm bottle: 3 cm above its top would put the fingertips 2 cm into the floor
+    bottle = get_object("small_bottle-01")
+    assert bottle.shape.extents()[2] + 0.03 < FINGER_REACH
+    # thinner than the F1-F2 gap: gripped from the side first (all three fingers touch)
+    assert max(bottle.shape.extents()[:2]) < NARROW and grasps_for(bottle)[0].name == "side"
+    # the book stands on its spine edge: fingers close across its 2.2 cm thickness (hand x ~ obj y)
+    book = grasps_for(get_object("book-01"))[0]
+    assert abs(book.obj2hand[1, 0]) == pytest.approx(1.0)

@@ -245,3 +245,45 @@ def test_navigate_reaches_goal_in_office2_after_relocalisation() -> None:
         assert res.ok, res.message
         t, r = pose_error(goal, robot.true_world2base())  # ground truth: scoring only
         assert t < 0.03 and r < 2.0
+
+
+def test_footprint_with_obstacles_blocks_even_flat_objects_with_a_margin() -> None:
+    fmap = _wall_map()
+    book = Shape((box((0.18, 0.11, 0.022), at=(0.0, 0.0, 0.011)),))  # lying flat: below min_height
+    T = np.eye(4)
+    T[:3, 3] = (1.5, -1.0, 0.0)
+    assert fmap.is_free((1.5, -1.0, 0.0))
+    m = fmap.with_obstacles([(book, T)], margin=0.05)
+    assert not m.is_free((1.5, -1.0, 0.0)) and fmap.is_free((1.5, -1.0, 0.0))  # the static map is untouched
+    # clearance to the book's edge (0.09 m from its centre along x) grows by the margin
+    assert m.clearance_at(np.array([[1.5 + 0.09 + 0.2, -1.0]]))[0] == pytest.approx(0.2 - 0.05, abs=0.03)
+    assert fmap.with_obstacles([]).occupied.sum() == fmap.occupied.sum()
+
+
+def test_navigate_keeps_clear_of_perceived_objects_but_not_the_goal_one() -> None:
+    mug = Shape((box((0.08, 0.08, 0.1), at=(0.0, 0.0, 0.05)),))
+    T = np.eye(4)
+    T[:3, 3] = (1.4, -1.0, 0.0)  # right on the straight line to the goal
+    seen: list[NavigateGoal] = []
+
+    def obstacles(goal: NavigateGoal) -> list:  # type: ignore[type-arg]
+        seen.append(goal)
+        return [] if goal.object_id == "mug" else [(mug, T)]
+
+    robot = FakeRobot()
+    robot.base.true[:] = robot.base.odom[:] = (0.7, -1.0, 0.0)
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=obstacles)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((2.0, -1.0, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert res.data["object_obstacles"] == 1 and seen and "object_obstacles_ignored" not in res.data
+    # the base never came within its half-width + margin of the mug on the way
+    assert nav._follower is not None
+    path = nav._follower.path
+    fm = _wall_map().with_obstacles([(mug, T)], 0.05)
+    assert all(fm.is_free(p) for p in path[1:])
+    assert np.max(np.abs(path[:, 1] + 1.0)) > 0.3  # detoured around it
+    assert np.linalg.norm(robot.base.true[:2] - [2.0, -1.0]) < 0.03
+    # approaching the mug itself: it is not an obstacle to its own approach
+    nav.start(NavigateGoal(target=(2.0, 0.5, 0.05), object_id="mug"))
+    assert _run(nav).data["object_obstacles"] == 0

@@ -1,0 +1,101 @@
+"""End-to-end `polar tidy` in pybullet: real skills, the real tree, ground-truth scoring.
+
+The default run uses ``tidy-mini`` (tidy-small's room with two of its objects, a few minutes on
+two cores); the three-object ``tidy-small`` of ``make tidy`` is marked slow.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from executive.cli.tidy import METRIC_KEYS, run_tidy
+
+
+@pytest.fixture(scope="module")
+def models():  # type: ignore[no-untyped-def]
+    from executive.cli.tidy import strategy_models  # noqa: PLC0415
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    # trained without any of tidy-small's objects (a superset of tidy-mini's): one cached pair
+    scene = load_scene("tidy-small")
+    return strategy_models({o.model.id for o in scene.objects}, 0)
+
+
+def _events_key(events: list[dict]) -> list[tuple]:
+    return [(e["tick"], e["behaviour"], e["from"], e["to"]) for e in events]
+
+
+def _check_outputs(out: Path, m: dict, res: dict) -> None:
+    assert tuple(m) == METRIC_KEYS
+    # never ends holding an object, on the robot or in the executive's belief
+    assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
+    assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
+    for name in ("report.md", "before.png", "after.png", "events.json"):
+        assert (out / name).stat().st_size > 0
+    report = (out / "report.md").read_text()
+    for o in m["per_object"]:
+        assert o["id"] in report  # every object, and what happened to it, is in the report
+        if not o["placed"]:
+            assert o["executive"]  # the executive's account of it: gave_up (with a reason), not_seen, ...
+        assert o["final_xyz"][2] >= -0.01  # nothing fell through the floor
+    assert sum(m["failures"].values()) >= m["objects"] - m["placed"]  # every unplaced object has a reason
+
+
+@pytest.mark.sim
+def test_tidy_mini_runs_end_to_end_and_ends_safe(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
+    res = run_tidy("tidy-mini", seed=0, out=tmp_path, quiet=True, models=models)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["objects"] == 2
+    _check_outputs(tmp_path, m, res)
+    events = json.loads((tmp_path / "events.json").read_text())
+    for skill in ("Localise", "Segment", "InferStrategy", "NavigateToObject", "Grasp"):
+        assert any(e["behaviour"] == skill for e in events), skill  # the whole loop was driven
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_tidy_mini_places_objects(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
+    # Known to fail at the time of writing (objects drop while carried); see the issue 7 note.
+    res = run_tidy("tidy-mini", seed=0, out=tmp_path, quiet=True, models=models)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    _check_outputs(tmp_path, m, res)
+    assert m["placed"] >= 1, res["extra"]
+    events = json.loads((tmp_path / "events.json").read_text())
+    assert any(e["behaviour"] == "Grasp" and e["to"] == "SUCCESS" for e in events)
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_tidy_small_scene_end_to_end(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
+    res = run_tidy("tidy-small", seed=0, out=tmp_path, quiet=True, models=models)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert tuple(m) == METRIC_KEYS
+    assert m["objects"] == 3
+    assert m["placed"] >= 2, res["extra"]
+    assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
+    assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
+    for name in ("report.md", "before.png", "after.png", "events.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    events = json.loads((tmp_path / "events.json").read_text())
+    assert any(e["behaviour"] == "Grasp" and e["to"] == "SUCCESS" for e in events)
+
+
+@pytest.mark.sim
+def test_tidy_is_deterministic(models) -> None:  # type: ignore[no-untyped-def]
+    a = run_tidy("tidy-mini", seed=1, out=None, quiet=True, models=models, max_ticks=150)
+    b = run_tidy("tidy-mini", seed=1, out=None, quiet=True, models=models, max_ticks=150)
+    assert a["extra"]["ticks"] == 150  # the cap was reached: the comparison covers 150 ticks of skills
+    assert _events_key(a["events"]) == _events_key(b["events"])
+    assert [t["final_xyz"] for t in a["metrics"]["per_object"]] == [t["final_xyz"] for t in b["metrics"]["per_object"]]
+
+
+@pytest.mark.sim
+@pytest.mark.slow
+def test_tidy_paper_scene_office_1(tmp_path: Path) -> None:
+    res = run_tidy("office-1", seed=0, out=tmp_path, quiet=True)
+    m = res["metrics"]
+    assert m["objects"] == 29 and m["placed"] >= 1
+    assert not res["extra"]["held_at_end"]["hand"]
