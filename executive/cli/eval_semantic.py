@@ -70,16 +70,9 @@ _DEPENDS = ["placer_core/shapes.py", "placer_core/features/descriptors.py", "pla
 
 
 def _version_key(params: dict[str, object]) -> str:
-    h = hashlib.sha1()
-    for rel in _DEPENDS:
-        path = _ROOT / rel
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for f in files:
-            if f.is_file():
-                h.update(str(f.relative_to(_ROOT)).encode())
-                h.update(f.read_bytes())
-    h.update(repr(sorted(params.items())).encode())
-    return h.hexdigest()[:16]
+    from worlds.datasets.cache import version_key  # noqa: PLC0415
+
+    return version_key(_DEPENDS, params)
 
 
 def _seed(seed: int, name: str) -> int:

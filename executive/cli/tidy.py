@@ -183,6 +183,7 @@ def _bottom_area(room: Any, oid: str, contacts: dict[str, set[int]], seen: set[s
 def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
     """Simulate ``duration_s`` with everything free and score every scene object (module docstring)."""
     from placer_core.geometry import rotation_angle  # noqa: PLC0415
+    from worlds.bullet.stability import judge  # noqa: PLC0415
     from worlds.labels import category_rule, semantically_correct, stacked_correct  # noqa: PLC0415
 
     room, c = world.room, world.client
@@ -199,17 +200,12 @@ def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
         lin, ang = c.getBaseVelocity(body)
         area, below = _bottom_area(room, o.id, contacts)
         on_floor = room.floor in contacts[o.id]
-        reason = "stable"
         if area is None:
             reason = "not_on_an_area"
-        elif disp > 0.02:
-            reason = "moved"
-        elif rot > 15.0:
-            reason = "rotated"
-        elif np.linalg.norm(lin) > 0.01 or np.degrees(np.linalg.norm(ang)) > 5.0:
-            reason = "moving"
-        elif on_floor:
-            reason = "on_floor"
+        else:  # the labels' definition; supported: it rests on an area (or a pile on one)
+            on_floor = on_floor and world.scene.area(area).model.type != "floor"
+            reason = judge(disp, rot, float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))), True,
+                           on_floor)
         cat = str(o.model.category)
         atype = world.scene.area(area).model.type if area is not None else None
         correct = False

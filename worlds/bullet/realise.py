@@ -37,6 +37,7 @@ from placer_core.geometry import FloatArray, rotation_angle
 from worlds.bullet.bodies import set_body_pose
 from worlds.bullet.client import BulletClient
 from worlds.bullet.room import build_room
+from worlds.bullet.stability import judge
 from worlds.labels import category_rule, semantically_correct, stacked_correct
 from worlds.scene import Scene
 
@@ -163,17 +164,9 @@ def realise(scene: Scene, plan: Mapping[str, Planned], order: Sequence[str] | No
             rot = float(np.degrees(rotation_angle(T[:3, :3], p.world2obj[:3, :3])))
             lin, ang = client.getBaseVelocity(body)
             support = room.area_bodies.get(p.base_id) if p.base_kind == "area" else room.object_bodies.get(p.base_id)
-            reason = "stable"
-            if disp > 0.02:
-                reason = "moved"
-            elif rot > 15.0:
-                reason = "rotated"
-            elif np.linalg.norm(lin) > 0.01 or np.degrees(np.linalg.norm(ang)) > 5.0:
-                reason = "moving"
-            elif support is None or not client.getContactPoints(body, support):
-                reason = "unsupported"
-            elif (area is None or area.model.type != "floor") and client.getContactPoints(body, room.floor):
-                reason = "on_floor"
+            on_floor = (area is None or area.model.type != "floor") and bool(client.getContactPoints(body, room.floor))
+            reason = judge(disp, rot, float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
+                           support is not None and bool(client.getContactPoints(body, support)), on_floor)
             if area is None:
                 correct = False
             elif p.base_kind == "area":

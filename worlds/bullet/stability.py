@@ -66,6 +66,35 @@ class StabilityResult:
     steps: int
 
 
+def judge(displacement: float, rotation_deg: float, linear_speed: float, angular_speed_deg: float,
+          supported: bool, on_floor: bool, config: StabilityConfig | None = None) -> str:
+    """The labels' verdict on a final state, as a reason ("stable" when it is stable).
+
+    One definition for the stability test, the scene scoring and the tidy report.
+
+    Args:
+        displacement: m from the release pose.
+        rotation_deg: rotation from the release orientation.
+        linear_speed: m/s now.
+        angular_speed_deg: deg/s now.
+        supported: touches the area (or the object it was stacked on).
+        on_floor: touches the floor although the floor is not its area.
+        config: thresholds (the labels' by default).
+    """
+    cfg = config or StabilityConfig()
+    if displacement > cfg.max_displacement:
+        return "moved"
+    if rotation_deg > cfg.max_rotation_deg:
+        return "rotated"
+    if on_floor:
+        return "on_floor"
+    if linear_speed > cfg.max_linear_speed or angular_speed_deg > cfg.max_angular_speed_deg:
+        return "moving"
+    if not supported:
+        return "unsupported"
+    return "stable"
+
+
 class StabilityTester:
     """Runs stability tests in its own DIRECT physics client (one per process).
 
@@ -163,17 +192,9 @@ class StabilityTester:
         disp = float(np.linalg.norm(T[:3, 3] - world2obj[:3, 3]))
         rot = float(np.degrees(rotation_angle(T[:3, :3], world2obj[:3, :3])))
         lin, ang = self.client.getBaseVelocity(body)
-        reason = "stable"
-        if disp > cfg.max_displacement:
-            reason = "moved"
-        elif rot > cfg.max_rotation_deg:
-            reason = "rotated"
-        elif support != self._floor and self.client.getContactPoints(body, self._floor):
-            reason = "on_floor"
-        elif np.linalg.norm(lin) > cfg.max_linear_speed or np.degrees(np.linalg.norm(ang)) > cfg.max_angular_speed_deg:
-            reason = "moving"
-        elif not self.client.getContactPoints(body, support):
-            reason = "unsupported"
+        on_floor = support != self._floor and bool(self.client.getContactPoints(body, self._floor))
+        reason = judge(disp, rot, float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
+                       bool(self.client.getContactPoints(body, support)), on_floor, cfg)
         return StabilityResult(reason == "stable", reason, T, disp, rot, step)
 
 

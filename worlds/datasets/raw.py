@@ -51,6 +51,7 @@ from placer_core.features.stability import MULTI_CONFIG, StabilityFeaturizer
 from placer_core.geometry import FloatArray, axis_aligned_rotations, invert_transform, random_rotation, rot_z
 from placer_core.parallel import Executor, SerialExecutor
 from worlds.datasets.cache import cache_root
+from worlds.datasets.cache import version_key as _version_key
 
 _ROOT = Path(__file__).resolve().parents[2]
 _DEPENDS = [
@@ -106,16 +107,7 @@ BATCH = 400  # generic candidates drawn per round
 
 def version_key(params: dict[str, object]) -> str:
     """Hash of the source and label files the data depends on, and of the parameters."""
-    h = hashlib.sha1()
-    for rel in _DEPENDS:
-        path = _ROOT / rel
-        files = sorted(path.rglob("*")) if path.is_dir() else [path]
-        for f in files:
-            if f.is_file() and f.suffix in (".py", ".csv", ".yaml"):
-                h.update(str(f.relative_to(_ROOT)).encode())
-                h.update(f.read_bytes())
-    h.update(repr(sorted(params.items())).encode())
-    return h.hexdigest()[:16]
+    return _version_key(_DEPENDS, params)
 
 
 def _seed(*parts: object) -> int:

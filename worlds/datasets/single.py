@@ -16,7 +16,6 @@ a code or label change invalidates it and the same seed reproduces it exactly.
 from __future__ import annotations
 
 import hashlib
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,8 @@ from placer_core.features.stability import StabilityFeaturizer
 from placer_core.geometry import FloatArray, transform_points
 from placer_core.parallel import Executor, SerialExecutor
 from worlds.catalog import SINGLE_AREAS, AreaModel, ObjectModel
+from worlds.datasets.cache import cache_root
+from worlds.datasets.cache import version_key as _version_key
 from worlds.labels import orientation_preferences, preferred_mask
 
 #: Points in the object and area model clouds ("with models" case).
@@ -44,23 +45,9 @@ _DEPENDS = [
 ]
 
 
-def cache_root() -> Path:
-    """Where generated data lives: $POLAR_CACHE or ~/.cache/polar-tidy."""
-    return Path(os.environ.get("POLAR_CACHE", Path.home() / ".cache" / "polar-tidy"))
-
-
 def version_key(params: dict[str, object]) -> str:
     """Hash of the source and label files the data depends on, and of the parameters."""
-    h = hashlib.sha1()
-    for rel in _DEPENDS:
-        path = _ROOT / rel
-        files = sorted(path.rglob("*")) if path.is_dir() else [path]
-        for f in files:
-            if f.is_file() and f.suffix in (".py", ".csv", ".yaml"):
-                h.update(str(f.relative_to(_ROOT)).encode())
-                h.update(f.read_bytes())
-    h.update(repr(sorted(params.items())).encode())
-    return h.hexdigest()[:16]
+    return _version_key(_DEPENDS, params)
 
 
 @dataclass(frozen=True)
