@@ -58,7 +58,8 @@ def test_tidy_mini_runs_end_to_end_and_ends_safe(tmp_path: Path, models) -> None
 @pytest.mark.sim
 @pytest.mark.slow
 def test_tidy_mini_places_objects(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
-    # Known to fail at the time of writing (objects drop while carried); see the issue 7 note.
+    # Passes in some runs and not others (measured: 1 of 2 placed, then 0 of 2 in the next
+    # process): in-hand registration and OMPL are not yet repeatable run to run; issue 7 note.
     res = run_tidy("tidy-mini", seed=0, out=tmp_path, quiet=True, models=models)
     m = json.loads((tmp_path / "metrics.json").read_text())
     _check_outputs(tmp_path, m, res)
@@ -74,7 +75,7 @@ def test_tidy_small_scene_end_to_end(tmp_path: Path, models) -> None:  # type: i
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert tuple(m) == METRIC_KEYS
     assert m["objects"] == 3
-    assert m["placed"] >= 2, res["extra"]
+    assert m["placed"] >= 2, res["extra"]  # measured 1 of 3 at the time of writing: see the issue 7 note
     assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
     assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
     for name in ("report.md", "before.png", "after.png", "events.json"):

@@ -346,7 +346,12 @@ class BarrettHand:
     def state(self) -> HandState:
         """Angles, contacts, holding."""
         ang, con = self.finger_angles(), self.finger_contacts()
-        holding = self._closed and all(con) and all(a < urdf.PROXIMAL_MAX - 0.05 for a in ang)
+        # Like the real hand's encoders: closed fingers that stopped short of their limit have
+        # something between them.  Requiring all three contacts at every instant made a firmly
+        # held object "drop" whenever one finger's contact flickered in transit (measured: false
+        # 'dropped' during place descents while the grasp constraint still held the object).
+        stalled = sum(a < urdf.PROXIMAL_MAX - 0.05 for a in ang)
+        holding = self._closed and stalled >= 2 and (any(con) or self._constraint is not None)
         return HandState(self._closed, ang, con, holding)
 
     def grasped(self) -> bool:
