@@ -99,7 +99,9 @@ def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
     lo, hi = local.min(axis=0), local.max(axis=0)
     ext = np.maximum(hi - lo, 0.02)
     centre = (lo + hi) / 2
-    return ObjectModel(f"{object_id}-box", None, Shape((box(tuple(float(e) for e in ext), at=tuple(centre)),)), 0.3)
+    size = (float(ext[0]), float(ext[1]), float(ext[2]))
+    at = (float(centre[0]), float(centre[1]), float(centre[2]))
+    return ObjectModel(f"{object_id}-box", None, Shape((box(size, at=at),)), 0.3)
 
 
 class InferStrategySkill(SkillBase):

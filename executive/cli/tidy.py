@@ -407,6 +407,7 @@ class _Live:
         self._seen = 0
         self._seen_k = 0
         self._t0 = time.monotonic()
+        self.state: Any = None  # the tidy state shown in the progress line (set by run_tidy)
 
     def start(self, runner: Any) -> None:
         if self.quiet:

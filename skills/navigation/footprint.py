@@ -129,7 +129,7 @@ class FootprintMap:
         _rasterise(extra, self.origin, pieces, self.config, -np.inf)
         if margin > 0 and extra.any():
             extra = distance_transform_edt(~extra) * self.config.resolution <= margin
-        return FootprintMap(self.occupied | extra, self.origin, self.config, self.bounds)
+        return FootprintMap(self.occupied | extra, tuple(float(v) for v in self.origin), self.config, self.bounds)
 
     # --- queries -------------------------------------------------------------------------
     def cell(self, xy: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
