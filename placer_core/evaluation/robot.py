@@ -25,7 +25,14 @@ from typing import Any
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
-from placer_core.evaluation.single import PairData, SingleEvalConfig, allowed, select_params, seso_metrics
+from placer_core.evaluation.single import (
+    PairData,
+    SingleEvalConfig,
+    allowed,
+    select_params,
+    seso_metrics,
+    stack_training,
+)
 from placer_core.learning import PlacementSVM, SharedSparsitySVM
 from placer_core.parallel import Executor
 
@@ -45,22 +52,6 @@ PAPER: dict[tuple[str, str], dict[str, list[float | None]]] = {
 
 def _seed(*parts: object) -> int:
     return int.from_bytes(hashlib.sha1("/".join(map(str, parts)).encode()).digest()[:4], "little")
-
-
-def stack_training(pairs: Sequence[PairData], cap: int | None, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Training splits of ``pairs`` stacked: X (n, p), labels in {-1, 1}, task index; negatives capped."""
-    Xs, ys, ts = [], [], []
-    for i, p in enumerate(pairs):
-        y = p.train.y
-        idx = np.arange(len(y))
-        if cap is not None and len(y) > cap:
-            rng = np.random.default_rng(_seed(seed, p.key, "cap"))
-            neg = rng.permutation(np.flatnonzero(~y))[: max(0, cap - int(y.sum()))]
-            idx = np.sort(np.concatenate([np.flatnonzero(y), neg]))
-        Xs.append(p.train.X[idx])
-        ys.append(np.where(y[idx], 1, -1))
-        ts.append(np.full(len(idx), i))
-    return np.vstack(Xs), np.concatenate(ys), np.concatenate(ts)
 
 
 def train_seso(pair: PairData, cfg: SingleEvalConfig) -> tuple[PlacementSVM, dict[str, Any]]:

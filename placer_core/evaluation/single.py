@@ -225,7 +225,8 @@ def allowed(scenario: str, test: tuple[str, str], other: tuple[str, str]) -> boo
     return {"SESO": so and sa, "NENO": not so and not sa, "SENO": not so and sa, "NESO": so and not sa}[scenario]
 
 
-def _stack(pairs: Sequence[PairData], cap: int | None, seed: int) -> tuple[F64, NDArray[np.int64], NDArray[np.int64]]:
+def stack_training(pairs: Sequence[PairData], cap: int | None,
+                   seed: int) -> tuple[F64, NDArray[np.int64], NDArray[np.int64]]:
     """Training splits of ``pairs`` stacked: X, labels in {-1, 1}, task index; negatives capped."""
     Xs, ys, ts = [], [], []
     for i, p in enumerate(pairs):
@@ -263,7 +264,7 @@ def learner_grid(learner: str, cfg: SingleEvalConfig) -> list[dict[str, Any]]:
 def fit_score(learner: str, params: dict[str, Any], train: Sequence[PairData], X_test: F64,
               cfg: SingleEvalConfig, seed: int) -> F64 | None:
     """Fit on the training splits of ``train`` and score ``X_test``; None if untrainable."""
-    X, y, t = _stack(train, cfg.max_train_per_task, seed)
+    X, y, t = stack_training(train, cfg.max_train_per_task, seed)
     if np.unique(y).size < 2:
         return None
     with warnings.catch_warnings():
