@@ -34,6 +34,7 @@ from skills.perception.results import AreaObservation, ObjectObservation
 from skills.perception.verification import observe_area
 from skills.result import FailureReason, SkillResult
 from worlds.robot import urdf
+from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import CameraFrame, Robot
 
 _reg = o3d.pipelines.registration
@@ -111,12 +112,13 @@ class PerceiveObjectSkill(SkillBase):
 
     def __init__(self, robot: Robot, library: ModelLibrary | None,
                  expected_model: Callable[[str], str | None] | None = None, config: PerceiveConfig | None = None,
-                 injector: FaultInjector | None = None) -> None:
+                 injector: FaultInjector | None = None, arm_model: ArmModel | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
         self.library = library
         self.expected_model = expected_model
         self.config = config or PerceiveConfig()
+        self.arm_model = arm_model if arm_model is not None else ArmModel()
 
     def _start(self, goal: PerceiveObjectGoal) -> None:
         cfg = self.config
@@ -157,7 +159,9 @@ class PerceiveObjectSkill(SkillBase):
         r.sim_step(int(cfg.settle_s * cfg.physics_hz))
         frame = r.camera.capture()
         if len(frame.points):
-            self._views.append(CaptureView(frame.points, r.base.odometry() @ r.arm.fk(), frame.colors))
+            # the arm's own geometry from link 3 on (the shoulder stays outside the crop radius)
+            parts = self.arm_model.parts_in_hand(r.arm.joint_positions(), r.hand.state().finger_angles, first_link=3)
+            self._views.append(CaptureView(frame.points, r.base.odometry() @ r.arm.fk(), frame.colors, parts))
         self._angles = r.hand.state().finger_angles
         self._k += 1
         self._phase = "move"

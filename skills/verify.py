@@ -7,7 +7,7 @@ simulates the top placements and takes the first that passes.
 (:func:`skills.perception.verification.compare_placement`: ICP of the object's cloud from the
 planned pose to the observation), wait ``settle_s`` (2 s: the labels' stability window) of
 simulation, capture again.  Not found -> ``object_lost``; the two observed poses differ by more
-than ``max_shift_m`` / ``max_rot_deg`` -> ``unstable``; the observed orientation is more than
+than ``max_shift_m`` (surface distance) / ``max_rot_deg`` (tilt) -> ``unstable``; the observed orientation is more than
 the goal's tolerance (15 deg) off the intended one (the tilt of its up axis; the yaw about it is
 not judged) -> ``wrong_orientation``.
 
@@ -27,6 +27,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray, rotation_angle
 from skills.base import FaultInjector, SkillBase
 from skills.goals import Placement, VerifyGoal
+from skills.perception.clouds import nearest_distances
 from skills.perception.verification import compare_placement
 from skills.result import FailureReason, SkillResult
 from worlds.robot.interface import Robot
@@ -42,8 +43,9 @@ class VerifyConfig(BaseModel):
         physics_hz: physics steps per second.
         head_wait_s: head turn time before the first capture.
         crop_radius: observed points farther than this from the planned position are ignored, m.
-        max_shift_m: largest move between the two observations of a stable object.
-        max_rot_deg: largest rotation between them.
+        max_shift_m: largest move between the two observations of a stable object (the
+            symmetric mean surface distance of its cloud, :func:`surface_distance`).
+        max_rot_deg: largest tilt of its up axis between them.
         tolerance: neighbour distance for matching expected and observed points, m.
         min_fraction: matched fraction below which the object counts as lost.
     """
@@ -126,8 +128,17 @@ class VerifySkill(SkillBase):
         if W is None:
             return SkillResult.failure(FailureReason.OBJECT_LOST, f"gone from the placement ({frac:.2f})", stable=False)
         assert self._first is not None
-        shift = float(np.linalg.norm(W[:3, 3] - self._first[:3, 3]))
-        rot = float(np.degrees(rotation_angle(W[:3, :3], self._first[:3, :3])))
+        # motion between the two observations, blind to the object's own symmetries (the yaw of
+        # a plate or bowl lying flat is unobservable and ICP drifts in it: measured 43 deg on a
+        # plate that had not moved): the larger of the shift of its cloud's centroid (a slide
+        # along itself) and the symmetric mean surface distance (ADD-S) of the cloud at the two
+        # poses (any other motion), and the tilt between its up axes
+        cloud = np.asarray(self.object_cloud(g.object_id), dtype=np.float64)
+        c = cloud.mean(axis=0) if len(cloud) else np.zeros(3)
+        shift = float(np.linalg.norm(W[:3, :3] @ c + W[:3, 3] - self._first[:3, :3] @ c - self._first[:3, 3]))
+        if len(cloud):
+            shift = max(shift, surface_distance(cloud, W, self._first))
+        rot = float(np.degrees(np.arccos(np.clip(W[:3, 2] @ self._first[:3, 2], -1.0, 1.0))))
         # how it stands (the tilt between the object's up axes) decides the orientation: the yaw
         # of a near-symmetric object is what one view registers worst (measured: a mug placed
         # upright on the table verified at 15.8 deg "off", most of it about its own axis)
@@ -144,6 +155,27 @@ class VerifySkill(SkillBase):
 
     def _cancel(self) -> None:
         self._phase = "idle"
+
+
+def surface_distance(cloud_obj: FloatArray, world2obj_a: FloatArray, world2obj_b: FloatArray,
+                     max_points: int = 800) -> float:
+    """Symmetric mean surface distance (ADD-S) between two poses of one object, m.
+
+    Args:
+        cloud_obj: (N, 3) the object's points, object frame.
+        world2obj_a: (4, 4) the first pose.
+        world2obj_b: (4, 4) the second pose.
+        max_points: points used at most (an even subsample).
+
+    The mean over the points at pose a of the distance to the nearest point at pose b: zero
+    for any motion that maps the object's surface onto itself.
+    """
+    P = np.asarray(cloud_obj, dtype=np.float64)
+    if len(P) > max_points:
+        P = P[np.linspace(0, len(P) - 1, max_points).astype(int)]
+    A = P @ world2obj_a[:3, :3].T + world2obj_a[:3, 3]
+    B = P @ world2obj_b[:3, :3].T + world2obj_b[:3, 3]
+    return float(np.mean(nearest_distances(A, B)))
 
 
 def first_passing_placement(placements: Sequence[Placement], model_id: str | None,

@@ -30,7 +30,7 @@ STRUCTURAL_PAIRS: frozenset[frozenset[str]] = frozenset(
     {frozenset(("link1", "link3")), frozenset(("link3", "link5")), frozenset(("link5", "link7"))})
 
 
-def _fcl_geometry(part: Part, inflate: float = 0.0) -> fcl.CollisionGeometry:
+def fcl_geometry(part: Part, inflate: float = 0.0) -> fcl.CollisionGeometry:
     """The fcl geometry of a part, grown by ``inflate`` metres on every side (conservative for boxes)."""
     m = inflate
     if part.kind == "box":
@@ -62,8 +62,8 @@ class _Body:
         self.name = name
         self.chain = chain
         self._s2p = [p.shape2part for p in shape.parts]
-        self._inflated = [fcl.CollisionObject(_fcl_geometry(p, inflate)) for p in shape.parts]
-        self._exact = [fcl.CollisionObject(_fcl_geometry(p)) for p in shape.parts] if inflate > 0 else self._inflated
+        self._inflated = [fcl.CollisionObject(fcl_geometry(p, inflate)) for p in shape.parts]
+        self._exact = [fcl.CollisionObject(fcl_geometry(p)) for p in shape.parts] if inflate > 0 else self._inflated
         V = np.concatenate([np.asarray(p.mesh().vertices) for p in shape.parts])
         self.centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
         self.radius = float(np.max(np.linalg.norm(V - self.centre, axis=1))) + inflate + 1e-3
@@ -145,7 +145,7 @@ class ArmCollisionChecker:
         for k, (shape, w2s) in enumerate(obstacles):
             for p in shape.parts:
                 T = base2world @ np.asarray(w2s, dtype=np.float64) @ p.shape2part
-                self._obstacle_objs.append(fcl.CollisionObject(_fcl_geometry(p), fcl.Transform(T[:3, :3], T[:3, 3])))
+                self._obstacle_objs.append(fcl.CollisionObject(fcl_geometry(p), fcl.Transform(T[:3, :3], T[:3, 3])))
                 self._obstacle_index.append(k)
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         if self._obstacle_objs:

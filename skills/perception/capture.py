@@ -33,6 +33,7 @@ class CaptureConfig(BaseModel):
     crop_radius: float = 0.35
     hand_padding: float = 0.008
     link_radius: float = 0.02
+    self_padding: float = 0.012
     voxel: float = 0.003
     outlier_neighbors: int = 20
     outlier_std_ratio: float = 2.0
@@ -71,11 +72,25 @@ class CaptureView:
         points_world: (N, 3) observed points, world frame.
         world2hand: (4, 4) hand pose in the world when the view was taken.
         colors: (N, 3) colours in [0, 1] or None.
+        robot_parts: the robot's own rigid parts at this view, ``(shape, hand2part)`` in the
+            HAND frame (arm links, palm, finger links from the arm model at the view's joint
+            angles); points inside one, padded by ``CaptureConfig.self_padding``, are removed
+            (a robot self-filter: the wrist and forearm fill much of every in-hand view).
     """
 
     points_world: FloatArray
     world2hand: FloatArray
     colors: FloatArray | None = None
+    robot_parts: tuple[tuple[Shape, FloatArray], ...] = ()
+
+    def self_mask(self, points_hand: FloatArray, padding: float) -> np.ndarray:
+        """Boolean (N,) mask of hand-frame points (N, 3) inside one of :attr:`robot_parts`."""
+        m = np.zeros(len(points_hand), dtype=bool)
+        for shape, hand2part in self.robot_parts:
+            local = transform_points(invert_transform(hand2part), points_hand)
+            for part in shape.parts:
+                m |= part.contains(local, margin=-padding)
+        return m
 
 
 @dataclass(frozen=True)
@@ -117,6 +132,10 @@ def fuse_views(views: Sequence[CaptureView], hand: HandGeometry | None = None,
             hm = hand.mask(Ph, cfg.hand_padding, cfg.link_radius)
             removed += int(np.sum(keep & hm))
             keep &= ~hm
+        if v.robot_parts:
+            sm = v.self_mask(Ph, cfg.self_padding)
+            removed += int(np.sum(keep & sm))
+            keep &= ~sm
         pts.append(Ph[keep])
         cols.append(C[keep])
     P = np.concatenate(pts) if pts else np.zeros((0, 3))

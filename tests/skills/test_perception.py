@@ -260,3 +260,38 @@ def test_evaluate_functions_report_issue_json(library: ModelLibrary, room_view: 
     assert set(rep) == {"registration", "segmentation", "localisation", "timing_ms"}
     assert {"registration", "segmentation", "localisation"} <= set(rep["timing_ms"])
     assert {"success_rate", "median_rmse_m", "median_rot_err_deg", "per_noise_level"} <= set(rep["registration"])
+
+
+def test_capture_self_filter_removes_the_arm_it_knows_of() -> None:
+    """The wrist and forearm fill much of an in-hand view; the arm model posed per view removes them."""
+    from worlds.robot.arm_model import ArmModel  # noqa: PLC0415
+
+    rng = np.random.default_rng(5)
+    arm = ArmModel()
+    q = np.array([0.2, 0.6, -0.1, 1.7, 0.3, 0.8, -0.4])
+    parts = arm.parts_in_hand(q, (1.2, 1.2, 1.2), first_link=3)
+    hand2obj = np.eye(4)
+    hand2obj[2, 3] = 0.09
+    views = []
+    for k in range(5):
+        W = _world2hand(k)
+        sc = RaycastScene()
+        m = SHAPES["box"].mesh()
+        m.apply_transform(W @ hand2obj)
+        sc.add(m, 1)
+        for shape, hand2part in parts:
+            pm = shape.mesh()
+            pm.apply_transform(W @ hand2part)
+            sc.add(pm, 2)
+        v = sc.render(CAM, rng, noise_coeff=1.425e-3)
+        views.append(CaptureView(v.points_world, W, None, parts))
+    raw = fuse_views([CaptureView(v.points_world, v.world2hand) for v in views])
+    fused = fuse_views(views)
+    obj = transform_points(hand2obj, SHAPES["box"].sample_surface(4000, rng)[0])
+    from skills.perception.clouds import nearest_distances  # noqa: PLC0415
+
+    off_raw = float(np.mean(nearest_distances(raw.points, obj) > 0.01))
+    off = float(np.mean(nearest_distances(fused.points, obj) > 0.01))
+    assert off_raw > 0.3          # without the filter a third of the cloud or more is the arm
+    assert off < 0.03 and fused.n_hand_removed > 0
+    assert len(fused.points) > 200

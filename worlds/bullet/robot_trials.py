@@ -31,7 +31,7 @@ The physics client is created inside :func:`run_trial` (one trial per executor j
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -184,7 +184,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     global _LIB  # noqa: PLW0603
     from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, VerifyGoal  # noqa: PLC0415
     from skills.grasp import GraspSkill  # noqa: PLC0415
+    from skills.motion.hand_clearance import HandClearance, turn_for_grasp  # noqa: PLC0415
     from skills.perceive import PerceiveObjectSkill  # noqa: PLC0415
+    from skills.perception.symmetry import detect_symmetry  # noqa: PLC0415
     from skills.place import PlaceConfig, PlaceSkill  # noqa: PLC0415
     from skills.plan import MotionScene, PlanConfig, PlanSkill  # noqa: PLC0415
     from skills.verify import VerifySkill, first_passing_placement  # noqa: PLC0415
@@ -260,11 +262,11 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         hand2obj = np.asarray(obs.hand2obj, dtype=np.float64)
         out["model_id"] = obs.model_id
         sub = np.random.default_rng(job.seed + 1)
+        pts = transform_points(invert_transform(hand2obj), obs.cloud)
         if obs.model_id is not None:
             model = get_object(obs.model_id)
             o_local, a_local = model_clouds(model, area)
         else:   # the raw fused cloud: its convex hull is the shape the robot believes in
-            pts = transform_points(invert_transform(hand2obj), obs.cloud)
             model = ObjectModel("perceived", None, Shape((convex(pts),)), 0.3)
             _, a_local = model_clouds(obj, area)    # only the area's cloud is used from here
             o_local = pts[sub.choice(len(pts), min(cfg.object_points, len(pts)), replace=False)]
@@ -282,6 +284,22 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         placements = [Placement(f"{job.object_id}@{job.area_id}#{int(i)}", job.object_id, job.area_id,
                                 world2obj=cand.world2obj[i], score=float(scores[i]),
                                 extra={"rank": int(r + 1)}) for r, i in enumerate(order)]
+        # the grasp decides which placements the hand can make at all (fingers into the area,
+        # palm below the object...): a symmetric object is first turned about its axis to suit
+        # the grasp (same space, same cloud, same score), then the blocked ones go last, ranks
+        # kept (R0 stays the placer's figure)
+        # a dense cloud (the model's, or the fused in-hand one) and a tolerance above the
+        # facets of the polygonal models
+        dense = model.shape.sample_surface(4000, np.random.default_rng(0))[0] if obs.model_id is not None else pts
+        sym = detect_symmetry(dense, tol=0.004)
+        if sym.axis is not None:
+            centre = 0.5 * (dense.min(axis=0) + dense.max(axis=0))
+            obj2hand = invert_transform(hand2obj)
+            placements = [replace(p, world2obj=turn_for_grasp(p.world2obj, obj2hand, sym.axis, centre))
+                          for p in placements]
+        clear, blocked = HandClearance(static[2:], hand2obj, robot.hand.state().finger_angles).split(placements)
+        out["hand_blocked"] = len(blocked)
+        placements = clear + blocked
 
         # --- the paper's protocol: simulate the top ones (with models), then plan ------------
         check = None

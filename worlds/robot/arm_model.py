@@ -208,5 +208,25 @@ class ArmModel:
         """(4, 4) the palm frame in the base frame."""
         return kin.fk(np.asarray(q, dtype=np.float64), self.base2shoulder, self.flange2hand)
 
+    def parts_in_hand(self, q: FloatArray, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                      first_link: int = 1, spread: float = 0.0) -> tuple[tuple[Shape, FloatArray], ...]:
+        """The moving parts from ``link{first_link}`` on as ``(shape, hand2part)``, HAND frame.
+
+        With ``first_link=7`` the result (link 7, palm, fingers) does not depend on ``q``: it
+        is the hand's own geometry around a grasp.
+
+        Args:
+            q: (7,) joint angles, rad.
+            finger_angles: proximal angles of F1, F2, F3, rad.
+            first_link: first arm link (1-7) included; the palm and fingers always are.
+            spread: F1/F2 spread, rad.
+        """
+        qa = np.asarray(q, dtype=np.float64)
+        poses = self.moving_poses(qa, finger_angles, spread)
+        hand2base = np.linalg.inv(poses[7] @ self.flange2hand)
+        return tuple((part.shape, hand2base @ T) for k, (part, T) in enumerate(zip(self.moving_parts, poses,
+                                                                                     strict=True))
+                     if k >= first_link - 1)
+
 
 __all__ = ["ArmModel", "RobotPart", "BODY_CHAIN", "HAND_CHAIN"]

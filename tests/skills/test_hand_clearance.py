@@ -1,0 +1,70 @@
+"""Grasp-aware placement filtering (hand clearance, turning symmetric objects) and ADD-S motion."""
+
+import numpy as np
+
+from placer_core.geometry import rot_x, rot_z
+from placer_core.shapes import Shape, box
+from skills.goals import Placement
+from skills.motion.hand_clearance import HandClearance, turn_for_grasp
+from skills.verify import surface_distance
+
+FLOOR = (Shape((box((1.0, 1.0, 0.02), at=(0.0, 0.0, -0.01)),)), np.eye(4))
+CLOSED = (0.8, 0.8, 0.8)   # closed on a wide object: the fingertips ~9 cm past the palm
+
+
+def _palm_down_at(z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])   # hand z (the fingers) pointing down
+    T[2, 3] = z
+    return T
+
+
+def test_hand_clearance_blocks_fingers_in_the_surface_and_passes_above_it() -> None:
+    hand2obj = np.eye(4)
+    hand2obj[2, 3] = 0.08
+    hc = HandClearance([FLOOR], hand2obj, CLOSED, preplace=0.1)
+    # the closed fingers reach ~9 cm past the palm: a palm 5 cm up puts them into the floor
+    assert not hc.clear(_palm_down_at(0.05) @ hand2obj)
+    assert hc.clear(_palm_down_at(0.15) @ hand2obj)
+    ps = [Placement(f"p{z}", "o", "floor", world2obj=_palm_down_at(z) @ hand2obj) for z in (0.02, 0.2, 0.06, 0.3)]
+    ok, bad = hc.split(ps)
+    assert [p.id for p in ok] == ["p0.2", "p0.3"] and [p.id for p in bad] == ["p0.02", "p0.06"]
+    assert hc.checks > 0
+
+
+def test_hand_clearance_checks_the_descent_too() -> None:
+    """A placement the hand reaches only through an obstacle above it is blocked."""
+    hand2obj = np.eye(4)
+    hand2obj[2, 3] = 0.08
+    shelf = (Shape((box((0.3, 0.3, 0.01), at=(0.0, 0.0, 0.25)),)), np.eye(4))
+    W = _palm_down_at(0.2) @ hand2obj
+    assert HandClearance([FLOOR], hand2obj, CLOSED, preplace=0.1).clear(W)
+    assert not HandClearance([FLOOR, shelf], hand2obj, CLOSED, preplace=0.1).clear(W)
+
+
+def test_turn_for_grasp_moves_the_grip_of_a_standing_plate_to_its_top() -> None:
+    # a plate (axis z_obj) held at its rim, 12 cm out along x_obj; standing on its edge
+    obj2hand = np.eye(4)
+    obj2hand[:3, :3] = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    obj2hand[:3, 3] = (0.12, 0.0, 0.02)
+    W = np.eye(4)
+    W[:3, :3] = rot_x(np.pi / 2) @ rot_z(np.radians(-120))   # the grip below the centre
+    W[:3, 3] = (0.5, 0.0, 0.62)
+    before = (W @ obj2hand)[2, 3]
+    T = turn_for_grasp(W, obj2hand, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+    after = (T @ obj2hand)[2, 3]
+    assert before < 0.6 and after > 0.62 + 0.115     # from below the centre to the top rim
+    np.testing.assert_allclose(T[:3, 2], W[:3, 2], atol=1e-9)      # same axis: same plate pose
+    np.testing.assert_allclose(T[:3, 3], W[:3, 3], atol=1e-9)
+
+
+def test_surface_distance_ignores_symmetric_turns_and_sees_moves() -> None:
+    rng = np.random.default_rng(0)
+    a = rng.uniform(0, 2 * np.pi, 2000)
+    disc = np.column_stack([0.12 * np.cos(a), 0.12 * np.sin(a), np.zeros_like(a)])   # a ring
+    A = np.eye(4)
+    B = np.eye(4)
+    B[:3, :3] = rot_z(0.75)
+    assert surface_distance(disc, A, B) < 0.002
+    B[:3, 3] = (0.03, 0.0, 0.0)
+    assert surface_distance(disc, A, B) > 0.01
