@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 import py_trees
 from py_trees.composites import Selector, Sequence
 from pydantic import BaseModel, ConfigDict, Field
@@ -58,6 +59,7 @@ from skills.goals import (
     PlaceGoal,
     PlanGoal,
     PutBackGoal,
+    RankForGraspGoal,
     SegmentGoal,
     VerifyGoal,
 )
@@ -66,7 +68,8 @@ from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
 Behaviour = py_trees.behaviour.Behaviour
 
 _DEFAULT_TIMEOUTS = {"localise": 60.0, "segment": 120.0, "infer_strategy": 120.0, "navigate": 300.0, "grasp": 120.0,
-                     "perceive_object": 120.0, "plan": 120.0, "place": 120.0, "verify": 60.0, "put_back": 300.0}
+                     "perceive_object": 120.0, "rank_for_grasp": 30.0,
+                     "plan": 120.0, "place": 120.0, "verify": 60.0, "put_back": 300.0}
 
 
 #: Navigation failures a re-localisation may cure (not a drop: then the object must be re-grasped).
@@ -133,6 +136,14 @@ def _area_goal(v: Mapping[str, Any]) -> NavigateGoal:
     p = v[keys.CURRENT_PLACEMENT]
     target = None if p.world2obj is None else tuple(float(x) for x in p.world2obj[:3, 3])
     return NavigateGoal(target=target, area_id=p.area_id)  # type: ignore[arg-type]
+
+
+def _origin_goal(v: Mapping[str, Any]) -> NavigateGoal:
+    origin = v.get(keys.ORIGIN)
+    if origin is None:
+        raise ValueError("no origin to return to")   # SkillAction turns this into a FAILURE
+    o = np.asarray(origin, dtype=np.float64)
+    return NavigateGoal(target=(float(o[0, 3]), float(o[1, 3]), float(o[2, 3])))
 
 
 def _put_back_goal(v: Mapping[str, Any]) -> PutBackGoal:
@@ -252,8 +263,13 @@ def create_deliver(cfg: TreeConfig | None = None) -> Behaviour:
     verify = skill_action(cfg, "Verify", "verify",
                           lambda v: VerifyGoal(_obj(v), v[keys.CURRENT_PLACEMENT], c.orientation_tolerance_deg),
                           reads=pl)
+    # the held object's placements reordered for its grasp (the hand's clearance) before each choice
+    rank = py_trees.decorators.FailureIsSuccess("RankForGraspOptional", skill_action(
+        cfg, "RankForGrasp", "rank_for_grasp",
+        lambda v: RankForGraspGoal(_obj(v), tuple((v.get(keys.PLACEMENTS) or {}).get(_obj(v), ()))),
+        reads=(keys.CURRENT_OBJECT, keys.PLACEMENTS), writes=(keys.PLACEMENTS,), on_result=_merge_placements))
     return Sequence("Deliver", memory=True, children=[
-        SelectPlacement("SelectPlacement"),
+        rank, SelectPlacement("SelectPlacement"),
         create_navigate(cfg, "NavigateToArea", _area_goal, pl, guard_holding=True),
         retry_plan, place, verify])
 
@@ -295,9 +311,18 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
     """Never end holding an object: put the held one back (origin, else floor), retried."""
     put_back = skill_action(cfg, f"{name}Skill", "put_back", _put_back_goal, reads=(keys.HOLDING, keys.ORIGIN),
                             hand=True, on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    # from where it stands the arm may reach no free spot (the floor in front of the base is
+    # under the table it faces: measured in tidy-mini, all 9 spots blocked by the table): then
+    # drive back to where the object was picked, which the arm reached once, and put it there
+    back = skill_action(cfg, f"{name}ReturnToOrigin", "navigate", _origin_goal, reads=(keys.HOLDING, keys.ORIGIN),
+                        hand=True)
+    put_back_there = skill_action(cfg, f"{name}AtOrigin", "put_back", _put_back_goal,
+                                  reads=(keys.HOLDING, keys.ORIGIN), hand=True,
+                                  on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
     return Selector(name, memory=True, children=[
         NotHolding(f"{name}HandEmpty?"),
-        py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries)])
+        py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries),
+        Sequence(f"{name}FromOrigin", memory=True, children=[back, put_back_there])])
 
 
 def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:

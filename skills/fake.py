@@ -209,6 +209,7 @@ def make_fake_skills(objects: Sequence[str] = ("mug-1", "book-1"), *, steps: int
         "navigate": lambda g: {"world2base": eye},
         "grasp": lambda g: {"holding": g.object_id, "world2obj": eye, "hand2obj": eye},
         "perceive_object": lambda g: {"matches_expected": True, "hand2obj": eye},
+        "rank_for_grasp": lambda g: {"placements": {g.object_id: list(g.placements)}},
         "plan": lambda g: {"trajectory": f"traj:{g.placement.id}"},
         "place": lambda g: {"holding": None},
         "verify": lambda g: {"stable": True, "angle_deg": 0.0},

@@ -14,6 +14,8 @@ Every skill is registered under one of :data:`SKILL_NAMES` and takes the goal ty
 - ``grasp``: ``holding`` (defaults to the goal's object); ``world2obj`` (4, 4) where the object
   was before the grasp (put-back target); ``hand2obj`` (4, 4).
 - ``perceive_object``: ``matches_expected`` (bool, default True); ``category``; ``hand2obj``.
+- ``rank_for_grasp``: *required* ``placements`` (as ``infer_strategy``'s, for the held object:
+  reordered, and turned about a symmetry axis, for the grasp); ``blocked`` (int).
 - ``plan``: ``trajectory`` (opaque to the executive, passed to ``place``).
 - ``place``: ``holding`` (defaults to None).
 - ``verify``: ``world2obj``; ``stable`` (bool); ``angle_deg`` (float).
@@ -138,10 +140,32 @@ class GraspGoal:
 
 @dataclass(frozen=True)
 class PerceiveObjectGoal:
-    """Capture the held object (several views) and check it is what was expected."""
+    """Capture the held object (several views) and check it is what was expected.
+
+    Attributes:
+        object_id: the object held.
+        views: wrist angles captured.
+        prior_model: model the robot believes it holds (its grasp's), or None.
+        prior_hand2obj: (4, 4) where in the hand (the predefined grasp it made), or None.
+    """
 
     object_id: str
     views: int = 5
+    prior_model: str | None = None
+    prior_hand2obj: FloatArray | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class RankForGraspGoal:
+    """Order the held object's placements by what its grasp allows (best first).
+
+    Attributes:
+        object_id: the held object.
+        placements: its placements, in the placer's order.
+    """
+
+    object_id: str
+    placements: tuple[Placement, ...] = field(default=(), compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -190,8 +214,8 @@ class PutBackGoal:
 
 #: The skills the executive drives, by registry name.
 SKILL_NAMES: tuple[str, ...] = (
-    "localise", "segment", "infer_strategy", "navigate", "grasp", "perceive_object", "plan", "place",
-    "verify", "put_back",
+    "localise", "segment", "infer_strategy", "navigate", "grasp", "perceive_object", "rank_for_grasp", "plan",
+    "place", "verify", "put_back",
 )
 
 #: The goal type each skill accepts.
@@ -202,6 +226,7 @@ GOAL_TYPES: dict[str, type] = {
     "navigate": NavigateGoal,
     "grasp": GraspGoal,
     "perceive_object": PerceiveObjectGoal,
+    "rank_for_grasp": RankForGraspGoal,
     "plan": PlanGoal,
     "place": PlaceGoal,
     "verify": VerifyGoal,

@@ -100,8 +100,11 @@ class PerceiveObjectSkill(SkillBase):
         robot: the robot.
         library: object models, or None for the "without object models" mode.
         expected_model: ``object_id -> model id or None`` (what the executive believes it holds).
+        expected_grasp: ``object_id -> hand2obj (4, 4) or None`` (the grasp it believes it made);
+            with ``expected_model`` the registration prior unless the goal gives one.
         config: parameters.
         injector: shared fault script.
+        arm_model: the arm's geometry, for removing the arm itself from the views.
 
     SUCCESS data: ``observation`` (:class:`ObjectObservation`), ``hand2obj``, ``model_id``,
     ``matches_expected``, ``fitness``, ``rmse``, ``views``.
@@ -112,11 +115,13 @@ class PerceiveObjectSkill(SkillBase):
 
     def __init__(self, robot: Robot, library: ModelLibrary | None,
                  expected_model: Callable[[str], str | None] | None = None, config: PerceiveConfig | None = None,
-                 injector: FaultInjector | None = None, arm_model: ArmModel | None = None) -> None:
+                 injector: FaultInjector | None = None, arm_model: ArmModel | None = None,
+                 expected_grasp: Callable[[str], FloatArray | None] | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
         self.library = library
         self.expected_model = expected_model
+        self.expected_grasp = expected_grasp
         self.config = config or PerceiveConfig()
         self.arm_model = arm_model if arm_model is not None else ArmModel()
 
@@ -171,7 +176,14 @@ class PerceiveObjectSkill(SkillBase):
         if len(self._views) < self.config.min_views:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"only {len(self._views)} views captured",
                                        views=len(self._views))
-        obs = capture_object(self._views, hand_geometry(self._angles), self.library, self.config.capture)
+        g: PerceiveObjectGoal = self.goal
+        prior = (g.prior_model, g.prior_hand2obj) if g.prior_model is not None and g.prior_hand2obj is not None \
+            else None
+        if prior is None and self.expected_model is not None and self.expected_grasp is not None:
+            pm, ph = self.expected_model(g.object_id), self.expected_grasp(g.object_id)
+            prior = (pm, ph) if pm is not None and ph is not None else None
+        obs = capture_object(self._views, hand_geometry(self._angles), self.library, self.config.capture,
+                             prior=prior)
         if not obs.ok:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"capture failed ({obs.reason})",
                                        views=len(self._views))

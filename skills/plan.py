@@ -64,7 +64,7 @@ class PlanConfig(BaseModel):
 
     Attributes:
         preplace_distance: pre-place is this far back along the approach, m.
-        retreat_distance: retreat this far after release, m.
+        retreat_distance: retreat this far after release, back out of the palm's direction, m.
         margin: clearance of arm and hand from obstacles during transit, m.
         descent_margin: clearance of arm and hand during the descent and retreat, m.
         held_margin: clearance of the held object from obstacles, m.
@@ -164,8 +164,11 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
                                 lower=lower, upper=upper)
         if lift is None or not transit_valid(lift[-1]):
             continue
-        retreat = straight_line_ik(q_place, base2hand_place, -approach_base, cfg.retreat_distance, retreat_valid,
-                                   lower=lower, upper=upper)
+        # the open hand backs out of the palm's direction (up for a top-down grasp): lifted
+        # straight up, fingers open around a side-gripped glass catch its widening bowl and
+        # topple it (measured: every martini glass placed that way moved)
+        retreat = straight_line_ik(q_place, base2hand_place, -base2hand_place[:3, 2], cfg.retreat_distance,
+                                   retreat_valid, lower=lower, upper=upper)
         if retreat is None:
             why = "no collision-free straight retreat"
             continue
@@ -291,20 +294,26 @@ class PlanSkill(SkillBase):
 
 
 def start_tolerant(checker: ArmCollisionChecker, q_start: FloatArray, radius: float) -> Callable[[FloatArray], bool]:
-    """A validity function that forgives the self-collisions present at ``q_start`` near it.
+    """A validity function that forgives the collisions present at ``q_start`` near it.
 
     Leaving a stowed pose whose links already touch (pybullet does not simulate self-collision)
     must not make every plan fail: within ``radius`` rad (L-inf) of the start, the pairs in
-    self-collision at the start are ignored; collisions with the world never are.
+    self-collision at the start are ignored. Likewise the held object's contact with the world
+    at the start: the arm is physically there, so the overlap is the error of the object's
+    perceived pose or model (measured: a book held in the carry pose "inside" the table edge
+    made every plan and every put-back fail as ``invalid start``, ending the mission holding
+    it); the arm's own contacts with the world never are forgiven.
     """
     rep = checker.report(q_start)
-    if rep.world or not rep.self_pairs:
+    held_world = frozenset(name for name, _ in rep.world if name == "held")
+    arm_world = [name for name, _ in rep.world if name != "held"]
+    if arm_world or (not rep.self_pairs and not held_world):
         return checker.is_valid
     ignore = frozenset(frozenset(p) for p in rep.self_pairs)
 
     def is_valid(q: FloatArray) -> bool:
         if float(np.max(np.abs(np.asarray(q) - q_start))) < radius:
-            return checker.is_valid(q, ignore)
+            return checker.is_valid(q, ignore, held_world)
         return checker.is_valid(q)
 
     return is_valid

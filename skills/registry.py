@@ -45,6 +45,7 @@ from skills.perception.results import ObjectObservation, Reason
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
 from skills.put_back import PutBackSkill
+from skills.rank_grasp import RankForGraspSkill
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
 from skills.verify import CheckPlacement, VerifySkill
@@ -243,7 +244,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return out
 
     def scene_fn(goal: PlanGoal) -> MotionScene:
-        oid = goal.object_id
+        return scene_for(goal.object_id)
+
+    def scene_for(oid: str) -> MotionScene:
         obstacles = list(K.static_obstacles())
         for other, o in K.objects.items():
             if other != oid:
@@ -411,8 +414,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id
-                                                             if o in K.objects else None, injector=injector),
+                                                             if o in K.objects else None, injector=injector,
+                                                             expected_grasp=st.hand2obj.get),
                                          on_perceive),
+        "rank_for_grasp": RankForGraspSkill(robot, scene_for, object_cloud, injector=injector),
         "plan": _LiftedPlan(planner, lambda g, r: r),
         "place": ObservedSkill(PlaceSkill(robot, injector=injector), on_place),
         "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector), on_verify),

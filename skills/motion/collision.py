@@ -172,16 +172,20 @@ class ArmCollisionChecker:
 
     # Public interface ------------------------------------------------------------------------
 
-    def is_valid(self, q: FloatArray, ignore: frozenset[frozenset[str]] = frozenset()) -> bool:
+    def is_valid(self, q: FloatArray, ignore: frozenset[frozenset[str]] = frozenset(),
+                 ignore_world: frozenset[str] = frozenset()) -> bool:
         """True when nothing collides at ``q`` (7,) (joint limits are the planner's business).
 
         Args:
             q: (7,) joint angles.
             ignore: self-collision pairs (frozensets of two part names) to skip.
+            ignore_world: parts (e.g. ``"held"``) whose contacts with the obstacles are skipped.
         """
         self.checks += 1
         self._place(q)
         for k in self._near_world():
+            if self._all[k].name in ignore_world:
+                continue
             if self._hits_world(self._all[k]):
                 return False
         return not self._self_hits(first_only=True, ignore=ignore)

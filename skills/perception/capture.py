@@ -150,7 +150,8 @@ def fuse_views(views: Sequence[CaptureView], hand: HandGeometry | None = None,
 
 
 def capture_object(views: Sequence[CaptureView], hand: HandGeometry | None, library: ModelLibrary | None,
-                   config: CaptureConfig | None = None, method: str | None = None) -> ObjectObservation:
+                   config: CaptureConfig | None = None, method: str | None = None,
+                   prior: tuple[str, ArrayLike] | None = None) -> ObjectObservation:
     """Fuse the in-hand views and complete the object with the best library model.
 
     Args:
@@ -159,6 +160,8 @@ def capture_object(views: Sequence[CaptureView], hand: HandGeometry | None, libr
         library: object models, or None for the "without object models" mode.
         config: fusion parameters.
         method: global registration override ("fgr" or "ransac").
+        prior: (model id, hand2obj) the grasp the robot believes it made (see
+            :func:`~skills.perception.registration.complete_object`).
 
     Returns:
         an :class:`ObjectObservation` in the hand frame (see :func:`complete_object`).
@@ -166,7 +169,7 @@ def capture_object(views: Sequence[CaptureView], hand: HandGeometry | None, libr
     fused = fuse_views(views, hand, config)
     if fused.reason is not None:
         return ObjectObservation(fused.points, fused.colors, np.eye(4), None, 0.0, float("inf"), fused.reason)
-    return complete_object(fused.points, fused.colors, library, method=method)
+    return complete_object(fused.points, fused.colors, library, method=method, prior=prior)
 
 
 def as_views(points_world: Sequence[ArrayLike], world2hands: Sequence[ArrayLike],

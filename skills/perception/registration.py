@@ -58,6 +58,8 @@ class RegistrationConfig(BaseModel):
     min_coverage: float = 0.4
     coverage_distance: float = 0.01
     extent_rel_tol: float = 0.15
+    prior_fitness_tol: float = 0.02
+    prior_rmse_ratio: float = 1.15
     extent_abs_tol: float = 0.015
     min_extent_ratio: float = 0.7
     max_candidates: int = 5
@@ -348,8 +350,35 @@ def unmodelled_pose(points_hand: FloatArray) -> FloatArray:
     return T
 
 
+def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate, prior_hand2obj: ArrayLike
+                      ) -> Candidate:
+    """The best candidate, or the fit refined from a prior pose when the data cannot tell them apart.
+
+    A partial cloud of a bowl (a spherical cap with its rim under the fingers) fits its model
+    equally well tilted by 10-15 degrees about the sphere's centre (measured: 1.87 vs 1.92 mm
+    mean distance, the tilted fit the "better" one). The grasp the robot made is a prior on
+    the pose: ICP from it, and its fit is taken when it explains the cloud about as well
+    (fitness within ``prior_fitness_tol``, rmse within ``prior_rmse_ratio``) as the best.
+
+    Args:
+        partial: (N, 3) fused partial cloud, hand frame.
+        library: the prepared library (config thresholds).
+        best: the best candidate of :func:`register_candidates`.
+        prior_hand2obj: (4, 4) the expected pose of the object in the hand (the grasp).
+    """
+    cfg = library.config
+    src, _ = _prepare(check_points(partial, "partial"), None, cfg)
+    m = library.prepared(best.model_id)
+    T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), cfg)
+    c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
+    if c.accepted(cfg) and c.fitness >= best.fitness - cfg.prior_fitness_tol \
+            and c.rmse <= best.rmse * cfg.prior_rmse_ratio:
+        return c
+    return best
+
+
 def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: ModelLibrary | None,
-                    method: str | None = None) -> ObjectObservation:
+                    method: str | None = None, prior: tuple[str, ArrayLike] | None = None) -> ObjectObservation:
     """Replace a fused partial cloud by the best-fitting complete model, or keep it raw.
 
     Args:
@@ -357,6 +386,9 @@ def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: Model
         colors: (N, 3) its colours or None.
         library: models to try; None keeps the raw cloud ("without object models" mode).
         method: global registration method override ("fgr" or "ransac").
+        prior: (model id, hand2obj (4, 4)) what the robot expects to hold, where (its grasp);
+            the best model's fit from that pose is taken when the cloud cannot tell the poses
+            apart (:func:`refine_from_prior`).
 
     Returns:
         an :class:`ObjectObservation`: modelled (model cloud in the hand frame, reason None),
@@ -376,6 +408,11 @@ def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: Model
     best = cands[0]
     if not best.accepted(library.config):
         return ObjectObservation(P, C, unmodelled_pose(P), None, best.fitness, best.rmse, Reason.NO_MODEL_FITS)
+    if prior is not None:
+        # also when the best model is another one than expected (a mug for another mug): the
+        # library's canonical frames agree within a category (upright, centred), so the grasp's
+        # pose still tells a flipped cylinder from an upright one
+        best = refine_from_prior(P, library, best, prior[1])
     m = library.prepared(best.model_id)
     hand2obj = invert_transform(best.obj2hand)
     return ObjectObservation(transform_points(hand2obj, m.points), m.colors.copy(), hand2obj, best.model_id,

@@ -9,8 +9,8 @@ from skills.result import FailureReason, SkillResult
 
 from .conftest import run_tidy, starts
 
-HAPPY = {"localise": 1, "segment": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1, "perceive_object": 1, "plan": 1,
-         "place": 1, "verify": 1, "put_back": 0}
+HAPPY = {"localise": 1, "segment": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1, "perceive_object": 1,
+         "rank_for_grasp": 1, "plan": 1, "place": 1, "verify": 1, "put_back": 0}
 
 
 def test_happy_path_calls_each_skill_once_per_object():
@@ -145,10 +145,21 @@ def test_give_up_while_holding_puts_the_object_back():
     assert world.placed == {"mug-1": "put_back"}
 
 
-def test_failed_put_back_fails_the_mission_rather_than_hide_it():
+def test_put_back_failing_here_drives_back_to_the_origin_and_puts_it_there():
     cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
     rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"], "put_back": ["collision", "collision"]})
-    assert starts(skills)["put_back"] == 2
+    s = starts(skills)
+    assert s["put_back"] == 3 and s["navigate"] == 3    # to the object, to the area, back to the origin
+    assert skills["navigate"].goals[-1].target is not None   # the origin's position
+    assert rep.status == "SUCCESS" and rep.metrics["gave_up"] == 1
+    assert rep.metrics["holding_at_end"] is None and world.held is None
+
+
+def test_failed_put_back_fails_the_mission_rather_than_hide_it():
+    cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"],
+                                                       "put_back": ["collision", "collision", "collision"]})
+    assert starts(skills)["put_back"] == 3
     assert rep.status == "FAILURE"
     assert rep.metrics["holding_at_end"] == "mug-1"
 

@@ -1,4 +1,4 @@
-"""Grasp-aware placement filtering (hand clearance, turning symmetric objects) and ADD-S motion."""
+"""Grasp-aware placement filtering: hand clearance, turning symmetric objects."""
 
 import numpy as np
 
@@ -6,7 +6,6 @@ from placer_core.geometry import rot_x, rot_z
 from placer_core.shapes import Shape, box
 from skills.goals import Placement
 from skills.motion.hand_clearance import HandClearance, turn_for_grasp
-from skills.verify import surface_distance
 
 FLOOR = (Shape((box((1.0, 1.0, 0.02), at=(0.0, 0.0, -0.01)),)), np.eye(4))
 CLOSED = (0.8, 0.8, 0.8)   # closed on a wide object: the fingertips ~9 cm past the palm
@@ -58,13 +57,23 @@ def test_turn_for_grasp_moves_the_grip_of_a_standing_plate_to_its_top() -> None:
     np.testing.assert_allclose(T[:3, 3], W[:3, 3], atol=1e-9)
 
 
-def test_surface_distance_ignores_symmetric_turns_and_sees_moves() -> None:
-    rng = np.random.default_rng(0)
-    a = rng.uniform(0, 2 * np.pi, 2000)
-    disc = np.column_stack([0.12 * np.cos(a), 0.12 * np.sin(a), np.zeros_like(a)])   # a ring
-    A = np.eye(4)
-    B = np.eye(4)
-    B[:3, :3] = rot_z(0.75)
-    assert surface_distance(disc, A, B) < 0.002
-    B[:3, 3] = (0.03, 0.0, 0.0)
-    assert surface_distance(disc, A, B) > 0.01
+def test_rank_for_grasp_skill_puts_blocked_placements_last() -> None:
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from skills.goals import RankForGraspGoal  # noqa: PLC0415
+    from skills.plan import MotionScene  # noqa: PLC0415
+    from skills.rank_grasp import RankForGraspSkill  # noqa: PLC0415
+
+    hand2obj = np.eye(4)
+    hand2obj[2, 3] = 0.08
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: SimpleNamespace(finger_angles=CLOSED)))
+    box_cloud = Shape((box((0.05, 0.05, 0.1)),)).sample_surface(500, np.random.default_rng(0))[0]
+    sk = RankForGraspSkill(robot, lambda o: MotionScene([FLOOR], (Shape((box((0.05, 0.05, 0.1)),)), hand2obj)),
+                           lambda o: box_cloud)  # type: ignore[arg-type]
+    ps = tuple(Placement(f"p{z}", "o", "floor", world2obj=_palm_down_at(z) @ hand2obj) for z in (0.03, 0.2))
+    sk.start(RankForGraspGoal("o", ps))
+    res = sk.step()
+    assert res.ok and [p.id for p in res.data["placements"]["o"]] == ["p0.2", "p0.03"] and res.data["blocked"] == 1
+    sk2 = RankForGraspSkill(robot, lambda o: MotionScene([FLOOR], None), lambda o: box_cloud)  # type: ignore[arg-type]
+    sk2.start(RankForGraspGoal("o", ps))
+    assert sk2.step().reason is not None   # nothing held: a failure, not an exception

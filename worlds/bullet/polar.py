@@ -299,6 +299,20 @@ class BarrettHand:
                                     targetPosition=frac * urdf.PROXIMAL_MAX * urdf.DISTAL_RATIO, force=0.6 * f,
                                     maxVelocity=cfg.finger_speed * urdf.DISTAL_RATIO)
 
+    def _hold_fingers(self) -> None:
+        """Hold every finger joint where it stalled (the BarrettHand's clutch locks a stalled finger).
+
+        Closing on regardless, the fingers squeeze the constrained object and the contact
+        solver pushes it about in the hand (measured: a mug moved 9-14 mm / 5-9 deg between
+        in-hand views).
+        """
+        c, r = self._r.client, self._r
+        f = r.config.finger_force * self._force_scale
+        for jp, jd in zip(self._prox, self._dist, strict=True):
+            for j, force in ((jp, f), (jd, 0.6 * f)):
+                c.setJointMotorControl2(r.body, j, p.POSITION_CONTROL, targetPosition=c.getJointState(r.body, j)[0],
+                                        force=force)
+
     def _release(self) -> None:
         if self._constraint is not None:
             self._r.client.removeConstraint(self._constraint)
@@ -391,7 +405,10 @@ class BarrettHand:
         self._constraint = int(c.createConstraint(r.body, self._palm, b, -1, p.JOINT_FIXED, [0, 0, 0],
                                                   rel[:3, 3].tolist(), [0, 0, 0],
                                                   parentFrameOrientation=matrix_to_quat(rel[:3, :3]).tolist()))
-        c.changeConstraint(self._constraint, maxForce=300.0)
+        # the finger contacts push the held object around while the wrist turns: at 300 N the
+        # constraint gave way by 1-2 cm between in-hand views, at 5000 N by ~1 mm (no better above)
+        c.changeConstraint(self._constraint, maxForce=5000.0)
+        self._hold_fingers()
         self.held_body = b
         if f.grasp_slip_prob > 0 and r.rng.random() < f.grasp_slip_prob:
             self._slip_time = t + f.slip_delay_s

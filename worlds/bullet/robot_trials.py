@@ -86,8 +86,8 @@ class TrialConfig(BaseModel):
     counter_height: float = 0.45
     n_candidates: int = 300
     object_points: int = 600
-    max_checks: int = 10
-    max_plans: int = 10
+    max_checks: int = 25
+    max_plans: int = 15
     plan_time_s: float = 3.0
     settle_s: float = 2.0
     kinect_scale: float = 0.5
@@ -243,18 +243,22 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
                   (area.shape, world2area)]
 
         # --- grasp ---------------------------------------------------------------------------
+        # the grasp the robot believes it made: the perception prior on the object's pose in the hand
         if cfg.grasp == "skill":
             res = _run(GraspSkill(robot, lambda o: obj, lambda o: nominal), GraspGoal(job.object_id), cfg.max_ticks)
             if not res.ok:
                 return fail("grasp", res.reason, res.message)
-        elif not _handover(robot, client, body, com, obj, cfg, rng):
-            return fail("grasp", "grasp_failed", "the fingers did not close on the handed-over object")
+            believed = np.asarray(res.data["hand2obj"], dtype=np.float64)
+        else:
+            believed = _handover(robot, client, body, com, obj, cfg, rng)
+            if believed is None:
+                return fail("grasp", "grasp_failed", "the fingers did not close on the handed-over object")
 
         # --- perceive in the hand ------------------------------------------------------------
         if with_models and _LIB is None:
             _LIB = _library()
-        res = _run(PerceiveObjectSkill(robot, _LIB if with_models else None), PerceiveObjectGoal(job.object_id),
-                   cfg.max_ticks)
+        res = _run(PerceiveObjectSkill(robot, _LIB if with_models else None),
+                   PerceiveObjectGoal(job.object_id, prior_model=job.object_id, prior_hand2obj=believed), cfg.max_ticks)
         if not res.ok:
             return fail("perceive", res.reason, res.message)
         obs = res.data["observation"]
@@ -386,11 +390,16 @@ _READY = (0.62, 0.0, 1.0)
 
 
 def _handover(robot: Any, client: Any, body: int, com: FloatArray, obj: Any, cfg: TrialConfig,
-              rng: np.random.Generator) -> bool:
+              rng: np.random.Generator) -> FloatArray | None:
     """Put the object in the open hand at its (jittered) predefined grasp and close the fingers.
 
     The simulator moves the object (setup, like a person handing it over); the robot knows only
-    that it holds it (finger sensing) and perceives it in the hand afterwards.
+    that it holds it (finger sensing) and which grasp it was offered, and perceives it in the
+    hand afterwards.
+
+    Returns:
+        the nominal grasp's ``hand2obj`` (4, 4) the robot believes in, or None when the fingers
+        did not close on the object.
     """
     from skills.grasps import grasps_for  # noqa: PLC0415
     from worlds.bullet.bodies import set_body_pose  # noqa: PLC0415
@@ -401,7 +410,7 @@ def _handover(robot: Any, client: Any, body: int, com: FloatArray, obj: Any, cfg
     T[:3, 3] = _READY
     res = robot.arm.ik(T, np.array([0.0, 0.6, 0.0, 1.6, 0.0, 0.9, 0.0]))
     if not res.success:
-        return False
+        return None
     robot.arm.reset(res.q)
     robot.hand.open()
     robot.sim_step(60)
@@ -417,7 +426,7 @@ def _handover(robot: Any, client: Any, body: int, com: FloatArray, obj: Any, cfg
         if robot.hand.held_body == body:
             break
     robot.sim_step(120)
-    return bool(robot.hand.held_body == body and robot.hand.grasped())
+    return g.hand2obj if robot.hand.held_body == body and robot.hand.grasped() else None
 
 
 def _carry(robot: Any) -> None:

@@ -1,0 +1,92 @@
+"""The ``rank_for_grasp`` skill: order the held object's placements by what its grasp allows.
+
+The placer ranks placements of the object alone (before it was picked). Once the robot holds
+it at a known grasp (``hand2obj`` from grasp and in-hand perception) many of them are
+impossible for the hand: upside down with the palm under the object, the fingers in the
+surface (measured in tidy-mini: every plan of a mug held from the top failed as
+``collision``, the palm below it). This skill, run before each placement is chosen:
+
+1. turns placements of an object symmetric about an axis (plates, bowls, glasses, cans) about
+   that axis to suit the grasp (:func:`skills.motion.hand_clearance.turn_for_grasp`; same
+   space, same cloud, same score);
+2. keeps the order of those the hand clears (:class:`~skills.motion.hand_clearance.HandClearance`
+   against the robot's knowledge of obstacles) and puts the blocked ones last.
+
+One step, pure computation (a few fcl queries per candidate), no simulation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from placer_core.geometry import FloatArray, invert_transform
+from skills.base import FaultInjector, SkillBase
+from skills.goals import RankForGraspGoal
+from skills.motion.hand_clearance import HandClearance, turn_for_grasp
+from skills.perception.symmetry import detect_symmetry
+from skills.plan import MotionScene
+from skills.result import FailureReason, SkillResult
+from worlds.robot.interface import Robot
+
+
+class RankForGraspSkill(SkillBase):
+    """Reorder a held object's placements for its grasp (see the module docstring).
+
+    Args:
+        robot: the robot (finger angles are read).
+        scene_fn: ``object_id -> MotionScene`` (obstacles and the held object at its grasp).
+        cloud_fn: ``object_id -> (M, 3)`` the object's cloud, own frame (symmetry detection).
+        injector: shared fault script.
+
+    SUCCESS data: ``placements`` ({object_id: [Placement, ...]}), ``blocked`` (count), ``turned``.
+    """
+
+    name = "rank_for_grasp"
+    goal_type = RankForGraspGoal
+
+    def __init__(self, robot: Robot, scene_fn: Callable[[str], MotionScene], cloud_fn: Callable[[str], FloatArray],
+                 injector: FaultInjector | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.scene_fn = scene_fn
+        self.cloud_fn = cloud_fn
+        self._sym: dict[tuple[str, int], tuple[FloatArray | None, FloatArray]] = {}
+
+    def _start(self, goal: RankForGraspGoal) -> None:
+        pass
+
+    def _symmetry(self, oid: str) -> tuple[FloatArray | None, FloatArray]:
+        P = np.asarray(self.cloud_fn(oid), dtype=np.float64)
+        key = (oid, len(P))
+        if key not in self._sym:
+            # tolerance above the facets of the polygonal models (2 mm misses a 24-gon plate)
+            axis = detect_symmetry(P, tol=0.004).axis if len(P) >= 50 else None
+            self._sym[key] = (axis, 0.5 * (P.min(axis=0) + P.max(axis=0)) if len(P) else np.zeros(3))
+        return self._sym[key]
+
+    def _step(self) -> SkillResult:
+        g: RankForGraspGoal = self.goal
+        scene = self.scene_fn(g.object_id)
+        if scene.held is None:
+            return SkillResult.failure(FailureReason.OBJECT_LOST, f"{g.object_id} is not held")
+        hand2obj = np.asarray(scene.held[1], dtype=np.float64)
+        ranked = list(g.placements)
+        axis, centre = self._symmetry(g.object_id)
+        if axis is not None:
+            obj2hand = invert_transform(hand2obj)
+            ranked = [replace(p, world2obj=turn_for_grasp(p.world2obj, obj2hand, axis, centre))
+                      if p.world2obj is not None else p for p in ranked]
+        fingers = self.robot.hand.state().finger_angles
+        clear, blocked = HandClearance(scene.obstacles, hand2obj, fingers).split(ranked)
+        return SkillResult.success(f"{len(clear)} of {len(ranked)} placements clear for the grasp",
+                                   placements={g.object_id: clear + blocked}, blocked=len(blocked),
+                                   turned=axis is not None)
+
+    def _cancel(self) -> None:
+        pass
+
+
+__all__ = ["RankForGraspSkill"]
