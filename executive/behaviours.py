@@ -10,6 +10,7 @@ interrupted skill. Behaviours do no work themselves.
 from __future__ import annotations
 
 import heapq
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -197,10 +198,34 @@ class SkillTimeout(py_trees.decorators.Timeout):
         super().__init__(name=name, child=child, duration=duration)
         self.skill_name = skill or child.name
         self.bb = _Client(self, reads=[keys.CURRENT_OBJECT], writes=_FAILURE_KEYS)
+        self._clock: Any = time.monotonic
+
+    def setup(self, **kwargs: Any) -> None:
+        """Measure in the robot's (simulated) time when ``robot`` has a clock, else wall time.
+
+        A wall-clock budget makes a mission's course depend on the machine's speed and load
+        (a skill cut off on a busy machine, not on an idle one): with the simulator's clock
+        the same seed gives the same run. Compute-bound skills are bounded by their step
+        budget (``TreeConfig.skill_max_steps``).
+        """
+        robot = kwargs.get("robot")
+        clock = getattr(robot, "time", None)
+        self._clock = clock if callable(clock) else time.monotonic
+        super().setup(**kwargs)
+
+    def initialise(self) -> None:  # noqa: D102
+        self.finish_time = float(self._clock()) + self.duration
 
     def update(self) -> Status:
-        """Reflect the child; on a timeout record it as the latest failure."""
-        status = super().update()
+        """Reflect the child; on a timeout (stopping it) record it as the latest failure."""
+        now = float(self._clock())
+        if self.decorated.status == Status.RUNNING and now > self.finish_time:
+            self.feedback_message = "timed out"
+            self.decorated.stop(Status.INVALID)
+            status = Status.FAILURE
+        else:
+            self.feedback_message = "running" if self.decorated.status == Status.RUNNING else "child finished"
+            status = self.decorated.status
         if self.feedback_message == "timed out":
             _record_failure(self.bb, FailureRecord(self.skill_name, self.name, FailureReason.TIMEOUT,
                                                    f"over {self.duration:g} s", self.bb.get(keys.CURRENT_OBJECT)))

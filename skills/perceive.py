@@ -238,6 +238,7 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     pc = to_o3d(Q)
     # drop a horizontal support plane under the object
     if len(Q) > 3 * min_points:
+        o3d.utility.random.seed(0)   # RANSAC: the same view gives the same crop (replay from a seed)
         plane, idx = pc.segment_plane(0.006, 3, 200)
         if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
             z0 = -plane[3] / plane[2]

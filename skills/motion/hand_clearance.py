@@ -99,8 +99,8 @@ class HandClearance:
 
 
 
-def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequence[float],
-                   centre_obj: Sequence[float], up_world: Sequence[float] = (0.0, 0.0, 1.0), n: int = 36,
+def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequence[float] | FloatArray,
+                   centre_obj: Sequence[float] | FloatArray, up_world: Sequence[float] = (0.0, 0.0, 1.0), n: int = 36,
                    palm_weight: float = 0.05) -> FloatArray:
     """The placement turned about the object's own symmetry axis to suit the grasp.
 

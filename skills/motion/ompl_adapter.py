@@ -83,11 +83,12 @@ def path_is_valid(path: FloatArray, is_valid: Callable[[FloatArray], bool], reso
 _SEEDED: list[int] = []
 
 
-def _seed_once(seed: int) -> None:
+def seed_ompl_once(seed: int) -> None:
     """Seed OMPL's global RNG; OMPL allows this only before its first random number, so once per process.
 
-    Later calls keep the first seed (OMPL would print an error and ignore it): runs are
-    repeatable per process given the same sequence of queries.
+    Every OMPL user in the project (arm and base planners) seeds through here. Later calls
+    keep the first seed (OMPL would print an error and ignore it): runs are repeatable per
+    process given the same sequence of queries.
     """
     from ompl import util as ou  # noqa: PLC0415
 
@@ -147,7 +148,7 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
     if np.any(q1 < lower - 1e-9) or np.any(q1 > upper + 1e-9) or not is_valid(q1):
         return PlanOutcome(None, FailureReason.PLANNING_FAILED, status="invalid goal")
     ou.setLogLevel(ou.LOG_WARN)
-    _seed_once(seed)
+    seed_ompl_once(seed)
     checks = [0]
 
     def valid(state: Any) -> bool:
@@ -214,7 +215,9 @@ def _solve(q0: FloatArray, q1: FloatArray, valid: Callable[[Any], bool], lower: 
     t1 = time.perf_counter()
     path = raw
     if simplify:
-        ss.simplifySolution(max(0.05, min(1.0, float(time_limit) - plan_s)))
+        # no time limit: OMPL then runs simplifyMax, a fixed amount of work, so the path does not
+        # depend on the machine's speed (a timed simplification made runs unrepeatable)
+        ss.simplifySolution(0.0)
         path_obj = ss.getSolutionPath()
         path = np.array([[s[i] for i in range(dof)] for s in path_obj.getStates()])
         del path_obj
@@ -262,4 +265,4 @@ def _length(path: FloatArray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
-__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "shortcut"]
+__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "seed_ompl_once", "shortcut"]

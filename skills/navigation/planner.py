@@ -19,10 +19,10 @@ from ompl import util as ou
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray
+from skills.motion.ompl_adapter import seed_ompl_once
 from skills.navigation.footprint import FootprintMap
 
 ou.setLogLevel(ou.LOG_ERROR)
-_SEEDED = False
 
 
 class PlannerConfig(BaseModel):
@@ -129,10 +129,7 @@ def plan_se2(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
 
 
 def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: PlannerConfig) -> FloatArray | None:
-    global _SEEDED
-    if not _SEEDED:
-        ou.RNG.setSeed(int(cfg.seed) + 1)
-        _SEEDED = True
+    seed_ompl_once(cfg.seed)
     space = ob.SE2StateSpace()
     b = ob.RealVectorBounds(2)
     lo, hi = fmap.bounds
