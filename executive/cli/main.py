@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
 import typer
 
 app = typer.Typer(help="polar-tidy: a POLAR robot that tidies rooms.", no_args_is_help=True,
@@ -43,6 +46,20 @@ def _register() -> None:
 
 
 def main() -> None:
-    """Entry point of the `polar` console script."""
+    """Entry point of the `polar` console script.
+
+    Runs under a fixed ``PYTHONHASHSEED``: with Python's per-process random string hashing,
+    the iteration order of sets of object and area ids changes between runs, and a mission
+    replayed from the same seed took another course (measured: tidy-mini's event logs parted
+    at tick 278 of 375). The hash seed is read only at interpreter start, so the script
+    re-executes itself once with it set.
+    """
+    if os.environ.get("PYTHONHASHSEED") is None:
+        os.environ["PYTHONHASHSEED"] = "0"
+        os.execv(sys.executable, [sys.executable, "-m", "executive.cli.main", *sys.argv[1:]])
     _register()
-    app()
+    app(prog_name="polar")
+
+
+if __name__ == "__main__":
+    main()
