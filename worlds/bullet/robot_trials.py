@@ -31,7 +31,7 @@ The physics client is created inside :func:`run_trial` (one trial per executor j
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -182,13 +182,12 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         None), "stage", "message", "model_id", "checks", "plans", "seconds", "stability_reason"}.
     """
     global _LIB  # noqa: PLW0603
-    from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, VerifyGoal  # noqa: PLC0415
+    from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, RankForGraspGoal, VerifyGoal  # noqa: PLC0415
     from skills.grasp import GraspSkill  # noqa: PLC0415
-    from skills.motion.hand_clearance import HandClearance, turn_for_grasp  # noqa: PLC0415
     from skills.perceive import PerceiveObjectSkill  # noqa: PLC0415
-    from skills.perception.symmetry import detect_symmetry  # noqa: PLC0415
     from skills.place import PlaceConfig, PlaceSkill  # noqa: PLC0415
     from skills.plan import MotionScene, PlanConfig, PlanSkill  # noqa: PLC0415
+    from skills.rank_grasp import RankForGraspSkill  # noqa: PLC0415
     from skills.verify import VerifySkill, first_passing_placement  # noqa: PLC0415
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
@@ -244,6 +243,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
 
         # --- grasp ---------------------------------------------------------------------------
         # the grasp the robot believes it made: the perception prior on the object's pose in the hand
+        believed: FloatArray | None
         if cfg.grasp == "skill":
             res = _run(GraspSkill(robot, lambda o: obj, lambda o: nominal), GraspGoal(job.object_id), cfg.max_ticks)
             if not res.ok:
@@ -289,21 +289,16 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
                                 world2obj=cand.world2obj[i], score=float(scores[i]),
                                 extra={"rank": int(r + 1)}) for r, i in enumerate(order)]
         # the grasp decides which placements the hand can make at all (fingers into the area,
-        # palm below the object...): a symmetric object is first turned about its axis to suit
-        # the grasp (same space, same cloud, same score), then the blocked ones go last, ranks
-        # kept (R0 stays the placer's figure)
-        # a dense cloud (the model's, or the fused in-hand one) and a tolerance above the
-        # facets of the polygonal models
+        # palm below the object...): the executive's rank_for_grasp skill turns a symmetric
+        # object to suit the grasp and puts the blocked ones last, ranks kept (R0 stays the
+        # placer's figure); its symmetry test wants a dense cloud (the model's, or the fused one)
         dense = model.shape.sample_surface(4000, np.random.default_rng(0))[0] if obs.model_id is not None else pts
-        sym = detect_symmetry(dense, tol=0.004)
-        if sym.axis is not None:
-            centre = 0.5 * (dense.min(axis=0) + dense.max(axis=0))
-            obj2hand = invert_transform(hand2obj)
-            placements = [replace(p, world2obj=turn_for_grasp(p.world2obj, obj2hand, sym.axis, centre))
-                          for p in placements]
-        clear, blocked = HandClearance(static[2:], hand2obj, robot.hand.state().finger_angles).split(placements)
-        out["hand_blocked"] = len(blocked)
-        placements = clear + blocked
+        held_scene = MotionScene(static[2:], (model.shape, hand2obj))
+        rank = _run(RankForGraspSkill(robot, lambda o: held_scene, lambda o: dense),
+                    RankForGraspGoal(job.object_id, tuple(placements)), 10)
+        if rank.ok:
+            placements = list(rank.data["placements"][job.object_id])
+            out["hand_blocked"] = int(rank.data["blocked"])
 
         # --- the paper's protocol: simulate the top ones (with models), then plan ------------
         check = None
