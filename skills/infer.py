@@ -47,7 +47,7 @@ from skills.base import FaultInjector, SkillBase
 from skills.goals import InferStrategyGoal, Placement
 from skills.knowledge import Knowledge
 from skills.result import FailureReason, SkillResult
-from skills.verify import CheckPlacement
+from skills.verify import CheckPlacement, first_passing_placement
 from worlds.catalog import AreaModel, ObjectModel
 from worlds.sampling import sampler_for
 
@@ -289,24 +289,15 @@ class InferStrategySkill(SkillBase):
         if self.check_placement is None or model_id is None or self.config.max_checks <= 0:
             return ranked
         flat = [p for p in ranked if p.support_id is None]
-        head, rej = first_passing_placement_ranked(flat, model_id, self.check_placement, self.config.max_checks)
+        head, rejected = first_passing_placement(flat, model_id, self.check_placement, self.config.max_checks,
+                                                 keep_order=True)
+        rej = set(rejected)
         stacked = [p for p in ranked if p.support_id is not None]
         bad = [p for p in flat if p.id in rej]
         rest = [p for p in flat if p.id not in rej and (head is None or p.id != head.id)]
         return stacked + ([head] if head is not None else []) + rest + bad
 
 
-def first_passing_placement_ranked(ranked: Sequence[Placement], model_id: str, check: CheckPlacement,
-                                   max_checks: int) -> tuple[Placement | None, set[str]]:
-    """Like :func:`skills.verify.first_passing_placement` but keeping the given order (the ILP's first)."""
-    rejected: set[str] = set()
-    for p in list(ranked)[:max_checks]:
-        if p.world2obj is not None and check(model_id, np.asarray(p.world2obj), p.area_id):
-            return p, rejected
-        rejected.add(p.id)
-    return None, rejected
-
-
 ProblemHook = Callable[[MultiProblem], None]
 
-__all__ = ["InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry", "first_passing_placement_ranked"]
+__all__ = ["InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]

@@ -166,19 +166,22 @@ class VerifySkill(SkillBase):
 
 def first_passing_placement(placements: Sequence[Placement], model_id: str | None,
                             check_placement: CheckPlacement | None,
-                            max_checks: int = 10) -> tuple[Placement | None, list[str]]:
-    """The paper's protocol: the best-scored placement that passes the simulated stability check.
+                            max_checks: int = 10, keep_order: bool = False) -> tuple[Placement | None, list[str]]:
+    """The paper's protocol: the best placement that passes the simulated stability check.
 
     Args:
-        placements: candidates (any order; sorted here by score, best first).
+        placements: candidates.
         model_id: the object's model, None when unmodelled (then no check: the best is returned).
         check_placement: ``(model_id, world2obj (4, 4), area_id) -> bool``, None to skip.
         max_checks: test at most this many.
+        keep_order: take ``placements`` in the given order (already ranked by something that
+            knows more than the score: the ILP, or the grasp's ``rank_for_grasp``); False sorts
+            them by score, best first.
 
     Returns:
         (the chosen placement or None, ids of the rejected ones in order).
     """
-    ranked = sorted(placements, key=lambda p: p.score, reverse=True)
+    ranked = list(placements) if keep_order else sorted(placements, key=lambda p: p.score, reverse=True)
     if model_id is None or check_placement is None:
         return (ranked[0] if ranked else None), []
     rejected: list[str] = []

@@ -110,3 +110,13 @@ def test_stability_tester_as_check_placement() -> None:
         assert chosen is upright and rejected == ["tilt"]
     finally:
         tester.close()
+
+
+def test_first_passing_placement_keeps_a_given_order_when_asked() -> None:
+    # rank_for_grasp puts the hand-blocked placements last: the check must not re-sort by score
+    ps = [Placement(f"p{k}", "mug-01", "table", world2obj=_pose(np.eye(3), (k, 0, 0)), score=0.1 * k)
+          for k in range(4)]
+    chosen, rejected = first_passing_placement(ps, "mug-01", lambda m, W, a: W[0, 3] >= 1, keep_order=True)
+    assert chosen is ps[1] and rejected == ["p0"]
+    assert first_passing_placement(ps, None, None, keep_order=True)[0] is ps[0]
+    assert first_passing_placement(ps, None, None)[0] is ps[3]  # by score

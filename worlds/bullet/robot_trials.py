@@ -306,9 +306,24 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             tester = StabilityTester()
             test_obj = model
 
+            tested: dict[bytes, bool] = {}
+
+            def simulate(W: FloatArray) -> bool:
+                key = np.asarray(W, dtype=np.float64).tobytes()
+                if key not in tested:
+                    tested[key] = bool(tester.test(test_obj, W, area, world2area).stable)  # type: ignore[union-attr]
+                return tested[key]
+
             def check(model_id: str, W: FloatArray, area_id: str) -> bool:
                 out["checks"] += 1
-                return bool(tester.test(test_obj, W, area, world2area).stable)  # type: ignore[union-attr]
+                return simulate(W)
+
+            # R0 is the placer's figure: the score rank of the first placement passing the
+            # simulated check, whatever the grasp allows (the paper's definition)
+            for p in sorted(placements, key=lambda p: p.score, reverse=True)[: cfg.max_checks]:
+                if p.world2obj is not None and simulate(p.world2obj):
+                    out["R0"] = int(p.extra["rank"])
+                    break
 
         scene = MotionScene(static, (model.shape, hand2obj))
         plan_cfg = PlanConfig(seed=job.seed)
@@ -318,10 +333,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         last_fail = ("plan", "no_placement", "no candidate passed")
         while remaining and out["plans"] < cfg.max_plans and out["checks"] < cfg.max_checks * 2:
             budget = max(1, cfg.max_checks * 2 - out["checks"])
-            pick, rejected = first_passing_placement(remaining, obs.model_id, check, max_checks=min(cfg.max_checks,
-                                                                                                   budget))
-            if out["R0"] is None and pick is not None and obs.model_id is not None:
-                out["R0"] = int(pick.extra["rank"])
+            # in rank_for_grasp's order (the hand-blocked last), not re-sorted by score
+            pick, rejected = first_passing_placement(remaining, obs.model_id, check,
+                                                     max_checks=min(cfg.max_checks, budget), keep_order=True)
             drop = set(rejected) | ({pick.id} if pick is not None else set())
             remaining = [p for p in remaining if p.id not in drop]
             if pick is None:
