@@ -188,6 +188,42 @@ def test_plan_and_place_box_on_table():
     w.client.close()
 
 
+def test_a_glass_held_from_the_side_stays_upright_when_the_hand_opens():
+    # the closed fingers press into the constrained glass; opening they dragged it along and it
+    # fell over (measured: pushed 4-6 cm, 60-90 deg, in 3 of 3 robot trials on the flat area)
+    from skills.grasps import grasps_for  # noqa: PLC0415
+    from worlds.library.objects import get_object  # noqa: PLC0415
+
+    w = world_in_front("table-small", "table-small")
+    r = w.robot
+    r.arm.reset(ready_q())
+    r.sim_step(10)
+    glass = get_object("martini_glass")
+    h2o = next(g for g in grasps_for(glass) if g.name == "side").hand2obj
+    table = w.room.scene.area("table-small")
+    lo = float(glass.shape.mesh().bounds[0][2])
+    # turned about its stem so that the palm faces away from the robot (as rank_for_grasp does)
+    base = r.true_world2base()
+    yaw = float(np.arctan2(base[1, 0], base[0, 0]))
+    # table top 0.722 m (the box test's 10 cm box stands at 0.772)
+    away = table.world2area[:2, 3] - base[:2, 3]
+    xy = table.world2area[:2, 3] + 0.1 * away / np.linalg.norm(away)  # 10 cm past the table's centre
+    target = transform_from(rot_z(yaw), (xy[0], xy[1], 0.722 - lo + 0.002))
+    R = target @ invert_transform(h2o)
+    assert R[2, 2] < 0.2  # the hand is horizontal: a side grasp
+    assert grasp_into_hand(w, glass.shape, glass.mass, h2o)
+    pl = Placement("glass@table", "martini_glass", "table-small", world2obj=target)
+    plan = _run(_start(PlanSkill(r, w.knowledge), PlanGoal("martini_glass", pl)))
+    assert plan.ok, plan.message
+    res = _run(_start(PlaceSkill(r), PlaceGoal("martini_glass", pl, plan.data["trajectory"])))
+    assert res.ok, res.message
+    r.sim_step(480)
+    P = w.object_pose()
+    assert np.linalg.norm(P[:3, 3] - target[:3, 3]) < 0.02
+    assert P[2, 2] > np.cos(np.radians(5.0))              # upright
+    w.client.close()
+
+
 def _start(skill, goal):
     skill.start(goal)
     return skill

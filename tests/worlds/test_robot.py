@@ -182,6 +182,25 @@ def test_hand_closes_on_mug_and_holds_it_while_the_arm_moves(client: BulletClien
     assert body_pose(client, mug, com)[2, 3] < z_released - 0.2  # it fell out of the open hand
 
 
+def test_opening_the_hand_lets_a_set_down_object_stay_where_it_was_put(client: BulletClient) -> None:
+    # the closed fingers press into a constrained object; opening, they used to drag it along
+    # (a martini glass set down upright was pulled 6 cm and fell over)
+    robot, mug, com = _scene(client)
+    _grasp_mug(robot)
+    _move_hand(robot, (*MUG_XY, TABLE_TOP + MUG_H + 0.09))
+    _move_hand(robot, (*MUG_XY, TABLE_TOP + MUG_H + 0.031))
+    put = body_pose(client, mug, com)
+    robot.hand.open()
+    robot.sim_step(240)
+    now = body_pose(client, mug, com)
+    assert robot.hand.held_body is None and not robot.hand.grasped()
+    assert np.linalg.norm(now[:3, 3] - put[:3, 3]) < 0.005
+    assert now[2, 2] > np.cos(np.radians(3.0))  # still upright
+    robot.hand.close()  # the fingers collide with it again: a new grasp holds it
+    robot.sim_step(240)
+    assert robot.hand.held_body == mug and robot.hand.state().contacts == (True, True, True)
+
+
 def test_hand_grips_by_friction_alone(client: BulletClient) -> None:
     robot, mug, com = _scene(client, PolarConfig(grasp_constraint=False, finger_force=6.0))
     _grasp_mug(robot)

@@ -54,6 +54,8 @@ class PolarConfig(BaseModel):
         finger_force: proximal finger motor torque limit, N m (distal gets 60 %).
         finger_speed: proximal closing speed, rad/s (distal closes at 1/3 of it).
         grasp_constraint: make a fixed palm->object constraint once all fingers touch.
+        release_hold_s: on opening, the constraint holds the object this long at most, while
+            the fingers open through it (see :meth:`PolarHand.open`).
         arm_forces: (7,) joint torque limits, N m.
         kinect: sensor model.
     """
@@ -67,6 +69,7 @@ class PolarConfig(BaseModel):
     finger_force: float = 3.0
     finger_speed: float = 1.5
     grasp_constraint: bool = True
+    release_hold_s: float = 0.4
     arm_forces: tuple[float, float, float, float, float, float, float] = (150, 150, 100, 100, 40, 40, 15)
     kinect: KinectConfig = KinectConfig()
 
@@ -276,6 +279,8 @@ class BarrettHand:
         self._constraint: int | None = None
         self.held_body: int | None = None  #: GROUND TRUTH: body under the grasp constraint
         self._slip_time: float | None = None
+        self._release_at: float | None = None
+        self._unfiltered: list[tuple[int, int]] = []  # (body, finger link) pairs not colliding now
         for f in (*self._links, ):
             for link in f:
                 robot.client.changeDynamics(robot.body, link, lateralFriction=1.2, spinningFriction=0.01)
@@ -316,17 +321,46 @@ class BarrettHand:
     def _release(self) -> None:
         if self._constraint is not None:
             self._r.client.removeConstraint(self._constraint)
-        self._constraint, self.held_body, self._slip_time = None, None, None
+        self._constraint, self.held_body, self._slip_time, self._release_at = None, None, None, None
 
     def open(self) -> None:
-        """Open the fingers and drop any grasp constraint."""
-        self._release()
+        """Open the fingers; the object is let go without the fingers dragging it along.
+
+        The grasp constraint holds the object against the fingers' contacts, and the closed
+        fingers end up pressed into it (measured on a martini glass at the place: 270-680 N
+        contact forces, the opening fingers stuck at their closed angle for 0.4 s, then
+        dragging the glass 4-6 cm once free, so it fell over). A real hand opens off the
+        surface it pressed on; here the fingers stop colliding with the held object while they
+        open, the constraint keeps the object where the arm put it until they are open
+        (``release_hold_s`` at most), and collisions come back once each finger is clear of it.
+        """
+        if self._constraint is not None and self._release_at is None and self.held_body is not None:
+            c, r = self._r.client, self._r
+            self._release_at = r.time() + r.config.release_hold_s
+            for links in self._links:
+                for link in links:
+                    c.setCollisionFilterPair(r.body, self.held_body, link, -1, 0)
+                    self._unfiltered.append((self.held_body, link))
         self._closed = False
         self._force_scale = 1.0
         self._command(0.0)
 
+    def _restore_collisions(self, force: bool = False) -> None:
+        """Re-enable finger-object collisions for the fingers clear of the object (all if ``force``)."""
+        c, r = self._r.client, self._r
+        keep = []
+        for body, link in self._unfiltered:
+            if force or not c.getClosestPoints(r.body, body, 0.002, linkIndexA=link):
+                c.setCollisionFilterPair(r.body, body, link, -1, 1)
+            else:
+                keep.append((body, link))
+        self._unfiltered = keep
+
     def close(self) -> None:
         """Close until the fingers stall on something."""
+        if self._release_at is not None:  # closing again before the last object was let go
+            self._release()
+        self._restore_collisions(force=True)
         self._closed = True
         self._force_scale = 1.0
         self._command(1.0)
@@ -376,6 +410,12 @@ class BarrettHand:
         """Per-step: make the grasp constraint once all fingers touch one movable body; faults."""
         r = self._r
         c, f, t = r.client, r.faults, r.time()
+        if self._release_at is not None:
+            if t >= self._release_at or max(self.finger_angles()) < 0.1:
+                self._release()
+            return
+        if self._unfiltered:
+            self._restore_collisions()
         if self._constraint is not None:
             slip = self._slip_time is not None and t >= self._slip_time
             slip |= f.slip_at_time is not None and t >= f.slip_at_time
