@@ -61,10 +61,19 @@ class RegistrationConfig(BaseModel):
     prior_fitness_tol: float = 0.02
     prior_rmse_ratio: float = 1.15
     extent_abs_tol: float = 0.015
-    min_extent_ratio: float = 0.7
+    min_extent_ratio: float = 0.6
     max_candidates: int = 5
     min_points: int = 60
+    voxel_per_extent: float = 0.01
     seed: int = 0
+
+    def voxel_for(self, extents: ArrayLike) -> float:
+        """The matching voxel of a model of principal extents (3,): ``voxel``, coarser for large ones.
+
+        A 1 m garment at 5 mm has 36,000 points, and FGR took 3 s on it per candidate (13-30 s
+        a registration); 1 % of the longest side keeps it near 10,000.
+        """
+        return max(self.voxel, self.voxel_per_extent * float(np.max(np.asarray(extents, dtype=np.float64))))
 
 
 @dataclass(frozen=True)
@@ -78,7 +87,8 @@ class PreparedModel:
         down: open3d cloud downsampled at the config voxel, with normals.
         fpfh: open3d FPFH features of ``down``.
         extents: (3,) principal-axis box sides, descending.
-        dense: open3d cloud at ``voxel / 2.5`` used to score fits (fitness, rmse).
+        dense: open3d cloud at ``voxel / 2.5`` (the config's) used to score fits (fitness, rmse).
+        voxel: the voxel of ``down`` and ``fpfh`` (:meth:`RegistrationConfig.voxel_for`).
     """
 
     id: str
@@ -88,6 +98,7 @@ class PreparedModel:
     fpfh: o3d.pipelines.registration.Feature
     extents: FloatArray
     dense: o3d.geometry.PointCloud
+    voxel: float
 
 
 @dataclass(frozen=True)
@@ -115,9 +126,9 @@ class Candidate:
         return self.fitness >= cfg.min_fitness and self.rmse <= cfg.max_rmse and self.coverage >= cfg.min_coverage
 
 
-def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig,
+def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, voxel: float | None = None,
              ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
-    v = cfg.voxel
+    v = cfg.voxel if voxel is None else voxel
     down = to_o3d(points, None, normals).voxel_down_sample(v)
     if normals is None or not down.has_normals():
         with_normals(down, cfg.normal_radius_factor * v)
@@ -159,12 +170,21 @@ class ModelLibrary:
 
     @classmethod
     def from_shapes(cls, shapes: Mapping[str, Shape], n_points: int = 20_000, seed: int = 0,
-                    config: RegistrationConfig | None = None) -> ModelLibrary:
-        """Build a library by sampling each :class:`Shape`'s outer surface (canonical frame)."""
+                    config: RegistrationConfig | None = None, spacing: float = 0.002,
+                    max_points: int = 400_000) -> ModelLibrary:
+        """Build a library by sampling each :class:`Shape`'s outer surface (canonical frame).
+
+        Each model gets ``n_points`` or, for large surfaces, enough points to be ``spacing``
+        apart (``max_points`` at most): fitness and RMSE are distances to the nearest model
+        point, and 20,000 points on a 1.1 m^2 garment are 7 mm apart, so a perfect fit scored
+        an RMSE of 3.2-4.3 mm and was rejected (measured on all five clothes models).
+        """
         rng = np.random.default_rng(seed)
         models: dict[str, tuple] = {}
         for mid, s in shapes.items():
-            P, C = s.sample_surface(n_points, rng)
+            area = float(sum(p.mesh().area for p in s.parts))
+            n = int(min(max_points, max(n_points, np.ceil(area / spacing**2))))
+            P, C = s.sample_surface(n, rng)
             models[mid] = (P, None, C)
         return cls(models, config)
 
@@ -177,9 +197,11 @@ class ModelLibrary:
         """The cached prepared model (prepared on first use)."""
         if model_id not in self._prepared:
             pts, nrm, col = self._raw[model_id]
-            down, fpfh = _prepare(pts, nrm, self.config)
+            ext = pca_extents(pts)
+            v = self.config.voxel_for(ext)
+            down, fpfh = _prepare(pts, nrm, self.config, v)
             dense = to_o3d(pts).voxel_down_sample(self.config.voxel / 2.5)
-            self._prepared[model_id] = PreparedModel(model_id, pts, col, down, fpfh, pca_extents(pts), dense)
+            self._prepared[model_id] = PreparedModel(model_id, pts, col, down, fpfh, ext, dense, v)
         return self._prepared[model_id]
 
     def prepare_all(self) -> float:
@@ -209,8 +231,7 @@ class ModelLibrary:
 
 
 def _global(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, dst: o3d.geometry.PointCloud,
-            fd: o3d.pipelines.registration.Feature, method: str, cfg: RegistrationConfig) -> FloatArray:
-    v = cfg.voxel
+            fd: o3d.pipelines.registration.Feature, method: str, cfg: RegistrationConfig, v: float) -> FloatArray:
     if method == "fgr":
         opt = _reg.FastGlobalRegistrationOption(maximum_correspondence_distance=1.5 * v)
         res = _reg.registration_fgr_based_on_feature_matching(src, dst, fs, fd, opt)
@@ -252,9 +273,7 @@ def _pca_hypotheses(partial: FloatArray, model: FloatArray) -> list[FloatArray]:
     return out
 
 
-def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray,
-            cfg: RegistrationConfig) -> FloatArray:
-    v = cfg.voxel
+def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray, v: float) -> FloatArray:
     T = init
     for dist, iters in ((4 * v, 15), (1.5 * v, 10)):
         est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=dist))
@@ -275,19 +294,33 @@ def _score(src: o3d.geometry.PointCloud, model: PreparedModel, T: FloatArray,
     return float(ev.fitness), rmse, cov
 
 
-def _register_one(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, P: FloatArray,
-                  m: PreparedModel, method: str, cfg: RegistrationConfig, pca: bool) -> Candidate:
+class _Partial:
+    """The partial cloud prepared (downsampled, normals, FPFH) once per model voxel."""
+
+    def __init__(self, points: FloatArray, cfg: RegistrationConfig) -> None:
+        self.points, self.cfg = points, cfg
+        self._at: dict[float, tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]] = {}
+
+    def at(self, voxel: float) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
+        if voxel not in self._at:
+            self._at[voxel] = _prepare(self.points, None, self.cfg, voxel)
+        return self._at[voxel]
+
+
+def _register_one(partial: _Partial, m: PreparedModel, method: str, cfg: RegistrationConfig, pca: bool) -> Candidate:
     """Best of the global alignment (``method``) and, with ``pca``, the 4 principal-frame hypotheses.
 
     Each is refined by ICP and scored on the model's dense cloud.
     """
     t0 = time.perf_counter()
-    inits = [_global(src, fs, m.down, m.fpfh, method, cfg)]
+    P = partial.points
+    src, fs = partial.at(m.voxel)
+    inits = [_global(src, fs, m.down, m.fpfh, method, cfg, m.voxel)]
     if pca:
         inits += _pca_hypotheses(P, m.points)
     best: Candidate | None = None
     for init in inits:
-        T = _refine(src, m.down, init, cfg)
+        T = _refine(src, m.down, init, m.voxel)
         c = Candidate(m.id, T, *_score(src, m, T, cfg), 0.0)
         if best is None or _key(c, cfg) > _key(best, cfg):
             best = c
@@ -318,19 +351,19 @@ def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: li
     P = check_points(partial, "partial")
     if len(P) < cfg.min_points:
         return []
-    src, fs = _prepare(P, None, cfg)
+    part = _Partial(P, cfg)
     ids = library.candidates(pca_extents(P)) if model_ids is None else list(model_ids)
     meth = method or cfg.global_method
     out: list[Candidate] = []
     pca = cfg.pca_hypotheses
     for mid in ids:  # best extent match first
-        out.append(_register_one(src, fs, P, library.prepared(mid), meth, cfg, pca))
+        out.append(_register_one(part, library.prepared(mid), meth, cfg, pca))
         if out[-1].accepted(cfg) and out[-1].fitness >= cfg.early_accept_fitness:
             pca = False  # a strong match exists: rivals only get the (cheap) global hypothesis
     out.sort(key=lambda c: _key(c, cfg), reverse=True)
     if out and not out[0].accepted(cfg) and cfg.fallback_to_ransac and meth == "fgr":
         # Second chance for the best-ranked few: RANSAC is slower but more robust than FGR.
-        redo = [_register_one(src, fs, P, library.prepared(c.model_id), "ransac", cfg, False)
+        redo = [_register_one(part, library.prepared(c.model_id), "ransac", cfg, False)
                 for c in out[: cfg.fallback_candidates]]
         merged = {c.model_id: c for c in out}
         for r in redo:
@@ -367,9 +400,9 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
         prior_hand2obj: (4, 4) the expected pose of the object in the hand (the grasp).
     """
     cfg = library.config
-    src, _ = _prepare(check_points(partial, "partial"), None, cfg)
     m = library.prepared(best.model_id)
-    T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), cfg)
+    src, _ = _prepare(check_points(partial, "partial"), None, cfg, m.voxel)
+    T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), m.voxel)
     c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
     if c.accepted(cfg) and c.fitness >= best.fitness - cfg.prior_fitness_tol \
             and c.rmse <= best.rmse * cfg.prior_rmse_ratio:

@@ -85,6 +85,21 @@ def test_registration_recovers_known_transform(library: ModelLibrary, name: str)
     assert len(obs.cloud) == len(library.prepared(name).points)
 
 
+def test_a_large_object_registers_with_a_dense_enough_model() -> None:
+    # a 0.6 m folded garment-like sheet: at a fixed 20,000 model points they are 5 mm apart and
+    # the true fit's rmse (distance to the nearest model point) failed the 3 mm threshold
+    sheet = Shape((box((0.6, 0.4, 0.02)), box((0.2, 0.1, 0.08), at=(0.2, 0.15, 0.05))))
+    lib = ModelLibrary.from_shapes({"sheet": sheet, "mug": SHAPES["mug"]})
+    assert len(lib.prepared("sheet").points) > 100_000 and len(lib.prepared("mug").points) <= 20_000
+    assert lib.prepared("sheet").voxel == pytest.approx(0.006, abs=1e-3) and lib.prepared("mug").voxel == 0.005
+    rng = np.random.default_rng(2)
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = rot_x(0.3) @ rot_z(0.4)
+    obs = complete_object(_partial(sheet, hand2obj, rng), None, lib)
+    assert obs.model_id == "sheet" and obs.rmse < 0.003
+    assert np.linalg.norm(obs.hand2obj[:3, 3] - hand2obj[:3, 3]) < 0.01
+
+
 def test_ransac_global_registration_also_works(library: ModelLibrary) -> None:
     rng = np.random.default_rng(5)
     hand2obj = np.eye(4)
