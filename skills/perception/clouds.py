@@ -6,6 +6,9 @@ preserved); open3d objects stay inside this package.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike, NDArray
@@ -13,6 +16,27 @@ from numpy.typing import ArrayLike, NDArray
 from placer_core.geometry import FloatArray, check_points
 
 IntArray = NDArray[np.int64]
+
+
+@contextmanager
+def o3d_threads(n: int | None) -> Iterator[None]:
+    """Run open3d with at most ``n`` worker threads inside the block (None: leave it as it is).
+
+    open3d's ICP and registration scores sum over points in parallel, in an order that varies
+    from call to call; the last digits differ and a poor fit's ICP amplifies that (measured:
+    the same partial, init and model gave three different rival fits in five runs, and a
+    replayed mission's log parted at its first in-hand perception). One thread sums in a fixed
+    order. ``OMP_NUM_THREADS`` does not reach open3d's pool; this does.
+    """
+    if n is None:
+        yield
+        return
+    old = o3d.utility.get_max_threads()
+    o3d.utility.set_max_threads(int(n))
+    try:
+        yield
+    finally:
+        o3d.utility.set_max_threads(old)
 
 
 def to_o3d(points: ArrayLike, colors: ArrayLike | None = None,

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform, rot_z, transform_points
-from skills.perception.clouds import points_of, to_o3d, with_normals
+from skills.perception.clouds import o3d_threads, points_of, to_o3d, with_normals
 from skills.perception.results import Localisation, Reason
 
 _reg = o3d.pipelines.registration
@@ -170,8 +170,9 @@ class MapLocaliser:
         else:
             for d in cfg.icp_distances:
                 est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=d))
-                res = _reg.registration_icp(src, self.map.cloud, d, T, est,
-                                            _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
+                with o3d_threads(1):  # reproducible sums (see o3d_threads)
+                    res = _reg.registration_icp(src, self.map.cloud, d, T, est,
+                                                _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
                 T = np.asarray(res.transformation, dtype=np.float64)
         est_pose = T @ invert_transform(b2s)
         if cfg.planar:

@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, check_points, invert_transform, transform_points
 from placer_core.shapes import Shape
-from skills.perception.clouds import pca_extents, to_o3d, with_normals
+from skills.perception.clouds import o3d_threads, pca_extents, to_o3d, with_normals
 from skills.perception.results import ObjectObservation, Reason
 
 _reg = o3d.pipelines.registration
@@ -66,6 +66,7 @@ class RegistrationConfig(BaseModel):
     min_points: int = 60
     voxel_per_extent: float = 0.01
     seed: int = 0
+    threads: int | None = 1
 
     def voxel_for(self, extents: ArrayLike) -> float:
         """The matching voxel of a model of principal extents (3,): ``voxel``, coarser for large ones.
@@ -232,11 +233,14 @@ class ModelLibrary:
 
 def _global(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, dst: o3d.geometry.PointCloud,
             fd: o3d.pipelines.registration.Feature, method: str, cfg: RegistrationConfig, v: float) -> FloatArray:
+    # FGR's tuple test samples with open3d's global random engine, like RANSAC: unseeded, the
+    # same partial registered differently on every call (a replayed mission diverged at the
+    # first in-hand perception), so it is seeded before every global alignment
+    o3d.utility.random.seed(cfg.seed)
     if method == "fgr":
         opt = _reg.FastGlobalRegistrationOption(maximum_correspondence_distance=1.5 * v)
         res = _reg.registration_fgr_based_on_feature_matching(src, dst, fs, fd, opt)
     else:
-        o3d.utility.random.seed(cfg.seed)
         res = _reg.registration_ransac_based_on_feature_matching(
             src, dst, fs, fd, False, 1.5 * v, _reg.TransformationEstimationPointToPoint(False), 3,
             [_reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), _reg.CorrespondenceCheckerBasedOnDistance(1.5 * v)],
@@ -336,7 +340,7 @@ def _key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
 
 def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None = None,
                         method: str | None = None) -> list[Candidate]:
-    """Register a partial cloud against candidate models; best first.
+    """Register a partial cloud against candidate models; best first (open3d on ``config.threads``).
 
     Args:
         partial: (N, 3) fused partial cloud, hand frame.
@@ -347,6 +351,12 @@ def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: li
     Returns:
         candidates sorted by (accepted, fitness, -rmse), each with ``obj2hand``.
     """
+    with o3d_threads(library.config.threads):
+        return _register_candidates(partial, library, model_ids, method)
+
+
+def _register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None,
+                         method: str | None) -> list[Candidate]:
     cfg = library.config
     P = check_points(partial, "partial")
     if len(P) < cfg.min_points:
@@ -401,9 +411,10 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     """
     cfg = library.config
     m = library.prepared(best.model_id)
-    src, _ = _prepare(check_points(partial, "partial"), None, cfg, m.voxel)
-    T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), m.voxel)
-    c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
+    with o3d_threads(cfg.threads):
+        src, _ = _prepare(check_points(partial, "partial"), None, cfg, m.voxel)
+        T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), m.voxel)
+        c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
     if c.accepted(cfg) and c.fitness >= best.fitness - cfg.prior_fitness_tol \
             and c.rmse <= best.rmse * cfg.prior_rmse_ratio:
         return c

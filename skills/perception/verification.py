@@ -16,7 +16,7 @@ import open3d as o3d
 from numpy.typing import ArrayLike
 
 from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform, transform_points
-from skills.perception.clouds import nearest_distances, to_o3d, with_normals
+from skills.perception.clouds import nearest_distances, o3d_threads, to_o3d, with_normals
 from skills.perception.results import AreaObservation, Reason
 from skills.perception.synthetic import hidden_point_removal
 
@@ -87,13 +87,14 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
     if len(obs) < 10 or len(E) == 0:
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
     frac = float(np.mean(nearest_distances(E, obs) <= tolerance))
-    tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
-    res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
-                                _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
-                                _reg.ICPConvergenceCriteria(max_iteration=30))
-    D = np.asarray(res.transformation, dtype=np.float64)  # world correction: observed = D @ planned
+    with o3d_threads(1):  # reproducible sums (see o3d_threads)
+        tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
+        res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
+                                    _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
+                                    _reg.ICPConvergenceCriteria(max_iteration=30))
+        D = np.asarray(res.transformation, dtype=np.float64)  # world correction: observed = D @ planned
+        fit = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D).fitness)
     W = D @ T
-    fit = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D).fitness)
     rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
     shift = float(np.linalg.norm(W[:3, 3] - T[:3, 3]))
     reason = None if max(frac, fit) >= min_fraction else Reason.NOT_FOUND
