@@ -100,6 +100,19 @@ def test_a_large_object_registers_with_a_dense_enough_model() -> None:
     assert np.linalg.norm(obs.hand2obj[:3, 3] - hand2obj[:3, 3]) < 0.01
 
 
+def test_registration_repeats_itself_bit_for_bit(library: ModelLibrary) -> None:
+    # a mission replayed from its seed must perceive the same: FGR sampled unseeded and
+    # open3d's threaded sums varied, so the same partial gave a different pose every call
+    from skills.perception.registration import register_candidates  # noqa: PLC0415
+
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = rot_x(0.3) @ rot_z(0.4)
+    P = _partial(SHAPES["mug"], hand2obj, np.random.default_rng(2))
+    runs = [[(c.model_id, c.obj2hand.tobytes(), c.fitness) for c in register_candidates(P, library)]
+            for _ in range(3)]
+    assert runs[0] == runs[1] == runs[2]
+
+
 def test_ransac_global_registration_also_works(library: ModelLibrary) -> None:
     rng = np.random.default_rng(5)
     hand2obj = np.eye(4)
