@@ -66,7 +66,8 @@ def observe_area(area_id: str, points_world: ArrayLike, world2area: ArrayLike, b
 
 def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2obj_planned: ArrayLike,
                       tolerance: float = 0.01, viewpoint_world: ArrayLike | None = None,
-                      min_fraction: float = 0.5, icp_distance: float = 0.03) -> PlacementCheck:
+                      min_fraction: float = 0.5, icp_distance: float = 0.03,
+                      icp_gain: float = 0.1, plan_fraction: float = 0.8) -> PlacementCheck:
     """Compare an observed (cropped) area cloud with an object expected at its planned pose.
 
     Args:
@@ -78,6 +79,13 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
             it (hidden point removal) are counted.
         min_fraction: below this matched fraction (after ICP) the object is ``not_found``.
         icp_distance: ICP correspondence distance (m).
+        icp_gain: fitness the ICP pose must add over a plan that explains ``plan_fraction``.
+        plan_fraction: when the object at its planned pose already explains this fraction of
+            what it should show, the ICP pose is taken only if it explains ``icp_gain`` more
+            (fitness); otherwise the object is where it was planned. One view
+            of a bowl or glass fits as well tilted by 10-60 deg (measured: a bowl resting
+            upright as planned "verified" 30-64 deg off in 8 of 20 robot trials), so the view
+            has to contradict the plan before the plan is doubted.
     """
     obs = check_points(observed_world, "observed_world")
     T = check_transform(world2obj_planned, "world2obj_planned")
@@ -94,6 +102,8 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
                                     _reg.ICPConvergenceCriteria(max_iteration=30))
         D = np.asarray(res.transformation, dtype=np.float64)  # world correction: observed = D @ planned
         fit = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D).fitness)
+    if frac >= plan_fraction and fit < frac + icp_gain:
+        D, fit = np.eye(4), frac
     W = D @ T
     rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
     shift = float(np.linalg.norm(W[:3, 3] - T[:3, 3]))

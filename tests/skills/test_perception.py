@@ -269,6 +269,45 @@ def test_verification_measures_placement_error() -> None:
     assert observe_area("x", v.points_world, area, (1, 1, 1), (2, 2, 2)).reason == Reason.EMPTY_AREA
 
 
+def test_verification_keeps_the_plan_unless_the_view_contradicts_it() -> None:
+    # one sparse view of a bowl resting (within 1 cm) where planned fits as well tilted: ICP
+    # alone reported it 10 deg off here, and 30-64 deg off in 8 of 20 robot trials
+    from worlds.library.objects import get_object  # noqa: PLC0415
+
+    bowl = get_object("bowl").shape
+    lo = float(bowl.mesh().bounds[0][2])
+    eye = (0.0, 0.3, 1.7)
+    model, _ = bowl.sample_surface(6000, np.random.default_rng(0))
+
+    def view(world2obj: np.ndarray) -> np.ndarray:
+        sc = RaycastScene()
+        table = Shape((box((0.6, 0.6, 0.02)),)).mesh()
+        table.apply_transform(transform_from_xyz(0.5, 0.0, 0.71))
+        sc.add(table, 2)
+        m = bowl.mesh()
+        m.apply_transform(world2obj)
+        sc.add(m, 1)
+        P = sc.render(look_at(eye, (0.5, 0.0, 0.75)), np.random.default_rng(1), noise_coeff=2.85e-3).points_world[::4]
+        return P[np.linalg.norm(P - world2obj[:3, 3], axis=1) <= 0.3]
+
+    planned = transform_from_xyz(0.5, 0.0, 0.72 - lo)
+    actual = planned.copy()
+    actual[:3, 3] += (0.008, 0.006, 0.0)
+    chk = compare_placement(view(actual), model, planned, tolerance=0.012, viewpoint_world=eye, min_fraction=0.4)
+    assert chk.ok and chk.rot_deg < 3.0
+    tilted = planned.copy()
+    tilted[:3, :3] = rot_x(np.radians(35.0))
+    tilted[2, 3] += 0.02
+    chk = compare_placement(view(tilted), model, planned, tolerance=0.012, viewpoint_world=eye, min_fraction=0.4)
+    assert chk.rot_deg > 20.0  # a real tilt still shows
+
+
+def transform_from_xyz(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
 def test_evaluate_functions_report_issue_json(library: ModelLibrary, room_view: tuple) -> None:
     rng = np.random.default_rng(11)
     cases = []
