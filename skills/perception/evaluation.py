@@ -81,7 +81,7 @@ def evaluate_registration(cases: Sequence[RegistrationCase], library: ModelLibra
 
     Returns:
         {"success_rate", "median_rmse_m", "median_rot_err_deg", "median_trans_err_m",
-         "unmodelled_correct_rate", "per_noise_level": [...], "timing_ms": {...}}
+         "unmodelled_correct_rate", "per_noise_level": [...], "timing_ms": {...}, "failures": [rows]}
     """
     syms = dict(symmetries or {})
     timer = _Timer()
@@ -90,7 +90,8 @@ def evaluate_registration(cases: Sequence[RegistrationCase], library: ModelLibra
         t0 = time.perf_counter()
         obs = complete_object(c.partial, None, library, method=method)
         timer.add("registration", time.perf_counter() - t0)
-        row: dict = {"noise": c.noise_level, "known": c.model_id is not None, "pred": obs.model_id, "rmse": obs.rmse}
+        row: dict = {"noise": c.noise_level, "known": c.model_id is not None, "model_id": c.model_id,
+                     "pred": obs.model_id, "rmse": obs.rmse}
         if c.model_id is not None:
             if c.model_id not in syms:
                 syms[c.model_id] = detect_symmetry(library.prepared(c.model_id).points)
@@ -118,6 +119,9 @@ def evaluate_registration(cases: Sequence[RegistrationCase], library: ModelLibra
     out["per_noise_level"] = [{"noise_level": lv, **summary([r for r in rows if r["noise"] == lv])}
                               for lv in sorted({r["noise"] for r in rows})]
     out["timing_ms"] = timer.medians()
+    # what failed, so a reader can see which objects and how (wrong model, rotation, translation)
+    out["failures"] = [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items() if k != "known"}
+                       for r in rows if not r["ok"]]
     return out
 
 

@@ -317,7 +317,9 @@ def test_evaluate_functions_report_issue_json(library: ModelLibrary, room_view: 
         cases.append(RegistrationCase(_partial(SHAPES["lshape"], T, rng, 1.425e-3 * level), "lshape", T, level))
     cases.append(RegistrationCase(_partial(Shape((cylinder(0.03, 0.08),)), np.eye(4), rng), None, np.eye(4), 1.0))
     reg = evaluate_registration(cases, library)
-    assert reg["success_rate"] == 1.0 and reg["unmodelled_correct_rate"] == 1.0
+    assert reg["success_rate"] == 1.0 and reg["unmodelled_correct_rate"] == 1.0 and reg["failures"] == []
+    wrong = evaluate_registration([RegistrationCase(cases[0].partial, "mug", cases[0].hand2obj, 1.0)], library)
+    assert [f["model_id"] for f in wrong["failures"]] == ["mug"] and wrong["failures"][0]["pred"] == "lshape"
     assert [p["noise_level"] for p in reg["per_noise_level"]] == [1.0, 2.0]
     room, v = room_view
     seg = evaluate_segmentation([SegmentationCase(v.points_world, v.labels, room.kinds)])
