@@ -83,7 +83,13 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     from worlds.bullet.robot_trials import TASKS, TrialJob, run_trial  # noqa: PLC0415
 
     t0 = time.perf_counter()
-    task_list = [tuple(t.split("/")) for t in tasks.split(",") if t] or list(TASKS)
+    task_list: list[tuple[str, str]] = []
+    for spec in (x.strip() for x in tasks.split(",") if x.strip()):
+        obj, sep, area = spec.partition("/")
+        if not (obj and sep and area) or "/" in area:
+            raise typer.BadParameter(f"{spec!r} is not OBJECT/AREA (e.g. plate/rack1)", param_hint="--tasks")
+        task_list.append((obj, area))
+    task_list = task_list or list(TASKS)
     scen = [s.strip().upper() for s in scenarios.split(",") if s.strip()]
     mods = [m.strip() for m in models.split(",") if m.strip()]
     if quick:

@@ -121,7 +121,7 @@ def summarise_trials(trials: Sequence[dict[str, Any]], tasks: Sequence[tuple[str
     for models, scen in conds:
         sel = [r for r in rows if r["models"] == models and r["scenario"] == scen]
         r0 = [r["R0"] for r in sel if r["R0"] is not None]
-        fails: dict[str, int] = {}
+        fails = {}
         for r in sel:
             for k, v in r["failures"].items():
                 fails[k] = fails.get(k, 0) + v

@@ -377,6 +377,8 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         else:
             robot.sim_step(int(cfg.settle_s * 240))
         stable, why, W = _true_pose_ok(client, body, com, release[0], area_body, (floor, counter, table))
+        if area.single is None:
+            raise ValueError(f"robot_trials: area {job.area_id!r} has no single-object type (labels' area column)")
         rule = orientation_preferences()[(job.object_id, area.single)]
         out["stable"] = bool(stable and res.ok)
         out["preferred"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
