@@ -50,11 +50,11 @@ def _registration_cases(object_ids: list[str], noise: float, seed: int) -> tuple
                 W[:3, 3] = (0.0, 0.0, 1.0)
                 set_body_pose(c, body, com, W @ hand2obj)
                 f = kin.capture(cam)
-                views.append(CaptureView(f.points, W))
+                views.append(CaptureView(f.points, W, f.colors))
             fused = fuse_views(views)
             capture_s.append(time.perf_counter() - t0)
             c.removeBody(body)
-            cases.append(RegistrationCase(fused.points, oid, hand2obj, noise))
+            cases.append(RegistrationCase(fused.points, oid, hand2obj, noise, fused.colors))
     return cases, capture_s
 
 

@@ -34,12 +34,14 @@ class RegistrationCase:
         model_id: the true library model, or None for an object not in the library.
         hand2obj: (4, 4) true object pose in the hand (ignored when model_id is None).
         noise_level: label of the noise setting (e.g. 1.0 and 2.0 times Kinect).
+        colors: (N, 3) the partial's colours in [0, 1], or None.
     """
 
     partial: FloatArray
     model_id: str | None
     hand2obj: FloatArray
     noise_level: float = 1.0
+    colors: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -88,7 +90,7 @@ def evaluate_registration(cases: Sequence[RegistrationCase], library: ModelLibra
     rows = []
     for c in cases:
         t0 = time.perf_counter()
-        obs = complete_object(c.partial, None, library, method=method)
+        obs = complete_object(c.partial, c.colors, library, method=method)
         timer.add("registration", time.perf_counter() - t0)
         row: dict = {"noise": c.noise_level, "known": c.model_id is not None, "model_id": c.model_id,
                      "pred": obs.model_id, "rmse": obs.rmse}

@@ -67,6 +67,8 @@ class RegistrationConfig(BaseModel):
     voxel_per_extent: float = 0.01
     seed: int = 0
     threads: int | None = 1
+    colour_fitness_tol: float = 0.02
+    colour_rmse_ratio: float = 1.25
 
     def voxel_for(self, extents: ArrayLike) -> float:
         """The matching voxel of a model of principal extents (3,): ``voxel``, coarser for large ones.
@@ -339,7 +341,7 @@ def _key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
 
 
 def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None = None,
-                        method: str | None = None) -> list[Candidate]:
+                        method: str | None = None, colors: ArrayLike | None = None) -> list[Candidate]:
     """Register a partial cloud against candidate models; best first (open3d on ``config.threads``).
 
     Args:
@@ -347,12 +349,52 @@ def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: li
         library: the prepared model library (its config is used).
         model_ids: models to try; default the extent prefilter's candidates.
         method: "fgr" or "ransac"; default the config's ``global_method``.
+        colors: (N, 3) the partial's colours in [0, 1]; when given, models that fit the
+            geometry equally well are told apart by colour (:func:`colour_tiebreak`).
 
     Returns:
         candidates sorted by (accepted, fitness, -rmse), each with ``obj2hand``.
     """
     with o3d_threads(library.config.threads):
-        return _register_candidates(partial, library, model_ids, method)
+        out = _register_candidates(partial, library, model_ids, method)
+    if colors is not None and len(out) > 1:
+        out = colour_tiebreak(out, check_points(partial, "partial"), check_points(colors, "colors"), library)
+    return out
+
+
+def _chroma(c: FloatArray) -> FloatArray:
+    """Chromaticity (N, 3): colour over its sum, so the Kinect's shading (brightness) drops out."""
+    return c / np.maximum(c.sum(axis=1, keepdims=True), 1e-3)
+
+
+def colour_distance(partial: FloatArray, colors: FloatArray, model: PreparedModel, obj2hand: FloatArray) -> float:
+    """Median chromaticity difference (L1) between partial points and their nearest model points."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    P = transform_points(obj2hand, partial)
+    _, idx = cKDTree(model.points).query(P)
+    return float(np.median(np.abs(_chroma(colors) - _chroma(model.colors[idx])).sum(axis=1)))
+
+
+def colour_tiebreak(cands: list[Candidate], partial: FloatArray, colors: FloatArray, library: ModelLibrary
+                    ) -> list[Candidate]:
+    """Move to the front the best-coloured of the candidates that tie with the best on geometry.
+
+    Models of one kind often fit the same cloud equally well (measured: mug variants, pens and
+    spoons, a disc and a saucer, fitness 1.0 and RMSE within 0.3 mm), and their colours differ.
+    A tie: accepted like the best, fitness within ``colour_fitness_tol``, RMSE within
+    ``colour_rmse_ratio`` of the best's.
+    """
+    cfg = library.config
+    best = cands[0]
+    if not best.accepted(cfg):
+        return cands
+    ties = [c for c in cands if c.accepted(cfg) and c.fitness >= best.fitness - cfg.colour_fitness_tol
+            and c.rmse <= best.rmse * cfg.colour_rmse_ratio]
+    if len(ties) < 2:
+        return cands
+    pick = min(ties, key=lambda c: colour_distance(partial, colors, library.prepared(c.model_id), c.obj2hand))
+    return [pick] + [c for c in cands if c is not pick]
 
 
 def _register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None,
@@ -446,7 +488,7 @@ def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: Model
         return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.TOO_FEW_POINTS)
     if library is None:
         return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.NO_MODEL_FITS)
-    cands = register_candidates(P, library, method=method)
+    cands = register_candidates(P, library, method=method, colors=C if np.any(C) else None)
     if not cands:
         return ObjectObservation(P, C, unmodelled_pose(P), None, 0.0, float("inf"), Reason.NO_CANDIDATE)
     best = cands[0]

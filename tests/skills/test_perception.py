@@ -113,6 +113,20 @@ def test_registration_repeats_itself_bit_for_bit(library: ModelLibrary) -> None:
     assert runs[0] == runs[1] == runs[2]
 
 
+def test_colour_tells_apart_models_the_geometry_cannot() -> None:
+    # mug variants, pens and spoons fit one cloud equally well (fitness 1.0, RMSE within 0.3 mm)
+    P, _ = SHAPES["mug"].sample_surface(20_000, np.random.default_rng(0))
+    red, blue = np.tile((0.8, 0.2, 0.2), (len(P), 1)), np.tile((0.2, 0.3, 0.8), (len(P), 1))
+    lib = ModelLibrary({"mug-red": (P, None, red), "mug-blue": (P.copy(), None, blue)})
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = rot_x(0.3) @ rot_z(0.4)
+    partial = _partial(SHAPES["mug"], hand2obj, np.random.default_rng(2))
+    shade = np.random.default_rng(3).uniform(0.5, 1.0, (len(partial), 1))  # the Kinect's lighting
+    for colour, want in (((0.8, 0.2, 0.2), "mug-red"), ((0.2, 0.3, 0.8), "mug-blue")):
+        obs = complete_object(partial, shade * np.asarray(colour), lib)
+        assert obs.model_id == want
+
+
 def test_ransac_global_registration_also_works(library: ModelLibrary) -> None:
     rng = np.random.default_rng(5)
     hand2obj = np.eye(4)
