@@ -35,7 +35,7 @@ from placer_core.geometry import FloatArray, invert_transform, rot_z, transform_
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import LocaliseGoal
-from skills.perception.clouds import to_o3d
+from skills.perception.clouds import o3d_threads, to_o3d
 from skills.perception.localisation import LocalisationConfig, MapLocaliser, RoomMap, pose_error
 from skills.result import FailureReason, SkillResult
 from worlds.robot.interface import Robot
@@ -254,8 +254,10 @@ class LocaliseSkill(SkillBase):
                                    world2base=best.world2base.copy(), **report)
 
     def _fitness(self, points_base: FloatArray, world2base: FloatArray) -> float:
-        src = to_o3d(points_base).voxel_down_sample(self.config.scan_voxel)
-        ev = _reg.evaluate_registration(src, self.map.cloud, self._localiser.config.fitness_distance, world2base)
+        with o3d_threads(self._localiser.config.threads):
+            src = to_o3d(points_base).voxel_down_sample(self.config.scan_voxel)
+            ev = _reg.evaluate_registration(src, self.map.cloud, self._localiser.config.fitness_distance,
+                                            world2base)
         return float(ev.fitness)
 
 

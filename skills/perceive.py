@@ -28,7 +28,7 @@ from placer_core.geometry import FloatArray, check_points, invert_transform, rot
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PerceiveObjectGoal
 from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, capture_object
-from skills.perception.clouds import to_o3d
+from skills.perception.clouds import o3d_threads, to_o3d
 from skills.perception.registration import ModelLibrary
 from skills.perception.results import AreaObservation, ObjectObservation
 from skills.perception.verification import observe_area
@@ -239,7 +239,8 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     # drop a horizontal support plane under the object
     if len(Q) > 3 * min_points:
         o3d.utility.random.seed(0)   # RANSAC: the same view gives the same crop (replay from a seed)
-        plane, idx = pc.segment_plane(0.006, 3, 200)
+        with o3d_threads(1):         # and its threads race for the best plane (see o3d_threads)
+            plane, idx = pc.segment_plane(0.006, 3, 200)
         if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
             z0 = -plane[3] / plane[2]
             Q = Q[Q[:, 2] > z0 + 0.008]

@@ -63,7 +63,9 @@ class LocalisationConfig(BaseModel):
     min_points: int = 200
     kiss_voxel: float = 0.04
     kiss_max_points_per_voxel: int = 20
-    kiss_threads: int = 0
+    # KISS-ICP's and open3d's parallel sums vary run to run: one thread each, reproducible
+    kiss_threads: int = 1
+    threads: int | None = 1
 
 
 def _prepare_scan(scan_sensor: FloatArray, cfg: LocalisationConfig) -> FloatArray:
@@ -146,6 +148,17 @@ class MapLocaliser:
 
     def localise(self, scan_sensor: ArrayLike, world2base_guess: ArrayLike,
                  base2sensor: ArrayLike | None = None) -> Localisation:
+        """Corrected base pose from a scan and the odometry guess (open3d on ``config.threads``).
+
+        One thread by default, so that a mission replays from its seed (see
+        :func:`skills.perception.clouds.o3d_threads`; measured: two runs of one mission parted
+        at a localisation that fitted in one and failed in the other).
+        """
+        with o3d_threads(self.config.threads):
+            return self._localise(scan_sensor, world2base_guess, base2sensor)
+
+    def _localise(self, scan_sensor: ArrayLike, world2base_guess: ArrayLike,
+                  base2sensor: ArrayLike | None = None) -> Localisation:
         """Corrected base pose from a scan and the odometry guess.
 
         Args:
@@ -170,9 +183,8 @@ class MapLocaliser:
         else:
             for d in cfg.icp_distances:
                 est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=d))
-                with o3d_threads(1):  # reproducible sums (see o3d_threads)
-                    res = _reg.registration_icp(src, self.map.cloud, d, T, est,
-                                                _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
+                res = _reg.registration_icp(src, self.map.cloud, d, T, est,
+                                            _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
                 T = np.asarray(res.transformation, dtype=np.float64)
         est_pose = T @ invert_transform(b2s)
         if cfg.planar:

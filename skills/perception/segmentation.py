@@ -32,7 +32,7 @@ from pydantic import BaseModel, ConfigDict
 from scipy.spatial import cKDTree
 
 from placer_core.geometry import FloatArray, check_points
-from skills.perception.clouds import to_o3d, voxel_down_indices
+from skills.perception.clouds import o3d_threads, to_o3d, voxel_down_indices
 
 IntArray = NDArray[np.int64]
 WALL = -2
@@ -147,8 +147,8 @@ class _Group:
         return np.concatenate(self.members)
 
 
-def segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
-                  known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> SceneSegmentation:
+def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
+                   known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> SceneSegmentation:
     """Segment a world-frame view cloud into placing areas and loose objects.
 
     Args:
@@ -363,3 +363,14 @@ def object_recall(seg: SceneSegmentation, gt_labels: ArrayLike, gt_kinds: dict[i
         if kind == "object" and len(gi) >= min_points:
             out[lab] = any(_iou(gi, s.indices) >= min_iou for s in seg.objects)
     return out
+
+
+def segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
+                  known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> SceneSegmentation:
+    """Segment a world-frame view cloud into placing areas and loose objects (see :func:`_segment_scene`).
+
+    open3d runs on one thread here: its RANSAC plane search races threads for the best plane
+    even when seeded, so the same view could segment differently (see ``o3d_threads``).
+    """
+    with o3d_threads(1):
+        return _segment_scene(points, config, known_areas)
