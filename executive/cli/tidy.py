@@ -223,13 +223,20 @@ def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
 
 
 def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]:
-    """Perceived id -> the scene object nearest to the robot's last belief of it (for the report)."""
+    """Perceived id -> the scene object it is (for the report): nearest initial true position.
+
+    Identity is decided where the object was first met: the pose it was picked from (or, never
+    picked, where it was seen) against the scene's initial poses. The robot's last belief is
+    no guide to which object it was (measured: a mug placed and verified, then pushed 2.6 m
+    into a corner by the stalled base, was reported "not seen").
+    """
     out: dict[str, str] = {}
-    pos = {t["id"]: np.array(t["final_xyz"]) for t in truth}
+    start = {t["id"]: world.room.initial_poses[t["id"]][:3, 3] for t in truth if t["id"] in world.room.initial_poses}
     for pid, po in world.knowledge.objects.items():
-        p = po.world2obj[:3, 3]
-        best = min(pos, key=lambda k: float(np.linalg.norm(pos[k] - p)), default=None)
-        if best is not None and float(np.linalg.norm(pos[best] - p)) < 0.25:
+        first = world.state.origin.get(pid, po.world2obj)
+        p = np.asarray(first, dtype=np.float64)[:3, 3]
+        best = min(start, key=lambda k: float(np.linalg.norm(start[k] - p)), default=None)
+        if best is not None and float(np.linalg.norm(start[best] - p)) < 0.25:
             out[pid] = best
     return out
 
@@ -294,6 +301,10 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     not_seen = sum(t["executive"] == "not_seen" for t in truth)
     if not_seen:
         failures["not_seen"] = not_seen
+    # placed and verified by the executive, yet not on an area at the end: moved afterwards
+    displaced = sum(t["executive"] == "placed" and not t["placed"] for t in truth)
+    if displaced:
+        failures["displaced_after_placing"] = displaced
     if m["not_attempted"]:
         failures["not_attempted"] = m["not_attempted"]
     metrics = {
@@ -382,6 +393,8 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
 _EXPLAIN = {
     "not_seen": "the room segmentation did not report this object (occluded, too far, or merged with another).",
     "not_attempted": "the mission ended (budget or halt) before the tree reached these objects.",
+    "displaced_after_placing": "placed and verified, then moved off its area later (pushed by the robot or another "
+                               "object).",
     "unreachable": "no base pose / arm configuration reaches the object or the placement.",
     "no_ik": "no inverse-kinematics solution for a grasp or place pose.",
     "no_placement": "every candidate placement was tried and rejected (or none was inferred).",
