@@ -93,13 +93,18 @@ class VerifySkill(SkillBase):
             raise ValueError("verify: the placement has no world2obj")
         self._planned = np.asarray(W, dtype=np.float64)
 
-    def _observe(self, reference: FloatArray) -> tuple[FloatArray | None, float, FloatArray]:
-        """Observed object pose by ICP from ``reference`` (the plan), matched fraction, the cropped cloud."""
+    def _view(self) -> tuple[FloatArray, FloatArray]:
+        """A capture's points within ``crop_radius`` of the planned position, and the camera position."""
         frame = self.robot.camera.capture()
         P = frame.points
-        P = P[np.linalg.norm(P - self._planned[:3, 3], axis=1) <= self.config.crop_radius]
+        return P[np.linalg.norm(P - self._planned[:3, 3], axis=1) <= self.config.crop_radius], \
+            frame.world2camera[:3, 3]
+
+    def _observe(self, reference: FloatArray) -> tuple[FloatArray | None, float, FloatArray]:
+        """Observed object pose by ICP from ``reference`` (the plan), matched fraction, the cropped cloud."""
+        P, eye = self._view()
         chk = compare_placement(P, self.object_cloud(self.goal.object_id), reference, self.config.tolerance,
-                                viewpoint_world=frame.world2camera[:3, 3], min_fraction=self.config.min_fraction)
+                                viewpoint_world=eye, min_fraction=self.config.min_fraction)
         return (chk.world2obj_observed if chk.ok else None), chk.matched_fraction, P
 
     def _tick(self) -> float:
@@ -129,9 +134,7 @@ class VerifySkill(SkillBase):
         if self._tick() < g.settle_s:
             return SkillResult.running("waiting for it to settle")
         assert self._first is not None
-        frame = self.robot.camera.capture()
-        P2 = frame.points
-        P2 = P2[np.linalg.norm(P2 - self._planned[:3, 3], axis=1) <= cfg.crop_radius]
+        P2, _ = self._view()
         # stability from the views themselves, not from two ICP fits: the yaw of a plate or
         # bowl lying flat is unobservable and ICP drifts in it and in tilt (measured: 43 deg and
         # 8 deg "moves" of objects at rest, one fit diverging by metres); what the object's

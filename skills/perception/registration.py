@@ -129,9 +129,9 @@ class Candidate:
         return self.fitness >= cfg.min_fitness and self.rmse <= cfg.max_rmse and self.coverage >= cfg.min_coverage
 
 
-def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, voxel: float | None = None,
-             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
-    v = cfg.voxel if voxel is None else voxel
+def _downsample(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, v: float
+                ) -> o3d.geometry.PointCloud:
+    """The cloud downsampled at voxel ``v``, with outward normals (estimated when not given)."""
     down = to_o3d(points, None, normals).voxel_down_sample(v)
     if normals is None or not down.has_normals():
         with_normals(down, cfg.normal_radius_factor * v)
@@ -139,6 +139,13 @@ def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationCo
         # Normals pointing to the centroid: flip so they point outwards (sign is irrelevant for
         # point-to-plane ICP, but keeps FPFH consistent between model and partial).
         down.normals = o3d.utility.Vector3dVector(-np.asarray(down.normals))
+    return down
+
+
+def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, v: float,
+             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
+    """:func:`_downsample` and the FPFH features of the result (for global alignment)."""
+    down = _downsample(points, normals, cfg, v)
     # open3d 0.20's generated stub drops the default of ``indices`` (None: every point); passing
     # ``[]`` instead would compute no features at all, hence the ignore.
     fpfh = _reg.compute_fpfh_feature(  # type: ignore[call-arg]
@@ -454,7 +461,7 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     cfg = library.config
     m = library.prepared(best.model_id)
     with o3d_threads(cfg.threads):
-        src, _ = _prepare(check_points(partial, "partial"), None, cfg, m.voxel)
+        src = _downsample(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
         T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), m.voxel)
         c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
     if c.accepted(cfg) and c.fitness >= best.fitness - cfg.prior_fitness_tol \

@@ -95,15 +95,18 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
     if len(obs) < 10 or len(E) == 0:
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
     frac = float(np.mean(nearest_distances(E, obs) <= tolerance))
-    with o3d_threads(1):  # reproducible sums (see o3d_threads)
-        tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
-        res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
-                                    _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
-                                    _reg.ICPConvergenceCriteria(max_iteration=30))
-        D = np.asarray(res.transformation, dtype=np.float64)  # world correction: observed = D @ planned
-        fit = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D).fitness)
-    if frac >= plan_fraction and fit < frac + icp_gain:
-        D, fit = np.eye(4), frac
+    D, fit = np.eye(4), frac  # world correction (observed = D @ planned) and its fitness
+    keeps_plan = frac >= plan_fraction
+    if not (keeps_plan and frac + icp_gain > 1.0):  # else no ICP fit could gain enough
+        with o3d_threads(1):  # reproducible sums (see o3d_threads)
+            tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
+            res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
+                                        _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
+                                        _reg.ICPConvergenceCriteria(max_iteration=30))
+            D_icp = np.asarray(res.transformation, dtype=np.float64)
+            fit_icp = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D_icp).fitness)
+        if not (keeps_plan and fit_icp < frac + icp_gain):
+            D, fit = D_icp, fit_icp
     W = D @ T
     rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
     shift = float(np.linalg.norm(W[:3, 3] - T[:3, 3]))

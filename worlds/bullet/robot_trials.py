@@ -205,6 +205,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     cfg = job.config
     rng = np.random.default_rng(job.seed)
     obj, area = get_object(job.object_id), get_area(job.area_id)
+    if area.single is None:  # checked before anything runs: the scoring needs the labels' area type
+        raise ValueError(f"robot_trials: area {job.area_id!r} has no single-object type (labels' area column)")
+    rule = orientation_preferences()[(job.object_id, area.single)]
     with_models = job.models == "with"
     out: dict[str, Any] = {"object": job.object_id, "area": job.area_id, "scenario": job.scenario,
                            "models": job.models, "seed": job.seed, "ok": False, "stable": False, "preferred": False,
@@ -377,9 +380,6 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         else:
             robot.sim_step(int(cfg.settle_s * 240))
         stable, why, W = _true_pose_ok(client, body, com, release[0], area_body, (floor, counter, table))
-        if area.single is None:
-            raise ValueError(f"robot_trials: area {job.area_id!r} has no single-object type (labels' area column)")
-        rule = orientation_preferences()[(job.object_id, area.single)]
         out["stable"] = bool(stable and res.ok)
         out["preferred"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
         out["stability_reason"] = why
