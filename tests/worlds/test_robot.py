@@ -273,6 +273,29 @@ def test_base_without_error_tracks_and_carries_the_arm(client: BulletClient) -> 
     assert np.abs(robot.true_world2base() @ robot.arm.fk() - robot.true_world2hand()).max() < 1e-3
 
 
+def test_base_turned_past_half_a_turn_starts_its_next_segment_where_it_is(client: BulletClient) -> None:
+    # the yaw joint keeps its turns (here -209 deg); a set-point from the wrapped pose (+151 deg)
+    # made the next segment spin the base a full turn at full force
+    a = np.radians(120.0)
+    world2base = np.eye(4)
+    world2base[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    robot = PolarRobot(client, world2base,
+                       config=PolarConfig(pose_sigma_xy=0.0, pose_sigma_yaw_deg=0.0))
+    robot.base.command_velocity(0.0, 0.0, -1.0)
+    robot.sim_step(int(round(5.7 * 240)))   # 120 - 327 = -207 deg on the joint
+    robot.base.stop()
+    robot.sim_step(120)
+    yaws = []
+    robot.base.command_velocity(0.2, 0.0, 0.0)
+    for _ in range(48):
+        robot.sim_step(5)
+        T = robot.true_world2base()
+        yaws.append(np.degrees(np.arctan2(T[1, 0], T[0, 0])))
+    robot.base.stop()
+    assert np.degrees(np.arctan2(*robot.true_world2base()[[1, 0], 0])) == pytest.approx(153.4, abs=2.0)
+    assert np.ptp(np.unwrap(np.radians(yaws))) < np.radians(2.0)   # it drove straight, no spin
+
+
 def test_blocked_path_fault_stalls_the_base(client: BulletClient) -> None:
     robot = PolarRobot(client, config=PolarConfig(pose_sigma_xy=0.0, pose_sigma_yaw_deg=0.0),
                        faults=interface.FaultPlan(base_blocked_after_m=0.3))

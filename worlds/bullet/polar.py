@@ -122,11 +122,18 @@ class PolarBase:
         if not self._in_segment and (vx, vy, wz) != (0.0, 0.0, 0.0):
             cfg = self._r.config
             rng = self._r.rng
-            self._ideal = np.array(_planar(self._r.true_world2base()))
+            # the yaw joint is continuous (it keeps its turns): the set-point must start from the
+            # joint's own value, not the wrapped pose, or a base at -209 deg told to go to +151
+            # deg spins a full turn at full force (it flung a held book across the room)
+            self._ideal = self._joint_pose()
             self._err = np.array([rng.normal(0, cfg.pose_sigma_xy), rng.normal(0, cfg.pose_sigma_xy),
                                   rng.normal(0, np.radians(cfg.pose_sigma_yaw_deg))])
             self._travel, self._in_segment, self._blocked = 0.0, True, False
         self._cmd = np.array([vx, vy, wz], dtype=np.float64)
+
+    def _joint_pose(self) -> FloatArray:
+        """(x, y, yaw) of the base joints: the true pose, yaw unwrapped (as the joint holds it)."""
+        return np.array([s[0] for s in self._r.client.getJointStates(self._r.body, self._idx)], dtype=np.float64)
 
     def stop(self) -> None:
         """Zero the velocity; the next command starts a new segment (a new pose error)."""
