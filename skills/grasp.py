@@ -6,8 +6,9 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    world model, never simulator truth), capture one frame and refine the pose with
    :func:`skills.perception.perceive.estimate_object_pose` (model cloud ICP); no belief or
    nothing there -> ``object_lost``;
-2. **choose**: the object's predefined grasps (:func:`skills.grasps.grasps_for`, yaw
-   variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
+2. **choose**: the object's predefined grasps for the way it lies now
+   (:func:`skills.grasps.grasps_for_pose`: top-down ones of its box when it has fallen over;
+   yaw variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
    lift hand poses all have IK (seeded along the chain) wins; none: ``unreachable`` when the
    grasp point is beyond the arm's reach, else ``no_ik``;
 3. **approach**: open the hand, move above the pre-grasp pose, then straight down the approach
@@ -33,7 +34,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray, invert_transform
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import GraspGoal
-from skills.grasps import Grasp, grasps_for
+from skills.grasps import Grasp, grasps_for_pose
 from skills.perceive import estimate_object_pose
 from skills.result import FailureReason, SkillResult
 from worlds.catalog import ObjectModel
@@ -219,7 +220,7 @@ class GraspSkill(SkillBase):
         q_now = r.arm.joint_positions()
         tried = 0
         far = True
-        for g0 in grasps_for(self._model):
+        for g0 in grasps_for_pose(self._model, self._world2obj, n_yaw=cfg.n_yaw):
             for g in g0.variants(cfg.n_yaw):
                 tried += 1
                 grasp = base2obj @ g.obj2hand

@@ -98,6 +98,36 @@ def _body_axis(model: ObjectModel) -> tuple[float, float, float]:
     return 0.0, 0.0, float(min(e[0], e[1]) / 2)
 
 
+def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp]:
+    """Top-down grasps of the box ``lo``..``hi`` (its frame: z up), see the module docstring.
+
+    ``top`` closing across the narrower horizontal side (a yaw-free tripod when both are
+    under ``NARROW``), else, if ``edge``, an ``edge`` pinch of each x end.
+    """
+    e, c = hi - lo, (lo + hi) / 2
+    # palm 3 cm above the top, but never so low that the open fingertips hit the support
+    # (a 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
+    z_top = max(hi[2] + 0.03, lo[2] + FINGER_REACH + FLOOR_CLEARANCE)
+    at = (float(c[0]), float(c[1]), float(z_top))
+    out: list[Grasp] = []
+    if max(e[0], e[1]) < NARROW:  # small and round-ish: a tripod, any yaw
+        out.append(Grasp("top", _pose(_TOP, at), yaw_free=True, spread=TRIPOD_SPREAD))
+    elif e[1] <= MAX_SPAN and (e[1] <= e[0] or e[0] > MAX_SPAN):  # close across the narrower side
+        out.append(Grasp("top", _pose(_TOP, at)))
+        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), at)))
+    elif e[0] <= MAX_SPAN:
+        R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        out.append(Grasp("top", _pose(R, at)))
+        out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), at)))
+    if not out and edge:  # wider than the hand both ways: pinch an end
+        R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+        z = max(hi[2] + 0.02, lo[2] + FINGER_REACH + 0.005)
+        for s in (1.0, -1.0):
+            Rs = R if s > 0 else rot_z(np.pi) @ R
+            out.append(Grasp("edge", _pose(Rs, (float(c[0] + s * (e[0] / 2 - 0.01)), float(c[1]), float(z)))))
+    return out
+
+
 def grasps_for(model: ObjectModel) -> list[Grasp]:
     """The predefined grasps of an object model, preferred first."""
     e = np.asarray(model.shape.extents(), dtype=np.float64)
@@ -121,24 +151,7 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
     if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
         r = float(max(e[0], e[1]) / 2)
         out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
-    # palm 3 cm above the top, but never so low that the open fingertips hit the support
-    # (a 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
-    z_top = max(top + 0.03, -top + FINGER_REACH + FLOOR_CLEARANCE)
-    if max(e[0], e[1]) < NARROW:  # small and round-ish: a tripod, any yaw
-        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, z_top)), yaw_free=True, spread=TRIPOD_SPREAD))
-    elif e[1] <= MAX_SPAN and (e[1] <= e[0] or e[0] > MAX_SPAN):  # close across the narrower side
-        out.append(Grasp("top", _pose(_TOP, (0.0, 0.0, z_top))))
-        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, z_top))))
-    elif e[0] <= MAX_SPAN:
-        R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-        out.append(Grasp("top", _pose(R, (0.0, 0.0, z_top))))
-        out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), (0.0, 0.0, z_top))))
-    if not out:  # wider than the hand both ways: pinch an end
-        R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-        z = max(top + 0.02, -top + FINGER_REACH + 0.005)
-        for s in (1.0, -1.0):
-            Rs = R if s > 0 else rot_z(np.pi) @ R
-            out.append(Grasp("edge", _pose(Rs, (s * (e[0] / 2 - 0.01), 0.0, z))))
+    out.extend(_box_grasps(-e / 2, e / 2, edge=not out))
     if model.category in ("martini_glass", "big_bottle", "small_bottle") and not any(g.name == "side" for g in out):
         r = float(max(e[0], e[1]) / 2)
         side = Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True)
@@ -150,4 +163,39 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
     return out
 
 
-__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "TRIPOD_SPREAD", "grasps_for"]
+def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: float = 30.0,
+                    n_yaw: int = 8) -> list[Grasp]:
+    """The grasps of ``model`` resting at ``world2obj`` (4, 4), preferred first.
+
+    Upright (its z within ``upright_deg`` of the world's): :func:`grasps_for`.  Otherwise (a
+    bottle or a book fallen on its side, a mug upside down) the predefined grasps would come
+    in sideways or from below (measured in tidy-small: a fallen small bottle, all 16 without
+    IK), so the top-down grasps of its box as it lies now: in a frame with z up and x along
+    its longest lying axis.  Yaw-free grasps come expanded (``n_yaw`` turns about the world's
+    vertical), since ``Grasp.rotated`` turns about the object's own z.
+    """
+    up = np.asarray(world2obj, dtype=np.float64)[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up, object frame
+    if up[2] >= np.cos(np.radians(upright_deg)):
+        return grasps_for(model)
+    verts = np.concatenate([p.mesh().vertices for p in model.shape.parts])
+    e = verts.max(axis=0) - verts.min(axis=0)
+    k = int(np.argmax(e * (1.0 - np.abs(up))))  # the longest axis lying flattest
+    x = np.eye(3)[k] - up[k] * up
+    x /= np.linalg.norm(x)
+    obj2rest = np.eye(4)
+    obj2rest[:3, :3] = np.column_stack([x, np.cross(up, x), up])
+    P = verts @ obj2rest[:3, :3]
+    out: list[Grasp] = []
+    for g in _box_grasps(P.min(axis=0), P.max(axis=0)):
+        turns = [2 * np.pi * j / n_yaw for j in range(n_yaw)] if g.yaw_free else [0.0]
+        for a in turns:
+            T = np.eye(4)
+            T[:3, :3] = rot_z(a)
+            c = np.array([*((P.min(axis=0) + P.max(axis=0)) / 2)[:2], 0.0])
+            T[:3, 3] = c - T[:3, :3] @ c  # about the box's vertical axis
+            out.append(Grasp(g.name, obj2rest @ T @ g.obj2hand, False, g.approach, g.lift, g.spread))
+    return out
+
+
+__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "TRIPOD_SPREAD", "grasps_for",
+           "grasps_for_pose"]

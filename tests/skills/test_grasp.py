@@ -202,3 +202,67 @@ def test_top_grasps_keep_open_fingertips_above_the_support() -> None:
     # the book stands on its spine edge: fingers close across its 2.2 cm thickness (hand x ~ obj y)
     book = grasps_for(get_object("book-01"))[0]
     assert abs(book.obj2hand[1, 0]) == pytest.approx(1.0)
+
+
+def _lying(oid: str, xy: tuple[float, float]) -> np.ndarray:
+    """world2obj of ``oid`` on its side on the floor at ``xy`` (its z along the world's y)."""
+    from worlds.library.objects import get_object  # noqa: PLC0415
+
+    m = get_object(oid)
+    W = np.eye(4)
+    W[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # rot_x(90 deg)
+    W[:3, 3] = (xy[0], xy[1], m.shape.extents()[1] / 2 + 0.001)
+    return W
+
+
+def test_grasps_of_a_fallen_object_come_from_above_and_clear_the_floor() -> None:
+    from skills.grasps import FINGER_REACH, FLOOR_CLEARANCE, grasps_for_pose  # noqa: PLC0415
+
+    for oid in ("small_bottle-01", "book-01", "mug-01"):
+        m = get_object(oid)
+        W = _lying(oid, (0.0, 0.0))
+        upright = grasps_for_pose(m, np.eye(4))  # upright: the predefined ones
+        predefined = grasps_for(m)
+        assert [(g.name, g.obj2hand.tobytes()) for g in upright] == [(g.name, g.obj2hand.tobytes()) for g in predefined]
+        gs = grasps_for_pose(m, W)
+        assert gs, oid
+        verts = np.concatenate([p.mesh().vertices for p in m.shape.parts]) @ W[:3, :3].T + W[:3, 3]
+        for g in gs:
+            world2hand = W @ g.obj2hand
+            assert world2hand[:3, 2] == pytest.approx([0.0, 0.0, -1.0], abs=1e-9), oid  # straight down
+            # an edge pinch of a flat book goes lower (fingertips 5 mm above the floor) by design
+            clearance = FLOOR_CLEARANCE if g.name == "top" else 0.005
+            assert world2hand[2, 3] - FINGER_REACH >= verts[:, 2].min() + clearance - 1e-9, oid
+            if g.name != "top":
+                continue
+            # above the middle of the lying object, fingers across its narrow side
+            assert np.linalg.norm(world2hand[:2, 3] - 0.5 * (verts.min(0) + verts.max(0))[:2]) < 1e-6, oid
+    # the bottle lies along the world's y: its 4.4 cm diameter is across x, so the fingers close along x
+    g = grasps_for_pose(get_object("small_bottle-01"), _lying("small_bottle-01", (0.0, 0.0)))[0]
+    assert abs((_lying("small_bottle-01", (0.0, 0.0)) @ g.obj2hand)[0, 0]) == pytest.approx(1.0)
+
+
+@pytest.mark.sim
+def test_grasp_lifts_a_bottle_fallen_on_the_floor() -> None:
+    # measured in tidy-small before: the upright grasps of a fallen bottle, all 16 without IK
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+
+    bottle = get_object("small_bottle-01")
+    with BulletClient() as c:
+        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
+        floor = np.eye(4)
+        floor[2, 3] = -0.05
+        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        W = _lying("small_bottle-01", (0.62, 0.05))
+        body, com = create_body(c, bottle.shape, bottle.mass, W, bottle.friction)
+        robot.sim_step(120)
+        belief = body_pose(c, body, com)   # as the executive would have registered it
+        sk = GraspSkill(robot, lambda o: bottle, lambda o: belief, config=GraspConfig(refine=False))
+        sk.start(GraspGoal("small_bottle-01"))
+        res = _run(sk)
+        assert res.ok, res.message
+        assert body_pose(c, body, com)[2, 3] > 0.1 and robot.hand.state().holding  # lifted
