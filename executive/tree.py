@@ -263,11 +263,23 @@ def create_deliver(cfg: TreeConfig | None = None) -> Behaviour:
     verify = skill_action(cfg, "Verify", "verify",
                           lambda v: VerifyGoal(_obj(v), v[keys.CURRENT_PLACEMENT], c.orientation_tolerance_deg),
                           reads=pl)
-    # the held object's placements reordered for its grasp (the hand's clearance) before each choice
-    rank = py_trees.decorators.FailureIsSuccess("RankForGraspOptional", skill_action(
+    # the held object's placements reordered for its grasp (the hand's clearance) before each
+    # choice; when the grasp makes none of them (a book held from the top fits no shelf slot),
+    # re-infer the held object, searching every allowed area for placements the grasp can make;
+    # if that finds none either, carry on with the blocked ones (the planner has the last word)
+    rank_action = skill_action(
         cfg, "RankForGrasp", "rank_for_grasp",
         lambda v: RankForGraspGoal(_obj(v), tuple((v.get(keys.PLACEMENTS) or {}).get(_obj(v), ()))),
-        reads=(keys.CURRENT_OBJECT, keys.PLACEMENTS), writes=(keys.PLACEMENTS,), on_result=_merge_placements))
+        reads=(keys.CURRENT_OBJECT, keys.PLACEMENTS), writes=(keys.PLACEMENTS,), on_result=_merge_placements)
+    reinfer = skill_action(cfg, "ReInferForGrasp", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
+                           reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
+                           on_result=_merge_placements)
+    rank = Selector("RankOrReInfer", memory=True, children=[
+        rank_action,
+        Sequence("ReInferForGraspIfNoneClear", memory=True, children=[
+            OnFailure("NoneClearForGrasp?", skills=["rank_for_grasp"], reasons=[FailureReason.NO_PLACEMENT]),
+            CountRecovery("CountReInferForGrasp", "reinfer_for_grasp"), reinfer]),
+        py_trees.behaviours.Success("KeepPlacements")])
     return Sequence("Deliver", memory=True, children=[
         rank, SelectPlacement("SelectPlacement"),
         create_navigate(cfg, "NavigateToArea", _area_goal, pl, guard_holding=True),

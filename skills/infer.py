@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,9 @@ from skills.result import FailureReason, SkillResult
 from skills.verify import CheckPlacement, first_passing_placement
 from worlds.catalog import AreaModel, ObjectModel
 from worlds.sampling import sampler_for
+
+#: ``object_id -> (world2obj -> world2obj turned for its grasp, or None if blocked) or None``
+GraspFit = Callable[[str], Callable[[FloatArray], FloatArray | None] | None]
 
 OBJECT_POINTS = 2000
 
@@ -115,6 +118,11 @@ class InferStrategySkill(SkillBase):
         check_placement: optional simulated pre-check ``(model_id, world2obj, area_id) -> bool``.
         config: settings.
         injector: shared fault script.
+        grasp_fit: ``object_id -> (world2obj -> world2obj or None) or None``: for a held object,
+            a placement turned to suit its grasp, or None when the hand cannot make it
+            (:meth:`skills.rank_grasp.RankForGraspSkill.fitter`). Used when the goal is
+            ``in_hand``: the object's candidates in every allowed area are searched, best first,
+            for those its grasp can make (a book held from the top fits no bookshelf slot).
     """
 
     name = "infer_strategy"
@@ -122,8 +130,10 @@ class InferStrategySkill(SkillBase):
 
     def __init__(self, knowledge: Knowledge, areas: Mapping[str, MapAreaModel], stability: StabilityModel,
                  preference: PreferenceModel, check_placement: CheckPlacement | None = None,
-                 config: InferConfig | None = None, injector: FaultInjector | None = None) -> None:
+                 config: InferConfig | None = None, injector: FaultInjector | None = None,
+                 grasp_fit: GraspFit | None = None) -> None:
         super().__init__(injector)
+        self.grasp_fit = grasp_fit
         self.knowledge = knowledge
         self.areas = dict(areas)
         self.stability = stability
@@ -251,13 +261,22 @@ class InferStrategySkill(SkillBase):
             for v in vs[np.argsort(-inst.score[vs], kind="stable")]:
                 ranked.append(self._placement(oid, areas[int(inst.base[v])], geom.pose[v], float(inst.score[v]),
                                               None, "alternative"))
+            fit = self.grasp_fit(oid) if self.goal.in_hand and self.grasp_fit is not None else None
             seen: set[str] = set()
             uniq = []
             for p in ranked:
-                if p.id not in seen and p.id not in rejected:
-                    seen.add(p.id)
-                    uniq.append(p)
-            uniq = self._checked(oid, uniq[: cfg.alternatives])
+                if p.id in seen or p.id in rejected:
+                    continue
+                seen.add(p.id)
+                if fit is not None and p.world2obj is not None:
+                    turned = fit(p.world2obj)
+                    if turned is None:
+                        continue
+                    p = replace(p, world2obj=turned)
+                uniq.append(p)
+                if len(uniq) >= cfg.alternatives:
+                    break
+            uniq = self._checked(oid, uniq)
             self._out[oid] = uniq
             if uniq and uniq[0].world2obj is not None:
                 self._planned.append((oin[i][2].shape, uniq[0].world2obj))

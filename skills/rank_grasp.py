@@ -10,7 +10,9 @@ surface (measured in tidy-mini: every plan of a mug held from the top failed as
    that axis to suit the grasp (:func:`skills.motion.hand_clearance.turn_for_grasp`; same
    space, same cloud, same score);
 2. keeps the order of those the hand clears (:class:`~skills.motion.hand_clearance.HandClearance`
-   against the robot's knowledge of obstacles) and puts the blocked ones last.
+   against the robot's knowledge of obstacles) and puts the blocked ones last; when none is
+   clear it fails with ``no_placement`` (the tree then re-infers the held object, searching
+   the strategy's candidates with :meth:`RankForGraspSkill.fitter`).
 
 One step, pure computation (a few fcl queries per candidate), no simulation.
 """
@@ -67,6 +69,26 @@ class RankForGraspSkill(SkillBase):
             self._sym[key] = (axis, 0.5 * (P.min(axis=0) + P.max(axis=0)) if len(P) else np.zeros(3))
         return self._sym[key]
 
+    def fitter(self, object_id: str) -> Callable[[FloatArray], FloatArray | None] | None:
+        """``world2obj -> world2obj turned for the grasp, or None if the hand is blocked`` for a held object.
+
+        None when ``object_id`` is not held. The same test as :meth:`step`, for one placement at
+        a time (the strategy uses it to search past the placements the grasp rules out).
+        """
+        scene = self.scene_fn(object_id)
+        if scene.held is None:
+            return None
+        hand2obj = np.asarray(scene.held[1], dtype=np.float64)
+        axis, centre = self._symmetry(object_id)
+        obj2hand = invert_transform(hand2obj)
+        check = HandClearance(scene.obstacles, hand2obj, self.robot.hand.state().finger_angles)
+
+        def fit(world2obj: FloatArray) -> FloatArray | None:
+            W = turn_for_grasp(world2obj, obj2hand, axis, centre) if axis is not None else world2obj
+            return W if check.clear(W) else None
+
+        return fit
+
     def _step(self) -> SkillResult:
         g: RankForGraspGoal = self.goal
         scene = self.scene_fn(g.object_id)
@@ -81,6 +103,12 @@ class RankForGraspSkill(SkillBase):
                       if p.world2obj is not None else p for p in ranked]
         fingers = self.robot.hand.state().finger_angles
         clear, blocked = HandClearance(scene.obstacles, hand2obj, fingers).split(ranked)
+        if ranked and not clear:
+            # the strategy's placements all need another grasp: the tree re-infers with :meth:`fitter`
+            return SkillResult.failure(FailureReason.NO_PLACEMENT,
+                                       f"none of {len(ranked)} placements is clear for the grasp",
+                                       placements={g.object_id: blocked}, blocked=len(blocked),
+                                       turned=axis is not None)
         return SkillResult.success(f"{len(clear)} of {len(ranked)} placements clear for the grasp",
                                    placements={g.object_id: clear + blocked}, blocked=len(blocked),
                                    turned=axis is not None)

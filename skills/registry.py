@@ -404,11 +404,12 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,
                             injector=injector)
+    rank = RankForGraspSkill(robot, scene_for, object_cloud, injector=injector)
     skills: dict[str, Any] = {
         "localise": localise,
         "segment": ObservedSkill(SegmentSkill(robot, K, library, cfg.segment, injector=injector), on_segment),
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
-                                             injector=injector),
+                                             injector=injector, grasp_fit=rank.fitter),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
                                   obstacles=nav_obstacles),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
@@ -417,7 +418,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                                              if o in K.objects else None, injector=injector,
                                                              expected_grasp=st.hand2obj.get),
                                          on_perceive),
-        "rank_for_grasp": RankForGraspSkill(robot, scene_for, object_cloud, injector=injector),
+        "rank_for_grasp": rank,
         "plan": _LiftedPlan(planner, lambda g, r: r),
         "place": ObservedSkill(PlaceSkill(robot, injector=injector), on_place),
         "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector), on_verify),

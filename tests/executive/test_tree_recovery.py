@@ -203,3 +203,22 @@ def test_feasible_order_piles():
     rep, skills, _, _ = run_tidy(["c", "b", "a"], piles={"a": "b"}, place_supports={"c": "b"})
     assert [g.object_id for g in skills["grasp"].goals] == ["a", "b", "c"]
     assert rep.metrics["placed"] == 3
+
+
+def test_no_placement_clear_for_the_grasp_reinfers_the_held_object_once():
+    rep, skills, world, _ = run_tidy(scripts={"rank_for_grasp": [FailureReason.NO_PLACEMENT]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    goals = skills["infer_strategy"].goals
+    assert len(goals) == 2 and goals[1] == InferStrategyGoal(("mug-1",), in_hand=True)  # grasp-aware search
+    assert rep.metrics["recoveries_by_kind"] == {"reinfer_for_grasp": 1}
+    s = starts(skills)
+    assert (s["grasp"], s["rank_for_grasp"], s["plan"], s["place"]) == (1, 1, 1, 1)  # no re-grasp
+    assert world.held is None
+
+
+def test_grasp_aware_reinference_finding_nothing_keeps_the_blocked_placements():
+    rep, skills, world, _ = run_tidy(scripts={"rank_for_grasp": [FailureReason.NO_PLACEMENT],
+                                              "infer_strategy": [SkillResult.success("strategy"),
+                                                                 FailureReason.NO_PLACEMENT]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1  # the planner had the last word
+    assert starts(skills)["infer_strategy"] == 2 and starts(skills)["plan"] == 1

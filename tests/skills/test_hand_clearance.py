@@ -6,6 +6,7 @@ from placer_core.geometry import rot_x, rot_z
 from placer_core.shapes import Shape, box
 from skills.goals import Placement
 from skills.motion.hand_clearance import HandClearance, turn_for_grasp
+from skills.result import FailureReason
 
 FLOOR = (Shape((box((1.0, 1.0, 0.02), at=(0.0, 0.0, -0.01)),)), np.eye(4))
 CLOSED = (0.8, 0.8, 0.8)   # closed on a wide object: the fingertips ~9 cm past the palm
@@ -77,3 +78,28 @@ def test_rank_for_grasp_skill_puts_blocked_placements_last() -> None:
     sk2 = RankForGraspSkill(robot, lambda o: MotionScene([FLOOR], None), lambda o: box_cloud)  # type: ignore[arg-type]
     sk2.start(RankForGraspGoal("o", ps))
     assert sk2.step().reason is not None   # nothing held: a failure, not an exception
+
+
+def test_rank_for_grasp_fails_when_no_placement_is_clear_and_its_fitter_searches_one_at_a_time() -> None:
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from skills.goals import RankForGraspGoal  # noqa: PLC0415
+    from skills.plan import MotionScene  # noqa: PLC0415
+    from skills.rank_grasp import RankForGraspSkill  # noqa: PLC0415
+
+    hand2obj = np.eye(4)
+    hand2obj[2, 3] = 0.08
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: SimpleNamespace(finger_angles=CLOSED)))
+    shape = Shape((box((0.05, 0.05, 0.1)),))
+    cloud = shape.sample_surface(500, np.random.default_rng(0))[0]
+    held = {"o": MotionScene([FLOOR], (shape, hand2obj)), "free": MotionScene([FLOOR], None)}
+    sk = RankForGraspSkill(robot, held.__getitem__, lambda o: cloud)  # type: ignore[arg-type]
+    low = Placement("low", "o", "floor", world2obj=_palm_down_at(0.03) @ hand2obj)  # fingers in the floor
+    sk.start(RankForGraspGoal("o", (low,)))
+    res = sk.step()
+    assert res.reason is FailureReason.NO_PLACEMENT and res.data["blocked"] == 1
+    fit = sk.fitter("o")
+    assert fit is not None and sk.fitter("free") is None  # only a held object has a fitter
+    assert fit(_palm_down_at(0.03) @ hand2obj) is None
+    W = fit(_palm_down_at(0.2) @ hand2obj)
+    assert W is not None and np.allclose(W[:3, 3], (_palm_down_at(0.2) @ hand2obj)[:3, 3], atol=1e-6)

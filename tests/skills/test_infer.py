@@ -1,0 +1,79 @@
+"""The strategy skill on a small map (no simulator): the held object's grasp-aware re-inference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import FloatArray
+from skills.goals import InferStrategyGoal
+from skills.infer import InferStrategySkill, MapAreaModel
+from skills.knowledge import Knowledge, MapArea, ObjectModelInfo, PerceivedObject
+from skills.result import SkillResult
+from worlds.library.objects import all_objects
+from worlds.sampling import sampling_boxes
+from worlds.scene import load_scene
+
+
+@pytest.fixture(scope="module")
+def world():  # type: ignore[no-untyped-def]
+    from executive.cli.tidy import strategy_models  # noqa: PLC0415
+
+    scene = load_scene("tidy-small")
+    stab, pref, _ = strategy_models({o.model.id for o in scene.objects}, 0, log=lambda *a: None)
+    lib = {k: v for k, v in all_objects().items() if v.category is not None}
+    probe = next(iter(lib.values()))
+    areas = {a.id: MapAreaModel(a.id, a.model, a.world2area) for a in scene.areas}
+    map_areas = {a.id: MapArea(a.id, a.model.type, a.model.shape, a.world2area, tuple(sampling_boxes(a.model, probe)))
+                 for a in scene.areas}
+    infos = {k: ObjectModelInfo(k, v.category, v.shape, v.mass) for k, v in lib.items()}
+    book = lib["book-01"]
+    W = np.eye(4)
+    W[:3, 3] = (0.4, -0.1, book.shape.extents()[2] / 2)
+    cloud = book.shape.sample_surface(800, np.random.default_rng(0))[0] + W[:3, 3]
+    K = Knowledge(map_areas, infos, room_size=(4.0, 4.0))
+    K.objects["obj-01"] = PerceivedObject("obj-01", cloud, np.full_like(cloud, 0.5), W, "book-01", 0.99)
+    return K, areas, stab, pref
+
+
+def _run(sk: InferStrategySkill, goal: InferStrategyGoal) -> SkillResult:
+    sk.start(goal)
+    for _ in range(50):
+        res = sk.step()
+        if res.done:
+            return res
+    raise AssertionError("infer did not finish")
+
+
+def test_in_hand_reinference_searches_every_area_for_what_the_grasp_can_make(  # type: ignore[no-untyped-def]
+        world) -> None:
+    K, areas, stab, pref = world
+    free = InferStrategySkill(K, areas, stab, pref)
+    base = _run(free, InferStrategyGoal(("obj-01",)))
+    assert base.ok
+    blocked_area = base.data["placements"]["obj-01"][0].area_id   # the strategy's first choice ...
+    asked: list[str] = []
+    lift = np.eye(4)
+    lift[2, 3] = 1e-3
+
+    def fit_for(oid: str):  # type: ignore[no-untyped-def]
+        def fit(W: FloatArray) -> FloatArray | None:   # ... is one the grasp cannot make
+            area = next(p.area_id for p in free_all if np.allclose(p.world2obj, W))
+            asked.append(area)
+            return None if area == blocked_area else lift @ W
+        return fit if oid == "obj-01" else None
+
+    # every candidate the free strategy ranks (not only its first 8), to name their areas in fit
+    free_all = _run(InferStrategySkill(K, areas, stab, pref, config=free.config.model_copy(
+        update={"alternatives": 10_000})), InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"]
+    assert len(free_all) > len(base.data["placements"]["obj-01"])
+    aware = InferStrategySkill(K, areas, stab, pref, grasp_fit=fit_for)
+    res = _run(aware, InferStrategyGoal(("obj-01",), in_hand=True))
+    got = res.data["placements"]["obj-01"]
+    assert res.ok and got and all(p.area_id != blocked_area for p in got)
+    assert blocked_area in asked   # it searched past the blocked ones ...
+    others = [p for p in free_all if p.area_id != blocked_area][: len(got)]
+    # ... in the strategy's order, each as the fit turned it
+    assert [p.world2obj[2, 3] + 1e-3 for p in others] == pytest.approx([p.world2obj[2, 3] for p in got])
+    # not in the hand: the fit is not used
+    assert _run(aware, InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"][0].area_id == blocked_area
