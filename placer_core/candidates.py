@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -66,6 +67,20 @@ class Candidates:
 
     def __len__(self) -> int:
         return len(self.box)
+
+    def subset(self, index: np.ndarray, world2obj: FloatArray | None = None) -> Candidates:
+        """The candidates at ``index`` (K',), optionally with new poses (K', 4, 4)."""
+        idx = np.asarray(index, dtype=np.intp)
+        W = self.world2obj[idx] if world2obj is None else np.asarray(world2obj, dtype=np.float64).reshape(-1, 4, 4)
+        return Candidates(W, self.box[idx], self.kind[idx], self.drop[idx])
+
+
+class Sampler(Protocol):
+    """Anything that draws candidate placements like :meth:`CandidateSampler.sample`."""
+
+    def sample(self, n: int, rng: np.random.Generator, check_collision: bool = True) -> Candidates:
+        """Up to ``n`` candidates."""
+        ...
 
 
 #: Share of each orientation kind (axis-aligned, axis-aligned + random yaw, uniformly random).

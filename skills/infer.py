@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.candidates import CandidateSampler
+from placer_core.candidates import Candidates, Sampler
 from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
 from placer_core.geometry import FloatArray, invert_transform
 from placer_core.multi import AreaInput, MultiConfig, MultiProblem, ObjectInput, PreferenceModel, StabilityModel
@@ -62,6 +62,8 @@ class InferConfig(BaseModel):
 
     Attributes:
         alternatives: ranked candidates kept per object (the ILP's choice included).
+        grasp_draw_factor: a held object's candidates are drawn this many times over and
+            filtered by its grasp (:class:`GraspFilteredSampler`).
         multi: instance construction and solver settings.
         max_checks: placements simulated per object by ``check_placement`` (0: none).
         area_points: points sampled per area cloud.
@@ -71,6 +73,7 @@ class InferConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     alternatives: int = 8
+    grasp_draw_factor: int = 4
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
     max_checks: int = 4
     area_points: int = 6000
@@ -239,9 +242,14 @@ class InferStrategySkill(SkillBase):
         ain = [self._area_input(a) for a in areas]
         obstacles = {k: self._obstacles(a, objs) for k, a in enumerate(areas)}
 
-        def factory(i: int, k: int) -> CandidateSampler:
+        fits = {i: self.grasp_fit(o) if self.goal.in_hand and self.grasp_fit is not None else None
+                for i, o in enumerate(objs)}
+
+        def factory(i: int, k: int) -> Sampler:
             a = self.areas[areas[k]]
-            return sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k], seed=cfg.seed + 7919 * i + k)
+            s = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k], seed=cfg.seed + 7919 * i + k)
+            fit = fits[i]
+            return s if fit is None else GraspFilteredSampler(s, fit, cfg.grasp_draw_factor)
 
         problem = MultiProblem([o[0] for o in oin], [a[0] for a in ain], factory, 0.0)
         mcfg = cfg.multi.model_copy(update={"seed": cfg.seed})
@@ -261,7 +269,7 @@ class InferStrategySkill(SkillBase):
             for v in vs[np.argsort(-inst.score[vs], kind="stable")]:
                 ranked.append(self._placement(oid, areas[int(inst.base[v])], geom.pose[v], float(inst.score[v]),
                                               None, "alternative"))
-            fit = self.grasp_fit(oid) if self.goal.in_hand and self.grasp_fit is not None else None
+            fit = fits[i]
             seen: set[str] = set()
             uniq = []
             for p in ranked:
@@ -317,6 +325,36 @@ class InferStrategySkill(SkillBase):
         return stacked + ([head] if head is not None else []) + rest + bad
 
 
+class GraspFilteredSampler:
+    """A held object's sampler: only the placements its grasp can make.
+
+    It draws ``factor`` times as many candidates and keeps, turned for the grasp, those the
+    hand can make (``fit``), up to the number asked for. A held object's strategy would
+    otherwise score a handful of candidates per area that the grasp rules out (measured in
+    tidy-small: a fallen bottle held from the top, none of the 40 kept per area clear; lying
+    ones were never drawn).
+    """
+
+    def __init__(self, inner: Sampler, fit: Callable[[FloatArray], FloatArray | None], factor: int = 4) -> None:
+        self.inner = inner
+        self.fit = fit
+        self.factor = factor
+
+    def sample(self, n: int, rng: np.random.Generator, check_collision: bool = True) -> Candidates:
+        """Up to ``n`` candidates the grasp can make (world2obj turned for it)."""
+        c = self.inner.sample(n * self.factor, rng, check_collision)
+        keep: list[int] = []
+        poses: list[FloatArray] = []
+        for k in range(len(c)):
+            W = self.fit(c.world2obj[k])
+            if W is not None:
+                keep.append(k)
+                poses.append(W)
+                if len(keep) >= n:
+                    break
+        return c.subset(np.array(keep, dtype=np.intp), np.array(poses) if poses else np.zeros((0, 4, 4)))
+
+
 ProblemHook = Callable[[MultiProblem], None]
 
-__all__ = ["InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]
+__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.candidates import CandidateSampler
+from placer_core.candidates import Sampler
 from placer_core.geometry import FloatArray, axis_aligned_rotations
 from placer_core.shapes import Shape
 
@@ -76,7 +76,7 @@ class AreaInput:
     flat: bool = True
 
 
-SamplerFactory = Callable[[int, int], CandidateSampler]
+SamplerFactory = Callable[[int, int], Sampler]
 """(object index, area index) -> a candidate sampler of that object in that area."""
 
 

@@ -11,7 +11,7 @@ from skills.infer import InferStrategySkill, MapAreaModel
 from skills.knowledge import Knowledge, MapArea, ObjectModelInfo, PerceivedObject
 from skills.result import SkillResult
 from worlds.library.objects import all_objects
-from worlds.sampling import sampling_boxes
+from worlds.sampling import sampler_for, sampling_boxes
 from worlds.scene import load_scene
 
 
@@ -53,27 +53,44 @@ def test_in_hand_reinference_searches_every_area_for_what_the_grasp_can_make(  #
     assert base.ok
     blocked_area = base.data["placements"]["obj-01"][0].area_id   # the strategy's first choice ...
     asked: list[str] = []
+    made: list[FloatArray] = []
     lift = np.eye(4)
     lift[2, 3] = 1e-3
+    centres = {a: m.world2area[:2, 3] for a, m in areas.items()}
+
+    def area_of(W: FloatArray) -> str:
+        return min(centres, key=lambda a: float(np.linalg.norm(W[:2, 3] - centres[a])))
 
     def fit_for(oid: str):  # type: ignore[no-untyped-def]
         def fit(W: FloatArray) -> FloatArray | None:   # ... is one the grasp cannot make
-            area = next(p.area_id for p in free_all if np.allclose(p.world2obj, W))
-            asked.append(area)
-            return None if area == blocked_area else lift @ W
+            asked.append(area_of(W))
+            if asked[-1] == blocked_area:
+                return None
+            made.append(lift @ W)
+            return made[-1]
         return fit if oid == "obj-01" else None
 
-    # every candidate the free strategy ranks (not only its first 8), to name their areas in fit
-    free_all = _run(InferStrategySkill(K, areas, stab, pref, config=free.config.model_copy(
-        update={"alternatives": 10_000})), InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"]
-    assert len(free_all) > len(base.data["placements"]["obj-01"])
     aware = InferStrategySkill(K, areas, stab, pref, grasp_fit=fit_for)
     res = _run(aware, InferStrategyGoal(("obj-01",), in_hand=True))
     got = res.data["placements"]["obj-01"]
-    assert res.ok and got and all(p.area_id != blocked_area for p in got)
-    assert blocked_area in asked   # it searched past the blocked ones ...
-    others = [p for p in free_all if p.area_id != blocked_area][: len(got)]
-    # ... in the strategy's order, each as the fit turned it
-    assert [p.world2obj[2, 3] + 1e-3 for p in others] == pytest.approx([p.world2obj[2, 3] for p in got])
+    assert res.ok and len(got) == aware.config.alternatives
+    assert all(p.area_id != blocked_area for p in got)
+    assert blocked_area in asked   # it searched past the blocked ones, and kept them as the fit turned them
+    assert all(any(np.allclose(p.world2obj, M) for M in made) for p in got)
     # not in the hand: the fit is not used
     assert _run(aware, InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"][0].area_id == blocked_area
+
+
+def test_grasp_filtered_sampler_keeps_up_to_n_of_what_the_grasp_makes_turned() -> None:
+    from skills.infer import GraspFilteredSampler  # noqa: PLC0415
+
+    lib = all_objects()
+    area = load_scene("tidy-small").areas[0]
+    inner = sampler_for(lib["book-01"], area.model, area.world2area, seed=0)
+    upright = lambda W: W if W[2, 2] > 0.99 else None  # noqa: E731 - only standing up (z up)
+    s = GraspFilteredSampler(inner, upright, factor=6)
+    c = s.sample(20, np.random.default_rng(0))
+    assert 0 < len(c) <= 20 and all(W[2, 2] > 0.99 for W in c.world2obj)
+    assert len(c.box) == len(c.kind) == len(c.drop) == len(c)
+    none = GraspFilteredSampler(inner, lambda W: None).sample(20, np.random.default_rng(0))
+    assert len(none) == 0 and none.world2obj.shape == (0, 4, 4)
