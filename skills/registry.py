@@ -168,9 +168,11 @@ class SkillSettings:
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
     grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
     recognise_on_approach: bool = True
-    # forget a close-range recognition after a failed grasp (off: measured on tidy-small it also
-    # rejected right models, the object having been knocked or dropped since)
-    doubt_recognition: bool = False
+    # forget a close-range recognition after a grasp that failed for one of these reasons. Only
+    # "closed on nothing": it disproves the recognised geometry (tidy-small seed 0: an upright
+    # small bottle taken for a lying food-05, 2.7 cm off, closed on nothing 9 times in a row);
+    # after no_ik or a slip it also rejected right models, the object knocked or dropped since
+    doubt_recognition_after: tuple[FailureReason, ...] = (FailureReason.GRASP_FAILED,)
     infer: InferConfig = field(default_factory=InferConfig)
     place_lift: float = 0.01
     wall_margin: float = 0.06
@@ -258,8 +260,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
         oid = goal.object_id
-        if cfg.doubt_recognition and not res.ok and oid in st.cluster and oid in K.objects and res.reason in (
-                FailureReason.GRASP_FAILED, FailureReason.NO_IK, FailureReason.GRASP_SLIPPED):
+        if not res.ok and oid in st.cluster and oid in K.objects and res.reason in cfg.doubt_recognition_after:
             # a close-range recognition the grasp disproved (measured: the book taken for book-02,
             # the bottle for food-05): forget it; the next attempt registers against the others
             o = K.objects[oid]
