@@ -302,18 +302,25 @@ def start_tolerant(checker: ArmCollisionChecker, q_start: FloatArray, radius: fl
     at the start: the arm is physically there, so the overlap is the error of the object's
     perceived pose or model (measured: a book held in the carry pose "inside" the table edge
     made every plan and every put-back fail as ``invalid start``, ending the mission holding
-    it); the arm's own contacts with the world never are forgiven.
+    it). An arm part that is only within the safety margin of an obstacle at the start (its
+    exact geometry clear) is checked without the margin near the start: it has to leave
+    through it (tidy-small seed 0: the elbow 1 cm from the mug placed before, two plans
+    ``invalid start``). An arm part really touching the world is never forgiven.
     """
     rep = checker.report(q_start)
     held_world = frozenset(name for name, _ in rep.world if name == "held")
-    arm_world = [name for name, _ in rep.world if name != "held"]
-    if arm_world or (not rep.self_pairs and not held_world):
+    arm_margin = frozenset(name for name, _ in rep.world if name != "held")
+    if arm_margin:
+        touching = {name for name, _ in checker.report(q_start, exact=True).world if name != "held"}
+        if touching:
+            return checker.is_valid
+    if not rep.self_pairs and not held_world and not arm_margin:
         return checker.is_valid
     ignore = frozenset(frozenset(p) for p in rep.self_pairs)
 
     def is_valid(q: FloatArray) -> bool:
         if float(np.max(np.abs(np.asarray(q) - q_start))) < radius:
-            return checker.is_valid(q, ignore, held_world)
+            return checker.is_valid(q, ignore, held_world, arm_margin)
         return checker.is_valid(q)
 
     return is_valid

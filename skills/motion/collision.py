@@ -173,30 +173,34 @@ class ArmCollisionChecker:
     # Public interface ------------------------------------------------------------------------
 
     def is_valid(self, q: FloatArray, ignore: frozenset[frozenset[str]] = frozenset(),
-                 ignore_world: frozenset[str] = frozenset()) -> bool:
+                 ignore_world: frozenset[str] = frozenset(), exact_world: frozenset[str] = frozenset()) -> bool:
         """True when nothing collides at ``q`` (7,) (joint limits are the planner's business).
 
         Args:
             q: (7,) joint angles.
             ignore: self-collision pairs (frozensets of two part names) to skip.
             ignore_world: parts (e.g. ``"held"``) whose contacts with the obstacles are skipped.
+            exact_world: parts checked against the obstacles without the margin.
         """
         self.checks += 1
         self._place(q)
         for k in self._near_world():
             if self._all[k].name in ignore_world:
                 continue
-            if self._hits_world(self._all[k]):
+            if self._hits_world(self._all[k], exact=self._all[k].name in exact_world):
                 return False
         return not self._self_hits(first_only=True, ignore=ignore)
 
-    def report(self, q: FloatArray) -> CollisionReport:
-        """Every colliding part at ``q`` (slower than :meth:`is_valid`; for diagnostics and tests)."""
+    def report(self, q: FloatArray, exact: bool = False) -> CollisionReport:
+        """Every colliding part at ``q`` (slower than :meth:`is_valid`; for diagnostics and tests).
+
+        ``exact``: against the obstacles without the margin.
+        """
         self._place(q)
         world: list[tuple[str, int]] = []
         req = fcl.CollisionRequest()
         for b in self._all[: self._n_moving]:
-            for obj in b.objects():
+            for obj in b.objects(exact=exact):
                 for k, o in zip(self._obstacle_index, self._obstacle_objs, strict=True):
                     if (b.name, k) not in world and fcl.collide(obj, o, req, fcl.CollisionResult()):
                         world.append((b.name, k))
@@ -259,8 +263,8 @@ class ArmCollisionChecker:
         near = np.any(np.sum(d * d, axis=2) <= self._radii[: self._n_moving, None] ** 2, axis=1)
         return [int(k) for k in np.flatnonzero(near)]
 
-    def _hits_world(self, body: _Body) -> bool:
-        for obj in body.objects():
+    def _hits_world(self, body: _Body, exact: bool = False) -> bool:
+        for obj in body.objects(exact=exact):
             data = fcl.CollisionData(request=fcl.CollisionRequest())
             self._manager.collide(obj, data, fcl.defaultCollisionCallback)
             if data.result.is_collision:

@@ -129,3 +129,25 @@ def test_ik_closest_collision_free_and_straight_line():
     assert line is not None and len(line) == 9
     assert np.allclose(m.base2hand(line[-1])[:3, 3], T[:3, 3] + [0, 0, -0.08], atol=2e-3)
     assert np.max(np.abs(np.diff(line, axis=0))) < 0.25
+
+
+def test_start_tolerant_forgives_only_a_margin_the_arm_is_already_inside():
+    from skills.plan import start_tolerant  # noqa: PLC0415
+
+    m = ArmModel()
+    T = m.base2hand(READY)
+    # a slab 5 mm below the fingertips: inside the 1 cm margin, clear of the exact geometry
+    near = (Shape((box((0.4, 0.4, 0.02)),)), transform_from(np.eye(3), T[:3, 3] + [0, 0, -0.13 - 0.01 - 0.005]))
+    chk = ArmCollisionChecker(m, [near], margin=0.01)
+    assert not chk.is_valid(READY)
+    ok = start_tolerant(chk, READY, 0.35)
+    assert ok(READY)                                    # it may leave ...
+    lower = READY + [0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]   # ... but not push into the slab
+    assert not ArmCollisionChecker(m, [near], margin=0.0).is_valid(lower) and not ok(lower)
+    # far from the start the margin holds again (the same pose 0.4 rad away in joint 7 still grazes)
+    away = READY + [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.4]
+    assert not chk.is_valid(away) and not ok(away)
+    # really touching at the start: nothing forgiven
+    touch = (Shape((box((0.4, 0.4, 0.02)),)), transform_from(np.eye(3), T[:3, 3] + [0, 0, -0.12]))
+    chk2 = ArmCollisionChecker(m, [touch], margin=0.01)
+    assert not start_tolerant(chk2, READY, 0.35)(READY)
