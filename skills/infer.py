@@ -94,7 +94,7 @@ def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
     """The geometry the robot has for a perceived object, as an :class:`ObjectModel`.
 
     The recognised library model when there is one; else a box around the observed cloud in
-    the object's perceived frame (``world2obj``: the cloud's box centre), mass a guess of
+    the object's perceived frame (``world2obj``: the cloud's resting box), mass a guess of
     0.3 kg (only the shape is used by sampling and planning).
     """
     o = knowledge.objects[object_id]

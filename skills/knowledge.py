@@ -63,7 +63,8 @@ class PerceivedObject:
         cloud: (N, 3) world-frame points as observed (or the completed model cloud).
         colors: (N, 3) in [0, 1].
         world2obj: (4, 4) estimated pose of the object's canonical frame, when a model matched;
-            else the cloud's box centre with identity rotation.
+            else the cloud's box as it rests (z up, x along its longest horizontal axis:
+            :func:`skills.perception.clouds.upright_box_pose`).
         model_id: the matched library model, None for a new object.
         fitness: registration fitness (0 when unmodelled).
         support: what it rests on: an area id, "floor", or another object's id.

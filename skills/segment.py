@@ -18,6 +18,7 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.goals import SegmentGoal
 from skills.knowledge import Knowledge, PerceivedObject
+from skills.perception.clouds import upright_box_pose
 from skills.perception.registration import ModelLibrary, complete_object
 from skills.perception.segmentation import SegmentationConfig, segment_scene
 from skills.result import FailureReason, SkillResult
@@ -146,10 +147,10 @@ class SegmentSkill(SkillBase):
         if self.config.recognise:
             # The "hand" frame of complete_object is just the cloud's frame: here the world.
             obs = complete_object(points, colors, self.library)
-            po = PerceivedObject(oid, obs.cloud, obs.colors, obs.hand2obj, obs.model_id, obs.fitness, support)
+            # a new object's frame: its box as it rests (z up, yawed with it), not the world's axes
+            T = obs.hand2obj if obs.model_id is not None else upright_box_pose(obs.cloud)
+            po = PerceivedObject(oid, obs.cloud, obs.colors, T, obs.model_id, obs.fitness, support)
         else:
-            T = np.eye(4)
-            T[:3, 3] = (points.min(axis=0) + points.max(axis=0)) / 2
-            po = PerceivedObject(oid, points, colors, T, None, 0.0, support)
+            po = PerceivedObject(oid, points, colors, upright_box_pose(points), None, 0.0, support)
         self.knowledge.objects[oid] = po
         self._found.append(oid)

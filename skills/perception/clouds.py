@@ -141,3 +141,45 @@ def pca_extents(points: ArrayLike) -> FloatArray:
     proj = C @ vecs
     ext = proj.max(axis=0) - proj.min(axis=0)
     return np.sort(ext)[::-1].copy()
+
+
+def upright_box_pose(points: ArrayLike) -> FloatArray:
+    """world2box (4, 4) of a cloud resting on a support: z up, x along its longest horizontal side.
+
+    The rotation about z is that of the smallest rectangle around the XY points (over the
+    directions of their convex hull's edges: the yaw of a book or a bottle lying at an angle),
+    the origin the centre of the box around the points in that frame. A world-aligned box
+    around a book lying at 45 deg is half again as wide as the book, so a grasp closing
+    across its "narrower side" closed on nothing (measured in tidy-small).
+    """
+    from scipy.spatial import ConvexHull, QhullError  # noqa: PLC0415
+
+    P = check_points(points)
+    T = np.eye(4)
+    if len(P) < 3:
+        T[:3, 3] = P.mean(axis=0) if len(P) else 0.0
+        return T
+    xy = P[:, :2]
+    try:
+        H = xy[ConvexHull(xy).vertices]
+    except QhullError:   # collinear or degenerate: any yaw
+        H = xy
+    edges = np.diff(np.vstack([H, H[:1]]), axis=0)
+    angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2).round(9))
+    best = (np.inf, 0.0)
+    for a in angles:
+        c, s_ = np.cos(a), np.sin(a)
+        u, v = H @ [c, s_], H @ [-s_, c]
+        area = float(np.ptp(u) * np.ptp(v))
+        if area < best[0] - 1e-12:
+            best = (area, float(a))
+    a = best[1]
+    c, s_ = np.cos(a), np.sin(a)
+    if np.ptp(H @ [c, s_]) < np.ptp(H @ [-s_, c]):   # x along the longer side
+        a += np.pi / 2
+    a = float(np.mod(a + np.pi / 2, np.pi) - np.pi / 2)   # one of the two equal choices: (-90, 90] deg
+    R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    local = P @ R
+    T[:3, :3] = R
+    T[:3, 3] = R @ ((local.min(axis=0) + local.max(axis=0)) / 2)
+    return T

@@ -378,3 +378,21 @@ def test_capture_self_filter_removes_the_arm_it_knows_of() -> None:
     assert off_raw > 0.3          # without the filter a third of the cloud or more is the arm
     assert off < 0.03 and fused.n_hand_removed > 0
     assert len(fused.points) > 200
+
+
+def test_upright_box_pose_follows_a_lying_objects_yaw() -> None:
+    from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
+
+    rng = np.random.default_rng(0)
+    book = Shape((box((0.18, 0.11, 0.022)),))       # lying flat ...
+    for yaw in (0.0, 0.6, 2.3):                     # ... at three angles
+        W = np.eye(4)
+        W[:3, :3] = rot_z(yaw)
+        W[:3, 3] = (0.4, -0.2, 0.011)
+        P = book.sample_surface(3000, rng)[0] @ W[:3, :3].T + W[:3, 3]
+        T = upright_box_pose(P)
+        local = (P - T[:3, 3]) @ T[:3, :3]
+        assert np.allclose(local.max(0) - local.min(0), (0.18, 0.11, 0.022), atol=0.004), yaw
+        assert np.allclose(T[:3, 3], W[:3, 3], atol=0.003) and T[2, 2] == 1.0
+        assert abs(np.sin(np.arctan2(T[1, 0], T[0, 0]) - yaw)) < 0.03   # its x along the book's length
+        assert np.allclose(upright_box_pose(P[::-1]), T)   # the same cloud, the same frame
