@@ -91,13 +91,15 @@ class GraspSkill(SkillBase):
     def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
                  injector: FaultInjector | None = None,
-                 recognise: Callable[[str, FloatArray], bool] | None = None) -> None:
+                 recognise: Callable[[str, FloatArray], bool | None] | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
         self.model_of = model_of
         self.belief = belief
-        # recognise(object_id, view_points_world) -> whether it identified the object (and updated
-        # the robot's knowledge, so model_of/belief change); called once from close range
+        # recognise(object_id, view_points_world) -> whether it identified the object (True), or
+        # not (False), updating the robot's knowledge (model_of/belief may change: identified, or
+        # found moved), or None: the view shows the object is not where believed (object_lost);
+        # called once from close range
         self.recognise = recognise
         self.config = config or GraspConfig()
         self._clouds: dict[str, FloatArray] = {}
@@ -132,11 +134,15 @@ class GraspSkill(SkillBase):
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
             view = r.camera.capture().points
-            if self.recognise is not None and self.recognise(oid, view):
-                # identified from close range: grasp the library model at its registered pose
+            found = self.recognise(oid, view) if self.recognise is not None else False
+            if found is None:   # the close view shows it is not where it was believed
+                return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
+            if self.recognise is not None:   # the knowledge may have changed (identified, or found moved)
                 model, prior = self.model_of(oid), self.belief(oid)
                 if model is not None and prior is not None:
                     self._model, self._world2obj = model, np.asarray(prior, dtype=np.float64)
+            if found:
+                # identified from close range: grasp the library model at its registered pose
                 self.info["recognised"] = self._model.id
                 self._phase = "choose"
                 return SkillResult.running(f"recognised {oid} as {self._model.id}")

@@ -33,12 +33,12 @@ from skills.base import FaultInjector
 from skills.goals import NavigateGoal, PlanGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
-from skills.knowledge import Knowledge
+from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
 from skills.perceive import PerceiveObjectSkill, crop_object
-from skills.perception.clouds import pca_extents
+from skills.perception.clouds import nearest_distances, pca_extents, upright_box_pose
 from skills.perception.localisation import RoomMap
 from skills.perception.registration import ModelLibrary, complete_object, register_candidates, unmodelled_pose
 from skills.perception.results import ObjectObservation, Reason
@@ -109,6 +109,19 @@ class ObservedSkill:
         self.inner.cancel()
 
 
+def _explained(points: FloatArray, cloud: FloatArray, tol: float) -> float:
+    """Fraction of ``points`` (N, 3) within ``tol`` of ``cloud`` (M, 3), both world frame."""
+    return float(np.mean(nearest_distances(points, cloud) <= tol)) if len(points) and len(cloud) else 0.0
+
+
+def _move_object(o: PerceivedObject, world2obj: FloatArray) -> None:
+    """Believe ``o`` at ``world2obj`` (4, 4) now: its pose and its world-frame cloud move together."""
+    W = np.asarray(world2obj, dtype=np.float64)
+    if len(o.cloud):
+        o.cloud = transform_points(W @ invert_transform(o.world2obj), o.cloud)
+    o.world2obj = W.copy()
+
+
 def _recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set[str]) -> ObjectObservation:
     """:func:`complete_object` (world frame as the "hand") over the library less ``rejected``."""
     if not rejected:
@@ -168,6 +181,8 @@ class SkillSettings:
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
     grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
     recognise_on_approach: bool = True
+    # the close view's points farther than this from the believed object cloud are not on it, m
+    relocate_tol: float = 0.02
     # forget a close-range recognition after a grasp that failed for one of these reasons. Only
     # "closed on nothing": it disproves the recognised geometry (tidy-small seed 0: an upright
     # small bottle taken for a lying food-05, 2.7 cm off, closed on nothing 9 times in a row);
@@ -304,18 +319,18 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     def on_place(goal: Any, res: SkillResult) -> SkillResult:
         if res.ok and goal.placement.world2obj is not None:
-            K.objects[goal.object_id].world2obj = np.asarray(goal.placement.world2obj, dtype=np.float64).copy()
+            _move_object(K.objects[goal.object_id], goal.placement.world2obj)
             K.objects[goal.object_id].support = goal.placement.support_id or goal.placement.area_id
         return res
 
     def on_verify(goal: Any, res: SkillResult) -> SkillResult:
         if res.ok and res.data.get("world2obj") is not None:
-            K.objects[goal.object_id].world2obj = np.asarray(res.data["world2obj"], dtype=np.float64).copy()
+            _move_object(K.objects[goal.object_id], res.data["world2obj"])
         return res
 
     def on_put_back(goal: Any, res: SkillResult) -> SkillResult:
         if res.ok and res.data.get("world2obj") is not None and goal.object_id in K.objects:
-            K.objects[goal.object_id].world2obj = np.asarray(res.data["world2obj"], dtype=np.float64).copy()
+            _move_object(K.objects[goal.object_id], res.data["world2obj"])
             st.events.append(f"{goal.object_id}: put back at {res.data.get('where')}")
         return res
 
@@ -362,21 +377,37 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     def belief(oid: str) -> FloatArray | None:
         return K.objects[oid].world2obj if oid in K.objects else None
 
-    def recognise(oid: str, view: FloatArray) -> bool:
+    def recognise(oid: str, view: FloatArray) -> bool | None:
         # From the grasp's close view (the far segmentation views rarely register): the object's
         # points against the model library; a match gives the model and its pose to grasp by.
         o = K.objects.get(oid)
         if o is None or library is None:
             return False
+        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3)
+        moved = False
+        if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
+            # What is there now is not the object as believed: knocked over, slid off a failed
+            # placement, pushed (measured in tidy-small: a bottle lying 13 cm from where it was
+            # placed, a book fallen flat; every later grasp went to the old pose and closed on
+            # nothing). Unless it is another object seen there, re-detect it from this view.
+            for other, oo in K.objects.items():
+                if other != oid and len(oo.cloud) and _explained(pts, oo.cloud, cfg.relocate_tol) >= 0.5:
+                    st.events.append(f"{oid}: not where believed, {other} is there")
+                    return None
+            st.events.append(f"{oid}: moved since seen: re-detected from close range at {pts.mean(axis=0).round(2)}")
+            o.cloud, o.world2obj = pts, upright_box_pose(pts)
+            o.model_id, o.fitness = None, 0.0
+            st.cluster.pop(oid, None)   # its old cluster is as stale as the pose
+            clouds.pop((oid, None), None)
+            moved = True
         if o.model_id is not None:
             return True
-        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3)
         # The close view is often a sliver (the head looks steeply down past the arm: measured
         # 19-176 points against 200-1800 of the segmentation cluster): fuse it with the cluster.
         # (the fused cloud first, then the cluster alone: measured, the small bottle registers
         # from its cluster at fitness 0.96, fused with a 19-point sliver at 0.65)
         tries = [pts]
-        if o.cloud is not None and len(o.cloud):
+        if o.cloud is not None and len(o.cloud) and not moved:
             tries = [np.vstack([pts, o.cloud]), np.asarray(o.cloud)] if len(pts) else [np.asarray(o.cloud)]
         obs = None
         for cand in tries:

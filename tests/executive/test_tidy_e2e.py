@@ -53,19 +53,10 @@ def test_tidy_mini_runs_end_to_end_and_ends_safe(tmp_path: Path, models) -> None
     events = json.loads((tmp_path / "events.json").read_text())
     for skill in ("Localise", "Segment", "InferStrategy", "NavigateToObject", "Grasp"):
         assert any(e["behaviour"] == skill for e in events), skill  # the whole loop was driven
-
-
-@pytest.mark.sim
-@pytest.mark.slow
-def test_tidy_mini_places_objects(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
-    # Passes in some runs and not others (measured: 1 of 2 placed, then 0 of 2 in the next
-    # process): in-hand registration and OMPL are not yet repeatable run to run; issue 7 note.
-    res = run_tidy("tidy-mini", seed=0, out=tmp_path, quiet=True, models=models)
-    m = json.loads((tmp_path / "metrics.json").read_text())
-    _check_outputs(tmp_path, m, res)
-    assert m["placed"] >= 1, res["extra"]
-    events = json.loads((tmp_path / "events.json").read_text())
-    assert any(e["behaviour"] == "Grasp" and e["to"] == "SUCCESS" for e in events)
+    # the run is repeatable (same seed, same log); measured at this commit: both placed, both
+    # stable, on the table (the base's full turn had flung the book into the mug before)
+    assert m["placed"] >= 1 and m["stable"] >= 1, res["extra"]
+    assert any(e["behaviour"] == "Verify" and e["to"] == "SUCCESS" for e in events)
 
 
 @pytest.mark.sim

@@ -266,3 +266,29 @@ def test_grasp_lifts_a_bottle_fallen_on_the_floor() -> None:
         res = _run(sk)
         assert res.ok, res.message
         assert body_pose(c, body, com)[2, 3] > 0.1 and robot.hand.state().holding  # lifted
+
+
+def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_grasped_where_it_is() -> None:
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    robot = FakeRobot()
+    robot.camera = SimpleNamespace(look_at=lambda p: None,  # type: ignore[attr-defined]
+                                   capture=lambda: SimpleNamespace(points=np.zeros((0, 3))))
+    mug = get_object("mug-01")
+    belief = {"mug-01": np.eye(4)}
+    belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
+    lost = GraspSkill(robot, lambda o: mug, belief.get, GraspConfig(refine=False),  # type: ignore[arg-type]
+                      recognise=lambda o, view: None)
+    lost.start(GraspGoal("mug-01"))
+    res = _run(lost)
+    assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed
+
+    def moved(oid: str, view: np.ndarray) -> bool:   # the close view found it 8 cm further on
+        belief[oid] = belief[oid].copy()
+        belief[oid][0, 3] += 0.08
+        return False
+    sk = GraspSkill(robot, lambda o: mug, belief.get, GraspConfig(refine=False),  # type: ignore[arg-type]
+                    recognise=moved)
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.ok and res.data["world2obj"][0, 3] == pytest.approx(0.78)   # grasped where it is now
