@@ -63,6 +63,7 @@ class TidyState:
         events: one line per knowledge update, for the report.
         cluster: object id -> (segmented cloud, box pose) before a close-range recognition.
         rejected: object id -> models a failed grasp disproved.
+        first_seen: object id -> (4, 4) where segmentation first saw it (what it is, for reports).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -71,6 +72,7 @@ class TidyState:
     events: list[str] = field(default_factory=list)
     cluster: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
     rejected: dict[str, set[str]] = field(default_factory=dict)
+    first_seen: dict[str, FloatArray] = field(default_factory=dict)
 
 
 class ObservedSkill:
@@ -349,6 +351,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                 del K.objects[oid]
                 continue
             keep.append(oid)
+            st.first_seen.setdefault(oid, o.world2obj.copy())
             st.events.append(f"{oid}: seen at {o.world2obj[:3, 3].round(2)} ({len(o.cloud)} points, on {o.support})")
         if not keep:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "only wall residue seen")
@@ -377,23 +380,33 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     def belief(oid: str) -> FloatArray | None:
         return K.objects[oid].world2obj if oid in K.objects else None
 
+    static: list[FloatArray] = []
+
+    def static_cloud() -> FloatArray:
+        """(N, 3) world samples of the static map's furniture, 1 per ~1 cm^2 (cached)."""
+        if not static:
+            parts = [transform_points(a.world2area, a.shape.sample_surface(
+                int(min(60_000, max(2000, a.shape.mesh().area * 1e4))), np.random.default_rng(0))[0])
+                for a in K.areas.values()]
+            static.append(np.vstack(parts) if parts else np.zeros((0, 3)))
+        return static[0]
+
     def recognise(oid: str, view: FloatArray) -> bool | None:
         # From the grasp's close view (the far segmentation views rarely register): the object's
         # points against the model library; a match gives the model and its pose to grasp by.
         o = K.objects.get(oid)
         if o is None or library is None:
             return False
-        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3)
+        # the view less what the robot knows is there besides: the furniture, the other objects
+        known = [static_cloud(), *(oo.cloud for other, oo in K.objects.items() if other != oid and len(oo.cloud))]
+        free = view[nearest_distances(view, np.vstack(known)) > cfg.relocate_tol] if len(view) else view
+        pts = crop_object(free, o.world2obj[:3, 3], radius=0.25, height=0.3)
         moved = False
         if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
             # What is there now is not the object as believed: knocked over, slid off a failed
             # placement, pushed (measured in tidy-small: a bottle lying 13 cm from where it was
             # placed, a book fallen flat; every later grasp went to the old pose and closed on
-            # nothing). Unless it is another object seen there, re-detect it from this view.
-            for other, oo in K.objects.items():
-                if other != oid and len(oo.cloud) and _explained(pts, oo.cloud, cfg.relocate_tol) >= 0.5:
-                    st.events.append(f"{oid}: not where believed, {other} is there")
-                    return None
+            # nothing): re-detect it from this view.
             st.events.append(f"{oid}: moved since seen: re-detected from close range at {pts.mean(axis=0).round(2)}")
             o.cloud, o.world2obj = pts, upright_box_pose(pts)
             o.model_id, o.fitness = None, 0.0

@@ -225,15 +225,15 @@ def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
 def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]:
     """Perceived id -> the scene object it is (for the report): nearest initial true position.
 
-    Identity is decided where the object was first met: the pose it was picked from (or, never
-    picked, where it was seen) against the scene's initial poses. The robot's last belief is
+    Identity is decided where the object was first met: where segmentation first saw it (else
+    the pose it was picked from, else the last belief) against the scene's initial poses. The robot's last belief is
     no guide to which object it was (measured: a mug placed and verified, then pushed 2.6 m
     into a corner by the stalled base, was reported "not seen").
     """
     out: dict[str, str] = {}
     start = {t["id"]: world.room.initial_poses[t["id"]][:3, 3] for t in truth if t["id"] in world.room.initial_poses}
     for pid, po in world.knowledge.objects.items():
-        first = world.state.origin.get(pid, po.world2obj)
+        first = world.state.first_seen.get(pid, world.state.origin.get(pid, po.world2obj))
         p = np.asarray(first, dtype=np.float64)[:3, 3]
         best = min(start, key=lambda k: float(np.linalg.norm(start[k] - p)), default=None)
         if best is not None and float(np.linalg.norm(start[best] - p)) < 0.25:
