@@ -331,8 +331,8 @@ class GraspFilteredSampler:
     It draws ``factor`` times as many candidates and keeps, turned for the grasp, those the
     hand can make (``fit``), up to the number asked for. A held object's strategy would
     otherwise score a handful of candidates per area that the grasp rules out (measured in
-    tidy-small: a fallen bottle held from the top, none of the 40 kept per area clear; lying
-    ones were never drawn).
+    tidy-small: a bottle registered as lying and held across its side, none of the 40 kept per
+    area clear; lying placements were never drawn).
     """
 
     def __init__(self, inner: Sampler, fit: Callable[[FloatArray], FloatArray | None], factor: int = 4) -> None:

@@ -398,8 +398,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         if o is None or library is None:
             return False
         # the view less what the robot knows is there besides: the furniture, the other objects
-        known = [static_cloud(), *(oo.cloud for other, oo in K.objects.items() if other != oid and len(oo.cloud))]
-        free = view[nearest_distances(view, np.vstack(known)) > cfg.relocate_tol] if len(view) else view
+        known = np.vstack([static_cloud(), *(oo.cloud for other, oo in K.objects.items()
+                                             if other != oid and len(oo.cloud))])
+        free = view[nearest_distances(view, known) > cfg.relocate_tol] if len(view) and len(known) else view
         pts = crop_object(free, o.world2obj[:3, 3], radius=0.25, height=0.3)
         moved = False
         if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
