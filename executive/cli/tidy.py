@@ -253,9 +253,14 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     Returns:
         ``{"metrics": metrics.json dict, "events": [...], "report": RunReport, "world": World}``.
     """
+    import open3d as o3d  # noqa: PLC0415
+
     from executive import keys  # noqa: PLC0415
     from executive.runner import mission_runner  # noqa: PLC0415
 
+    # open3d's C++ warnings ("Not enough correspondences for tuple test") are registration
+    # internals the registration's own result already reports; keep them off the user's screen
+    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
     t_wall = time.perf_counter()
     log = (lambda *a: None) if quiet else print
     mission = resolve_mission(target, seed)
