@@ -299,7 +299,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         held_scene = MotionScene(static[2:], (model.shape, hand2obj))
         rank = _run(RankForGraspSkill(robot, lambda o: held_scene, lambda o: dense),
                     RankForGraspGoal(job.object_id, tuple(placements)), 10)
-        if rank.ok:
+        if rank.data.get("placements"):   # success, or none clear (no_placement): turned all the same
             placements = list(rank.data["placements"][job.object_id])
             out["hand_blocked"] = int(rank.data["blocked"])
 
