@@ -407,7 +407,7 @@ class BuildQueue(py_trees.behaviour.Behaviour):
 
 _PER_OBJECT_RESET: Mapping[str, Any] = {
     keys.ATTEMPT: 0, keys.LAST_FAILURE: None, keys.CURRENT_PLACEMENT: None, keys.PERCEIVED: False,
-    keys.MATCHES_EXPECTED: True, keys.TRAJECTORY: None,
+    keys.MATCHES_EXPECTED: True, keys.TRAJECTORY: None, keys.APPROACHED_FROM: (),
 }
 
 

@@ -53,6 +53,9 @@ TRAJECTORY = "/tidy/current/trajectory"
 #: bool: the held object has been perceived and matches. Writers: StartObject, SkillAction
 #: "PerceiveInHand", grasp actions (reset). Readers: condition "Perceived?".
 PERCEIVED = "/tidy/current/perceived"
+#: tuple[(x, y, yaw), ...]: base poses the current object was approached from. Writers:
+#: StartObject (reset), SkillActions "NavigateToObject"/"ReapproachObject". Readers: "ReapproachObject".
+APPROACHED_FROM = "/tidy/current/approached_from"
 #: bool: the perceived object matches what was expected. Writer: "PerceiveInHand". Readers: "AsExpected?".
 MATCHES_EXPECTED = "/tidy/current/matches_expected"
 #: FailureRecord | None: the latest failure. Writers: every SkillAction, SkillTimeout,

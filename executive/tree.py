@@ -191,7 +191,8 @@ def create_infer_strategy(cfg: TreeConfig | None = None) -> Behaviour:
 
 
 def create_navigate(cfg: TreeConfig | None, name: str, goal: GoalFn, reads: tuple[str, ...],
-                    guard_holding: bool = False) -> Behaviour:
+                    guard_holding: bool = False, writes: tuple[str, ...] = (),
+                    on_result: ResultFn | None = None) -> Behaviour:
     """Navigate with re-localisation after each failure; ``guard_holding`` stops after a drop."""
     c = _cfg(cfg)
     relocalise = Sequence(f"RelocaliseAfter{name}", memory=True, children=[
@@ -200,7 +201,8 @@ def create_navigate(cfg: TreeConfig | None, name: str, goal: GoalFn, reads: tupl
         skill_action(cfg, f"Relocalise{name}", "localise", lambda v: LocaliseGoal()),
         py_trees.behaviours.Failure(f"Retry{name}Now")])
     body: Behaviour = Selector(f"{name}OrRelocalise", memory=True, children=[
-        skill_action(cfg, name, "navigate", goal, reads=reads, hand=True), relocalise])
+        skill_action(cfg, name, "navigate", goal, reads=reads, writes=writes, on_result=on_result, hand=True),
+        relocalise])
     if guard_holding:
         body = Sequence(f"{name}IfHolding", memory=True, children=[IsHolding(f"StillHolding{name}?"), body])
     return py_trees.decorators.Retry(f"Retry{name}", body, c.navigate_tries)
@@ -213,18 +215,34 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
     def nav_goal(v: Mapping[str, Any]) -> NavigateGoal:
         return NavigateGoal(object_id=_obj(v))
 
+    def reapproach_goal(v: Mapping[str, Any]) -> NavigateGoal:
+        # not from where the grasp just failed: the same pose gives the same no_ik (measured in
+        # office-1: 74 re-grasps, most of them the same failure from the same base pose)
+        return NavigateGoal(object_id=_obj(v), avoid=tuple(v.get(keys.APPROACHED_FROM) or ()))
+
+    def approached(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
+        T = r.data.get("goal", r.data.get("world2base"))
+        if T is None:
+            return {}
+        T = np.asarray(T, dtype=np.float64)
+        pose = (float(T[0, 3]), float(T[1, 3]), float(np.arctan2(T[1, 0], T[0, 0])))
+        return {keys.APPROACHED_FROM: (*tuple(v.get(keys.APPROACHED_FROM) or ()), pose)}
+
     grasp = skill_action(cfg, "Grasp", "grasp", lambda v: GraspGoal(_obj(v)), reads=(keys.CURRENT_OBJECT,),
                          writes=(keys.ORIGIN, keys.PERCEIVED), on_result=_grasp_result, hand=True)
     regrasp = Sequence("RegraspRecovery", memory=True, children=[
         CountRecovery("CountRegrasp", "regrasp"),
-        skill_action(cfg, "ReapproachObject", "navigate", nav_goal, reads=(keys.CURRENT_OBJECT,), hand=True),
+        skill_action(cfg, "ReapproachObject", "navigate", reapproach_goal,
+                     reads=(keys.CURRENT_OBJECT, keys.APPROACHED_FROM), writes=(keys.APPROACHED_FROM,),
+                     on_result=approached, hand=True),
         py_trees.behaviours.Failure("RegraspNow")])
     retry_grasp = py_trees.decorators.Retry("RetryGrasp", Selector("GraspOrRegrasp", memory=True,
                                                                    children=[grasp, regrasp]), c.grasp_tries)
     return Selector("Acquire", memory=True, children=[
         IsHolding("Holding?"),
         Sequence("FetchObject", memory=True, children=[
-            create_navigate(cfg, "NavigateToObject", nav_goal, (keys.CURRENT_OBJECT,)), retry_grasp])])
+            create_navigate(cfg, "NavigateToObject", nav_goal, (keys.CURRENT_OBJECT, keys.APPROACHED_FROM),
+                            writes=(keys.APPROACHED_FROM,), on_result=approached), retry_grasp])])
 
 
 def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:

@@ -112,7 +112,9 @@ class NavigateGoal:
 
     Exactly one of ``world2base_target`` (a (4, 4) base pose in the world frame) or
     ``target`` (a world point (x, y, z), m, to reach within ``reach`` metres) is given;
-    ``object_id``/``area_id`` name what is being approached (for re-perception).
+    ``object_id``/``area_id`` name what is being approached (for re-perception). ``avoid``:
+    base poses (x, y, yaw) not to choose again for a target point (see ``NavigateConfig.avoid_xy``
+    and ``avoid_yaw``): a re-approach after a grasp that failed from there.
     """
 
     target: tuple[float, float, float] | None = None
@@ -120,6 +122,7 @@ class NavigateGoal:
     reach: float = 0.8
     object_id: str | None = None
     area_id: str | None = None
+    avoid: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         given = (self.target is not None) + (self.world2base_target is not None)

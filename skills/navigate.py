@@ -58,6 +58,8 @@ class NavigateConfig(BaseModel):
         time_factor: time budget = time_factor * path length / max speed + time_slack_s.
         time_slack_s: see above.
         reach_heights: heights above the target point whose top-down hand pose must have IK, m.
+        avoid_xy: a goal's ``avoid`` poses exclude candidates within this distance, m ...
+        avoid_yaw: ... and this heading difference, rad.
         object_margin: clearance kept from perceived objects (``obstacles``), m.
         planner: SE(2) planner settings.
         follower: path follower settings.
@@ -76,6 +78,8 @@ class NavigateConfig(BaseModel):
     time_factor: float = 3.0
     time_slack_s: float = 8.0
     reach_heights: tuple[float, ...] = (0.05, 0.2)
+    avoid_xy: float = 0.08
+    avoid_yaw: float = 0.35
     object_margin: float = 0.05
     planner: PlannerConfig = PlannerConfig()
     follower: FollowerConfig = FollowerConfig()
@@ -241,8 +245,17 @@ class NavigateSkill(SkillBase):
                 return SkillResult.failure(FailureReason.INVALID_GOAL, "no target point for this goal")
             dists = tuple(d for d in cfg.reach.distances if d <= g.reach + 0.1) or cfg.reach.distances
             rc = cfg.reach.model_copy(update={"distances": dists})
+            reaches = arm_reaches(self.robot, point, cfg.reach_heights)
+            avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
+
+            def fresh_and_reaches(world2base: FloatArray) -> bool:
+                p = se2_of(world2base)
+                near = (np.hypot(*(avoid[:, :2] - p[:2]).T) < cfg.avoid_xy) & \
+                    (np.abs(wrap(avoid[:, 2] - p[2])) < cfg.avoid_yaw)
+                return not bool(np.any(near)) and reaches(world2base)
+
             found, checks = select_base_pose(point[:2], self.map, current,
-                                             arm_reaches(self.robot, point, cfg.reach_heights), rc)
+                                             fresh_and_reaches if len(avoid) else reaches, rc)
             self.stats["ik_checks"] = checks
             if found is None:
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",

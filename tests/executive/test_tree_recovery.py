@@ -222,3 +222,11 @@ def test_grasp_aware_reinference_finding_nothing_keeps_the_blocked_placements():
                                                                  FailureReason.NO_PLACEMENT]})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1  # the planner had the last word
     assert starts(skills)["infer_strategy"] == 2 and starts(skills)["plan"] == 1
+
+
+def test_reapproach_after_a_failed_grasp_avoids_the_base_pose_it_failed_from():
+    rep, skills, _, _ = run_tidy(scripts={"grasp": [FailureReason.NO_IK]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    navs = [g for g in skills["navigate"].goals if g.object_id == "mug-1"]
+    assert len(navs) == 2 and navs[0].avoid == ()          # the first approach, then the re-approach ...
+    assert navs[1].avoid == ((0.0, 0.0, 0.0),)              # ... not from the pose the grasp failed from

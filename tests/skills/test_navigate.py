@@ -287,3 +287,20 @@ def test_navigate_keeps_clear_of_perceived_objects_but_not_the_goal_one() -> Non
     # approaching the mug itself: it is not an obstacle to its own approach
     nav.start(NavigateGoal(target=(2.0, 0.5, 0.05), object_id="mug"))
     assert _run(nav).data["object_obstacles"] == 0
+
+
+def test_navigate_avoids_the_base_poses_it_is_told_to() -> None:
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(1.0, 1.0, 0.8)))
+    res = _run(nav)
+    assert res.ok, res.message
+    first = se2_of(res.data["goal"])
+    nav.start(NavigateGoal(target=(1.0, 1.0, 0.8), avoid=(tuple(first),)))
+    res = _run(nav)
+    assert res.ok, res.message
+    second = se2_of(res.data["goal"])
+    assert np.hypot(*(second[:2] - first[:2])) >= 0.08 or abs(np.arctan2(np.sin(second[2] - first[2]),
+                                                                         np.cos(second[2] - first[2]))) >= 0.35
+    p = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
+    assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9   # and still reaches the point
