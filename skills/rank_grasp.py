@@ -69,49 +69,54 @@ class RankForGraspSkill(SkillBase):
             self._sym[key] = (axis, 0.5 * (P.min(axis=0) + P.max(axis=0)) if len(P) else np.zeros(3))
         return self._sym[key]
 
-    def fitter(self, object_id: str) -> Callable[[FloatArray], FloatArray | None] | None:
-        """``world2obj -> world2obj turned for the grasp, or None if the hand is blocked`` for a held object.
-
-        None when ``object_id`` is not held. The same test as :meth:`step`, for one placement at
-        a time (the strategy uses it to search past the placements the grasp rules out).
-        """
+    def _for_grasp(self, object_id: str
+                   ) -> tuple[Callable[[FloatArray], FloatArray], HandClearance, bool] | None:
+        """(turn a placement for the grasp, the hand's clearance test, symmetric?), None when not held."""
         scene = self.scene_fn(object_id)
         if scene.held is None:
             return None
         hand2obj = np.asarray(scene.held[1], dtype=np.float64)
         axis, centre = self._symmetry(object_id)
         obj2hand = invert_transform(hand2obj)
-        check = HandClearance(scene.obstacles, hand2obj, self.robot.hand.state().finger_angles)
+
+        def turn(world2obj: FloatArray) -> FloatArray:
+            return turn_for_grasp(world2obj, obj2hand, axis, centre) if axis is not None else world2obj
+
+        return turn, HandClearance(scene.obstacles, hand2obj, self.robot.hand.state().finger_angles), axis is not None
+
+    def fitter(self, object_id: str) -> Callable[[FloatArray], FloatArray | None] | None:
+        """``world2obj -> world2obj turned for the grasp, or None if the hand is blocked`` for a held object.
+
+        None when ``object_id`` is not held. The same test as :meth:`step`, for one placement at
+        a time (the strategy uses it to search past the placements the grasp rules out).
+        """
+        prepared = self._for_grasp(object_id)
+        if prepared is None:
+            return None
+        turn, check, _ = prepared
 
         def fit(world2obj: FloatArray) -> FloatArray | None:
-            W = turn_for_grasp(world2obj, obj2hand, axis, centre) if axis is not None else world2obj
+            W = turn(world2obj)
             return W if check.clear(W) else None
 
         return fit
 
     def _step(self) -> SkillResult:
         g: RankForGraspGoal = self.goal
-        scene = self.scene_fn(g.object_id)
-        if scene.held is None:
+        prepared = self._for_grasp(g.object_id)
+        if prepared is None:
             return SkillResult.failure(FailureReason.OBJECT_LOST, f"{g.object_id} is not held")
-        hand2obj = np.asarray(scene.held[1], dtype=np.float64)
-        ranked = list(g.placements)
-        axis, centre = self._symmetry(g.object_id)
-        if axis is not None:
-            obj2hand = invert_transform(hand2obj)
-            ranked = [replace(p, world2obj=turn_for_grasp(p.world2obj, obj2hand, axis, centre))
-                      if p.world2obj is not None else p for p in ranked]
-        fingers = self.robot.hand.state().finger_angles
-        clear, blocked = HandClearance(scene.obstacles, hand2obj, fingers).split(ranked)
+        turn, check, turned = prepared
+        ranked = [replace(p, world2obj=turn(p.world2obj)) if turned and p.world2obj is not None else p
+                  for p in g.placements]
+        clear, blocked = check.split(ranked)
         if ranked and not clear:
             # the strategy's placements all need another grasp: the tree re-infers with :meth:`fitter`
             return SkillResult.failure(FailureReason.NO_PLACEMENT,
                                        f"none of {len(ranked)} placements is clear for the grasp",
-                                       placements={g.object_id: blocked}, blocked=len(blocked),
-                                       turned=axis is not None)
+                                       placements={g.object_id: blocked}, blocked=len(blocked), turned=turned)
         return SkillResult.success(f"{len(clear)} of {len(ranked)} placements clear for the grasp",
-                                   placements={g.object_id: clear + blocked}, blocked=len(blocked),
-                                   turned=axis is not None)
+                                   placements={g.object_id: clear + blocked}, blocked=len(blocked), turned=turned)
 
     def _cancel(self) -> None:
         pass
