@@ -269,6 +269,8 @@ class InferStrategySkill(SkillBase):
             for v in vs[np.argsort(-inst.score[vs], kind="stable")]:
                 ranked.append(self._placement(oid, areas[int(inst.base[v])], geom.pose[v], float(inst.score[v]),
                                               None, "alternative"))
+            # a held object's area candidates were drawn through its grasp's fit already
+            # (GraspFilteredSampler); a placement on another object was not
             fit = fits[i]
             seen: set[str] = set()
             uniq = []
@@ -276,7 +278,7 @@ class InferStrategySkill(SkillBase):
                 if p.id in seen or p.id in rejected:
                     continue
                 seen.add(p.id)
-                if fit is not None and p.world2obj is not None:
+                if fit is not None and p.support_id is not None and p.world2obj is not None:
                     turned = fit(p.world2obj)
                     if turned is None:
                         continue
