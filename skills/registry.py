@@ -20,6 +20,7 @@ Nothing here touches the simulator: the robot is used through :mod:`worlds.robot
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -380,16 +381,13 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     def belief(oid: str) -> FloatArray | None:
         return K.objects[oid].world2obj if oid in K.objects else None
 
-    static: list[FloatArray] = []
-
+    @functools.cache
     def static_cloud() -> FloatArray:
-        """(N, 3) world samples of the static map's furniture, 1 per ~1 cm^2 (cached)."""
-        if not static:
-            parts = [transform_points(a.world2area, a.shape.sample_surface(
-                int(min(60_000, max(2000, a.shape.mesh().area * 1e4))), np.random.default_rng(0))[0])
-                for a in K.areas.values()]
-            static.append(np.vstack(parts) if parts else np.zeros((0, 3)))
-        return static[0]
+        """(N, 3) world samples of the static map's furniture, 1 per ~1 cm^2 (made once)."""
+        parts = [transform_points(a.world2area, a.shape.sample_surface(
+            int(min(60_000, max(2000, a.shape.mesh().area * 1e4))), np.random.default_rng(0))[0])
+            for a in K.areas.values()]
+        return np.vstack(parts) if parts else np.zeros((0, 3))
 
     def recognise(oid: str, view: FloatArray) -> bool | None:
         # From the grasp's close view (the far segmentation views rarely register): the object's

@@ -226,9 +226,9 @@ def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]
     """Perceived id -> the scene object it is (for the report): nearest initial true position.
 
     Identity is decided where the object was first met: where segmentation first saw it (else
-    the pose it was picked from, else the last belief) against the scene's initial poses. The robot's last belief is
-    no guide to which object it was (measured: a mug placed and verified, then pushed 2.6 m
-    into a corner by the stalled base, was reported "not seen").
+    the pose it was picked from, else the last belief) against the scene's initial poses. The
+    robot's last belief is no guide to which object it was (measured: a mug placed and
+    verified, then pushed 2.6 m into a corner by the stalled base, was reported "not seen").
     """
     out: dict[str, str] = {}
     start = {t["id"]: world.room.initial_poses[t["id"]][:3, 3] for t in truth if t["id"] in world.room.initial_poses}
