@@ -35,6 +35,7 @@ PAPER_SCENES: dict[str, dict[str, dict[str, float]]] = {
                 "prior": {"St": 55, "Co": 53, "Sc": 2.7}, "ours": {"St": 83, "Co": 82, "Sc": 4.4}},
 }
 METHODS = ("ours", "vert", "hori", "prior")
+CHECKED = "ours_checked"
 _MODELS: dict[frozenset[str], Any] = {}
 
 
@@ -88,8 +89,14 @@ def _planned(problem: Any, world: dict[int, np.ndarray], base: dict[int, tuple[s
 
 def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, object_ids: list[str] | None = None,
               stacking: bool = True, baselines: bool = True, pictures: Path | None = None, name: str | None = None,
-              seed: int = 0, quick: bool = False, save_as: str | None = None) -> dict[str, Any]:
-    """Infer, realise and score our strategy (and the baselines) on one scene."""
+              seed: int = 0, quick: bool = False, save_as: str | None = None, check: bool = False
+              ) -> dict[str, Any]:
+    """Infer, realise and score our strategy (and the baselines) on one scene.
+
+    ``check``: also score "ours_checked", the same strategy with its chosen placements tested in
+    the rigid-body simulator with the object models and re-solved without the failures
+    (:func:`placer_core.multi.refine_by_check`, the paper's protocol for known objects).
+    """
     from placer_core.evaluation.scenes import BASELINES, baseline_plan  # noqa: PLC0415
     from placer_core.multi import MultiConfig, plan  # noqa: PLC0415
     from worlds.bullet.realise import realise  # noqa: PLC0415
@@ -109,6 +116,28 @@ def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, 
     order = [problem.objects[i].id for i in mp.order]
     res = realise(scene, planned, order, seed, pictures=pictures, name=name)
     stats = {k: v for k, v in mp.stats.items() if k != "semantic_area_scores"}
+    checked: dict[str, Any] | None = None
+    if check:
+        from placer_core.multi import refine_by_check  # noqa: PLC0415
+        from worlds.bullet.realise import placement_checker  # noqa: PLC0415
+        from worlds.bullet.stability import StabilityTester  # noqa: PLC0415
+
+        t1 = time.perf_counter()
+        tester = StabilityTester()
+        try:
+            mc = refine_by_check(mp, placement_checker(scene, [o.id for o in problem.objects],
+                                                       [a.id for a in problem.areas], tester), cfg)
+        finally:
+            tester.close()
+        pc = _planned(problem, mc.world2obj, mc.base)
+        rc = realise(scene, pc, [problem.objects[i].id for i in mc.order], seed,
+                     pictures=pictures, name=None if name is None else f"{name}_checked")
+        seconds = round(time.perf_counter() - t1, 1)
+        checked = {"summary": rc.summary(), "check": mc.stats["check"] | {"seconds": seconds},
+                   "stacked": mc.stats["stacked"], "unplaced": mc.stats["unplaced"],
+                   "objects": [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred,
+                                "area": s.bottom_area, "reason": s.reason,
+                                "on": pc[s.id].base_id if s.id in pc else None} for s in rc.objects]}
     out: dict[str, Any] = {"ours": res.summary(), "plan_seconds": round(t_plan, 1), "strategy": stats,
                            "training": info,
                            "objects": [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred,
@@ -116,6 +145,9 @@ def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, 
                                         "on": planned[s.id].base_id if s.id in planned else None}
                                        for s in res.objects],
                            "pictures": res.pictures}
+    if checked is not None:
+        out["ours_checked"] = checked["summary"]
+        out["checked"] = {k: v for k, v in checked.items() if k != "summary"}
     if baselines:
         cache: dict[Any, Any] = {}
         for b in BASELINES:
@@ -181,6 +213,9 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
            pictures: Path = typer.Option(Path("docs/results/scenes"), "--pictures"),  # noqa: B008
            only: str = typer.Option("", "--only", help="comma-separated scene names (default: all five)"),
            quick: bool = typer.Option(False, "--quick", help="fewer candidates"),
+           check: bool = typer.Option(True, "--check/--no-check",
+                                      help="also score ours_checked (chosen placements tested in the "
+                                           "rigid-body simulator with the models, re-solved)"),
            seed: int = typer.Option(0, "--seed")) -> None:
     """End-to-end test (paper Table "scenes"): St, Co, Sc of ours and the vert / hori / prior baselines."""
     from worlds.scene import load_scene  # noqa: PLC0415
@@ -192,14 +227,16 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
     for name in names:
         scene = load_scene(name)
         exclude = {o.model.id for o in scene.objects}
-        r = run_scene(scene, exclude, pictures=pictures, name=name, seed=seed, quick=quick, save_as=name)
-        out["scenes"][name] = {m: {k: r[m][k] for k in ("St", "Co", "Sc")} for m in METHODS}
-        details[name] = {k: v for k, v in r.items() if k not in METHODS} | {"ours_preferred": r["ours"]["preferred"]}
+        r = run_scene(scene, exclude, pictures=pictures, name=name, seed=seed, quick=quick, save_as=name,
+                      check=check)
+        methods = (*METHODS, CHECKED) if check else METHODS
+        out["scenes"][name] = {m: {k: r[m][k] for k in ("St", "Co", "Sc")} for m in methods}
+        details[name] = {k: v for k, v in r.items() if k not in methods} | {"ours_preferred": r["ours"]["preferred"]}
         s = out["scenes"][name]
         typer.echo(f"{name}: " + "  ".join(f"{m} St {s[m]['St']:.0f} Co {s[m]['Co']:.0f} Sc {s[m]['Sc']:.1f}"
-                                           for m in METHODS) + f"  ({time.perf_counter() - t0:.0f} s)")
+                                           for m in methods) + f"  ({time.perf_counter() - t0:.0f} s)")
     out["average"] = {m: {k: round(float(np.mean([out["scenes"][n][m][k] for n in names])), 2)
-                          for k in ("St", "Co", "Sc")} for m in METHODS}
+                          for k in ("St", "Co", "Sc")} for m in methods}
     emit(out, json_path)
     emit({"details": details, "paper": PAPER_SCENES}, json_path.with_name(json_path.stem + "_details.json"))
 

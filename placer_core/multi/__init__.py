@@ -4,9 +4,12 @@
 - :mod:`placer_core.multi.learn`: theta_s (stability) and theta_p (semantic preference) SVMs.
 - :mod:`placer_core.multi.build`: candidate sampling, scoring, pruning, fcl conflicts and the
   :class:`~placer_core.strategy.StrategyInstance`; :func:`plan` solves and decodes world poses.
+- :mod:`placer_core.multi.check`: the chosen placements tested by an injected rigid-body check,
+  re-solved without the failures (:func:`refine_by_check`).
 """
 
-from placer_core.multi.build import MultiPlan, PlanGeometry, build_instance, decode, plan
+from placer_core.multi.build import MultiPlan, PlanGeometry, build_instance, decode, plan, solve_instance
+from placer_core.multi.check import PlacementCheck, refine_by_check
 from placer_core.multi.learn import PreferenceModel, StabilityModel, paper_weight
 from placer_core.multi.problem import AreaInput, MultiConfig, MultiProblem, ObjectInput, config_index
 
@@ -24,4 +27,7 @@ __all__ = [
     "build_instance",
     "decode",
     "plan",
+    "solve_instance",
+    "PlacementCheck",
+    "refine_by_check",
 ]

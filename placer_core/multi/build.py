@@ -58,7 +58,8 @@ from placer_core.strategy import (
     solve_lp_round,
 )
 
-__all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "describe_problem", "UNPLACED_WEIGHT"]
+__all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "solve_instance", "describe_problem",
+           "UNPLACED_WEIGHT"]
 
 UNPLACED_WEIGHT = -50.0
 
@@ -410,6 +411,23 @@ def plan(problem: MultiProblem, stability: StabilityModel, preference: Preferenc
     """
     cfg = config or MultiConfig()
     inst, geom, stats = build_instance(problem, stability, preference, cfg, descriptors)
+    use, solve_stats = solve_instance(inst, cfg)
+    stats.update(solve_stats)
+    world, base, order = decode(inst, geom, use)
+    stats["unplaced"] = [i for i in range(inst.n_objects) if i not in world]
+    stats["stacked"] = sum(1 for k in base.values() if k[0] == "object")
+    return MultiPlan(inst, geom, use, world, base, order, stats)
+
+
+def solve_instance(inst: StrategyInstance, config: MultiConfig | None = None) -> tuple[Assignment, dict[str, Any]]:
+    """Exact ILP and LP relaxation + rounding of an instance; the ILP's answer when it has one.
+
+    Returns:
+        (the assignment used, stats: ``ilp`` / ``lp`` {method, status, seconds, objective,
+        feasible}, ``lp_bound``, ``gap`` (LP bound - ILP objective), ``rounding_gap`` (ILP -
+        rounded objective), ``used``).
+    """
+    cfg = config or MultiConfig()
     ilp: Assignment | None = None
     try:
         ilp = solve_ilp(inst, cfg.solver, cfg.time_limit)  # type: ignore[arg-type]
@@ -417,15 +435,13 @@ def plan(problem: MultiProblem, stability: StabilityModel, preference: Preferenc
         ilp = None
     lp = solve_lp_round(inst, cfg.solver, cfg.time_limit)  # type: ignore[arg-type]
     use = ilp if ilp is not None and all(p is not None for p in ilp.placements) else lp
-    world, base, order = decode(inst, geom, use)
-    stats["ilp"] = None if ilp is None else {"method": ilp.method, "status": ilp.status, "seconds": ilp.seconds,
-                                              "objective": ilp.objective, "feasible": ilp.feasible}
-    stats["lp"] = {"method": lp.method, "status": lp.status, "seconds": lp.seconds, "objective": lp.objective,
-                   "feasible": lp.feasible}
-    stats["lp_bound"] = lp.lp_bound
-    stats["gap"] = None if ilp is None or lp.lp_bound is None else float(lp.lp_bound - ilp.objective)
-    stats["rounding_gap"] = None if ilp is None else float(ilp.objective - lp.objective)
-    stats["used"] = use.method
-    stats["unplaced"] = [i for i in range(inst.n_objects) if i not in world]
-    stats["stacked"] = sum(1 for k in base.values() if k[0] == "object")
-    return MultiPlan(inst, geom, use, world, base, order, stats)
+    stats: dict[str, Any] = {
+        "ilp": None if ilp is None else {"method": ilp.method, "status": ilp.status, "seconds": ilp.seconds,
+                                         "objective": ilp.objective, "feasible": ilp.feasible},
+        "lp": {"method": lp.method, "status": lp.status, "seconds": lp.seconds, "objective": lp.objective,
+               "feasible": lp.feasible},
+        "lp_bound": lp.lp_bound,
+        "gap": None if ilp is None or lp.lp_bound is None else float(lp.lp_bound - ilp.objective),
+        "rounding_gap": None if ilp is None else float(ilp.objective - lp.objective),
+        "used": use.method}
+    return use, stats

@@ -77,3 +77,43 @@ def test_ilp_respects_non_overlap_and_chain_stacking(tiny: tuple) -> None:
     for i in order:  # bottom first
         if base[i][0] == "object":
             assert order.index(base[i][1]) < order.index(i)
+
+
+def test_refine_by_check_re_solves_without_the_placements_that_fail(tiny: tuple) -> None:
+    """A check that rejects every first choice: each object ends on another variable, all pass."""
+    from placer_core.multi import plan, refine_by_check  # noqa: PLC0415
+
+    _, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    mp = plan(problem, stab, pref, cfg, desc)
+    first = {p.object: p.variable for p in mp.assignment.placements if p is not None}
+    calls: list[tuple[int, int, int]] = []
+
+    def check(i: int, world2obj: np.ndarray, area: int, pile: list) -> bool:
+        calls.append((i, area, len(pile)))
+        assert area == 0 and world2obj.shape == (4, 4)
+        # fail the first plan's pose of every object, pass anything else
+        return not np.allclose(world2obj, mp.world2obj[i])
+
+    mc = refine_by_check(mp, check, cfg)
+    final = {p.object: p.variable for p in mc.assignment.placements if p is not None}
+    assert len(mc.world2obj) == 4 and not mc.stats["check"]["failing"]
+    assert all(final[i] != first[i] for i in range(4))
+    assert mc.stats["check"]["banned"] >= 4 and mc.stats["check"]["rounds"] >= 1
+    assert check_assignment(mc.instance, mc.assignment.variables) == []
+    # a stacked object is tested with its pile below it, bottom first
+    for i, (kind, _) in mc.base.items():
+        if kind == "object":
+            assert any(c[0] == i and c[2] >= 1 for c in calls)
+
+
+def test_refine_by_check_leaves_an_object_unplaced_when_nothing_of_it_passes(tiny: tuple) -> None:
+    from placer_core.multi import plan, refine_by_check  # noqa: PLC0415
+
+    _, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=60, max_per_pair=10, stack_raw=20, top_k=8, min_area=3)
+    mp = plan(problem, stab, pref, cfg, desc)
+    mc = refine_by_check(mp, lambda i, T, a, pile: i != 2, cfg, max_rounds=40)
+    assert 2 not in mc.world2obj and 2 in mc.stats["unplaced"] and not mc.stats["check"]["failing"]
+    assert len(mc.world2obj) >= 2  # the others still find placements that pass
+    assert all(mc.base[i][1] != 2 for i in mc.world2obj if mc.base[i][0] == "object")

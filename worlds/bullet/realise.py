@@ -26,7 +26,7 @@ neither stable nor correct).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -37,11 +37,11 @@ from placer_core.geometry import FloatArray, rotation_angle
 from worlds.bullet.bodies import set_body_pose
 from worlds.bullet.client import BulletClient
 from worlds.bullet.room import build_room
-from worlds.bullet.stability import judge
+from worlds.bullet.stability import StabilityTester, judge
 from worlds.labels import category_rule, semantically_correct, stacked_correct
 from worlds.scene import Scene
 
-__all__ = ["Planned", "ObjectScore", "RealiseResult", "realise"]
+__all__ = ["Planned", "ObjectScore", "RealiseResult", "realise", "placement_checker"]
 
 
 @dataclass(frozen=True)
@@ -192,3 +192,24 @@ def realise(scene: Scene, plan: Mapping[str, Planned], order: Sequence[str] | No
         per_area=sc_area,
         pictures=out_pics,
     )
+
+
+PileCheck = Callable[[int, FloatArray, int, Sequence[tuple[int, FloatArray]]], bool]
+
+
+def placement_checker(scene: Scene, object_ids: Sequence[str], area_ids: Sequence[str],
+                      tester: StabilityTester) -> PileCheck:
+    """The rigid-body check of one planned placement for :func:`placer_core.multi.refine_by_check`.
+
+    Object ``i`` is ``object_ids[i]``'s model ("with models": the shape, mass and friction the
+    object is registered as), area ``a`` is ``area_ids[a]`` at its pose; the pile below is
+    simulated with it, free, as the labels' test does for stacks.  Nothing else of the room is in
+    the test (neighbours are kept apart by the strategy's conflict constraints).
+    """
+    def check(i: int, world2obj: FloatArray, a: int, pile: Sequence[tuple[int, FloatArray]]) -> bool:
+        area = scene.area(area_ids[a])
+        under = [(scene.object(object_ids[r]).model, T) for r, T in pile]
+        return bool(tester.test(scene.object(object_ids[i]).model, world2obj, area.model, area.world2area,
+                                under=under).stable)
+
+    return check

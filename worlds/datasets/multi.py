@@ -31,6 +31,7 @@ in the results.
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ from placer_core.features.stability import StabilityFeaturizer
 from placer_core.geometry import FloatArray, invert_transform, transform_from, transform_points
 from placer_core.multi import AreaInput, MultiProblem, ObjectInput, PreferenceModel, StabilityModel
 from placer_core.multi.learn import Pair
+from placer_core.parallel import Executor, LocalExecutor, SerialExecutor
 from placer_core.shapes import Shape
 from worlds.catalog import AreaModel, ObjectModel
 from worlds.datasets.single import cache_root
@@ -58,6 +60,8 @@ CELL_SURFACE = 0.10
 CELL_FINE = 0.02
 LIFT = 0.8
 SMALL_AREA = 0.6
+N_RAW = 50
+"""Candidates drawn per (object, area) and per (object, base) for the stability data."""
 
 _ROOT = Path(__file__).resolve().parents[2]
 
@@ -172,7 +176,7 @@ def _flattest(cloud: FloatArray) -> FloatArray:
     return best
 
 
-def stability_job(object_id: str, n_raw: int = 50, seed: int = 0) -> StabilitySet:
+def stability_job(object_id: str, n_raw: int = N_RAW, seed: int = 0) -> StabilitySet:
     """Generate one object's stability data (module docstring)."""
     from worlds.bullet.labelling import _tester  # noqa: PLC0415
     from worlds.bullet.stability import floor_area  # noqa: PLC0415
@@ -231,26 +235,48 @@ def stability_job(object_id: str, n_raw: int = 50, seed: int = 0) -> StabilitySe
     return StabilitySet(np.concatenate(X), np.concatenate(y), np.concatenate(st), np.concatenate(sk))
 
 
-def stability_data(object_ids: Iterable[str], n_raw: int = 50, seed: int = 0, cache: bool = True,
-                   progress: Callable[[str], None] | None = None) -> dict[str, StabilitySet]:
-    """Stability data per object id (generated or loaded from the cache)."""
-    root = cache_root() / "data" / "multi" / multi_version({"n_raw": n_raw, "seed": seed})
+def _stability_path(oid: str, n_raw: int, seed: int) -> Path:
+    return cache_root() / "data" / "multi" / multi_version({"n_raw": n_raw, "seed": seed}) / f"stab-{oid}.npz"
+
+
+def _stability_unit(args: tuple[str, int, int]) -> str:
+    """One object's data generated and written to the cache (a worker's unit of work)."""
+    oid, n_raw, seed = args
+    s = stability_job(oid, n_raw, seed)
+    path = _stability_path(oid, n_raw, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez_compressed(tmp, X=s.X, y=s.y, stable=s.stable, stacked=s.stacked)
+    tmp.replace(path)
+    return oid
+
+
+def stability_data(object_ids: Iterable[str], n_raw: int = N_RAW, seed: int = 0, cache: bool = True,
+                   progress: Callable[[str], None] | None = None, executor: Executor | None = None
+                   ) -> dict[str, StabilitySet]:
+    """Stability data per object id, loaded from the cache.
+
+    Objects the cache lacks (all of them when ``cache`` is False) are generated first through
+    ``executor`` (a local process pool by default: one object is a couple of seconds of
+    simulation).  ``progress(object id)`` is called as each generated object finishes.
+    """
+    ids = list(object_ids)
+    todo = [oid for oid in ids if not (cache and _stability_path(oid, n_raw, seed).exists())]
+    if todo:
+        ex = executor if executor is not None else (LocalExecutor() if len(todo) > 1 else SerialExecutor())
+        finished = iter(todo)  # the executors return (and report) in item order
+
+        def tick(k: int) -> None:
+            for _ in range(k):
+                oid = next(finished)
+                if progress is not None:
+                    progress(oid)
+
+        ex.map(_stability_unit, [(oid, n_raw, seed) for oid in todo], progress=tick)
     out = {}
-    for oid in object_ids:
-        path = root / f"stab-{oid}.npz"
-        if cache and path.exists():
-            with np.load(path) as z:
-                out[oid] = StabilitySet(z["X"], z["y"], z["stable"], z["stacked"])
-            continue
-        s = stability_job(oid, n_raw, seed)
-        if cache:
-            root.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez_compressed(tmp, X=s.X, y=s.y, stable=s.stable, stacked=s.stacked)
-            tmp.replace(path)
-        out[oid] = s
-        if progress:
-            progress(oid)
+    for oid in ids:
+        with np.load(_stability_path(oid, n_raw, seed)) as z:
+            out[oid] = StabilitySet(z["X"], z["y"], z["stable"], z["stacked"])
     return out
 
 
@@ -324,7 +350,7 @@ def training_objects(exclude: Iterable[str]) -> list[str]:
     return sorted(k for k, o in all_objects().items() if o.category is not None and k not in ex)
 
 
-def train_models(exclude: Iterable[str], seed: int = 0, n_raw: int = 50, stab_kernel: str = "poly",
+def train_models(exclude: Iterable[str], seed: int = 0, n_raw: int = N_RAW, stab_kernel: str = "poly",
                  pref_kernel: str = "poly", progress: Callable[[str], None] | None = None
                  ) -> tuple[StabilityModel, PreferenceModel, dict[str, float]]:
     """theta_s and theta_p fitted on the library objects not in ``exclude`` (model ids).

@@ -1,0 +1,94 @@
+"""Check a solved strategy's placements in a rigid-body test and re-solve without the failures.
+
+The paper's protocol for known objects ("check the top-scored placements in the rigid-body
+simulator before executing and take the next one until one passes"), applied to the joint
+strategy: the chosen placement of every object is tested, bottom of every pile first, by an
+injected ``check`` (placer_core knows no simulator: the caller passes one that simulates the
+object's model at the planned pose on its area, with its planned pile below it); each failing
+variable is banned (its weight set below the virtual "unplaced" area's, so the solver never
+takes it again) and the ILP is solved again, until every chosen placement passes or
+``max_rounds`` solves have been made.
+
+A stacking variable is tested with the pile that the current solution puts below it; once it
+fails it stays banned even if a later solution would move its base (conservative: the ILP has
+other candidates, and a re-test per base pose would cost a simulation per solve).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from placer_core.geometry import FloatArray
+from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, decode, solve_instance
+from placer_core.multi.problem import MultiConfig
+
+__all__ = ["PlacementCheck", "BANNED_WEIGHT", "refine_by_check"]
+
+PlacementCheck = Callable[[int, FloatArray, int, Sequence[tuple[int, FloatArray]]], bool]
+"""``check(object index, world2obj (4, 4), bottom area index, pile below: [(object index,
+world2obj)], bottom first) -> True`` when the placement passes the rigid-body test."""
+
+BANNED_WEIGHT = 20.0 * UNPLACED_WEIGHT
+"""Weight of a variable that failed its check: below leaving the object unplaced."""
+
+
+def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | None = None,
+                    max_rounds: int = 8) -> MultiPlan:
+    """Test the plan's placements with ``check`` and re-solve without the failures (module docstring).
+
+    Args:
+        mp: a solved plan (:func:`placer_core.multi.plan`).
+        check: the rigid-body test of one placement.
+        config: solver settings (``solver``, ``time_limit``).
+        max_rounds: at most this many solves after the first.
+
+    Returns:
+        A new plan on the same variables; ``stats["check"]`` holds ``rounds`` (solves made),
+        ``tested`` (placements simulated), ``banned`` (variables that failed), ``failing``
+        (objects whose final placement failed its test, when the rounds ran out) and the
+        solver's figures of the last solve.
+    """
+    cfg = config or MultiConfig()
+    inst, geom = mp.instance, mp.geometry
+    score = inst.score.copy()
+    tested: dict[tuple[int, ...], bool] = {}
+    banned: set[int] = set()
+    assignment = mp.assignment
+    world, base, order = mp.world2obj, mp.base, mp.order
+    solve_stats: dict[str, Any] = {}
+    failing: list[int] = []
+    rounds = 0
+    while True:
+        chosen = {p.object: p.variable for p in assignment.placements if p is not None}
+        failing = []
+        for i in order:
+            pile: list[int] = []
+            kind, b = base[i]
+            while kind == "object":
+                pile.append(b)
+                kind, b = base[b]
+            pile.reverse()
+            key = (chosen[i], *[chosen[r] for r in pile])
+            if key not in tested:
+                tested[key] = bool(check(i, world[i], b, [(r, world[r]) for r in pile]))
+            if not tested[key]:
+                failing.append(i)
+        if not failing or rounds >= max_rounds:
+            break
+        for i in failing:
+            banned.add(chosen[i])
+            score[chosen[i]] = BANNED_WEIGHT
+        rounds += 1
+        inst = dataclasses.replace(inst, score=score.copy())
+        assignment, solve_stats = solve_instance(inst, cfg)
+        world, base, order = decode(inst, geom, assignment)
+    stats = dict(mp.stats)
+    stats.update(solve_stats)
+    stats["unplaced"] = [i for i in range(inst.n_objects) if i not in world]
+    stats["stacked"] = sum(1 for k in base.values() if k[0] == "object")
+    stats["check"] = {"rounds": rounds, "tested": len(tested), "banned": len(banned), "failing": failing,
+                      "passed": int(sum(tested.values()))}
+    return MultiPlan(inst, geom, assignment, world, base, order, stats)
+
