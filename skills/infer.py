@@ -17,7 +17,10 @@ Procedure (one :meth:`step` of pure computation per group of objects):
 2. per group, :func:`placer_core.multi.plan` builds the candidate set (sampled with
    :func:`worlds.sampling.sampler_for`, objects already resting in the areas and the
    placements chosen for earlier groups as obstacles), scores it with theta_s and theta_p and
-   solves the ILP (stacking included);
+   solves the ILP (stacking included); with a simulated ``check_placement`` the chosen area
+   placements of modelled objects are tested and the ILP re-solved without the failures
+   (:func:`placer_core.multi.refine_by_check`, at most ``check_rounds`` solves), so every
+   object's first choice passed and the choices stay free of overlaps with one another;
 3. each object's ranked list is the ILP's choice first, then its other area candidates by
    score, without the rejected ones; with a simulated ``check_placement`` (the paper's
    protocol, :func:`skills.verify.first_passing_placement`) candidates that fail it go last.
@@ -40,7 +43,15 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.candidates import Candidates, Sampler
 from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
 from placer_core.geometry import FloatArray, invert_transform
-from placer_core.multi import AreaInput, MultiConfig, MultiProblem, ObjectInput, PreferenceModel, StabilityModel
+from placer_core.multi import (
+    AreaInput,
+    MultiConfig,
+    MultiProblem,
+    ObjectInput,
+    PreferenceModel,
+    StabilityModel,
+    refine_by_check,
+)
 from placer_core.multi import plan as multi_plan
 from placer_core.shapes import Shape, box
 from skills.base import FaultInjector, SkillBase
@@ -66,6 +77,8 @@ class InferConfig(BaseModel):
             filtered by its grasp (:class:`GraspFilteredSampler`).
         multi: instance construction and solver settings.
         max_checks: placements simulated per object by ``check_placement`` (0: none).
+        check_rounds: re-solves of the strategy without the chosen placements that failed
+            ``check_placement`` (0: the ILP's choice is only re-ordered after the fact).
         area_points: points sampled per area cloud.
         near_margin: other areas within this of an area's footprint are its obstacles, m.
         seed: sampling seed.
@@ -76,6 +89,7 @@ class InferConfig(BaseModel):
     grasp_draw_factor: int = 4
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
     max_checks: int = 4
+    check_rounds: int = 6
     area_points: int = 6000
     near_margin: float = 0.3
     seed: int = 0
@@ -255,6 +269,16 @@ class InferStrategySkill(SkillBase):
         mcfg = cfg.multi.model_copy(update={"seed": cfg.seed})
         mp = multi_plan(problem, self.stability, self.preference, mcfg,
                         descriptors=([o[1] for o in oin], [a[1] for a in ain]))
+        check = self.check_placement
+        if check is not None and cfg.max_checks > 0 and cfg.check_rounds > 0:
+            model_ids = [self.knowledge.objects[o].model_id for o in objs]
+
+            def joint_check(i: int, W: FloatArray, k: int, pile: Sequence[tuple[int, FloatArray]]) -> bool:
+                # the check knows models on areas only: a pile, or an object of no known model, passes
+                mid = model_ids[i]
+                return bool(pile) or mid is None or check(mid, W, areas[k])
+
+            mp = refine_by_check(mp, joint_check, mcfg, max_rounds=cfg.check_rounds)
         inst, geom = mp.instance, mp.geometry
         rejected = self.goal.rejected
         for i, oid in enumerate(objs):
@@ -292,7 +316,7 @@ class InferStrategySkill(SkillBase):
                 self._planned.append((oin[i][2].shape, uniq[0].world2obj))
         self.stats.append({"objects": objs, "areas": areas, "seconds": round(time.perf_counter() - t0, 2),
                            "used": mp.stats.get("used"), "unplaced": [objs[k] for k in mp.stats.get("unplaced", [])],
-                           "stacked": mp.stats.get("stacked", 0)})
+                           "stacked": mp.stats.get("stacked", 0), "check": mp.stats.get("check")})
 
     @staticmethod
     def _bottom_area(i: int, base: Mapping[int, tuple[str, int]], areas: list[str]) -> str:

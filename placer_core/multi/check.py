@@ -20,9 +20,12 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
+
 from placer_core.geometry import FloatArray
 from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, decode, solve_instance
 from placer_core.multi.problem import MultiConfig
+from placer_core.strategy import StrategyInstance
 
 __all__ = ["PlacementCheck", "BANNED_WEIGHT", "refine_by_check"]
 
@@ -34,8 +37,15 @@ BANNED_WEIGHT = 20.0 * UNPLACED_WEIGHT
 """Weight of a variable that failed its check: below leaving the object unplaced."""
 
 
+def _next_area_variables(inst: StrategyInstance, unplaced: int, i: int, banned: set[int], n: int) -> list[int]:
+    """Object ``i``'s best ``n`` area variables not banned (the virtual area excluded)."""
+    vs = np.flatnonzero((inst.obj == i) & ~inst.on_object & (inst.base != unplaced))
+    vs = np.array([v for v in vs if int(v) not in banned], dtype=np.int64)
+    return [int(v) for v in vs[np.argsort(-inst.score[vs], kind="stable")][:n]]
+
+
 def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | None = None,
-                    max_rounds: int = 8) -> MultiPlan:
+                    max_rounds: int = 8, probe: int = 4) -> MultiPlan:
     """Test the plan's placements with ``check`` and re-solve without the failures (module docstring).
 
     Args:
@@ -43,6 +53,9 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         check: the rigid-body test of one placement.
         config: solver settings (``solver``, ``time_limit``).
         max_rounds: at most this many solves after the first.
+        probe: when an object's chosen placement fails, up to this many of its other area
+            placements are tested at once, best weight first, until one passes ("take the next
+            one until one passes"), so one solve can ban several failures of the same object.
 
     Returns:
         A new plan on the same variables; ``stats["check"]`` holds ``rounds`` (solves made),
@@ -80,6 +93,14 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         for i in failing:
             banned.add(chosen[i])
             score[chosen[i]] = BANNED_WEIGHT
+            for v in _next_area_variables(inst, geom.unplaced_area, i, banned, probe):
+                key = (int(v),)
+                if key not in tested:
+                    tested[key] = bool(check(i, geom.pose[v], int(inst.base[v]), []))
+                if tested[key]:
+                    break
+                banned.add(int(v))
+                score[v] = BANNED_WEIGHT
         rounds += 1
         inst = dataclasses.replace(inst, score=score.copy())
         assignment, solve_stats = solve_instance(inst, cfg)

@@ -94,3 +94,32 @@ def test_grasp_filtered_sampler_keeps_up_to_n_of_what_the_grasp_makes_turned() -
     assert len(c.box) == len(c.kind) == len(c.drop) == len(c)
     none = GraspFilteredSampler(inner, lambda W: None).sample(20, np.random.default_rng(0))
     assert len(none) == 0 and none.world2obj.shape == (0, 4, 4)
+
+
+def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world) -> None:  # type: ignore[no-untyped-def]
+    """The rigid-body pre-check rejects the strategy's first spot (within 15 cm): infer re-solves."""
+    K, areas, stab, pref = world
+    first = _run(InferStrategySkill(K, areas, stab, pref), InferStrategyGoal(("obj-01",)))
+    spot = first.data["placements"]["obj-01"][0].world2obj[:3, 3]
+    bad_area = first.data["placements"]["obj-01"][0].area_id
+    calls: list[tuple[str, str]] = []
+
+    def near(W: FloatArray) -> bool:
+        return float(np.linalg.norm(W[:3, 3] - spot)) < 0.15
+
+    def check(model_id: str, W: FloatArray, area_id: str) -> bool:
+        calls.append((model_id, area_id))
+        return not near(W)
+
+    sk = InferStrategySkill(K, areas, stab, pref, check_placement=check)
+    res = _run(sk, InferStrategyGoal(("obj-01",)))
+    got = res.data["placements"]["obj-01"]
+    assert res.ok and not near(got[0].world2obj) and got[0].extra["how"] == "ilp"
+    assert ("book-01", bad_area) in calls   # the first solution was tested, failed and was re-solved
+    stats = res.data["stats"][0]["check"]
+    assert stats["rounds"] >= 1 and stats["banned"] >= 1 and stats["failing"] == []
+    # without the re-solve the failing choice is only moved to the back of the list
+    sk0 = InferStrategySkill(K, areas, stab, pref, check_placement=check)
+    sk0.config = sk0.config.model_copy(update={"check_rounds": 0})
+    got0 = _run(sk0, InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"]
+    assert near(got0[-1].world2obj) and got0[-1].extra["how"] == "ilp"
