@@ -239,6 +239,42 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
                           for k in ("St", "Co", "Sc")} for m in methods}
     emit(out, json_path)
     emit({"details": details, "paper": PAPER_SCENES}, json_path.with_name(json_path.stem + "_details.json"))
+    json_path.with_suffix(".md").write_text(scenes_markdown(out, details))
+
+
+def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
+    """The scenes table (ours and the baselines, the paper's figures in brackets) and the check's figures."""
+    methods = [m for m in (*METHODS, CHECKED) if m in out["average"]]
+    names = [*out["scenes"], "average"]
+    lines = ["# End-to-end scenes (paper Table \"end-to-end\")", "",
+             "Written by `polar eval scenes --json docs/results/scenes.json` (seed 0); per-object outcomes in "
+             "scenes_details.json, pictures in scenes/. St, Co: % of the scene's objects (labels' definitions); "
+             "Sc: the automatic 0-5 score of worlds/bullet/realise.py (the paper's Sc came from two people). "
+             "The paper's figures in brackets.", "",
+             "- **ours**: theta_s, theta_p and the ILP from the clouds only.",
+             "- **ours_checked**: the same instance; the chosen placements tested in the rigid-body simulator "
+             "with the object models (each pile simulated alone on its area) and the ILP re-solved without the "
+             "failures (placer_core.multi.refine_by_check; the paper's protocol for known objects). Objects "
+             "whose placements pass alone can still move in the whole room.",
+             "- **vert / hori / prior**: the paper's baselines (random areas).", "",
+             "| scene | " + " | ".join(f"{m} St / Co / Sc" for m in methods) + " |",
+             "|---" * (len(methods) + 1) + "|"]
+    for n in names:
+        row = out["average"] if n == "average" else out["scenes"][n]
+        cells = []
+        for m in methods:
+            r = row[m]
+            p = PAPER_SCENES.get(n, {}).get(m)
+            paper = f" [{p['St']:.0f} / {p['Co']:.0f} / {p['Sc']:.1f}]" if p else ""
+            cells.append(f"{r['St']:.1f} / {r['Co']:.1f} / {r['Sc']:.2f}{paper}")
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    lines += ["", "| scene | objects | stacked (ours) | plan s | check: solves / placements simulated / banned / s |",
+              "|---|---|---|---|---|"]
+    for n, d in details.items():
+        c = d.get("checked", {}).get("check")
+        cs = f"{c['rounds']} / {c['tested']} / {c['banned']} / {c['seconds']}" if c else "-"
+        lines.append(f"| {n} | {d['strategy']['objects']} | {d['strategy']['stacked']} | {d['plan_seconds']} | {cs} |")
+    return "\n".join(lines) + "\n"
 
 
 def bench_strategy(json_path: Path | None = typer.Option(None, "--json", help="write JSON here (else stdout)"),  # noqa: B008
