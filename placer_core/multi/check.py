@@ -58,7 +58,7 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
             one until one passes"), so one solve can ban several failures of the same object.
 
     Returns:
-        A new plan on the same variables; ``stats["check"]`` holds ``rounds`` (solves made),
+        A new plan on the same variables; ``stats["check"]`` holds ``rounds`` (re-solves made),
         ``tested`` (placements simulated), ``banned`` (variables that failed), ``failing``
         (objects whose final placement failed its test, when the rounds ran out) and the
         solver's figures of the last solve.

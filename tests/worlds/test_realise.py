@@ -68,3 +68,30 @@ def test_unplanned_objects_count_as_failures() -> None:
     res = realise(scene, {"book-01": Planned(book, "area", "table-small")})
     assert res.St == 50.0 and res.Co == 50.0
     assert {s.id: s.reason for s in res.objects}["box-01"] == "unplaced"
+
+
+def test_placement_checker_passes_a_resting_pile_and_fails_an_overhang() -> None:
+    from worlds.bullet.realise import placement_checker  # noqa: PLC0415
+
+    scene = _scene(["book-01", "box-01"])
+    area = scene.area("table-small")
+    book = _stable_pose(scene, "book-01", 0.0)
+    tester = StabilityTester()
+    try:
+        check = placement_checker(scene, ["book-01", "box-01"], ["table-small"], tester)
+        assert check(0, book, 0, [])
+        # the same pose with its centre 5 cm beyond the table's edge tips off
+        edge = area.world2area[:3, 3] + area.world2area[:3, 0] * (area.model.shape.extents()[0] / 2 + 0.05)
+        over = transform_from(book[:3, :3], (edge[0], edge[1], book[2, 3]))
+        assert not check(0, over, 0, [])
+        # a box released just above the book's top, with the book (dynamic) below it
+        lo, hi = (np.asarray(b) for b in scene.object("book-01").model.shape.bounds())
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        top = float((corners @ book[:3, :3].T + book[:3, 3])[:, 2].max())
+        bottom = -float(np.asarray(scene.object("box-01").model.shape.bounds()[0])[2])
+        on_book = transform_from(np.eye(3), (book[0, 3], book[1, 3], top + bottom + 0.002))
+        assert check(1, on_book, 0, [(0, book)])
+        off_book = transform_from(np.eye(3), (book[0, 3], book[1, 3], top + bottom + 0.30))
+        assert not check(1, off_book, 0, [(0, book)])  # dropped 30 cm: it does not come to rest as planned
+    finally:
+        tester.close()

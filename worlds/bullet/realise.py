@@ -26,7 +26,7 @@ neither stable nor correct).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -34,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 
 from placer_core.geometry import FloatArray, rotation_angle
+from placer_core.multi.check import PlacementCheck
 from worlds.bullet.bodies import set_body_pose
 from worlds.bullet.client import BulletClient
 from worlds.bullet.room import build_room
@@ -194,11 +195,8 @@ def realise(scene: Scene, plan: Mapping[str, Planned], order: Sequence[str] | No
     )
 
 
-PileCheck = Callable[[int, FloatArray, int, Sequence[tuple[int, FloatArray]]], bool]
-
-
 def placement_checker(scene: Scene, object_ids: Sequence[str], area_ids: Sequence[str],
-                      tester: StabilityTester) -> PileCheck:
+                      tester: StabilityTester) -> PlacementCheck:
     """The rigid-body check of one planned placement for :func:`placer_core.multi.refine_by_check`.
 
     Object ``i`` is ``object_ids[i]``'s model ("with models": the shape, mass and friction the
