@@ -87,6 +87,12 @@ def _planned(problem: Any, world: dict[int, np.ndarray], base: dict[int, tuple[s
     return out
 
 
+def _object_rows(res: Any, planned: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per-object outcome of a realised plan (the details JSON's rows)."""
+    return [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred, "area": s.bottom_area,
+             "reason": s.reason, "on": planned[s.id].base_id if s.id in planned else None} for s in res.objects]
+
+
 def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, object_ids: list[str] | None = None,
               stacking: bool = True, baselines: bool = True, pictures: Path | None = None, name: str | None = None,
               seed: int = 0, quick: bool = False, save_as: str | None = None, check: bool = False
@@ -135,15 +141,10 @@ def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, 
         seconds = round(time.perf_counter() - t1, 1)
         checked = {"summary": rc.summary(), "check": mc.stats["check"] | {"seconds": seconds},
                    "stacked": mc.stats["stacked"], "unplaced": mc.stats["unplaced"],
-                   "objects": [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred,
-                                "area": s.bottom_area, "reason": s.reason,
-                                "on": pc[s.id].base_id if s.id in pc else None} for s in rc.objects]}
+                   "objects": _object_rows(rc, pc)}
     out: dict[str, Any] = {"ours": res.summary(), "plan_seconds": round(t_plan, 1), "strategy": stats,
                            "training": info,
-                           "objects": [{"id": s.id, "stable": s.stable, "correct": s.correct, "preferred": s.preferred,
-                                        "area": s.bottom_area, "reason": s.reason,
-                                        "on": planned[s.id].base_id if s.id in planned else None}
-                                       for s in res.objects],
+                           "objects": _object_rows(res, planned),
                            "pictures": res.pictures}
     if checked is not None:
         out["ours_checked"] = checked["summary"]

@@ -58,8 +58,8 @@ from placer_core.strategy import (
     solve_lp_round,
 )
 
-__all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "solve_instance", "describe_problem",
-           "UNPLACED_WEIGHT"]
+__all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "solve_instance", "assemble",
+           "describe_problem", "UNPLACED_WEIGHT"]
 
 UNPLACED_WEIGHT = -50.0
 
@@ -412,11 +412,15 @@ def plan(problem: MultiProblem, stability: StabilityModel, preference: Preferenc
     cfg = config or MultiConfig()
     inst, geom, stats = build_instance(problem, stability, preference, cfg, descriptors)
     use, solve_stats = solve_instance(inst, cfg)
-    stats.update(solve_stats)
-    world, base, order = decode(inst, geom, use)
-    stats["unplaced"] = [i for i in range(inst.n_objects) if i not in world]
-    stats["stacked"] = sum(1 for k in base.values() if k[0] == "object")
-    return MultiPlan(inst, geom, use, world, base, order, stats)
+    return assemble(inst, geom, use, stats | solve_stats)
+
+
+def assemble(inst: StrategyInstance, geom: PlanGeometry, assignment: Assignment, stats: dict[str, Any]) -> MultiPlan:
+    """The plan of a solved instance: decoded poses, with ``unplaced`` and ``stacked`` added to ``stats``."""
+    world, base, order = decode(inst, geom, assignment)
+    stats = stats | {"unplaced": [i for i in range(inst.n_objects) if i not in world],
+                     "stacked": sum(1 for k in base.values() if k[0] == "object")}
+    return MultiPlan(inst, geom, assignment, world, base, order, stats)
 
 
 def solve_instance(inst: StrategyInstance, config: MultiConfig | None = None) -> tuple[Assignment, dict[str, Any]]:

@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 
 from placer_core.geometry import FloatArray
-from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, decode, solve_instance
+from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, assemble, solve_instance
 from placer_core.multi.problem import MultiConfig
 from placer_core.strategy import StrategyInstance
 
@@ -68,24 +67,21 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
     score = inst.score.copy()
     tested: dict[tuple[int, ...], bool] = {}
     banned: set[int] = set()
-    assignment = mp.assignment
-    world, base, order = mp.world2obj, mp.base, mp.order
-    solve_stats: dict[str, Any] = {}
-    failing: list[int] = []
+    cur = mp
     rounds = 0
     while True:
-        chosen = {p.object: p.variable for p in assignment.placements if p is not None}
+        chosen = {p.object: p.variable for p in cur.assignment.placements if p is not None}
         failing = []
-        for i in order:
+        for i in cur.order:
             pile: list[int] = []
-            kind, b = base[i]
+            kind, b = cur.base[i]
             while kind == "object":
                 pile.append(b)
-                kind, b = base[b]
+                kind, b = cur.base[b]
             pile.reverse()
             key = (chosen[i], *[chosen[r] for r in pile])
             if key not in tested:
-                tested[key] = bool(check(i, world[i], b, [(r, world[r]) for r in pile]))
+                tested[key] = bool(check(i, cur.world2obj[i], b, [(r, cur.world2obj[r]) for r in pile]))
             if not tested[key]:
                 failing.append(i)
         if not failing or rounds >= max_rounds:
@@ -104,12 +100,7 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         rounds += 1
         inst = dataclasses.replace(inst, score=score.copy())
         assignment, solve_stats = solve_instance(inst, cfg)
-        world, base, order = decode(inst, geom, assignment)
-    stats = dict(mp.stats)
-    stats.update(solve_stats)
-    stats["unplaced"] = [i for i in range(inst.n_objects) if i not in world]
-    stats["stacked"] = sum(1 for k in base.values() if k[0] == "object")
-    stats["check"] = {"rounds": rounds, "tested": len(tested), "banned": len(banned), "failing": failing,
-                      "passed": int(sum(tested.values()))}
-    return MultiPlan(inst, geom, assignment, world, base, order, stats)
-
+        cur = assemble(inst, geom, assignment, mp.stats | solve_stats)
+    check_stats = {"rounds": rounds, "tested": len(tested), "banned": len(banned), "failing": failing,
+                   "passed": int(sum(tested.values()))}
+    return dataclasses.replace(cur, stats=cur.stats | {"check": check_stats})

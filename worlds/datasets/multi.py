@@ -235,15 +235,11 @@ def stability_job(object_id: str, n_raw: int = N_RAW, seed: int = 0) -> Stabilit
     return StabilitySet(np.concatenate(X), np.concatenate(y), np.concatenate(st), np.concatenate(sk))
 
 
-def _stability_path(oid: str, n_raw: int, seed: int) -> Path:
-    return cache_root() / "data" / "multi" / multi_version({"n_raw": n_raw, "seed": seed}) / f"stab-{oid}.npz"
-
-
-def _stability_unit(args: tuple[str, int, int]) -> str:
-    """One object's data generated and written to the cache (a worker's unit of work)."""
-    oid, n_raw, seed = args
+def _stability_unit(args: tuple[str, int, int, Path]) -> str:
+    """One object's data generated and written to the cache folder ``root`` (a worker's unit of work)."""
+    oid, n_raw, seed, root = args
     s = stability_job(oid, n_raw, seed)
-    path = _stability_path(oid, n_raw, seed)
+    path = root / f"stab-{oid}.npz"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
     np.savez_compressed(tmp, X=s.X, y=s.y, stable=s.stable, stacked=s.stacked)
@@ -261,7 +257,9 @@ def stability_data(object_ids: Iterable[str], n_raw: int = N_RAW, seed: int = 0,
     simulation).  ``progress(object id)`` is called as each generated object finishes.
     """
     ids = list(object_ids)
-    todo = [oid for oid in ids if not (cache and _stability_path(oid, n_raw, seed).exists())]
+    # the version key hashes the label tables: computed once, not per object
+    root = cache_root() / "data" / "multi" / multi_version({"n_raw": n_raw, "seed": seed})
+    todo = [oid for oid in ids if not (cache and (root / f"stab-{oid}.npz").exists())]
     if todo:
         ex = executor if executor is not None else (LocalExecutor() if len(todo) > 1 else SerialExecutor())
         finished = iter(todo)  # the executors return (and report) in item order
@@ -272,10 +270,10 @@ def stability_data(object_ids: Iterable[str], n_raw: int = N_RAW, seed: int = 0,
                 if progress is not None:
                     progress(oid)
 
-        ex.map(_stability_unit, [(oid, n_raw, seed) for oid in todo], progress=tick)
+        ex.map(_stability_unit, [(oid, n_raw, seed, root) for oid in todo], progress=tick)
     out = {}
     for oid in ids:
-        with np.load(_stability_path(oid, n_raw, seed)) as z:
+        with np.load(root / f"stab-{oid}.npz") as z:
             out[oid] = StabilitySet(z["X"], z["y"], z["stable"], z["stacked"])
     return out
 
