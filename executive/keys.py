@@ -28,6 +28,9 @@ MISSION_COUNT = "/tidy/mission/count"
 SCENE_OBJECTS = "/tidy/scene/objects"
 #: dict[str, str | None]: object -> object it rests on now (piles). Writer: "Segment". Readers: BuildQueue.
 SCENE_SUPPORTS = "/tidy/scene/supports"
+#: tuple[float, float, float] | None: the base pose (x, y, yaw) to survey the room from next,
+#: None when the survey is done. Writer: SkillAction "NextView". Readers: "ViewLeft?", "NavigateToView".
+SURVEY_VIEW = "/tidy/scene/survey_view"
 #: dict[str, list[Placement]]: ranked candidates per object. Writers: SkillActions on
 #: infer_strategy (merge). Readers: BuildQueue, SelectPlacement.
 PLACEMENTS = "/tidy/strategy/placements"

@@ -55,6 +55,7 @@ from skills.goals import (
     InferStrategyGoal,
     LocaliseGoal,
     NavigateGoal,
+    NextViewGoal,
     PerceiveObjectGoal,
     PlaceGoal,
     PlanGoal,
@@ -67,7 +68,8 @@ from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
 
 Behaviour = py_trees.behaviour.Behaviour
 
-_DEFAULT_TIMEOUTS = {"localise": 60.0, "segment": 120.0, "infer_strategy": 120.0, "navigate": 300.0, "grasp": 120.0,
+_DEFAULT_TIMEOUTS = {"localise": 60.0, "segment": 120.0, "next_view": 30.0,
+                     "infer_strategy": 120.0, "navigate": 300.0, "grasp": 120.0,
                      "perceive_object": 120.0, "rank_for_grasp": 30.0,
                      "plan": 120.0, "place": 120.0, "verify": 60.0, "put_back": 300.0}
 
@@ -84,6 +86,7 @@ class TreeConfig(BaseModel):
     max_object_attempts: int = Field(default=3, ge=1, description="attempts per object before giving up")
     localise_tries: int = Field(default=2, ge=1)
     segment_tries: int = Field(default=2, ge=1)
+    survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
     infer_tries: int = Field(default=2, ge=1)
     navigate_tries: int = Field(default=3, ge=1, description="navigation tries, each failure re-localises")
     grasp_tries: int = Field(default=3, ge=1, description="grasp tries, each failure re-approaches")
@@ -172,13 +175,50 @@ def create_localise(cfg: TreeConfig | None = None, name: str = "Localise") -> Be
                                      _cfg(cfg).localise_tries)
 
 
+def _segment_action(cfg: TreeConfig | None, name: str = "Segment") -> Behaviour:
+    return skill_action(cfg, name, "segment", _segment_goal,
+                        reads=(keys.MISSION_OBJECTS, keys.MISSION_SOURCE, keys.MISSION_COUNT),
+                        writes=(keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS), on_result=_segment_result)
+
+
+def _view_goal(v: Mapping[str, Any]) -> NavigateGoal:
+    x, y, yaw = (float(t) for t in v[keys.SURVEY_VIEW])
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    T[0, 3], T[1, 3] = x, y
+    return NavigateGoal(world2base_target=T)
+
+
+def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
+    """Look again from up to ``survey_views`` other base poses (next-best views), then SUCCESS.
+
+    Each step asks ``next_view`` where the floor not yet seen closely is best seen from; a view
+    it cannot reach is skipped (``next_view`` never offers it again); the survey ends when
+    ``next_view`` has none left (the floor is seen well enough) or the views are spent.
+    """
+    c = _cfg(cfg)
+    view = skill_action(cfg, "NextView", "next_view", lambda v: NextViewGoal(), writes=(keys.SURVEY_VIEW,),
+                        on_result=lambda r, v: {keys.SURVEY_VIEW: r.data.get("view")})
+    look = Sequence("LookFromView", memory=True, children=[
+        skill_action(cfg, "NavigateToView", "navigate", _view_goal, reads=(keys.SURVEY_VIEW,), hand=True),
+        skill_action(cfg, "LocaliseAtView", "localise", lambda v: LocaliseGoal()),
+        _segment_action(cfg, "SegmentFromView")])
+    step = Sequence("SurveyStep", memory=True, children=[
+        view, CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
+        Selector("LookOrSkip", memory=True, children=[look, py_trees.behaviours.Success("SkipView")])])
+    return Selector("Survey", memory=True, children=[
+        py_trees.decorators.Repeat("SurveyViews", step, num_success=c.survey_views),
+        py_trees.behaviours.Success("SurveyDone")])
+
+
 def create_look_at_room(cfg: TreeConfig | None = None) -> Behaviour:
-    """Localise, then segment the room's areas and objects (mission filters applied)."""
-    segment = skill_action(cfg, "Segment", "segment", _segment_goal,
-                           reads=(keys.MISSION_OBJECTS, keys.MISSION_SOURCE, keys.MISSION_COUNT),
-                           writes=(keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS), on_result=_segment_result)
-    return Sequence("LookAtRoom", memory=True, children=[
-        create_localise(cfg), py_trees.decorators.Retry("RetrySegment", segment, _cfg(cfg).segment_tries)])
+    """Localise, segment the room's areas and objects (mission filters applied), survey the rest."""
+    segment = _segment_action(cfg)
+    children: list[Behaviour] = [create_localise(cfg),
+                                 py_trees.decorators.Retry("RetrySegment", segment, _cfg(cfg).segment_tries)]
+    if _cfg(cfg).survey_views > 0:
+        children.append(create_survey(cfg))
+    return Sequence("LookAtRoom", memory=True, children=children)
 
 
 def create_infer_strategy(cfg: TreeConfig | None = None) -> Behaviour:

@@ -205,6 +205,7 @@ def make_fake_skills(objects: Sequence[str] = ("mug-1", "book-1"), *, steps: int
     data: dict[str, Callable[[Any], Mapping[str, Any]]] = {
         "localise": lambda g: {"world2base": eye},
         "segment": lambda g: {"objects": list(objects), "areas": list(areas), "supports": dict(piles or {})},
+        "next_view": lambda g: {"view": None, "gain": 0, "seen": 1.0},
         "infer_strategy": lambda g: {"placements": fake_placements(g, areas, per_object, place_supports)},
         "navigate": lambda g: {"world2base": eye},
         "grasp": lambda g: {"holding": g.object_id, "world2obj": eye, "hand2obj": eye},

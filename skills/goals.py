@@ -8,6 +8,9 @@ Every skill is registered under one of :data:`SKILL_NAMES` and takes the goal ty
 - ``segment``: *required* ``objects`` (list[str], ids of the objects to tidy, as perceived);
   ``areas`` (list[str]); ``supports`` (dict[str, str | None]: the object each object rests on
   now, None on furniture/floor: piles).
+- ``next_view``: *required* ``view`` ((x, y, yaw) base pose to look from next, or None when
+  the room has been seen well enough); ``gain`` (int, unseen floor cells it covers);
+  ``seen`` (float, share of the free floor seen so far).
 - ``infer_strategy``: *required* ``placements`` (dict[str, list[Placement]]: for each object
   the candidate placements, best first). Objects missing from the dict keep their old ones.
 - ``navigate``: ``world2base``; ``holding`` (str | None) when the hand state changed.
@@ -83,6 +86,11 @@ class SegmentGoal:
     objects: tuple[str, ...] | None = None
     source_area: str | None = None
     count: int | None = None
+
+
+@dataclass(frozen=True)
+class NextViewGoal:
+    """Choose where to look at the room from next (a survey step after ``segment``)."""
 
 
 @dataclass(frozen=True)
@@ -217,7 +225,8 @@ class PutBackGoal:
 
 #: The skills the executive drives, by registry name.
 SKILL_NAMES: tuple[str, ...] = (
-    "localise", "segment", "infer_strategy", "navigate", "grasp", "perceive_object", "rank_for_grasp", "plan",
+    "localise", "segment", "next_view",
+    "infer_strategy", "navigate", "grasp", "perceive_object", "rank_for_grasp", "plan",
     "place", "verify", "put_back",
 )
 
@@ -225,6 +234,7 @@ SKILL_NAMES: tuple[str, ...] = (
 GOAL_TYPES: dict[str, type] = {
     "localise": LocaliseGoal,
     "segment": SegmentGoal,
+    "next_view": NextViewGoal,
     "infer_strategy": InferStrategyGoal,
     "navigate": NavigateGoal,
     "grasp": GraspGoal,

@@ -16,6 +16,7 @@ import numpy as np
 from placer_core.candidates import SamplingBox
 from placer_core.geometry import FloatArray, transform_points
 from placer_core.shapes import Shape
+from skills.perception.coverage import CoverageGrid
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,13 @@ class Knowledge:
     objects: dict[str, PerceivedObject] = field(default_factory=dict)
     room_size: tuple[float, float] = (6.0, 5.0)
     walls: tuple[tuple[Shape, FloatArray], ...] = ()
+    #: what the head sweeps have seen of the floor (made by the first ``segment``)
+    coverage: CoverageGrid | None = None
+
+    def room_bounds(self) -> FloatArray:
+        """(2, 2) [[xmin, ymin], [xmax, ymax]] of the room interior (centred on the world origin)."""
+        hx, hy = self.room_size[0] / 2, self.room_size[1] / 2
+        return np.array([[-hx, -hy], [hx, hy]])
 
     def static_obstacles(self) -> list[tuple[Shape, FloatArray]]:
         """Fixed geometry (walls and furniture) for collision checks."""

@@ -60,7 +60,13 @@ class NavigateConfig(BaseModel):
         reach_heights: heights above the target point whose top-down hand pose must have IK, m.
         avoid_xy: a goal's ``avoid`` poses exclude candidates within this distance, m ...
         avoid_yaw: ... and this heading difference, rad.
-        object_margin: clearance kept from perceived objects (``obstacles``), m.
+        object_margin: clearance kept from perceived objects (``obstacles``), m. When no
+            path or goal pose keeps it, the objects are tried without the margin (their own
+            footprints); objects already under the base's footprint at the start are left out
+            (it can only drive away from them).
+        static_fallback: when the objects' own footprints still block every path, plan on the
+            static map alone (the base then pushes objects aside: measured in office-1, one
+            such drive moved 8 objects up to 1.7 m, so off by default: the goal is unreachable).
         planner: SE(2) planner settings.
         follower: path follower settings.
         reach: base pose candidate settings.
@@ -81,6 +87,7 @@ class NavigateConfig(BaseModel):
     avoid_xy: float = 0.08
     avoid_yaw: float = 0.35
     object_margin: float = 0.05
+    static_fallback: bool = False
     planner: PlannerConfig = PlannerConfig()
     follower: FollowerConfig = FollowerConfig()
     reach: ReachConfig = ReachConfig()
@@ -162,22 +169,30 @@ class NavigateSkill(SkillBase):
         self.stats = {"plan_seconds": 0.0, "path_length_m": 0.0, "corrections": 0, "ik_checks": 0,
                       "localisations": [], "object_obstacles": 0}
         self.map = self.static_map
+        self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         if self.obstacles is not None:
-            pieces = list(self.obstacles(goal))
+            pieces = self._clear_of_base(list(self.obstacles(goal)))
             if pieces:
                 self.map = self.static_map.with_obstacles(pieces, self.config.object_margin)
                 self.stats["object_obstacles"] = len(pieces)
+                self._fallbacks.append(("no_margin", lambda: self.static_map.with_obstacles(pieces, 0.0)))
+                if self.config.static_fallback:
+                    self._fallbacks.append(("static_map", lambda: self.static_map))
 
     def _step(self) -> SkillResult:
         r, cfg = self.robot, self.config
         if self._phase in ("goal", "plan"):
             res = self._choose_goal() if self._phase == "goal" else self._plan()
-            if res.done and not res.ok and self.map is not self.static_map and res.reason in (
+            if res.done and not res.ok and self._fallbacks and res.reason in (
                     FailureReason.UNREACHABLE, FailureReason.PLANNING_TIMEOUT):
-                # boxed in by perceived objects (or stood among them): the static map alone, reported
-                self.map = self.static_map
-                self.stats["object_obstacles_ignored"] = res.message
-                return SkillResult.running(f"{res.message} among the objects: trying the static map")
+                # boxed in by perceived objects: closer to them (their own footprints), then
+                # (only if configured) the static map alone; each step is reported
+                kind, make = self._fallbacks.pop(0)
+                self.map = make()
+                self.stats.setdefault("object_fallbacks", []).append(f"{kind}: {res.message}")
+                if kind == "static_map":
+                    self.stats["object_obstacles_ignored"] = res.message
+                return SkillResult.running(f"{res.message} among the objects: trying {kind}")
             return res
         if self._phase == "follow":
             if r.time() - self._sim_t0 > self._sim_budget:
@@ -291,6 +306,20 @@ class NavigateSkill(SkillBase):
         self._stalled = 0
         self._phase = "follow"
         return SkillResult.running(f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
+
+    def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]) -> list[tuple[Shape, FloatArray]]:
+        """The pieces whose centre is not under the base's footprint now (grown by 10 cm)."""
+        fc = self.static_map.config
+        base = self.robot.base.odometry()
+        hx, hy = fc.base_length / 2 + 0.1, fc.base_width / 2 + 0.1
+        keep = []
+        for shape, T in pieces:
+            p = invert_transform(base) @ np.append(np.asarray(T, dtype=np.float64)[:3, 3], 1.0)
+            if abs(p[0]) > hx or abs(p[1]) > hy:
+                keep.append((shape, T))
+        if len(keep) < len(pieces):
+            self.stats["objects_under_base"] = len(pieces) - len(keep)
+        return keep
 
     def _free_start(self, start: FloatArray) -> FloatArray | None:
         for r in (0.03, 0.06, 0.1, 0.15):

@@ -49,6 +49,7 @@ from skills.put_back import PutBackSkill
 from skills.rank_grasp import RankForGraspSkill
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
+from skills.survey import NextViewConfig, NextViewSkill
 from skills.verify import CheckPlacement, VerifySkill
 from worlds.robot.interface import Robot
 
@@ -179,6 +180,7 @@ class SkillSettings:
     """Per-skill configurations (defaults: each skill's own)."""
 
     segment: SegmentConfig = field(default_factory=SegmentConfig)
+    next_view: NextViewConfig = field(default_factory=NextViewConfig)
     navigate: NavigateConfig = field(default_factory=NavigateConfig)
     # the locate step (one-view ICP of the model) loses floor objects seen from the mast (object_lost):
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
@@ -352,8 +354,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                 del K.objects[oid]
                 continue
             keep.append(oid)
-            st.first_seen.setdefault(oid, o.world2obj.copy())
-            st.events.append(f"{oid}: seen at {o.world2obj[:3, 3].round(2)} ({len(o.cloud)} points, on {o.support})")
+            if oid not in st.first_seen:   # a survey's later sweeps list it again
+                st.first_seen[oid] = o.world2obj.copy()
+                st.events.append(f"{oid}: seen at {o.world2obj[:3, 3].round(2)} ({len(o.cloud)} points, "
+                                 f"on {o.support})")
         if not keep:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "only wall residue seen")
         return _with(res, objects=keep, supports={k: v for k, v in dict(res.data.get("supports") or {}).items()
@@ -452,6 +456,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     skills: dict[str, Any] = {
         "localise": localise,
         "segment": ObservedSkill(SegmentSkill(robot, K, library, cfg.segment, injector=injector), on_segment),
+        "next_view": NextViewSkill(robot, K, footprint, cfg.next_view.model_copy(update={
+            "object_margin": cfg.navigate.object_margin, "extra_margin": cfg.navigate.planner.plan_extra_margin}),
+            injector=injector, obstacles=lambda: nav_obstacles(NavigateGoal(world2base_target=np.eye(4)))),
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
                                              injector=injector, grasp_fit=rank.fitter),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,

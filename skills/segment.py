@@ -5,6 +5,10 @@ are merged, segmented into areas and objects (skills.perception.segmentation, wi
 map's furniture boxes as known areas), and each object cluster is registered against the
 model library (one object per step, so no step blocks for long).  Results go into the shared
 :class:`~skills.knowledge.Knowledge`; the blackboard gets the object ids.
+
+The skill runs again from each survey pose (``next_view``): a cluster within ``merge_radius``
+of an object already perceived is that object (the two clouds fused), others are new; the result lists every object perceived so far.
+Each sweep also adds what it saw closely to the knowledge's floor coverage grid.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.goals import SegmentGoal
 from skills.knowledge import Knowledge, PerceivedObject
-from skills.perception.clouds import upright_box_pose
+from skills.perception.clouds import upright_box_pose, voxel_down_indices
+from skills.perception.coverage import CoverageConfig, CoverageGrid
 from skills.perception.registration import ModelLibrary, complete_object
 from skills.perception.segmentation import SegmentationConfig, segment_scene
 from skills.result import FailureReason, SkillResult
@@ -39,6 +44,10 @@ class SegmentConfig(BaseModel):
     # Single far views rarely register (1 of 20 objects in office-2): by default objects are
     # recognised later from the 5 in-hand views, as the paper did; True tries here as well.
     recognise: bool = False
+    # one object seen from two survey poses: cluster centroids this close (XY, m) are the same
+    merge_radius: float = 0.12
+    fuse_voxel: float = 0.004
+    coverage: CoverageConfig = CoverageConfig()
 
 
 @dataclass
@@ -74,13 +83,15 @@ class SegmentSkill(SkillBase):
         self._sweep: _Sweep | None = None
         self._clouds: list[FloatArray] = []
         self._colors: list[FloatArray] = []
+        self._origins: list[FloatArray] = []
         self._pending: list[tuple[FloatArray, FloatArray, str]] = []
         self._found: list[str] = []
+        self._perceived: list[str] = []   # over every sweep: what the result lists
 
     def _start(self, goal: SegmentGoal) -> None:
         c = self.config
         self._sweep = _Sweep([(np.radians(p), np.radians(t)) for t in c.tilts_deg for p in c.pans_deg])
-        self._clouds, self._colors, self._pending, self._found = [], [], [], []
+        self._clouds, self._colors, self._origins, self._pending, self._found = [], [], [], [], []
         self._goal = goal
         self.robot.camera.set_pan_tilt(*self._sweep.views[0])
 
@@ -96,10 +107,15 @@ class SegmentSkill(SkillBase):
         if self._pending:
             self._recognise(*self._pending.pop(0))
             return SkillResult.running(f"{len(self._found)} objects recognised")
-        if not self._found:
+        # what an earlier sweep found and is still known (the registry drops wall residue)
+        for oid in self._found:
+            if oid not in self._perceived:
+                self._perceived.append(oid)
+        found = [o for o in self._perceived if o in self.knowledge.objects]
+        if not found:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "no loose objects seen")
-        return SkillResult.success(objects=list(self._found), areas=sorted(self.knowledge.areas),
-                                   supports={i: None for i in self._found})
+        return SkillResult.success(f"{len(self._found)} objects in this sweep, {len(found)} in all",
+                                   objects=found, areas=sorted(self.knowledge.areas), supports={i: None for i in found})
 
     def _cancel(self) -> None:
         self._sweep = None
@@ -114,6 +130,7 @@ class SegmentSkill(SkillBase):
         frame = self.robot.camera.capture()
         self._clouds.append(frame.points)
         self._colors.append(frame.colors)
+        self._origins.append(np.asarray(frame.world2camera, dtype=np.float64)[:3, 3])
         sw.index += 1
         sw.waited = 0
         if sw.index < len(sw.views):
@@ -128,7 +145,16 @@ class SegmentSkill(SkillBase):
         keep = np.hypot(local[:, 0], local[:, 1]) > self.config.robot_radius  # not the robot itself
         P, C = P[keep], C[keep]
         known = [a.world_box() for a in self.knowledge.areas.values()]
-        seg = segment_scene(P, self.seg_config, known_areas=known)
+        # the head pans about its neck: one sensor origin serves the sweep (to a few cm), and
+        # lets the floor band follow the depth noise with range
+        origin = np.mean(self._origins, axis=0) if self._origins else None
+        if origin is not None:
+            K = self.knowledge
+            if K.coverage is None:
+                K.coverage = CoverageGrid(K.room_bounds(), self.config.coverage)
+            b = base
+            K.coverage.observe(P, origin, view=(float(b[0, 3]), float(b[1, 3]), float(np.arctan2(b[1, 0], b[0, 0]))))
+        seg = segment_scene(P, self.seg_config, known_areas=known, origin=origin)
         areas = list(self.knowledge.areas.values())
         for s in seg.objects:
             if len(s.points) < self.config.min_object_points or np.max(s.extents) > self.config.max_object_extent:
@@ -142,8 +168,38 @@ class SegmentSkill(SkillBase):
                 continue
             self._pending.append((s.points, C[s.indices], support))
 
+    def _same_as(self, points: FloatArray) -> str | None:
+        """The perceived object this cluster (N, 3) is another view of, if any."""
+        c = points.mean(axis=0)
+        best, best_d = None, self.config.merge_radius
+        for oid, o in self.knowledge.objects.items():
+            if not len(o.cloud):
+                continue
+            d = float(np.hypot(*(o.cloud.mean(axis=0)[:2] - c[:2])))
+            if d < best_d:
+                best, best_d = oid, d
+        return best
+
     def _recognise(self, points: FloatArray, colors: FloatArray, support: str) -> None:
-        oid = f"obj-{len(self.knowledge.objects):02d}"
+        same = self._same_as(points)
+        if same is not None:
+            o = self.knowledge.objects[same]
+            # each view sees another side of it: the clouds are fused (the robot re-localises
+            # before each sweep, to a cm) and thinned to one point per voxel; a model match
+            # (made later, in the hand or on approach) is never replaced by a raw cluster
+            if o.model_id is None:
+                P = np.vstack([o.cloud, points])
+                C = np.vstack([o.colors, colors])
+                keep = voxel_down_indices(P, self.config.fuse_voxel)
+                o.cloud, o.colors, o.world2obj = P[keep], C[keep], upright_box_pose(P[keep])
+            if same not in self._found:
+                self._found.append(same)
+            return
+        # never an id used before: the registry drops wall residue, so len() could repeat one
+        k = len(self.knowledge.objects)
+        while f"obj-{k:02d}" in self.knowledge.objects or f"obj-{k:02d}" in self._perceived:
+            k += 1
+        oid = f"obj-{k:02d}"
         if self.config.recognise:
             # The "hand" frame of complete_object is just the cloud's frame: here the world.
             obs = complete_object(points, colors, self.library)

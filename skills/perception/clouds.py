@@ -95,6 +95,20 @@ def voxel_down_indices(points: ArrayLike, voxel: float) -> IntArray:
     return np.sort(idx).astype(np.int64)
 
 
+def voxel_down_counts(points: ArrayLike, voxel: float) -> tuple[IntArray, IntArray]:
+    """Like :func:`voxel_down_indices`, with (M,) how many input points each voxel holds."""
+    P = check_points(points)
+    if len(P) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    k = np.floor(P / voxel).astype(np.int64)
+    k -= k.min(axis=0)
+    span = k.max(axis=0) + 1
+    flat = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
+    _, idx, counts = np.unique(flat, return_index=True, return_counts=True)
+    order = np.argsort(idx)
+    return idx[order].astype(np.int64), counts[order].astype(np.int64)
+
+
 def statistical_inliers(points: ArrayLike, nb_neighbors: int = 20, std_ratio: float = 2.0) -> IntArray:
     """Indices of points kept by statistical outlier removal (mean k-NN distance test)."""
     P = check_points(points)

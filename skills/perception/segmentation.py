@@ -4,7 +4,11 @@ Steps (world frame, +Z up, the floor at z = 0):
 
 1. downsample to one representative point per ``voxel`` (labels are mapped back to every
    input point at the end by nearest neighbour);
-2. floor: points below ``floor_height`` whose normal is near-vertical;
+2. floor: points below the floor band whose normal is near-vertical. Without a sensor origin
+   the band is ``floor_height`` everywhere; given the origin it grows with the range, as the
+   Kinect's depth noise does (``floor_band_per_m`` x range, clipped to
+   ``[floor_min_height, floor_height]``): near the robot a pen or a mouse pad lying on the
+   floor (1 cm tall) stands out of the band instead of being taken for floor;
 3. planes, iteratively (RANSAC ``segment_plane`` on what is left, each plane's inliers split
    into connected patches by DBSCAN): near-horizontal patches of at least ``min_plane_area``
    are support planes (table tops, shelf levels); near-vertical patches at least
@@ -29,10 +33,10 @@ import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from placer_core.geometry import FloatArray, check_points
-from skills.perception.clouds import o3d_threads, to_o3d, voxel_down_indices
+from skills.perception.clouds import o3d_threads, to_o3d, voxel_down_counts
 
 IntArray = NDArray[np.int64]
 WALL = -2
@@ -46,6 +50,10 @@ class SegmentationConfig(BaseModel):
 
     voxel: float = 0.02
     floor_height: float = 0.025
+    # 3 sigma of a floor point's height at 1 m range: the depth noise (1.4 mm/m^2 x r^2, the
+    # Kinect model's default) seen from the head (about 1.4 m up), so sigma_z ~ 2 mm x r
+    floor_band_per_m: float = 0.006
+    floor_min_height: float = 0.005
     normal_radius: float = 0.05
     plane_distance: float = 0.012
     plane_iterations: int = 300
@@ -64,6 +72,21 @@ class SegmentationConfig(BaseModel):
     cluster_min_points: int = 8
     min_segment_points: int = 20
     floor_remnant_height: float = 0.04
+    # with a sensor origin: a cluster is floor noise when its top is below this many floor
+    # bands (at its range), and an object needs fewer voxels when it lies this low (a pen
+    # lying flat is 8 voxels long)
+    floor_remnant_bands: float = 1.6
+    # a cluster of few voxels is still an object when many points saw it (a small bottle
+    # 2 cm across, 1.9 m away: 12 voxels of 2 cm, 800 points)
+    small_object_min_voxels: int = 6
+    small_object_min_points: int = 150
+    # a cluster longer than object_max_extent is still an object when it is low and small in
+    # plan (a keyboard on the floor: 45 x 14 x 3 cm), unless it touches a known area
+    low_object_top: float = 0.12
+    low_object_max_area: float = 0.1
+    # with the map's areas given (known_areas), what is not one of them is an object up to this
+    # size (a 33 x 21 cm box's cluster measures 39 x 26 cm with the noise at its foot)
+    mapped_object_max_extent: float = 0.5
     object_max_extent: float = 0.35
     support_tol: float = 0.04
     merge_margin: float = 0.06
@@ -147,8 +170,20 @@ class _Group:
         return np.concatenate(self.members)
 
 
+def floor_band(cfg: SegmentationConfig, points: FloatArray, origin: FloatArray | None) -> FloatArray:
+    """(N,) height below which a near-horizontal point of ``points`` (N, 3) counts as floor.
+
+    ``origin``: (3,) world position of the sensor that saw the points, or None (a constant band).
+    """
+    if origin is None:
+        return np.full(len(points), cfg.floor_height)
+    r = np.linalg.norm(points - np.asarray(origin, dtype=np.float64)[None, :], axis=1)
+    return np.clip(cfg.floor_band_per_m * r, cfg.floor_min_height, cfg.floor_height)
+
+
 def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
-                   known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> SceneSegmentation:
+                   known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = (),
+                   origin: ArrayLike | None = None) -> SceneSegmentation:
     """Segment a world-frame view cloud into placing areas and loose objects.
 
     Args:
@@ -156,10 +191,13 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
         config: parameters.
         known_areas: world axis-aligned boxes (min (3,), max (3,)) of fixed areas known from
             the map; a cluster overlapping one is an area whatever its size.
+        origin: (3,) world position of the sensor (the views of one head sweep share it to a
+            few cm); given, the floor band follows the depth noise (see the module docstring).
     """
     cfg = config or SegmentationConfig()
+    o = None if origin is None else check_points(np.asarray(origin, dtype=np.float64)[None, :], "origin")[0]
     P_all = check_points(points, "segment_scene points")
-    sub = voxel_down_indices(P_all, cfg.voxel)
+    sub, raw = voxel_down_counts(P_all, cfg.voxel)
     D = P_all[sub]
     n = len(D)
     if n == 0:
@@ -171,7 +209,8 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
     sin_v = np.sin(np.radians(cfg.vertical_tol_deg))
 
     # Floor ------------------------------------------------------------------------------
-    floor = (D[:, 2] < cfg.floor_height) & ((np.abs(N[:, 2]) > cos_h) | (D[:, 2] < cfg.floor_height / 2))
+    floor_h = floor_band(cfg, D, o)
+    floor = (D[:, 2] < floor_h) & ((np.abs(N[:, 2]) > cos_h) | (D[:, 2] < floor_h / 2))
     free = ~floor
     wall = np.zeros(n, dtype=bool)
     groups: list[_Group] = []
@@ -229,7 +268,8 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
     rest = np.flatnonzero(free)
     lab = _dbscan(D[rest], cfg.cluster_eps, cfg.cluster_min_points)
     clusters = [rest[lab == k] for k in range(lab.max() + 1 if len(lab) else 0)]
-    clusters = [c for c in clusters if len(c) >= cfg.min_segment_points]
+    clusters = [c for c in clusters if len(c) >= cfg.min_segment_points
+                or (len(c) >= cfg.small_object_min_voxels and int(raw[c].sum()) >= cfg.small_object_min_points)]
     planes = [g for g in groups if g.structure == "plane"]
     pboxes = [(D[g.idx()].min(axis=0), D[g.idx()].max(axis=0)) for g in planes]
     kb = [(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)) for a, b in known_areas]
@@ -239,8 +279,11 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
     absorbed_planes: set[int] = set()
     for c in clusters:
         cmin, cmax = D[c].min(axis=0), D[c].max(axis=0)
-        if cmax[2] < cfg.floor_remnant_height and groups and groups[0].structure == "floor":
-            groups[0].members.append(c)  # flat noise of the far floor
+        # flat noise of the far floor (with an origin, judged at the cluster's own range)
+        remnant = cmax[2] < cfg.floor_remnant_height if o is None else \
+            float(np.percentile(D[c, 2], 90)) < cfg.floor_remnant_bands * float(np.median(floor_h[c]))
+        if remnant and groups and groups[0].structure == "floor":
+            groups[0].members.append(c)
             continue
         # under a plane (legs, edges): join it
         top = float(np.percentile(D[c, 2], 95))
@@ -258,7 +301,17 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
                   if i not in absorbed_planes and _xy_overlap(pmin, pmax, cmin - m, cmax + m) >= cfg.absorb_overlap
                   and cmin[2] - tol <= g.height <= cmax[2] + tol]
         known = any(_boxes_touch(cmin, cmax, a, b, 0.0) and cmin[2] <= b[2] and cmax[2] >= a[2] for a, b in kb)
-        if inside or known or ext.max() > cfg.object_max_extent:
+        # sizes in plan along the cluster's own axes (a box turned 45 degrees is not bigger)
+        long_side, short_side = _plan_extents(D[c])
+        low_flat = cmax[2] <= cfg.low_object_top and long_side * short_side <= cfg.low_object_max_area
+        max_extent = cfg.mapped_object_max_extent if kb else cfg.object_max_extent
+        big = max(long_side, float(ext[2])) > max_extent and not low_flat
+        if inside and not (known or big):
+            # a small cluster around a plane patch is an object with a flat top (a box, a book
+            # lying flat): the patch is part of it, not a shelf level between side panels
+            objects.append(np.concatenate([c, *(planes[i].idx() for i in inside)]))
+            absorbed_planes.update(inside)
+        elif inside or known or big:
             g = _Group("structure", [c], float(cmax[2]))
             for i in inside:
                 g.members.extend(planes[i].members)
@@ -269,6 +322,20 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
     # by identity: _Group holds arrays, so == (and list.index) would compare them elementwise
     absorbed = {id(planes[i]) for i in absorbed_planes}
     groups = [g for g in groups if not (g.structure == "plane" and id(g) in absorbed)]
+    if kb:
+        # with the map's areas known, a small support plane touching none of them (with its
+        # sides, joined as "legs") is the top of a loose object: a box, a book lying flat
+        loose = []
+        for g in groups:
+            if g.structure != "plane":
+                continue
+            Q = D[g.idx()]
+            qmin, qmax = Q.min(axis=0), Q.max(axis=0)
+            if max(_plan_extents(Q)) <= cfg.mapped_object_max_extent and not any(
+                    _boxes_touch(qmin, qmax, a, b, 0.0) and qmin[2] <= b[2] and qmax[2] >= a[2] for a, b in kb):
+                loose.append(g)
+        objects += [g.idx() for g in loose]
+        groups = [g for g in groups if all(g is not x for x in loose)]
 
     # Assemble ---------------------------------------------------------------------------
     seg_sub = np.full(n, UNASSIGNED, dtype=np.int64)
@@ -289,6 +356,27 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
         segs.append(Segment(kind, structure, full, Q, Q.min(axis=0), Q.max(axis=0), Q.mean(axis=0), h))  # type: ignore[arg-type]
     segs = [_with_support(s, segs, cfg) for s in segs]
     return SceneSegmentation(tuple(segs), labels)
+
+
+def _plan_extents(Q: FloatArray) -> tuple[float, float]:
+    """(long, short) side of the smallest rectangle around the XY footprint of ``Q`` (K, 3), m.
+
+    The rectangle is aligned with an edge of the footprint's convex hull (the minimum-area
+    rectangle has a side along one), so a box turned 45 degrees measures as itself.
+    """
+    xy = np.asarray(Q[:, :2], dtype=np.float64)
+    try:
+        hull = xy[ConvexHull(xy).vertices]
+    except (QhullError, ValueError):   # fewer than 3 points, or all on a line
+        e = np.ptp(xy, axis=0) if len(xy) else np.zeros(2)
+        return float(e.max()), float(e.min())
+    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
+    ang = np.arctan2(edges[:, 1], edges[:, 0])
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=1)      # (E, 2) edge directions
+    v = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    a, b = np.ptp(hull @ u.T, axis=0), np.ptp(hull @ v.T, axis=0)
+    k = int(np.argmin(a * b))
+    return float(max(a[k], b[k])), float(min(a[k], b[k]))
 
 
 def _xy_overlap(amin: FloatArray, amax: FloatArray, bmin: FloatArray, bmax: FloatArray) -> float:
@@ -366,11 +454,12 @@ def object_recall(seg: SceneSegmentation, gt_labels: ArrayLike, gt_kinds: dict[i
 
 
 def segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
-                  known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = ()) -> SceneSegmentation:
+                  known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = (),
+                  origin: ArrayLike | None = None) -> SceneSegmentation:
     """Segment a world-frame view cloud into placing areas and loose objects (see :func:`_segment_scene`).
 
     open3d runs on one thread here: its RANSAC plane search races threads for the best plane
     even when seeded, so the same view could segment differently (see ``o3d_threads``).
     """
     with o3d_threads(1):
-        return _segment_scene(points, config, known_areas)
+        return _segment_scene(points, config, known_areas, origin)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from executive.tree import TreeConfig
 from skills.base import Fault, FaultInjector, FaultKind
 from skills.goals import InferStrategyGoal
@@ -9,8 +11,8 @@ from skills.result import FailureReason, SkillResult
 
 from .conftest import run_tidy, starts
 
-HAPPY = {"localise": 1, "segment": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1, "perceive_object": 1,
-         "rank_for_grasp": 1, "plan": 1, "place": 1, "verify": 1, "put_back": 0}
+HAPPY = {"localise": 1, "segment": 1, "next_view": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1,
+         "perceive_object": 1, "rank_for_grasp": 1, "plan": 1, "place": 1, "verify": 1, "put_back": 0}
 
 
 def test_happy_path_calls_each_skill_once_per_object():
@@ -230,3 +232,40 @@ def test_reapproach_after_a_failed_grasp_avoids_the_base_pose_it_failed_from():
     navs = [g for g in skills["navigate"].goals if g.object_id == "mug-1"]
     assert len(navs) == 2 and navs[0].avoid == ()          # the first approach, then the re-approach ...
     assert navs[1].avoid == ((0.0, 0.0, 0.0),)              # ... not from the pose the grasp failed from
+
+
+def _view(x: float, y: float) -> SkillResult:
+    return SkillResult.success(view=(x, y, 0.0), gain=20, seen=0.5)
+
+
+def test_survey_looks_from_each_next_view_until_none_is_left():
+    rep, skills, world, _ = run_tidy(scripts={"next_view": [_view(1.0, 0.5), _view(-1.0, 0.5)]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    s = starts(skills)
+    # 2 views + the one that says the survey is done; each view: drive there, localise, segment
+    assert (s["next_view"], s["segment"], s["localise"], s["navigate"]) == (3, 3, 3, 2 + 2)
+    targets = [g.world2base_target for g in skills["navigate"].goals[:2]]
+    assert [tuple(np.round(T[:2, 3], 3)) for T in targets] == [(1.0, 0.5), (-1.0, 0.5)]
+    assert skills["infer_strategy"].starts == 1 and world.held is None
+
+
+def test_survey_skips_a_view_it_cannot_reach():
+    rep, skills, _, _ = run_tidy(scripts={"next_view": [_view(1.0, 0.5), _view(2.0, 0.5)],
+                                          "navigate": [FailureReason.BLOCKED_PATH]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    s = starts(skills)
+    # the first view is skipped (no localise or segment there), the second is looked from
+    assert (s["next_view"], s["segment"], s["localise"], s["navigate"]) == (3, 2, 2, 2 + 2)
+    assert rep.metrics["skill_failures"] == {"blocked_path": 1} and rep.metrics["recoveries"] == 0
+
+
+def test_survey_stops_after_survey_views():
+    views = [_view(1.0, k) for k in range(9)]
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2), scripts={"next_view": views})
+    assert rep.status == "SUCCESS"
+    assert (skills["next_view"].starts, skills["segment"].starts) == (2, 3)
+
+
+def test_no_survey_when_survey_views_is_zero():
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=0), scripts={"next_view": [_view(1.0, 0.5)]})
+    assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (0, 1)

@@ -304,3 +304,66 @@ def test_navigate_avoids_the_base_poses_it_is_told_to() -> None:
                                                                          np.cos(second[2] - first[2]))) >= 0.35
     p = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
     assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9   # and still reaches the point
+
+
+def _ring_of_boxes(centre: tuple[float, float], radius: float) -> list:  # type: ignore[type-arg]
+    """Boxes all round ``centre``: a base standing there is boxed in."""
+    cube = Shape((box((0.12, 0.12, 0.1), at=(0.0, 0.0, 0.05)),))
+    out = []
+    for a in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+        T = np.eye(4)
+        T[:3, 3] = (centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a), 0.0)
+        out.append((cube, T))
+    return out
+
+
+def test_navigate_never_drives_through_objects_unless_told_to() -> None:
+    # the goal is inside a ring of boxes: no path keeps clear of them
+    ring = _ring_of_boxes((1.5, -1.0), 0.75)
+    robot = FakeRobot()
+    robot.base.true[:] = robot.base.odom[:] = (-1.5, -1.0, 0.0)
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: ring)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, -1.0, 0.0))))
+    res = _run(nav)
+    assert not res.ok and res.reason == FailureReason.UNREACHABLE
+    assert [f.split(":")[0] for f in res.data["object_fallbacks"]] == ["no_margin"]
+    assert np.linalg.norm(robot.base.true[:2] - [-1.5, -1.0]) < 1e-9     # it did not move
+    # configured to, it plans on the static map alone (and says so)
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: ring,  # type: ignore[arg-type]
+                        config=NavigateConfig(static_fallback=True))
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, -1.0, 0.0))))
+    res = _run(nav)
+    assert res.ok and "object_obstacles_ignored" in res.data
+
+
+def test_navigate_drops_the_margin_before_giving_up() -> None:
+    # two boxes 0.74 m apart (inner edges) across the only way: the base (0.55 m wide + margins) fits only
+    # without the 5 cm object margin
+    cube = Shape((box((0.1, 0.1, 0.1), at=(0.0, 0.0, 0.05)),))
+    pieces = []
+    for y in (-1.0 + 0.42, -1.0 - 0.42):
+        T = np.eye(4)
+        T[:3, 3] = (1.2, y, 0.0)
+        pieces.append((cube, T))
+    walls = [(Shape((box((0.1, 3.0, 1.0), at=(0.0, 0.0, 0.5)),)), se2_matrix((1.2, y, 0.0))) for y in (1.0, -2.95)]
+    robot = FakeRobot()
+    robot.base.true[:] = robot.base.odom[:] = (0.6, -1.0, 0.0)
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: pieces + walls)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((2.0, -1.0, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert [f.split(":")[0] for f in res.data["object_fallbacks"]] == ["no_margin"]
+    fm = _wall_map().with_obstacles(pieces + walls, 0.0)
+    assert nav._follower is not None and all(fm.is_free(p) for p in nav._follower.path[1:])
+
+
+def test_objects_under_the_base_do_not_box_it_in() -> None:
+    cube = Shape((box((0.1, 0.1, 0.1), at=(0.0, 0.0, 0.05)),))
+    T = np.eye(4)
+    T[:3, 3] = (-1.4, -1.0, 0.0)   # under the base at the start (already pushed against it)
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: [(cube, T)])  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert res.data["objects_under_base"] == 1 and res.data["object_obstacles"] == 0
