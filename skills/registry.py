@@ -43,6 +43,7 @@ from skills.perception.clouds import nearest_distances, pca_extents, upright_box
 from skills.perception.localisation import RoomMap
 from skills.perception.registration import ModelLibrary, complete_object, register_candidates, unmodelled_pose
 from skills.perception.results import ObjectObservation, Reason
+from skills.perception.self_filter import robot_points_mask
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
 from skills.put_back import PutBackSkill
@@ -196,6 +197,8 @@ class SkillSettings:
     infer: InferConfig = field(default_factory=InferConfig)
     place_lift: float = 0.01
     wall_margin: float = 0.06
+    # the arm and hand in a close view are the robot, not the object (skills.perception.self_filter)
+    self_margin: float = 0.03
     model_points: int = 3000
 
 
@@ -399,6 +402,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         o = K.objects.get(oid)
         if o is None or library is None:
             return False
+        if len(view):
+            view = view[~robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
+                                           robot.hand.state().finger_angles, margin=cfg.self_margin)]
         # the view less what the robot knows is there besides: the furniture, the other objects
         known = np.vstack([static_cloud(), *(oo.cloud for other, oo in K.objects.items()
                                              if other != oid and len(oo.cloud))])

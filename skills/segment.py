@@ -7,8 +7,9 @@ model library (one object per step, so no step blocks for long).  Results go int
 :class:`~skills.knowledge.Knowledge`; the blackboard gets the object ids.
 
 The skill runs again from each survey pose (``next_view``): a cluster within ``merge_radius``
-of an object already perceived is that object (the two clouds fused), others are new; the result lists every object perceived so far.
-Each sweep also adds what it saw closely to the knowledge's floor coverage grid.
+of an object already perceived is that object (the two clouds fused), others are new; the
+result lists every object perceived so far.  Each sweep also adds what it saw closely to the
+knowledge's floor coverage grid.
 """
 
 from __future__ import annotations

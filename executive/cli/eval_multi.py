@@ -95,13 +95,15 @@ def _object_rows(res: Any, planned: dict[str, Any]) -> list[dict[str, Any]]:
 
 def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, object_ids: list[str] | None = None,
               stacking: bool = True, baselines: bool = True, pictures: Path | None = None, name: str | None = None,
-              seed: int = 0, quick: bool = False, save_as: str | None = None, check: bool = False
-              ) -> dict[str, Any]:
+              seed: int = 0, quick: bool = False, save_as: str | None = None, check: bool = False,
+              joint: bool = True) -> dict[str, Any]:
     """Infer, realise and score our strategy (and the baselines) on one scene.
 
     ``check``: also score "ours_checked", the same strategy with its chosen placements tested in
     the rigid-body simulator with the object models and re-solved without the failures
-    (:func:`placer_core.multi.refine_by_check`, the paper's protocol for known objects).
+    (:func:`placer_core.multi.refine_by_check`, the paper's protocol for known objects);
+    ``joint``: the check also simulates all the chosen placements together (objects that pass
+    alone but not beside their neighbours are re-placed).
     """
     from placer_core.evaluation.scenes import BASELINES, baseline_plan  # noqa: PLC0415
     from placer_core.multi import MultiConfig, plan  # noqa: PLC0415
@@ -125,14 +127,15 @@ def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, 
     checked: dict[str, Any] | None = None
     if check:
         from placer_core.multi import refine_by_check  # noqa: PLC0415
-        from worlds.bullet.realise import placement_checker  # noqa: PLC0415
+        from worlds.bullet.realise import joint_checker, placement_checker  # noqa: PLC0415
         from worlds.bullet.stability import StabilityTester  # noqa: PLC0415
 
         t1 = time.perf_counter()
         tester = StabilityTester()
         try:
-            mc = refine_by_check(mp, placement_checker(scene, [o.id for o in problem.objects],
-                                                       [a.id for a in problem.areas], tester), cfg)
+            oids, aids = [o.id for o in problem.objects], [a.id for a in problem.areas]
+            mc = refine_by_check(mp, placement_checker(scene, oids, aids, tester), cfg,
+                                 joint=joint_checker(scene, oids, aids) if joint else None)
         finally:
             tester.close()
         pc = _planned(problem, mc.world2obj, mc.base)
@@ -217,6 +220,8 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
            check: bool = typer.Option(True, "--check/--no-check",
                                       help="also score ours_checked (chosen placements tested in the "
                                            "rigid-body simulator with the models, re-solved)"),
+           joint: bool = typer.Option(True, "--joint/--no-joint",
+                                      help="the check also simulates all chosen placements together"),
            seed: int = typer.Option(0, "--seed")) -> None:
     """End-to-end test (paper Table "scenes"): St, Co, Sc of ours and the vert / hori / prior baselines."""
     from worlds.scene import load_scene  # noqa: PLC0415
@@ -229,7 +234,7 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
         scene = load_scene(name)
         exclude = {o.model.id for o in scene.objects}
         r = run_scene(scene, exclude, pictures=pictures, name=name, seed=seed, quick=quick, save_as=name,
-                      check=check)
+                      check=check, joint=joint)
         methods = (*METHODS, CHECKED) if check else METHODS
         out["scenes"][name] = {m: {k: r[m][k] for k in ("St", "Co", "Sc")} for m in methods}
         details[name] = {k: v for k, v in r.items() if k not in methods} | {"ours_preferred": r["ours"]["preferred"]}
@@ -255,8 +260,10 @@ def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
              "- **ours**: theta_s, theta_p and the ILP from the clouds only.",
              "- **ours_checked**: the same instance; the chosen placements tested in the rigid-body simulator "
              "with the object models (each pile simulated alone on its area) and the ILP re-solved without the "
-             "failures (placer_core.multi.refine_by_check; the paper's protocol for known objects). Objects "
-             "whose placements pass alone can still move in the whole room.",
+             "failures (placer_core.multi.refine_by_check; the paper's protocol for known objects); then all "
+             "the chosen placements simulated together (the scene's areas and the planned objects' models, "
+             "nothing else) and the objects that did not stay re-placed, at most 6 re-solves "
+             "(worlds.bullet.realise.joint_checker; `--no-joint` for the check alone).",
              "- **vert / hori / prior**: the paper's baselines (random areas).", "",
              "| scene | " + " | ".join(f"{m} St / Co / Sc" for m in methods) + " |",
              "|---" * (len(methods) + 1) + "|"]
@@ -269,12 +276,15 @@ def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
             paper = f" [{p['St']:.0f} / {p['Co']:.0f} / {p['Sc']:.1f}]" if p else ""
             cells.append(f"{r['St']:.1f} / {r['Co']:.1f} / {r['Sc']:.2f}{paper}")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    lines += ["", "| scene | objects | stacked (ours) | plan s | check: solves / placements simulated / banned / s |",
-              "|---|---|---|---|---|"]
+    lines += ["", "| scene | objects | stacked (ours) | plan s | check: solves / placements simulated / banned / s "
+              "| joint: re-solves / tests / failing at the end |", "|---|---|---|---|---|---|"]
     for n, d in details.items():
         c = d.get("checked", {}).get("check")
         cs = f"{c['rounds']} / {c['tested']} / {c['banned']} / {c['seconds']}" if c else "-"
-        lines.append(f"| {n} | {d['strategy']['objects']} | {d['strategy']['stacked']} | {d['plan_seconds']} | {cs} |")
+        joint = c is not None and "joint_tests" in c
+        js = f"{c['joint_rounds']} / {c['joint_tests']} / {len(c['joint_failing'])}" if joint else "-"
+        lines.append(f"| {n} | {d['strategy']['objects']} | {d['strategy']['stacked']} | {d['plan_seconds']} | {cs} "
+                     f"| {js} |")
     return "\n".join(lines) + "\n"
 
 

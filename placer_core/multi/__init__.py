@@ -9,7 +9,7 @@
 """
 
 from placer_core.multi.build import MultiPlan, PlanGeometry, build_instance, decode, plan, solve_instance
-from placer_core.multi.check import PlacementCheck, refine_by_check
+from placer_core.multi.check import JointCheck, PlacementCheck, refine_by_check
 from placer_core.multi.learn import PreferenceModel, StabilityModel, paper_weight
 from placer_core.multi.problem import AreaInput, MultiConfig, MultiProblem, ObjectInput, config_index
 
@@ -29,5 +29,6 @@ __all__ = [
     "plan",
     "solve_instance",
     "PlacementCheck",
+    "JointCheck",
     "refine_by_check",
 ]

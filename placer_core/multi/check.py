@@ -7,11 +7,18 @@ injected ``check`` (placer_core knows no simulator: the caller passes one that s
 object's model at the planned pose on its area, with its planned pile below it); each failing
 variable is banned (its weight set below the virtual "unplaced" area's, so the solver never
 takes it again) and the ILP is solved again, until every chosen placement passes or
-``max_rounds`` solves have been made.
+``max_rounds`` solves have been made (16: office-1's 29 objects still had 2 failing after 8).
 
 A stacking variable is tested with the pile that the current solution puts below it; once it
 fails it stays banned even if a later solution would move its base (conservative: the ILP has
 other candidates, and a re-test per base pose would cost a simulation per solve).
+
+Placements that pass alone can still fail together: the conflict constraints keep area
+placements apart pairwise, but a stacked object's footprint is never tested against its
+base's neighbours (measured on apt-1: 13 objects that passed alone moved when the whole room
+was simulated, most on its crowded counter).  An optional ``joint`` check simulates every
+chosen placement at once; each object that does not stay has its variable banned, and the ILP
+is solved again (at most ``joint_rounds`` times), each new choice being tested alone first.
 """
 
 from __future__ import annotations
@@ -26,11 +33,16 @@ from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, assemble, solve_
 from placer_core.multi.problem import MultiConfig
 from placer_core.strategy import StrategyInstance
 
-__all__ = ["PlacementCheck", "BANNED_WEIGHT", "refine_by_check"]
+__all__ = ["PlacementCheck", "JointCheck", "BANNED_WEIGHT", "refine_by_check"]
 
 PlacementCheck = Callable[[int, FloatArray, int, Sequence[tuple[int, FloatArray]]], bool]
 """``check(object index, world2obj (4, 4), bottom area index, pile below: [(object index,
 world2obj)], bottom first) -> True`` when the placement passes the rigid-body test."""
+
+JointCheck = Callable[[Sequence[tuple[int, FloatArray, int, int | None]]], set[int]]
+"""``joint([(object index, world2obj (4, 4), bottom area index, object index directly below or
+None), ...] bottom of every pile first) -> the objects that did not stay`` when all of them are
+simulated together."""
 
 BANNED_WEIGHT = 20.0 * UNPLACED_WEIGHT
 """Weight of a variable that failed its check: below leaving the object unplaced."""
@@ -44,7 +56,8 @@ def _next_area_variables(inst: StrategyInstance, unplaced: int, i: int, banned: 
 
 
 def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | None = None,
-                    max_rounds: int = 8, probe: int = 4) -> MultiPlan:
+                    max_rounds: int = 16, probe: int = 4, joint: JointCheck | None = None,
+                    joint_rounds: int = 6) -> MultiPlan:
     """Test the plan's placements with ``check`` and re-solve without the failures (module docstring).
 
     Args:
@@ -55,12 +68,17 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         probe: when an object's chosen placement fails, up to this many of its other area
             placements are tested at once, best weight first, until one passes ("take the next
             one until one passes"), so one solve can ban several failures of the same object.
+        joint: the rigid-body test of all the chosen placements together (None: none), run
+            once every chosen placement passes alone.
+        joint_rounds: at most this many solves after a joint failure.
 
     Returns:
         A new plan on the same variables; ``stats["check"]`` holds ``rounds`` (re-solves made),
         ``tested`` (placements simulated), ``banned`` (variables that failed), ``failing``
-        (objects whose final placement failed its test, when the rounds ran out) and the
-        solver's figures of the last solve.
+        (objects whose final placement failed its test, when the rounds ran out), with a
+        ``joint`` check ``joint_rounds`` (re-solves after a joint failure), ``joint_tests`` and
+        ``joint_failing`` (objects that did not stay in the last joint test); and the solver's
+        figures of the last solve.
     """
     cfg = config or MultiConfig()
     inst, geom = mp.instance, mp.geometry
@@ -68,7 +86,8 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
     tested: dict[tuple[int, ...], bool] = {}
     banned: set[int] = set()
     cur = mp
-    rounds = 0
+    rounds = jrounds = jtests = 0
+    jfailing: list[int] = []
     while True:
         chosen = {p.object: p.variable for p in cur.assignment.placements if p is not None}
         failing = []
@@ -84,6 +103,19 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
                 tested[key] = bool(check(i, cur.world2obj[i], b, [(r, cur.world2obj[r]) for r in pile]))
             if not tested[key]:
                 failing.append(i)
+        if not failing and joint is not None:
+            # the last plan is tested too (its failures reported) when no re-solve is left
+            jtests += 1
+            jfailing = sorted(joint(_joint_placements(cur)))
+            if jfailing and jrounds < joint_rounds:
+                for i in jfailing:
+                    banned.add(chosen[i])
+                    score[chosen[i]] = BANNED_WEIGHT
+                jrounds += 1
+                inst = dataclasses.replace(inst, score=score.copy())
+                assignment, solve_stats = solve_instance(inst, cfg)
+                cur = assemble(inst, geom, assignment, mp.stats | solve_stats)
+                continue
         if not failing or rounds >= max_rounds:
             break
         for i in failing:
@@ -103,4 +135,18 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         cur = assemble(inst, geom, assignment, mp.stats | solve_stats)
     check_stats = {"rounds": rounds, "tested": len(tested), "banned": len(banned), "failing": failing,
                    "passed": int(sum(tested.values()))}
+    if joint is not None:
+        check_stats |= {"joint_rounds": jrounds, "joint_tests": jtests, "joint_failing": jfailing}
     return dataclasses.replace(cur, stats=cur.stats | {"check": check_stats})
+
+
+def _joint_placements(mp: MultiPlan) -> list[tuple[int, FloatArray, int, int | None]]:
+    """Every placed object of ``mp`` as the joint check takes it, bottom of every pile first."""
+    out = []
+    for i in mp.order:
+        kind, b = mp.base[i]
+        below = b if kind == "object" else None
+        while kind == "object":
+            kind, b = mp.base[b]
+        out.append((i, mp.world2obj[i], b, below))
+    return out

@@ -46,11 +46,16 @@ class RegistrationCase:
 
 @dataclass(frozen=True)
 class SegmentationCase:
-    """A world-frame view with per-point truth labels and their kinds (floor/wall/area/object)."""
+    """A world-frame view with per-point truth labels and their kinds (floor/wall/area/object).
+
+    ``origin``: (3,) world position of the sensor (what the robot knows of its own head), or
+    None: then the segmentation's floor band is constant.
+    """
 
     points: FloatArray
     labels: np.ndarray
     kinds: dict[int, str]
+    origin: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -134,7 +139,7 @@ def evaluate_segmentation(cases: Sequence[SegmentationCase], config: Segmentatio
     timer = _Timer()
     for c in cases:
         t0 = time.perf_counter()
-        seg = segment_scene(c.points, config)
+        seg = segment_scene(c.points, config, origin=c.origin)
         timer.add("segmentation", time.perf_counter() - t0)
         ious += list(area_iou(seg, c.labels, c.kinds).values())
         found += list(object_recall(seg, c.labels, c.kinds).values())

@@ -117,3 +117,31 @@ def test_refine_by_check_leaves_an_object_unplaced_when_nothing_of_it_passes(tin
     assert 2 not in mc.world2obj and 2 in mc.stats["unplaced"] and not mc.stats["check"]["failing"]
     assert len(mc.world2obj) >= 2  # the others still find placements that pass
     assert all(mc.base[i][1] != 2 for i in mc.world2obj if mc.base[i][0] == "object")
+
+
+def test_joint_check_re_places_the_objects_that_fail_together(tiny: tuple) -> None:
+    """Every placement passes alone; the joint test fails object 1 where the first plan put it."""
+    from placer_core.multi import plan, refine_by_check  # noqa: PLC0415
+
+    _, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    mp = plan(problem, stab, pref, cfg, desc)
+    first = {p.object: p.variable for p in mp.assignment.placements if p is not None}
+    seen: list[list[tuple[int, int | None]]] = []
+
+    def joint(placements: list) -> set[int]:
+        seen.append([(i, below) for i, _, _, below in placements])
+        order = [i for i, _, _, _ in placements]
+        for i, _, a, below in placements:   # bottom of every pile first, on its bottom area
+            assert a == 0 and (below is None or order.index(below) < order.index(i))
+        return {i for i, T, _, _ in placements if i == 1 and np.allclose(T, mp.world2obj[1])}
+
+    mc = refine_by_check(mp, lambda i, T, a, pile: True, cfg, joint=joint)
+    final = {p.object: p.variable for p in mc.assignment.placements if p is not None}
+    c = mc.stats["check"]
+    assert (c["joint_rounds"], c["joint_tests"], c["joint_failing"]) == (1, 2, [])
+    assert final[1] != first[1] and 1 in mc.world2obj
+    assert check_assignment(mc.instance, mc.assignment.variables) == []
+    # with no re-solve allowed, the failure is reported
+    mc0 = refine_by_check(mp, lambda i, T, a, pile: True, cfg, joint=joint, joint_rounds=0)
+    assert mc0.stats["check"]["joint_failing"] == [1] and mc0.world2obj[1] is not None

@@ -95,3 +95,22 @@ def test_placement_checker_passes_a_resting_pile_and_fails_an_overhang() -> None
         assert not check(1, off_book, 0, [(0, book)])  # dropped 30 cm: it does not come to rest as planned
     finally:
         tester.close()
+
+
+def test_joint_checker_fails_objects_that_only_fail_together() -> None:
+    from worlds.bullet.realise import joint_checker, placement_checker  # noqa: PLC0415
+
+    scene = _scene(["book-01", "box-01"])
+    book = _stable_pose(scene, "book-01", -0.15)
+    box = _stable_pose(scene, "box-01", 0.15)
+    joint = joint_checker(scene, ["book-01", "box-01"], ["table-small"])
+    assert joint([(0, book, 0, None), (1, box, 0, None)]) == set()
+    # the box where the book is: each passes alone, together they interpenetrate and fly apart
+    clash = transform_from(box[:3, :3], (book[0, 3], book[1, 3], box[2, 3]))
+    tester = StabilityTester()
+    try:
+        check = placement_checker(scene, ["book-01", "box-01"], ["table-small"], tester)
+        assert check(0, book, 0, []) and check(1, clash, 0, [])
+    finally:
+        tester.close()
+    assert joint([(0, book, 0, None), (1, clash, 0, None)]) >= {1}

@@ -34,15 +34,15 @@ from typing import Any, Literal
 import numpy as np
 
 from placer_core.geometry import FloatArray, rotation_angle
-from placer_core.multi.check import PlacementCheck
-from worlds.bullet.bodies import set_body_pose
+from placer_core.multi.check import JointCheck, PlacementCheck
+from worlds.bullet.bodies import body_pose, create_body, set_body_pose
 from worlds.bullet.client import BulletClient
 from worlds.bullet.room import build_room
 from worlds.bullet.stability import StabilityTester, judge
 from worlds.labels import category_rule, semantically_correct, stacked_correct
 from worlds.scene import Scene
 
-__all__ = ["Planned", "ObjectScore", "RealiseResult", "realise", "placement_checker"]
+__all__ = ["Planned", "ObjectScore", "RealiseResult", "realise", "placement_checker", "joint_checker"]
 
 
 @dataclass(frozen=True)
@@ -209,5 +209,43 @@ def placement_checker(scene: Scene, object_ids: Sequence[str], area_ids: Sequenc
         under = [(scene.object(object_ids[r]).model, T) for r, T in pile]
         return bool(tester.test(scene.object(object_ids[i]).model, world2obj, area.model, area.world2area,
                                 under=under).stable)
+
+    return check
+
+
+def joint_checker(scene: Scene, object_ids: Sequence[str], area_ids: Sequence[str],
+                  duration_s: float = 2.0) -> JointCheck:
+    """The rigid-body check of a whole plan for :func:`placer_core.multi.refine_by_check`'s ``joint``.
+
+    A fresh room of the scene's static pieces and areas (none of its objects: the robot checks
+    what it plans, not the room as it is), every planned object's model at its planned pose
+    (bottom of every pile first), ``duration_s`` simulated with everything free; an object
+    fails when the labels' verdict (:func:`worlds.bullet.stability.judge`) on it is not
+    "stable" against its planned pose and support.
+    """
+    def check(placements: Sequence[tuple[int, FloatArray, int, int | None]]) -> set[int]:
+        failing: set[int] = set()
+        with BulletClient() as client:
+            room = build_room(client, scene, 0, objects=False, settle_s=0.0, visual=False)
+            bodies: dict[int, tuple[int, FloatArray]] = {}
+            for i, T, _, _ in placements:
+                m = scene.object(object_ids[i]).model
+                bodies[i] = create_body(client, m.shape, m.mass, T, m.friction, visual=False)
+            for _ in range(int(round(duration_s / client.timestep))):
+                client.stepSimulation()
+            for i, T, a, below in placements:
+                body, com = bodies[i]
+                W = body_pose(client, body, com)
+                lin, ang = client.getBaseVelocity(body)
+                support = bodies[below][0] if below is not None else room.area_bodies[area_ids[a]]
+                floor_area = scene.area(area_ids[a]).model.type == "floor"
+                verdict = judge(float(np.linalg.norm(W[:3, 3] - T[:3, 3])),
+                                float(np.degrees(rotation_angle(W[:3, :3], T[:3, :3]))),
+                                float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
+                                bool(client.getContactPoints(body, support)),
+                                not floor_area and bool(client.getContactPoints(body, room.floor)))
+                if verdict != "stable":
+                    failing.add(i)
+        return failing
 
     return check
