@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from placer_core.geometry import rot_z, transform_from
 from placer_core.shapes import box
 from skills.perception.segmentation import SegmentationConfig, floor_band, object_recall, segment_scene
 from skills.perception.synthetic import _shape_mesh, look_at, synthetic_room
@@ -19,11 +20,7 @@ CASE, BOX = 30, 31
 
 
 def _at(x: float, y: float, yaw: float = 0.0) -> np.ndarray:
-    T = np.eye(4)
-    c, s = np.cos(yaw), np.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = (x, y)
-    return T
+    return transform_from(rot_z(yaw), (x, y, 0.0))
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from placer_core.geometry import rot_z, transform_from
 from placer_core.shapes import box, cylinder
 from skills.goals import NextViewGoal, SegmentGoal
 from skills.knowledge import Knowledge
@@ -24,11 +25,7 @@ ROOM = np.array([[-3.0, -2.5], [3.0, 2.5]])
 
 
 def _at(x: float, y: float, yaw: float = 0.0) -> np.ndarray:
-    T = np.eye(4)
-    c, s = np.cos(yaw), np.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = (x, y)
-    return T
+    return transform_from(rot_z(yaw), (x, y, 0.0))
 
 
 # -- the coverage grid and the next view -------------------------------------------------------
