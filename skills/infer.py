@@ -167,6 +167,18 @@ class InferStrategySkill(SkillBase):
         self._out: dict[str, list[Placement]] = {o: [] for o in goal.object_ids if o in self.knowledge.objects}
         self._planned: list[tuple[Shape, FloatArray]] = []
         self.stats = []
+        self._tested: dict[tuple[str, bytes, str], bool] = {}
+
+    def _check(self, model_id: str, world2obj: FloatArray, area_id: str) -> bool:
+        """``check_placement``, each (model, pose, area) simulated once per goal.
+
+        The strategy's re-solves and the ranking after them test the same first choices.
+        """
+        assert self.check_placement is not None
+        key = (model_id, np.asarray(world2obj, dtype=np.float64).tobytes(), area_id)
+        if key not in self._tested:
+            self._tested[key] = bool(self.check_placement(model_id, world2obj, area_id))
+        return self._tested[key]
 
     def _step(self) -> SkillResult:
         if self._groups:
@@ -269,8 +281,8 @@ class InferStrategySkill(SkillBase):
         mcfg = cfg.multi.model_copy(update={"seed": cfg.seed})
         mp = multi_plan(problem, self.stability, self.preference, mcfg,
                         descriptors=([o[1] for o in oin], [a[1] for a in ain]))
-        check = self.check_placement
-        if check is not None and cfg.max_checks > 0 and cfg.check_rounds > 0:
+        check = self._check
+        if self.check_placement is not None and cfg.max_checks > 0 and cfg.check_rounds > 0:
             model_ids = [self.knowledge.objects[o].model_id for o in objs]
 
             def joint_check(i: int, W: FloatArray, k: int, pile: Sequence[tuple[int, FloatArray]]) -> bool:
@@ -342,7 +354,7 @@ class InferStrategySkill(SkillBase):
         if self.check_placement is None or model_id is None or self.config.max_checks <= 0:
             return ranked
         flat = [p for p in ranked if p.support_id is None]
-        head, rejected = first_passing_placement(flat, model_id, self.check_placement, self.config.max_checks,
+        head, rejected = first_passing_placement(flat, model_id, self._check, self.config.max_checks,
                                                  keep_order=True)
         rej = set(rejected)
         stacked = [p for p in ranked if p.support_id is not None]

@@ -103,12 +103,14 @@ def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world
     spot = first.data["placements"]["obj-01"][0].world2obj[:3, 3]
     bad_area = first.data["placements"]["obj-01"][0].area_id
     calls: list[tuple[str, str]] = []
+    poses: list[bytes] = []
 
     def near(W: FloatArray) -> bool:
         return float(np.linalg.norm(W[:3, 3] - spot)) < 0.15
 
     def check(model_id: str, W: FloatArray, area_id: str) -> bool:
         calls.append((model_id, area_id))
+        poses.append(np.asarray(W, dtype=np.float64).tobytes())
         return not near(W)
 
     sk = InferStrategySkill(K, areas, stab, pref, check_placement=check)
@@ -118,6 +120,7 @@ def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world
     assert ("book-01", bad_area) in calls   # the first solution was tested, failed and was re-solved
     stats = res.data["stats"][0]["check"]
     assert stats["rounds"] >= 1 and stats["banned"] >= 1 and stats["failing"] == []
+    assert len(poses) == len(set(poses))   # each pose simulated once (the re-solves and the ranking share)
     # without the re-solve the failing choice is only moved to the back of the list
     sk0 = InferStrategySkill(K, areas, stab, pref, check_placement=check)
     sk0.config = sk0.config.model_copy(update={"check_rounds": 0})
