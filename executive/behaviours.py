@@ -522,6 +522,35 @@ class MarkAreaFull(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
+class DeferObject(py_trees.behaviour.Behaviour):
+    """Put the current object at the back of the queue (it is unreachable for now); FAILURE when it may not.
+
+    In a cluttered room an object in the middle is reached once those around it are tidied
+    (measured in office-1: 13 of 23 perceived objects unreachable at first, no free base pose
+    among the others).  An object is deferred at most ``max_deferrals`` times, and only while
+    some other object is still queued (else nothing will change around it).
+    """
+
+    def __init__(self, name: str, max_deferrals: int) -> None:
+        super().__init__(name=name)
+        self.max_deferrals = max_deferrals
+        self.bb = _Client(self, reads=[keys.CURRENT_OBJECT], writes=[keys.QUEUE, keys.DEFERRED])
+
+    def update(self) -> Status:  # noqa: D102
+        obj = self.bb.get(keys.CURRENT_OBJECT)
+        queue = list(self.bb.get(keys.QUEUE, []) or [])
+        deferred = dict(self.bb.get(keys.DEFERRED, {}) or {})
+        n = deferred.get(obj, 0)
+        if obj is None or not queue or n >= self.max_deferrals:
+            self.feedback_message = f"{obj}: not deferred ({n} times, {len(queue)} queued)"
+            return Status.FAILURE
+        deferred[obj] = n + 1
+        self.bb.set(keys.DEFERRED, deferred)
+        self.bb.set(keys.QUEUE, [*queue, obj])
+        self.feedback_message = f"{obj}: deferred ({n + 1}/{self.max_deferrals}) behind {len(queue)} objects"
+        return Status.SUCCESS
+
+
 class CountRecovery(py_trees.behaviour.Behaviour):
     """Count one recovery of ``kind`` (e.g. "relocalise", "regrasp", "replan")."""
 

@@ -14,6 +14,8 @@ Recovery map:
 - area full -> mark it full, re-infer the remaining objects' placements, reorder the queue
 - no placement left -> re-infer the current object
 - object in hand not what was expected -> re-infer its placement
+- object unreachable (navigating to it, hand empty) -> to the back of the queue, at most
+  ``max_deferrals`` times while others are queued (what is around it may be tidied first)
 - ``max_object_attempts`` attempts or ``object_timeout_s`` -> give up, record why, put the
   held object back (where it came from, else on the floor).
 """
@@ -34,6 +36,7 @@ from executive.behaviours import (
     CheckFlag,
     CountingRetry,
     CountRecovery,
+    DeferObject,
     GoalFn,
     InitialiseMission,
     IsHolding,
@@ -74,8 +77,11 @@ _DEFAULT_TIMEOUTS = {"localise": 60.0, "segment": 120.0, "next_view": 30.0,
                      "plan": 120.0, "place": 120.0, "verify": 60.0, "put_back": 300.0}
 
 
-#: Navigation failures a re-localisation may cure (not a drop: then the object must be re-grasped).
-_NAV_RECOVERABLE = frozenset(FailureReason) - HAND_EMPTY_REASONS - {FailureReason.INVALID_GOAL}
+#: Navigation failures a re-localisation may cure (not a drop: then the object must be re-grasped;
+#: not "unreachable": no free goal pose or path in the map, which the pose estimate does not
+#: change; measured in office-1: 87 re-localisations after 90 such failures).
+_NAV_RECOVERABLE = frozenset(FailureReason) - HAND_EMPTY_REASONS - {FailureReason.INVALID_GOAL,
+                                                                    FailureReason.UNREACHABLE}
 
 
 class TreeConfig(BaseModel):
@@ -84,6 +90,8 @@ class TreeConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     max_object_attempts: int = Field(default=3, ge=1, description="attempts per object before giving up")
+    max_deferrals: int = Field(default=2, ge=0, description="times an unreachable object goes to the back of the "
+                               "queue before its attempts go on")
     localise_tries: int = Field(default=2, ge=1)
     segment_tries: int = Field(default=2, ge=1)
     survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
@@ -368,11 +376,21 @@ def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:
 
 
 def create_attempt(cfg: TreeConfig | None = None) -> Behaviour:
-    """One attempt at the current object; on failure, its recovery, then FAILURE (for the Retry)."""
+    """One attempt at the current object; on failure, its recovery, then FAILURE (for the Retry).
+
+    An object the base cannot get to (empty-handed) goes to the back of the queue instead
+    (SUCCESS: the object loop moves on; :class:`DeferObject` bounds how often).
+    """
+    defer = Sequence("DeferUnreachable", memory=True, children=[
+        OnFailure("ObjectUnreachable?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
+                  behaviours=["NavigateToObject", "ReapproachObject"]),
+        NotHolding("HandEmptyToDefer?"), DeferObject("DeferObject", _cfg(cfg).max_deferrals),
+        CountRecovery("CountDefer", "defer")])
     return Selector("Attempt", memory=True, children=[
         Sequence("TryObject", memory=True, children=[
             StartAttempt("StartAttempt"), create_acquire(cfg), create_perceive_in_hand(cfg), create_deliver(cfg),
             RecordOutcome("RecordPlaced", "placed")]),
+        defer,
         Sequence("AfterFailedAttempt", memory=True, children=[
             create_attempt_recovery(cfg), py_trees.behaviours.Failure("RetryObject")])])
 

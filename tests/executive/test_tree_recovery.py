@@ -269,3 +269,33 @@ def test_survey_stops_after_survey_views():
 def test_no_survey_when_survey_views_is_zero():
     rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=0), scripts={"next_view": [_view(1.0, 0.5)]})
     assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (0, 1)
+
+
+def test_unreachable_object_goes_to_the_back_of_the_queue_and_is_tidied_later():
+    unreachable = [FailureReason.UNREACHABLE] * 3   # navigate_tries: the first approach to "a" fails
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"navigate": unreachable})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
+    assert [g.object_id for g in skills["grasp"].goals] == ["b", "a"]
+    assert rep.metrics["recoveries_by_kind"]["defer"] == 1
+    assert skills["localise"].starts == 1   # no re-localising after "unreachable": the map says so
+    assert all(o["status"] == "placed" for o in rep.metrics["per_object"])
+    assert world.held is None
+
+
+def test_an_object_unreachable_every_time_is_deferred_max_deferrals_times_then_given_up():
+    cfg = TreeConfig(max_deferrals=1, max_object_attempts=1, navigate_tries=1)
+    # "a" is unreachable whenever it is approached; "b" always is reachable
+    nav = [FailureReason.UNREACHABLE, "success", "success", FailureReason.UNREACHABLE]
+    rep, skills, world, _ = run_tidy(["a", "b"], cfg=cfg, scripts={"navigate": nav})
+    assert rep.status == "SUCCESS"
+    outcomes = {o["object"]: o["status"] for o in rep.metrics["per_object"]}
+    assert outcomes == {"a": "gave_up", "b": "placed"}
+    assert rep.metrics["recoveries_by_kind"]["defer"] == 1
+    assert [g.object_id for g in skills["grasp"].goals] == ["b"] and world.held is None
+
+
+def test_the_last_object_in_the_queue_is_not_deferred():
+    cfg = TreeConfig(max_object_attempts=1, navigate_tries=1)
+    rep, skills, _, _ = run_tidy(["a"], cfg=cfg, scripts={"navigate": [FailureReason.UNREACHABLE]})
+    assert rep.metrics["per_object"][0]["status"] == "gave_up"
+    assert "defer" not in rep.metrics["recoveries_by_kind"]
