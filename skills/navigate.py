@@ -308,15 +308,28 @@ class NavigateSkill(SkillBase):
         return SkillResult.running(f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
 
     def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]) -> list[tuple[Shape, FloatArray]]:
-        """The pieces whose centre is not under the base's footprint now (grown by 10 cm)."""
+        """The pieces less those the base stands against now (it can only drive away from them).
+
+        First those whose centre is under the footprint (grown by 10 cm); then, while the start
+        pose is still not free of the rest (margins included: measured in office-1, a base that
+        had approached one object stood within the margin of its neighbours and every later
+        plan failed "in collision" 115 times), the nearest of the rest.
+        """
         fc = self.static_map.config
         base = self.robot.base.odometry()
+        start = se2_of(base)
         hx, hy = fc.base_length / 2 + 0.1, fc.base_width / 2 + 0.1
         keep = []
         for shape, T in pieces:
             p = invert_transform(base) @ np.append(np.asarray(T, dtype=np.float64)[:3, 3], 1.0)
             if abs(p[0]) > hx or abs(p[1]) > hy:
                 keep.append((shape, T))
+        # only when the static map lets it stand here: else the pieces are not what blocks it
+        if keep and self.static_map.is_free(start, self.config.planner.plan_extra_margin):
+            keep.sort(key=lambda st: float(np.hypot(*(np.asarray(st[1])[:2, 3] - start[:2]))))
+            while keep and not self.static_map.with_obstacles(keep, self.config.object_margin).is_free(
+                    start, self.config.planner.plan_extra_margin):
+                keep.pop(0)
         if len(keep) < len(pieces):
             self.stats["objects_under_base"] = len(pieces) - len(keep)
         return keep

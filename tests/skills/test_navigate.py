@@ -367,3 +367,23 @@ def test_objects_under_the_base_do_not_box_it_in() -> None:
     res = _run(nav)
     assert res.ok, res.message
     assert res.data["objects_under_base"] == 1 and res.data["object_obstacles"] == 0
+
+
+def test_objects_the_base_stands_against_do_not_box_it_in() -> None:
+    # two cubes just beside the base (centres outside its footprint, inside the object margin)
+    cube = Shape((box((0.1, 0.1, 0.1), at=(0.0, 0.0, 0.05)),))
+    beside = []
+    for y in (-1.0 + 0.39, -1.0 - 0.39):
+        T = np.eye(4)
+        T[:3, 3] = (-1.5, y, 0.0)
+        beside.append((cube, T))
+    far = np.eye(4)
+    far[:3, 3] = (-0.6, -1.6, 0.0)
+    robot = FakeRobot()
+    assert not _wall_map().with_obstacles(beside, 0.0).is_free((-1.5, -1.0, 0.0))
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot),  # type: ignore[arg-type]
+                        obstacles=lambda g: [*beside, (cube, far)])
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.4, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert res.data["objects_under_base"] == 2 and res.data["object_obstacles"] == 1   # the far one kept
