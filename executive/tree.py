@@ -157,6 +157,17 @@ def _origin_goal(v: Mapping[str, Any]) -> NavigateGoal:
     return NavigateGoal(target=(float(o[0, 3]), float(o[1, 3]), float(o[2, 3])))
 
 
+def _grasp_base_goal(v: Mapping[str, Any]) -> NavigateGoal:
+    poses = tuple(v.get(keys.APPROACHED_FROM) or ())
+    if not poses:
+        raise ValueError("no base pose the object was approached from")   # a FAILURE of the action
+    x, y, yaw = (float(t) for t in poses[-1])
+    T = np.eye(4)
+    T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    T[0, 3], T[1, 3] = x, y
+    return NavigateGoal(world2base_target=T)
+
+
 def _put_back_goal(v: Mapping[str, Any]) -> PutBackGoal:
     return PutBackGoal(object_id=str(v[keys.HOLDING]), world2obj_origin=v.get(keys.ORIGIN))
 
@@ -407,10 +418,19 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
     put_back_there = skill_action(cfg, f"{name}AtOrigin", "put_back", _put_back_goal,
                                   reads=(keys.HOLDING, keys.ORIGIN), hand=True,
                                   on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    # a base pose chosen to reach the origin may still leave the held object's grasp without IK
+    # (measured in tidy-small seeds 1 and 2: 9 spots without IK there, the object left held):
+    # last, stand exactly where the grasp was made, from where the arm reached that pose
+    back_to_grasp = skill_action(cfg, f"{name}ReturnToGraspPose", "navigate", _grasp_base_goal,
+                                 reads=(keys.HOLDING, keys.APPROACHED_FROM), hand=True)
+    put_back_from_grasp = skill_action(cfg, f"{name}FromGraspPose", "put_back", _put_back_goal,
+                                       reads=(keys.HOLDING, keys.ORIGIN), hand=True,
+                                       on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
     return Selector(name, memory=True, children=[
         NotHolding(f"{name}HandEmpty?"),
         py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries),
-        Sequence(f"{name}FromOrigin", memory=True, children=[back, put_back_there])])
+        Sequence(f"{name}FromOrigin", memory=True, children=[back, put_back_there]),
+        Sequence(f"{name}FromGrasp", memory=True, children=[back_to_grasp, put_back_from_grasp])])
 
 
 def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:

@@ -157,11 +157,22 @@ def test_put_back_failing_here_drives_back_to_the_origin_and_puts_it_there():
     assert rep.metrics["holding_at_end"] is None and world.held is None
 
 
+def test_put_back_failing_at_the_origin_too_goes_to_where_the_grasp_was_made():
+    cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"], "put_back": ["no_ik"] * 3})
+    s = starts(skills)
+    assert s["put_back"] == 4 and s["navigate"] == 4   # ... and to the base pose of the grasp
+    last = skills["navigate"].goals[-1]
+    assert last.target is None and last.world2base_target is not None
+    assert np.allclose(last.world2base_target, np.eye(4))   # the fake approach ended at the identity
+    assert rep.status == "SUCCESS" and world.held is None
+
+
 def test_failed_put_back_fails_the_mission_rather_than_hide_it():
     cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
     rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"],
-                                                       "put_back": ["collision", "collision", "collision"]})
-    assert starts(skills)["put_back"] == 3
+                                                       "put_back": ["collision"] * 4})
+    assert starts(skills)["put_back"] == 4
     assert rep.status == "FAILURE"
     assert rep.metrics["holding_at_end"] == "mug-1"
 
