@@ -79,7 +79,7 @@ OUTCOMES = "/tidy/record/outcomes"
 #: dict[str, int]: recoveries by kind. Writer: CountRecovery. Readers: Runner.
 RECOVERIES = "/tidy/record/recoveries"
 #: dict[str, int]: how many times each object was put back in the queue, unreachable for now.
-#: Writer: DeferObject. Readers: DeferObject, Runner.
+#: Writer: DeferObject. Readers: DeferObject.
 DEFERRED = "/tidy/record/deferred"
 #: list[dict]: every skill failure {skill, behaviour, object, reason, message}. Writers: every
 #: SkillAction, SkillTimeout. Readers: Runner.

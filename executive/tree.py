@@ -67,6 +67,7 @@ from skills.goals import (
     SegmentGoal,
     VerifyGoal,
 )
+from skills.navigation.reach import se2_matrix
 from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
 
 Behaviour = py_trees.behaviour.Behaviour
@@ -161,11 +162,7 @@ def _grasp_base_goal(v: Mapping[str, Any]) -> NavigateGoal:
     poses = tuple(v.get(keys.APPROACHED_FROM) or ())
     if not poses:
         raise ValueError("no base pose the object was approached from")   # a FAILURE of the action
-    x, y, yaw = (float(t) for t in poses[-1])
-    T = np.eye(4)
-    T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
-    T[0, 3], T[1, 3] = x, y
-    return NavigateGoal(world2base_target=T)
+    return NavigateGoal(world2base_target=se2_matrix(poses[-1]))
 
 
 def _put_back_goal(v: Mapping[str, Any]) -> PutBackGoal:
@@ -201,11 +198,7 @@ def _segment_action(cfg: TreeConfig | None, name: str = "Segment") -> Behaviour:
 
 
 def _view_goal(v: Mapping[str, Any]) -> NavigateGoal:
-    x, y, yaw = (float(t) for t in v[keys.SURVEY_VIEW])
-    T = np.eye(4)
-    T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
-    T[0, 3], T[1, 3] = x, y
-    return NavigateGoal(world2base_target=T)
+    return NavigateGoal(world2base_target=se2_matrix(v[keys.SURVEY_VIEW]))
 
 
 def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
