@@ -67,7 +67,7 @@ from skills.goals import (
     SegmentGoal,
     VerifyGoal,
 )
-from skills.navigation.reach import se2_matrix
+from skills.navigation.reach import se2_matrix, se2_of
 from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
 
 Behaviour = py_trees.behaviour.Behaviour
@@ -276,8 +276,7 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
         T = r.data.get("goal", r.data.get("world2base"))
         if T is None:
             return {}
-        T = np.asarray(T, dtype=np.float64)
-        pose = (float(T[0, 3]), float(T[1, 3]), float(np.arctan2(T[1, 0], T[0, 0])))
+        pose = tuple(float(x) for x in se2_of(np.asarray(T, dtype=np.float64)))
         return {keys.APPROACHED_FROM: (*tuple(v.get(keys.APPROACHED_FROM) or ()), pose)}
 
     grasp = skill_action(cfg, "Grasp", "grasp", lambda v: GraspGoal(_obj(v)), reads=(keys.CURRENT_OBJECT,),

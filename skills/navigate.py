@@ -171,9 +171,10 @@ class NavigateSkill(SkillBase):
         self.map = self.static_map
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         if self.obstacles is not None:
-            pieces = self._clear_of_base(list(self.obstacles(goal)))
+            pieces, fmap = self._clear_of_base(list(self.obstacles(goal)))
             if pieces:
-                self.map = self.static_map.with_obstacles(pieces, self.config.object_margin)
+                self.map = fmap if fmap is not None else self.static_map.with_obstacles(pieces,
+                                                                                       self.config.object_margin)
                 self.stats["object_obstacles"] = len(pieces)
                 self._fallbacks.append(("no_margin", lambda: self.static_map.with_obstacles(pieces, 0.0)))
                 if self.config.static_fallback:
@@ -307,8 +308,12 @@ class NavigateSkill(SkillBase):
         self._phase = "follow"
         return SkillResult.running(f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
 
-    def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]) -> list[tuple[Shape, FloatArray]]:
+    def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]
+                       ) -> tuple[list[tuple[Shape, FloatArray]], FootprintMap | None]:
         """The pieces less those the base stands against now (it can only drive away from them).
+
+        Also returns the map with the kept pieces (object margin) when it had to be built to
+        test the start pose, else None.
 
         First those whose centre is under the footprint (grown by 10 cm); then, while the start
         pose is still not free of the rest (margins included: measured in office-1, a base that
@@ -324,15 +329,20 @@ class NavigateSkill(SkillBase):
             p = invert_transform(base) @ np.append(np.asarray(T, dtype=np.float64)[:3, 3], 1.0)
             if abs(p[0]) > hx or abs(p[1]) > hy:
                 keep.append((shape, T))
+        fmap = None
         # only when the static map lets it stand here: else the pieces are not what blocks it
-        if keep and self.static_map.is_free(start, self.config.planner.plan_extra_margin):
+        extra = self.config.planner.plan_extra_margin
+        if keep and self.static_map.is_free(start, extra):
             keep.sort(key=lambda st: float(np.hypot(*(np.asarray(st[1])[:2, 3] - start[:2]))))
-            while keep and not self.static_map.with_obstacles(keep, self.config.object_margin).is_free(
-                    start, self.config.planner.plan_extra_margin):
+            while keep:
+                fmap = self.static_map.with_obstacles(keep, self.config.object_margin)
+                if fmap.is_free(start, extra):
+                    break
                 keep.pop(0)
+                fmap = None
         if len(keep) < len(pieces):
             self.stats["objects_under_base"] = len(pieces) - len(keep)
-        return keep
+        return keep, fmap
 
     def _free_start(self, start: FloatArray) -> FloatArray | None:
         for r in (0.03, 0.06, 0.1, 0.15):

@@ -346,13 +346,12 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         """Drop clusters hugging the map's walls (residue of the walls themselves, unreachable anyway)."""
         if not res.ok:
             return res
-        hx, hy = K.room_size[0] / 2, K.room_size[1] / 2
+        inner = K.room_bounds() + np.array([[cfg.wall_margin] * 2, [-cfg.wall_margin] * 2])
         keep = []
         for oid in res.data["objects"]:
             o = K.objects[oid]
             lo, hi = o.cloud.min(axis=0), o.cloud.max(axis=0)
-            if lo[0] < -hx + cfg.wall_margin or hi[0] > hx - cfg.wall_margin or lo[1] < -hy + cfg.wall_margin \
-                    or hi[1] > hy - cfg.wall_margin:
+            if np.any(lo[:2] < inner[0]) or np.any(hi[:2] > inner[1]):
                 st.events.append(f"{oid}: ignored, a cluster against the wall at {o.world2obj[:3, 3].round(2)}")
                 del K.objects[oid]
                 continue

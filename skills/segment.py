@@ -23,6 +23,7 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.goals import SegmentGoal
 from skills.knowledge import Knowledge, PerceivedObject
+from skills.navigation.reach import se2_of
 from skills.perception.clouds import upright_box_pose, voxel_down_indices
 from skills.perception.coverage import CoverageConfig, CoverageGrid
 from skills.perception.registration import ModelLibrary, complete_object
@@ -153,8 +154,7 @@ class SegmentSkill(SkillBase):
             K = self.knowledge
             if K.coverage is None:
                 K.coverage = CoverageGrid(K.room_bounds(), self.config.coverage)
-            b = base
-            K.coverage.observe(P, origin, view=(float(b[0, 3]), float(b[1, 3]), float(np.arctan2(b[1, 0], b[0, 0]))))
+            K.coverage.observe(P, origin, view=tuple(float(v) for v in se2_of(base)))
         seg = segment_scene(P, self.seg_config, known_areas=known, origin=origin)
         areas = list(self.knowledge.areas.values())
         for s in seg.objects:

@@ -88,16 +88,18 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
     cur = mp
     rounds = jrounds = jtests = 0
     jfailing: list[int] = []
+
+    def resolve() -> MultiPlan:
+        nonlocal inst
+        inst = dataclasses.replace(inst, score=score.copy())
+        assignment, solve_stats = solve_instance(inst, cfg)
+        return assemble(inst, geom, assignment, mp.stats | solve_stats)
+
     while True:
         chosen = {p.object: p.variable for p in cur.assignment.placements if p is not None}
         failing = []
         for i in cur.order:
-            pile: list[int] = []
-            kind, b = cur.base[i]
-            while kind == "object":
-                pile.append(b)
-                kind, b = cur.base[b]
-            pile.reverse()
+            pile, b = _pile_below(cur, i)
             key = (chosen[i], *[chosen[r] for r in pile])
             if key not in tested:
                 tested[key] = bool(check(i, cur.world2obj[i], b, [(r, cur.world2obj[r]) for r in pile]))
@@ -112,9 +114,7 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
                     banned.add(chosen[i])
                     score[chosen[i]] = BANNED_WEIGHT
                 jrounds += 1
-                inst = dataclasses.replace(inst, score=score.copy())
-                assignment, solve_stats = solve_instance(inst, cfg)
-                cur = assemble(inst, geom, assignment, mp.stats | solve_stats)
+                cur = resolve()
                 continue
         if not failing or rounds >= max_rounds:
             break
@@ -130,9 +130,7 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
                 banned.add(int(v))
                 score[v] = BANNED_WEIGHT
         rounds += 1
-        inst = dataclasses.replace(inst, score=score.copy())
-        assignment, solve_stats = solve_instance(inst, cfg)
-        cur = assemble(inst, geom, assignment, mp.stats | solve_stats)
+        cur = resolve()
     check_stats = {"rounds": rounds, "tested": len(tested), "banned": len(banned), "failing": failing,
                    "passed": int(sum(tested.values()))}
     if joint is not None:
@@ -140,13 +138,21 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
     return dataclasses.replace(cur, stats=cur.stats | {"check": check_stats})
 
 
+def _pile_below(mp: MultiPlan, i: int) -> tuple[list[int], int]:
+    """The objects under object ``i`` in ``mp``, bottom first, and the area index at the bottom."""
+    pile: list[int] = []
+    kind, b = mp.base[i]
+    while kind == "object":
+        pile.append(b)
+        kind, b = mp.base[b]
+    pile.reverse()
+    return pile, b
+
+
 def _joint_placements(mp: MultiPlan) -> list[tuple[int, FloatArray, int, int | None]]:
     """Every placed object of ``mp`` as the joint check takes it, bottom of every pile first."""
     out = []
     for i in mp.order:
-        kind, b = mp.base[i]
-        below = b if kind == "object" else None
-        while kind == "object":
-            kind, b = mp.base[b]
-        out.append((i, mp.world2obj[i], b, below))
+        pile, area = _pile_below(mp, i)
+        out.append((i, mp.world2obj[i], area, pile[-1] if pile else None))
     return out

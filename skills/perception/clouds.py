@@ -84,26 +84,22 @@ def voxel_down(points: ArrayLike, colors: ArrayLike | None, voxel: float) -> tup
 
 def voxel_down_indices(points: ArrayLike, voxel: float) -> IntArray:
     """Indices (M,) of one representative input point per occupied voxel (a subset, no averaging)."""
-    P = check_points(points)
-    if len(P) == 0:
-        return np.zeros(0, dtype=np.int64)
-    k = np.floor(P / voxel).astype(np.int64)
-    k -= k.min(axis=0)
-    span = k.max(axis=0) + 1
-    flat = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel
-    _, idx = np.unique(flat, return_index=True)
-    return np.sort(idx).astype(np.int64)
+    return voxel_down_counts(points, voxel)[0]
 
 
 def voxel_down_counts(points: ArrayLike, voxel: float) -> tuple[IntArray, IntArray]:
-    """Like :func:`voxel_down_indices`, with (M,) how many input points each voxel holds."""
+    """One representative input point per occupied voxel, and how many points each voxel holds.
+
+    Returns:
+        (M,) indices into ``points``, ascending; (M,) the input points in each of those voxels.
+    """
     P = check_points(points)
     if len(P) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     k = np.floor(P / voxel).astype(np.int64)
     k -= k.min(axis=0)
     span = k.max(axis=0) + 1
-    flat = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]
+    flat = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel
     _, idx, counts = np.unique(flat, return_index=True, return_counts=True)
     order = np.argsort(idx)
     return idx[order].astype(np.int64), counts[order].astype(np.int64)

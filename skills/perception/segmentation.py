@@ -72,9 +72,8 @@ class SegmentationConfig(BaseModel):
     cluster_min_points: int = 8
     min_segment_points: int = 20
     floor_remnant_height: float = 0.04
-    # with a sensor origin: a cluster is floor noise when its top is below this many floor
-    # bands (at its range), and an object needs fewer voxels when it lies this low (a pen
-    # lying flat is 8 voxels long)
+    # with a sensor origin: a cluster is floor noise when its top (90th percentile) is below
+    # this many floor bands at its range
     floor_remnant_bands: float = 1.6
     # a cluster of few voxels is still an object when many points saw it (a small bottle
     # 2 cm across, 1.9 m away: 12 voxels of 2 cm, 800 points)
@@ -300,7 +299,7 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
         inside = [i for i, (g, (pmin, pmax)) in enumerate(zip(planes, pboxes, strict=True))
                   if i not in absorbed_planes and _xy_overlap(pmin, pmax, cmin - m, cmax + m) >= cfg.absorb_overlap
                   and cmin[2] - tol <= g.height <= cmax[2] + tol]
-        known = any(_boxes_touch(cmin, cmax, a, b, 0.0) and cmin[2] <= b[2] and cmax[2] >= a[2] for a, b in kb)
+        known = _touches_known(cmin, cmax, kb)
         # sizes in plan along the cluster's own axes (a box turned 45 degrees is not bigger)
         long_side, short_side = _plan_extents(D[c])
         low_flat = cmax[2] <= cfg.low_object_top and long_side * short_side <= cfg.low_object_max_area
@@ -331,8 +330,7 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
                 continue
             Q = D[g.idx()]
             qmin, qmax = Q.min(axis=0), Q.max(axis=0)
-            if max(_plan_extents(Q)) <= cfg.mapped_object_max_extent and not any(
-                    _boxes_touch(qmin, qmax, a, b, 0.0) and qmin[2] <= b[2] and qmax[2] >= a[2] for a, b in kb):
+            if max(_plan_extents(Q)) <= cfg.mapped_object_max_extent and not _touches_known(qmin, qmax, kb):
                 loose.append(g)
         objects += [g.idx() for g in loose]
         groups = [g for g in groups if all(g is not x for x in loose)]
@@ -356,6 +354,11 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
         segs.append(Segment(kind, structure, full, Q, Q.min(axis=0), Q.max(axis=0), Q.mean(axis=0), h))  # type: ignore[arg-type]
     segs = [_with_support(s, segs, cfg) for s in segs]
     return SceneSegmentation(tuple(segs), labels)
+
+
+def _touches_known(qmin: FloatArray, qmax: FloatArray, known: Sequence[tuple[FloatArray, FloatArray]]) -> bool:
+    """True when the box [qmin, qmax] touches one of the ``known`` area boxes (in plan) and overlaps it in z."""
+    return any(_boxes_touch(qmin, qmax, a, b, 0.0) and qmin[2] <= b[2] and qmax[2] >= a[2] for a, b in known)
 
 
 def _plan_extents(Q: FloatArray) -> tuple[float, float]:

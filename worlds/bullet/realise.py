@@ -93,6 +93,22 @@ class RealiseResult:
                 "preferred": round(self.preferred, 1)}
 
 
+def _verdict(client: BulletClient, body: int, world2obj: FloatArray, planned: FloatArray, support: int | None,
+             floor: int, floor_is_area: bool) -> tuple[str, float, float]:
+    """The labels' verdict on a realised object, with its displacement (m) and rotation (deg).
+
+    ``world2obj``: its pose now; ``planned``: where it was put; ``support``: the body it must
+    touch (None: none known); touching ``floor`` fails unless ``floor_is_area``.
+    """
+    disp = float(np.linalg.norm(world2obj[:3, 3] - planned[:3, 3]))
+    rot = float(np.degrees(rotation_angle(world2obj[:3, :3], planned[:3, :3])))
+    lin, ang = client.getBaseVelocity(body)
+    on_floor = not floor_is_area and bool(client.getContactPoints(body, floor))
+    reason = judge(disp, rot, float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
+                   support is not None and bool(client.getContactPoints(body, support)), on_floor)
+    return reason, disp, rot
+
+
 def _bottom(oid: str, plan: Mapping[str, Planned]) -> tuple[str | None, str | None]:
     """(bottom area id, id of the object directly below or None)."""
     p = plan[oid]
@@ -161,13 +177,9 @@ def realise(scene: Scene, plan: Mapping[str, Planned], order: Sequence[str] | No
             area = scene.area(area_id) if area_id is not None else None
             body = room.object_bodies[o.id]
             T = room.object_pose(o.id)
-            disp = float(np.linalg.norm(T[:3, 3] - p.world2obj[:3, 3]))
-            rot = float(np.degrees(rotation_angle(T[:3, :3], p.world2obj[:3, :3])))
-            lin, ang = client.getBaseVelocity(body)
             support = room.area_bodies.get(p.base_id) if p.base_kind == "area" else room.object_bodies.get(p.base_id)
-            on_floor = (area is None or area.model.type != "floor") and bool(client.getContactPoints(body, room.floor))
-            reason = judge(disp, rot, float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
-                           support is not None and bool(client.getContactPoints(body, support)), on_floor)
+            reason, disp, rot = _verdict(client, body, T, p.world2obj, support, room.floor,
+                                         area is not None and area.model.type == "floor")
             if area is None:
                 correct = False
             elif p.base_kind == "area":
@@ -235,15 +247,9 @@ def joint_checker(scene: Scene, object_ids: Sequence[str], area_ids: Sequence[st
                 client.stepSimulation()
             for i, T, a, below in placements:
                 body, com = bodies[i]
-                W = body_pose(client, body, com)
-                lin, ang = client.getBaseVelocity(body)
                 support = bodies[below][0] if below is not None else room.area_bodies[area_ids[a]]
-                floor_area = scene.area(area_ids[a]).model.type == "floor"
-                verdict = judge(float(np.linalg.norm(W[:3, 3] - T[:3, 3])),
-                                float(np.degrees(rotation_angle(W[:3, :3], T[:3, :3]))),
-                                float(np.linalg.norm(lin)), float(np.degrees(np.linalg.norm(ang))),
-                                bool(client.getContactPoints(body, support)),
-                                not floor_area and bool(client.getContactPoints(body, room.floor)))
+                verdict, _, _ = _verdict(client, body, body_pose(client, body, com), T, support, room.floor,
+                                         scene.area(area_ids[a]).model.type == "floor")
                 if verdict != "stable":
                     failing.add(i)
         return failing
