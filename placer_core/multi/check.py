@@ -28,10 +28,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from placer_core.geometry import FloatArray
+from placer_core.geometry import FloatArray, invert_transform
 from placer_core.multi.build import UNPLACED_WEIGHT, MultiPlan, assemble, solve_instance
 from placer_core.multi.problem import MultiConfig
-from placer_core.strategy import StrategyInstance
 
 __all__ = ["PlacementCheck", "JointCheck", "BANNED_WEIGHT", "refine_by_check"]
 
@@ -48,11 +47,42 @@ BANNED_WEIGHT = 20.0 * UNPLACED_WEIGHT
 """Weight of a variable that failed its check: below leaving the object unplaced."""
 
 
-def _next_area_variables(inst: StrategyInstance, unplaced: int, i: int, banned: set[int], n: int) -> list[int]:
-    """Object ``i``'s best ``n`` area variables not banned (the virtual area excluded)."""
-    vs = np.flatnonzero((inst.obj == i) & ~inst.on_object & (inst.base != unplaced))
-    vs = np.array([v for v in vs if int(v) not in banned], dtype=np.int64)
-    return [int(v) for v in vs[np.argsort(-inst.score[vs], kind="stable")][:n]]
+def _next_variables(mp: MultiPlan, i: int, banned: set[int], n: int
+                    ) -> list[tuple[int, FloatArray, int, list[int]]]:
+    """Object ``i``'s best ``n`` variables not banned that can be tested in ``mp``'s solution.
+
+    Area variables (the virtual area excluded) and stacking variables on an object that ``mp``
+    places in the configuration the variable was built for (its world pose follows from its
+    base's, as :func:`placer_core.multi.build.decode` computes it; measured on office-1 and
+    apt-2: with area variables only, a stacked object that failed came back stacked on the same
+    base every round, one variable banned per solve, until the rounds ran out).
+
+    Returns:
+        ``(variable, world2obj (4, 4), bottom area index, pile below bottom first)``, best weight
+        first.
+    """
+    inst, geom = mp.instance, mp.geometry
+    chosen_cfg = {p.object: p.config for p in mp.assignment.placements if p is not None}
+    vs = np.flatnonzero((inst.obj == i) & (inst.on_object | (inst.base != geom.unplaced_area)))
+    vs = vs[np.argsort(-inst.score[vs], kind="stable")]
+    out: list[tuple[int, FloatArray, int, list[int]]] = []
+    for v in (int(v) for v in vs):
+        if len(out) >= n:
+            break
+        if v in banned:
+            continue
+        if not inst.on_object[v]:
+            out.append((v, geom.pose[v], int(inst.base[v]), []))
+            continue
+        j, t = int(inst.base[v]), int(inst.base_config[v])
+        if j == i or j not in mp.world2obj or chosen_cfg.get(j) != t:
+            continue
+        pile, area = _pile_below(mp, j)
+        if i in pile:
+            continue  # the variable would put i under itself
+        world2obj = mp.world2obj[j] @ invert_transform(geom.base_local[(j, t)]) @ geom.pose[v]
+        out.append((v, world2obj, area, [*pile, j]))
+    return out
 
 
 def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | None = None,
@@ -65,9 +95,10 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         check: the rigid-body test of one placement.
         config: solver settings (``solver``, ``time_limit``).
         max_rounds: at most this many solves after the first.
-        probe: when an object's chosen placement fails, up to this many of its other area
-            placements are tested at once, best weight first, until one passes ("take the next
-            one until one passes"), so one solve can ban several failures of the same object.
+        probe: when an object's chosen placement fails, up to this many of its other
+            placements (on areas, or on objects placed as their variables assume) are tested at
+            once, best weight first, until one passes ("take the next one until one passes"), so
+            one solve can ban several failures of the same object.
         joint: the rigid-body test of all the chosen placements together (None: none), run
             once every chosen placement passes alone.
         joint_rounds: at most this many solves after a joint failure.
@@ -121,13 +152,13 @@ def refine_by_check(mp: MultiPlan, check: PlacementCheck, config: MultiConfig | 
         for i in failing:
             banned.add(chosen[i])
             score[chosen[i]] = BANNED_WEIGHT
-            for v in _next_area_variables(inst, geom.unplaced_area, i, banned, probe):
-                key = (int(v),)
+            for v, world2obj, area, pile in _next_variables(cur, i, banned, probe):
+                key = (v, *[chosen[r] for r in pile])
                 if key not in tested:
-                    tested[key] = bool(check(i, geom.pose[v], int(inst.base[v]), []))
+                    tested[key] = bool(check(i, world2obj, area, [(r, cur.world2obj[r]) for r in pile]))
                 if tested[key]:
                     break
-                banned.add(int(v))
+                banned.add(v)
                 score[v] = BANNED_WEIGHT
         rounds += 1
         cur = resolve()

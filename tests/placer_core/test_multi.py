@@ -145,3 +145,40 @@ def test_joint_check_re_places_the_objects_that_fail_together(tiny: tuple) -> No
     # with no re-solve allowed, the failure is reported
     mc0 = refine_by_check(mp, lambda i, T, a, pile: True, cfg, joint=joint, joint_rounds=0)
     assert mc0.stats["check"]["joint_failing"] == [1] and mc0.world2obj[1] is not None
+
+
+def test_a_failing_stacked_object_probes_its_other_stackings_in_the_same_round(tiny: tuple) -> None:
+    """Every stacked placement fails: the probe tests the object's other stacking variables on the
+    same base (posed on the base's planned pose) in one round, instead of one per solve."""
+    from placer_core.multi import plan, refine_by_check  # noqa: PLC0415
+
+    _, problem, stab, pref, desc = tiny
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    mp = plan(problem, stab, pref, cfg, desc)
+    # make stacking the solver's first choice: every stacking variable outweighs every area one
+    inst = mp.instance
+    score = inst.score.copy()
+    score[inst.on_object] += 100.0
+    import dataclasses  # noqa: PLC0415
+
+    from placer_core.multi.build import assemble, solve_instance  # noqa: PLC0415
+    inst = dataclasses.replace(inst, score=score)
+    mp = assemble(inst, mp.geometry, solve_instance(inst, cfg)[0], mp.stats)
+    assert mp.stats["stacked"] >= 1
+    stacked_calls: list[tuple[int, np.ndarray]] = []
+
+    def check(i: int, world2obj: np.ndarray, area: int, pile: list) -> bool:
+        if pile:
+            stacked_calls.append((i, world2obj))
+            _, world2below = pile[-1]
+            # the probed stacking pose sits on the base's planned pose (above it, within reach)
+            assert world2obj[2, 3] > world2below[2, 3]
+            assert np.linalg.norm(world2obj[:2, 3] - world2below[:2, 3]) < 0.4
+        return not pile
+
+    mc = refine_by_check(mp, check, cfg, max_rounds=6, probe=50)
+    c = mc.stats["check"]
+    assert not c["failing"] and mc.stats["stacked"] == 0
+    assert len(mc.world2obj) == 4
+    # more stacking placements were tested (and banned) than solves were made
+    assert len(stacked_calls) > c["rounds"] + mp.stats["stacked"]
