@@ -69,7 +69,9 @@ LAST_FAILURE = "/tidy/current/last_failure"
 #: str | None: the object in the hand. Writers: SkillActions of grasp/place/put_back/navigate
 #: (and any failure that empties the hand). Readers: IsHolding, NotHolding, SafePutBack, Runner.
 HOLDING = "/tidy/robot/holding"
-#: (4, 4) | None: where the held object was picked from. Writer: SkillAction "Grasp". Readers: put_back actions.
+#: (4, 4) | None: where the held object was picked from, in its current model's frame. Writers: SkillAction
+#: "Grasp", SkillAction "PerceiveInHand" (re-framed when the object is recognised as another model). Readers:
+#: put_back actions.
 ORIGIN = "/tidy/robot/origin"
 
 # -- the record ------------------------------------------------------------------------------

@@ -144,6 +144,16 @@ def _grasp_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
             keys.PERCEIVED: False}
 
 
+def _perceive_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {keys.PERCEIVED: True, keys.MATCHES_EXPECTED: bool(r.data.get("matches_expected", True))}
+    # recognised as another model in the hand: the object's frame changed, so the pick pose is
+    # re-expressed in it (measured in tidy-small seed 2: the stale origin, in the cluster's frame,
+    # with the model's hand2obj asked the put-back for a hand turned sideways, no IK for any spot)
+    if r.data.get("world2obj_origin") is not None:
+        out[keys.ORIGIN] = r.data["world2obj_origin"]
+    return out
+
+
 def _area_goal(v: Mapping[str, Any]) -> NavigateGoal:
     p = v[keys.CURRENT_PLACEMENT]
     target = None if p.world2obj is None else tuple(float(x) for x in p.world2obj[:3, 3])
@@ -301,9 +311,8 @@ def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:
     c = _cfg(cfg)
     perceive = skill_action(
         cfg, "PerceiveInHand", "perceive_object", lambda v: PerceiveObjectGoal(_obj(v), views=c.perceive_views),
-        reads=(keys.CURRENT_OBJECT,), writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED),
-        on_result=lambda r, v: {keys.PERCEIVED: True,
-                                keys.MATCHES_EXPECTED: bool(r.data.get("matches_expected", True))})
+        reads=(keys.CURRENT_OBJECT,), writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED, keys.ORIGIN),
+        on_result=_perceive_result)
     reinfer = skill_action(cfg, "ReInferHeldObject", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
                            reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
                            on_result=_merge_placements)

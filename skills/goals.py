@@ -16,7 +16,8 @@ Every skill is registered under one of :data:`SKILL_NAMES` and takes the goal ty
 - ``navigate``: ``world2base``; ``holding`` (str | None) when the hand state changed.
 - ``grasp``: ``holding`` (defaults to the goal's object); ``world2obj`` (4, 4) where the object
   was before the grasp (put-back target); ``hand2obj`` (4, 4).
-- ``perceive_object``: ``matches_expected`` (bool, default True); ``category``; ``hand2obj``.
+- ``perceive_object``: ``matches_expected`` (bool, default True); ``category``; ``hand2obj``;
+  ``world2obj_origin`` (the pick pose in the new model's frame, when recognised as another model).
 - ``rank_for_grasp``: *required* ``placements`` (as ``infer_strategy``'s, for the held object:
   reordered, and turned about a symmetry axis, for the grasp); ``blocked`` (int).
 - ``plan``: ``trajectory`` (opaque to the executive, passed to ``place``).

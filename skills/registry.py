@@ -321,6 +321,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             o.model_id = new
             if oid in st.origin:
                 o.world2obj = st.origin[oid].copy()
+                return _with(res, matches_expected=False, world2obj_origin=st.origin[oid].copy())
             return _with(res, matches_expected=False)
         st.hand2obj[oid] = np.asarray(obs.hand2obj, dtype=np.float64)
         return res

@@ -310,3 +310,17 @@ def test_the_last_object_in_the_queue_is_not_deferred():
     rep, skills, _, _ = run_tidy(["a"], cfg=cfg, scripts={"navigate": [FailureReason.UNREACHABLE]})
     assert rep.metrics["per_object"][0]["status"] == "gave_up"
     assert "defer" not in rep.metrics["recoveries_by_kind"]
+
+
+def test_put_back_uses_the_origin_re_framed_by_the_in_hand_recognition():
+    """Recognised as another model in the hand, the pick pose is re-expressed in the new model's
+    frame (perceive's ``world2obj_origin``); the put-back must be given that one, not the grasp's."""
+    reframed = np.eye(4)
+    reframed[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    reframed[:3, 3] = [0.1, 0.2, 0.03]
+    seen = SkillResult.success("recognised as another model", matches_expected=False, world2obj_origin=reframed)
+    cfg = TreeConfig(max_object_attempts=1, plan_tries=1)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"perceive_object": [seen], "plan": ["no_ik"]})
+    assert starts(skills)["put_back"] == 1
+    np.testing.assert_allclose(skills["put_back"].goals[0].world2obj_origin, reframed)
+    assert rep.status == "SUCCESS" and world.held is None
