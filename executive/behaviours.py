@@ -279,6 +279,16 @@ class QueueEmpty(_Condition):
         return not self.bb.get(keys.QUEUE)
 
 
+class MoreExpected(_Condition):
+    """SUCCESS unless the mission says how many objects to expect and that many are perceived."""
+
+    reads = (keys.MISSION_COUNT, keys.SCENE_OBJECTS)
+
+    def check(self) -> bool:  # noqa: D102
+        count = self.bb.get(keys.MISSION_COUNT)
+        return count is None or len(self.bb.get(keys.SCENE_OBJECTS) or ()) < int(count)
+
+
 class CheckFlag(py_trees.behaviour.Behaviour):
     """SUCCESS iff the boolean at ``key`` is set and true."""
 

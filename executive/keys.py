@@ -19,7 +19,8 @@ MISSION_CONSTRAINTS = "/tidy/mission/constraints"
 MISSION_TARGET = "/tidy/mission/target"
 #: str | None: only objects from this area. Writer: Runner. Readers: SkillAction "Segment".
 MISSION_SOURCE = "/tidy/mission/source"
-#: int | None: how many objects are expected. Writer: Runner. Readers: SkillAction "Segment".
+#: int | None: how many objects are expected. Writer: Runner. Readers: SkillAction "Segment", MoreExpected
+#: (the survey stops once that many are perceived).
 MISSION_COUNT = "/tidy/mission/count"
 
 # -- the scene and the strategy --------------------------------------------------------------

@@ -41,6 +41,7 @@ from executive.behaviours import (
     InitialiseMission,
     IsHolding,
     MarkAreaFull,
+    MoreExpected,
     NotHolding,
     OnFailure,
     PopNextObject,
@@ -216,7 +217,9 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
 
     Each step asks ``next_view`` where the floor not yet seen closely is best seen from; a view
     it cannot reach is skipped (``next_view`` never offers it again); the survey ends when
-    ``next_view`` has none left (the floor is seen well enough) or the views are spent.
+    ``next_view`` has none left (the floor is seen well enough), the views are spent, or the
+    mission's expected ``count`` of objects is perceived (the survey cost tidy-mini 40-60 s
+    of its ~100 s though its first sweep had seen both objects).
     """
     c = _cfg(cfg)
     view = skill_action(cfg, "NextView", "next_view", lambda v: NextViewGoal(), writes=(keys.SURVEY_VIEW,),
@@ -226,7 +229,7 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
         skill_action(cfg, "LocaliseAtView", "localise", lambda v: LocaliseGoal()),
         _segment_action(cfg, "SegmentFromView")])
     step = Sequence("SurveyStep", memory=True, children=[
-        view, CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
+        MoreExpected("MoreExpected?"), view, CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
         Selector("LookOrSkip", memory=True, children=[look, py_trees.behaviours.Success("SkipView")])])
     return Selector("Survey", memory=True, children=[
         py_trees.decorators.Repeat("SurveyViews", step, num_success=c.survey_views),

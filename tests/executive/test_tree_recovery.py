@@ -277,6 +277,26 @@ def test_survey_stops_after_survey_views():
     assert (skills["next_view"].starts, skills["segment"].starts) == (2, 3)
 
 
+def test_survey_stops_once_the_missions_count_is_perceived():
+    """A mission expecting 2 objects: the first sweep saw 1, one view sees the 2nd, no more views."""
+    from executive.runner import Runner  # noqa: PLC0415
+    from executive.tree import create_root  # noqa: PLC0415
+    from skills.fake import make_fake_skills  # noqa: PLC0415
+
+    seen = [SkillResult.success(objects=["a"]), SkillResult.success(objects=["a", "b"])]
+    skills = make_fake_skills(("a", "b"), scripts={"next_view": [_view(1.0, k) for k in range(4)],
+                                                   "segment": seen})
+    runner = Runner(create_root(TreeConfig(survey_views=4)), skills=skills).setup()
+    runner.write_mission(count=2)
+    rep = runner.run()
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
+    assert (skills["next_view"].starts, skills["segment"].starts) == (1, 2)
+    # without a count the survey uses every view offered
+    rep, skills, _, _ = run_tidy(["a", "b"], cfg=TreeConfig(survey_views=4),
+                                 scripts={"next_view": [_view(1.0, k) for k in range(4)], "segment": seen})
+    assert (skills["next_view"].starts, skills["segment"].starts) == (4, 5)
+
+
 def test_no_survey_when_survey_views_is_zero():
     rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=0), scripts={"next_view": [_view(1.0, 0.5)]})
     assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (0, 1)
