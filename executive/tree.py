@@ -149,7 +149,7 @@ def _perceive_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {keys.PERCEIVED: True, keys.MATCHES_EXPECTED: bool(r.data.get("matches_expected", True))}
     # recognised as another model in the hand: the object's frame changed, so the pick pose is
     # re-expressed in it (measured in tidy-small seed 2: the stale origin, in the cluster's frame,
-    # with the model's hand2obj asked the put-back for a hand turned sideways, no IK for any spot)
+    # with the model's hand2obj asked the put-back for hand poses with no IK at any of 9 spots)
     if r.data.get("world2obj_origin") is not None:
         out[keys.ORIGIN] = r.data["world2obj_origin"]
     return out
@@ -218,8 +218,8 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
     Each step asks ``next_view`` where the floor not yet seen closely is best seen from; a view
     it cannot reach is skipped (``next_view`` never offers it again); the survey ends when
     ``next_view`` has none left (the floor is seen well enough), the views are spent, or the
-    mission's expected ``count`` of objects is perceived (the survey cost tidy-mini 40-60 s
-    of its ~100 s though its first sweep had seen both objects).
+    mission's expected ``count`` of objects is perceived (each view costs 20-30 s of driving
+    and sensing, measured in tidy-mini: 2 views added 40-60 s to its ~60 s).
     """
     c = _cfg(cfg)
     view = skill_action(cfg, "NextView", "next_view", lambda v: NextViewGoal(), writes=(keys.SURVEY_VIEW,),
