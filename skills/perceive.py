@@ -101,7 +101,8 @@ class PerceiveObjectSkill(SkillBase):
         library: object models, or None for the "without object models" mode.
         expected_model: ``object_id -> model id or None`` (what the executive believes it holds).
         expected_grasp: ``object_id -> hand2obj (4, 4) or None`` (the grasp it believes it made);
-            with ``expected_model`` the registration prior unless the goal gives one.
+            the registration prior unless the goal gives one (with no ``expected_model``: an
+            unrecognised cluster's grasp, whose z axis only is taken, see ``refine_from_prior``).
         config: parameters.
         injector: shared fault script.
         arm_model: the arm's geometry, for removing the arm itself from the views.
@@ -177,11 +178,13 @@ class PerceiveObjectSkill(SkillBase):
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"only {len(self._views)} views captured",
                                        views=len(self._views))
         g: PerceiveObjectGoal = self.goal
-        prior = (g.prior_model, g.prior_hand2obj) if g.prior_model is not None and g.prior_hand2obj is not None \
-            else None
-        if prior is None and self.expected_model is not None and self.expected_grasp is not None:
-            pm, ph = self.expected_model(g.object_id), self.expected_grasp(g.object_id)
-            prior = (pm, ph) if pm is not None and ph is not None else None
+        prior: tuple[str | None, FloatArray] | None = (g.prior_model, g.prior_hand2obj) \
+            if g.prior_model is not None and g.prior_hand2obj is not None else None
+        if prior is None and self.expected_grasp is not None:
+            # an unrecognised object's grasp is a prior too: its cluster rested z up (yaw free)
+            pm = self.expected_model(g.object_id) if self.expected_model is not None else None
+            ph = self.expected_grasp(g.object_id)
+            prior = (pm, ph) if ph is not None else None
         obs = capture_object(self._views, hand_geometry(self._angles), self.library, self.config.capture,
                              prior=prior)
         if not obs.ok:

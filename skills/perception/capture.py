@@ -151,7 +151,7 @@ def fuse_views(views: Sequence[CaptureView], hand: HandGeometry | None = None,
 
 def capture_object(views: Sequence[CaptureView], hand: HandGeometry | None, library: ModelLibrary | None,
                    config: CaptureConfig | None = None, method: str | None = None,
-                   prior: tuple[str, ArrayLike] | None = None) -> ObjectObservation:
+                   prior: tuple[str | None, ArrayLike] | None = None) -> ObjectObservation:
     """Fuse the in-hand views and complete the object with the best library model.
 
     Args:
@@ -160,7 +160,7 @@ def capture_object(views: Sequence[CaptureView], hand: HandGeometry | None, libr
         library: object models, or None for the "without object models" mode.
         config: fusion parameters.
         method: global registration override ("fgr" or "ransac").
-        prior: (model id, hand2obj) the grasp the robot believes it made (see
+        prior: (model id or None, hand2obj) the grasp the robot believes it made (see
             :func:`~skills.perception.registration.complete_object`).
 
     Returns:

@@ -29,7 +29,7 @@ import open3d as o3d
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, check_points, invert_transform, transform_points
+from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_points
 from placer_core.shapes import Shape
 from skills.perception.clouds import o3d_threads, pca_extents, to_o3d, with_normals
 from skills.perception.results import ObjectObservation, Reason
@@ -442,8 +442,8 @@ def unmodelled_pose(points_hand: FloatArray) -> FloatArray:
     return T
 
 
-def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate, prior_hand2obj: ArrayLike
-                      ) -> Candidate:
+def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate, prior_hand2obj: ArrayLike,
+                      yaw_free: bool = False, n_yaw: int = 8) -> Candidate:
     """The best candidate, or the fit refined from a prior pose when the data cannot tell them apart.
 
     A partial cloud of a bowl (a spherical cap with its rim under the fingers) fits its model
@@ -452,26 +452,48 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     the pose: ICP from it, and its fit is taken when it explains the cloud about as well
     (fitness within ``prior_fitness_tol``, rmse within ``prior_rmse_ratio``) as the best.
 
+    An object that was not recognised when grasped has a prior too (``yaw_free``): the cluster
+    it was seen as rested with its frame's z up, so the model, upright in its canonical frame,
+    is expected with its z along the prior's z, at any yaw about it (``n_yaw`` ICP starts).
+    Measured in tidy-small seed 2: a mug grasped from the top, its rim under the palm, seen in
+    the hand only from the sides, registered upside down (its z 180 degrees from the truth) and
+    every placement of it then asked for the palm facing up (no IK).
+
     Args:
         partial: (N, 3) fused partial cloud, hand frame.
         library: the prepared library (config thresholds).
         best: the best candidate of :func:`register_candidates`.
         prior_hand2obj: (4, 4) the expected pose of the object in the hand (the grasp).
+        yaw_free: the prior fixes the object's z axis only (an unrecognised cluster's frame).
+        n_yaw: ICP starts about that axis when ``yaw_free``.
     """
     cfg = library.config
     m = library.prepared(best.model_id)
+    prior = np.asarray(prior_hand2obj, dtype=np.float64)
+    starts = [prior @ _about_z(2 * np.pi * k / n_yaw) for k in range(n_yaw)] if yaw_free else [prior]
+    c: Candidate | None = None
     with o3d_threads(cfg.threads):
         src = _downsample(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
-        T = _refine(src, m.down, invert_transform(np.asarray(prior_hand2obj, dtype=np.float64)), m.voxel)
-        c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
+        for start in starts:
+            T = _refine(src, m.down, invert_transform(start), m.voxel)
+            k = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
+            if c is None or (k.accepted(cfg), k.fitness, -k.rmse) > (c.accepted(cfg), c.fitness, -c.rmse):
+                c = k
+    assert c is not None
     if c.accepted(cfg) and c.fitness >= best.fitness - cfg.prior_fitness_tol \
             and c.rmse <= best.rmse * cfg.prior_rmse_ratio:
         return c
     return best
 
 
+def _about_z(angle: float) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3] = rot_z(angle)
+    return T
+
+
 def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: ModelLibrary | None,
-                    method: str | None = None, prior: tuple[str, ArrayLike] | None = None) -> ObjectObservation:
+                    method: str | None = None, prior: tuple[str | None, ArrayLike] | None = None) -> ObjectObservation:
     """Replace a fused partial cloud by the best-fitting complete model, or keep it raw.
 
     Args:
@@ -479,9 +501,10 @@ def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: Model
         colors: (N, 3) its colours or None.
         library: models to try; None keeps the raw cloud ("without object models" mode).
         method: global registration method override ("fgr" or "ransac").
-        prior: (model id, hand2obj (4, 4)) what the robot expects to hold, where (its grasp);
-            the best model's fit from that pose is taken when the cloud cannot tell the poses
-            apart (:func:`refine_from_prior`).
+        prior: (model id or None, hand2obj (4, 4)) what the robot expects to hold, where (its
+            grasp); the best model's fit from that pose is taken when the cloud cannot tell the
+            poses apart (:func:`refine_from_prior`); with no model id (an unrecognised cluster)
+            only the prior's z axis counts (``yaw_free``).
 
     Returns:
         an :class:`ObjectObservation`: modelled (model cloud in the hand frame, reason None),
@@ -505,7 +528,7 @@ def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: Model
         # also when the best model is another one than expected (a mug for another mug): the
         # library's canonical frames agree within a category (upright, centred), so the grasp's
         # pose still tells a flipped cylinder from an upright one
-        best = refine_from_prior(P, library, best, prior[1])
+        best = refine_from_prior(P, library, best, prior[1], yaw_free=prior[0] is None)
     m = library.prepared(best.model_id)
     hand2obj = invert_transform(best.obj2hand)
     return ObjectObservation(transform_points(hand2obj, m.points), m.colors.copy(), hand2obj, best.model_id,

@@ -396,3 +396,32 @@ def test_upright_box_pose_follows_a_lying_objects_yaw() -> None:
         assert np.allclose(T[:3, 3], W[:3, 3], atol=0.003) and T[2, 2] == 1.0
         assert abs(np.sin(np.arctan2(T[1, 0], T[0, 0]) - yaw)) < 0.03   # its x along the book's length
         assert np.allclose(upright_box_pose(P[::-1]), T)   # the same cloud, the same frame
+
+
+def test_an_unrecognised_grasp_tells_an_upright_cup_from_a_flipped_one() -> None:
+    """A cup held from the top: the palm hides its top (a knob, here), and its handle (centred
+    in height) fits it upside down as well; this real cup's handle sits 4 mm lower than the
+    model's, so the cloud even prefers the flip. The grasp of the unrecognised cluster, which
+    rested z up (yaw unknown: 70 degrees off here), sets it upright."""
+    model = Shape((cylinder(0.04, 0.10), box((0.03, 0.012, 0.05), at=(0.052, 0, 0.002)),
+                   cylinder(0.012, 0.02, at=(0, 0, 0.06))))
+    real = Shape((cylinder(0.04, 0.10), box((0.03, 0.012, 0.05), at=(0.052, 0, -0.002))))
+    lib = ModelLibrary.from_shapes({"cup": model})
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = rot_x(np.pi) @ rot_z(0.5)   # hanging below the palm, upright in the world
+    hand2obj[:3, 3] = [0.0, 0.01, 0.09]
+    rng = np.random.default_rng(0)
+    partial = _partial(real, hand2obj, rng)
+    partial = partial[transform_points(invert_transform(hand2obj), partial)[:, 2] < 0.045]  # under the palm
+    cluster = hand2obj.copy()
+    cluster[:3, :3] = hand2obj[:3, :3] @ rot_z(np.radians(70.0))   # the cluster's box frame: z up, yaw off
+    cluster[:3, 3] += [0.01, -0.005, 0.01]
+
+    def tilt(obs_hand2obj: np.ndarray) -> float:   # angle between the estimated and true z axes
+        return float(np.degrees(np.arccos(np.clip(obs_hand2obj[:3, 2] @ hand2obj[:3, 2], -1.0, 1.0))))
+
+    alone = complete_object(partial, None, lib)
+    assert alone.model_id == "cup" and tilt(alone.hand2obj) > 170.0   # the data alone: upside down
+    with_grasp = complete_object(partial, None, lib, prior=(None, cluster))
+    assert with_grasp.model_id == "cup" and tilt(with_grasp.hand2obj) < 5.0
+    assert np.linalg.norm(with_grasp.hand2obj[:3, 3] - hand2obj[:3, 3]) < 0.01
