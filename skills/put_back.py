@@ -15,10 +15,11 @@ SUCCESS data: ``holding`` None, ``world2obj`` (the target it was put at), ``wher
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from placer_core.collision import shapes_collide
 from placer_core.geometry import FloatArray, transform_points
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
@@ -45,6 +46,24 @@ def resting_on_floor(shape: Shape, world2obj_like: FloatArray, xy: tuple[float, 
     T[1, 3] = xy[1] - float((P[:, 1].min() + P[:, 1].max()) / 2)
     T[2, 3] = gap - float(P[:, 2].min())
     return T
+
+
+def clear_of_origin(obstacles: Sequence[tuple[Shape, FloatArray]], held: Shape, world2obj_origin: FloatArray
+                    ) -> list[tuple[Shape, FloatArray]]:
+    """The perceived obstacles but those the held object, back at its pick pose, would intersect.
+
+    The space an object was picked from was free when it was picked: a perceived object there
+    is what it rested on (a book under a box) or a stale belief of a neighbour it was pushed
+    against, not something the put-back must avoid (measured in office-1: box-02, picked from
+    where the map also had a flat object, found its origin "in collision" from every pose and
+    the mission ended holding it).
+
+    Args:
+        obstacles: [(shape, world2shape (4, 4))] the perceived objects.
+        held: the held object's shape (its canonical frame).
+        world2obj_origin: (4, 4) its pick pose.
+    """
+    return [(sh, T) for sh, T in obstacles if not shapes_collide(held, world2obj_origin, sh, T)]
 
 
 class PutBackSkill(SkillBase):
@@ -144,4 +163,4 @@ class PutBackSkill(SkillBase):
         self.placer.cancel()
 
 
-__all__ = ["FLOOR_SPOTS", "PutBackSkill", "resting_on_floor"]
+__all__ = ["FLOOR_SPOTS", "PutBackSkill", "clear_of_origin", "resting_on_floor"]

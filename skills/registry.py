@@ -46,7 +46,7 @@ from skills.perception.results import ObjectObservation, Reason
 from skills.perception.self_filter import robot_points_mask
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
-from skills.put_back import PutBackSkill
+from skills.put_back import PutBackSkill, clear_of_origin
 from skills.rank_grasp import RankForGraspSkill
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
@@ -269,14 +269,16 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return out
 
     def scene_fn(goal: PlanGoal) -> MotionScene:
-        return scene_for(goal.object_id)
+        pl = goal.placement
+        origin = pl.world2obj if pl.area_id == "origin" else None   # the put-back's pick pose
+        return scene_for(goal.object_id, origin)
 
-    def scene_for(oid: str) -> MotionScene:
-        obstacles = list(K.static_obstacles())
-        for other, o in K.objects.items():
-            if other != oid:
-                obstacles.append((object_geometry(K, other).shape, o.world2obj))
+    def scene_for(oid: str, origin: FloatArray | None = None) -> MotionScene:
         shape = geometry(oid)
+        others = [(object_geometry(K, other).shape, o.world2obj) for other, o in K.objects.items() if other != oid]
+        if origin is not None and shape is not None:
+            others = clear_of_origin(others, shape, origin)
+        obstacles = [*K.static_obstacles(), *others]
         held = (shape, st.hand2obj[oid]) if shape is not None and oid in st.hand2obj else None
         return MotionScene(obstacles, held)
 
