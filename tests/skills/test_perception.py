@@ -425,3 +425,29 @@ def test_an_unrecognised_grasp_tells_an_upright_cup_from_a_flipped_one() -> None
     with_grasp = complete_object(partial, None, lib, prior=(None, cluster))
     assert with_grasp.model_id == "cup" and tilt(with_grasp.hand2obj) < 5.0
     assert np.linalg.norm(with_grasp.hand2obj[:3, 3] - hand2obj[:3, 3]) < 0.01
+
+
+def test_a_fit_turned_over_is_turned_back_by_the_flip_hypotheses(library: ModelLibrary) -> None:
+    """A box with a small block on one face: a fit turned 180 degrees about each principal axis
+    (what the first good-enough fit sometimes is) is replaced by the right one."""
+    from skills.perception import registration as reg  # noqa: PLC0415
+
+    rng = np.random.default_rng(5)
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = random_rotation(rng)
+    hand2obj[:3, 3] = [0.0, 0.01, 0.02]
+    partial = _partial(SHAPES["box"], hand2obj, rng)
+    m = library.prepared("box")
+    cfg = library.config
+    src, _ = reg._Partial(partial, cfg).at(m.voxel)
+    c, axes = reg._principal_frame(m.points)
+    for k in range(3):
+        F = np.eye(4)
+        F[:3, :3] = 2.0 * np.outer(axes[:, k], axes[:, k]) - np.eye(3)
+        F[:3, 3] = c - F[:3, :3] @ c
+        T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel)
+        turned = reg.Candidate("box", T, *reg._score(src, m, T, cfg), 0.0)
+        assert rotation_error_deg(invert_transform(T)[:3, :3], hand2obj[:3, :3]) > 170.0
+        fixed = reg.refine_flips(src, m, turned, cfg)
+        assert rotation_error_deg(invert_transform(fixed.obj2hand)[:3, :3], hand2obj[:3, :3]) < 5.0
+        assert fixed.rmse < turned.rmse and fixed.accepted(cfg)
