@@ -411,25 +411,28 @@ def create_attempt(cfg: TreeConfig | None = None) -> Behaviour:
 
 
 def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack") -> Behaviour:
-    """Never end holding an object: put the held one back (origin, else floor), retried."""
-    put_back = skill_action(cfg, f"{name}Skill", "put_back", _put_back_goal, reads=(keys.HOLDING, keys.ORIGIN),
-                            hand=True, on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    """Never end holding an object: put the held one back (origin, else floor), retried.
+
+    Then the same from a base pose that reaches the origin, then from the grasp's base pose.
+    """
+
+    def put_back_action(action: str) -> Behaviour:
+        return skill_action(cfg, action, "put_back", _put_back_goal, reads=(keys.HOLDING, keys.ORIGIN), hand=True,
+                            on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+
+    put_back = put_back_action(f"{name}Skill")
     # from where it stands the arm may reach no free spot (the floor in front of the base is
     # under the table it faces: measured in tidy-mini, all 9 spots blocked by the table): then
     # drive back to where the object was picked, which the arm reached once, and put it there
     back = skill_action(cfg, f"{name}ReturnToOrigin", "navigate", _origin_goal, reads=(keys.HOLDING, keys.ORIGIN),
                         hand=True)
-    put_back_there = skill_action(cfg, f"{name}AtOrigin", "put_back", _put_back_goal,
-                                  reads=(keys.HOLDING, keys.ORIGIN), hand=True,
-                                  on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    put_back_there = put_back_action(f"{name}AtOrigin")
     # a base pose chosen to reach the origin may still leave the held object's grasp without IK
     # (measured in tidy-small seeds 1 and 2: 9 spots without IK there, the object left held):
     # last, stand exactly where the grasp was made, from where the arm reached that pose
     back_to_grasp = skill_action(cfg, f"{name}ReturnToGraspPose", "navigate", _grasp_base_goal,
                                  reads=(keys.HOLDING, keys.APPROACHED_FROM), hand=True)
-    put_back_from_grasp = skill_action(cfg, f"{name}FromGraspPose", "put_back", _put_back_goal,
-                                       reads=(keys.HOLDING, keys.ORIGIN), hand=True,
-                                       on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    put_back_from_grasp = put_back_action(f"{name}FromGraspPose")
     return Selector(name, memory=True, children=[
         NotHolding(f"{name}HandEmpty?"),
         py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries),

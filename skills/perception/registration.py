@@ -29,7 +29,7 @@ import open3d as o3d
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_points
+from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_from, transform_points
 from placer_core.shapes import Shape
 from skills.perception.clouds import o3d_threads, pca_extents, to_o3d, with_normals
 from skills.perception.results import ObjectObservation, Reason
@@ -504,7 +504,8 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     cfg = library.config
     m = library.prepared(best.model_id)
     prior = np.asarray(prior_hand2obj, dtype=np.float64)
-    starts = [prior @ _about_z(2 * np.pi * k / n_yaw) for k in range(n_yaw)] if yaw_free else [prior]
+    starts = [prior @ transform_from(rot_z(2 * np.pi * k / n_yaw), np.zeros(3)) for k in range(n_yaw)] if yaw_free \
+        else [prior]
     c: Candidate | None = None
     with o3d_threads(cfg.threads):
         src = _downsample(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
@@ -519,11 +520,6 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
         return c
     return best
 
-
-def _about_z(angle: float) -> FloatArray:
-    T = np.eye(4)
-    T[:3, :3] = rot_z(angle)
-    return T
 
 
 def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: ModelLibrary | None,
