@@ -36,16 +36,45 @@ PAPER_SCENES: dict[str, dict[str, dict[str, float]]] = {
 }
 METHODS = ("ours", "vert", "hori", "prior")
 CHECKED = "ours_checked"
-_MODELS: dict[frozenset[str], Any] = {}
+_MODELS: dict[tuple[frozenset[str], str], Any] = {}
+_PREFS: dict[tuple[frozenset[str], str], Any] = {}
 
 
-def _models(exclude: set[str], seed: int) -> Any:
+def _fold_preferences(scene: Any, problem: Any, n_folds: int, seed: int, kernel: str = "poly"
+                      ) -> tuple[list[Any], dict[str, Any]]:
+    """One theta_p per problem object: fold k's model trained without fold k's scene objects.
+
+    The "object" holdout: every object is new to the model that scores it (the semantic
+    study's leave-out), but its category may be seen in the scene's other folds; the default
+    "scene" holdout trains without every object of the scene (whole categories unseen when a
+    scene holds all of them: apt-2's shoes, toys and clothes).
+    """
+    from placer_core.evaluation.semantic import object_folds  # noqa: PLC0415
+    from worlds.datasets.multi import train_preference  # noqa: PLC0415
+
+    model_of = {o.id: o.model for o in scene.objects}
+    models = sorted({model_of[o.id].id: model_of[o.id] for o in problem.objects}.items())
+    # the semantic study's folds: round-robin within each category, so each is spread over the folds
+    folds = [[models[int(j)][0] for j in idx]
+             for idx in object_folds([str(m.category) for _, m in models], n_folds, seed)]
+    t0 = time.perf_counter()
+    by_model: dict[str, Any] = {}
+    for fold in folds:
+        key = (frozenset(fold), kernel)
+        if key not in _PREFS:
+            _PREFS[key] = train_preference(fold, seed, kernel)[0]
+        by_model |= {m: _PREFS[key] for m in fold}
+    info = {"holdout": "object", "folds": len(folds), "fold_seconds": round(time.perf_counter() - t0, 1)}
+    return [by_model[model_of[o.id].id] for o in problem.objects], info
+
+
+def _models(exclude: set[str], seed: int, pref_kernel: str = "poly") -> Any:
     from worlds.datasets.multi import train_models  # noqa: PLC0415
 
-    key = frozenset(exclude)
+    key = (frozenset(exclude), pref_kernel)
     if key not in _MODELS:
         t0 = time.perf_counter()
-        stab, pref, info = train_models(exclude, seed)
+        stab, pref, info = train_models(exclude, seed, pref_kernel=pref_kernel)
         info["seconds"] = round(time.perf_counter() - t0, 1)
         _MODELS[key] = (stab, pref, info)
     return _MODELS[key]
@@ -96,27 +125,34 @@ def _object_rows(res: Any, planned: dict[str, Any]) -> list[dict[str, Any]]:
 def run_scene(scene: Any, exclude: set[str], area_ids: list[str] | None = None, object_ids: list[str] | None = None,
               stacking: bool = True, baselines: bool = True, pictures: Path | None = None, name: str | None = None,
               seed: int = 0, quick: bool = False, save_as: str | None = None, check: bool = False,
-              joint: bool = True) -> dict[str, Any]:
+              joint: bool = True, folds: int = 0, pref_kernel: str = "poly") -> dict[str, Any]:
     """Infer, realise and score our strategy (and the baselines) on one scene.
 
     ``check``: also score "ours_checked", the same strategy with its chosen placements tested in
     the rigid-body simulator with the object models and re-solved without the failures
     (:func:`placer_core.multi.refine_by_check`, the paper's protocol for known objects);
     ``joint``: the check also simulates all the chosen placements together (objects that pass
-    alone but not beside their neighbours are re-placed).
+    alone but not beside their neighbours are re-placed); ``folds`` > 0: theta_p per object from
+    ``folds`` folds over the scene's objects (:func:`_fold_preferences`), else the one trained
+    without ``exclude``; ``pref_kernel``: theta_p's learner (:class:`~placer_core.multi.PreferenceModel`).
     """
     from placer_core.evaluation.scenes import BASELINES, baseline_plan  # noqa: PLC0415
     from placer_core.multi import MultiConfig, plan  # noqa: PLC0415
     from worlds.bullet.realise import realise  # noqa: PLC0415
     from worlds.datasets.multi import problem_from_scene  # noqa: PLC0415
 
-    stab, pref, info = _models(exclude, seed)
+    stab, pref, info = _models(exclude, seed, pref_kernel)
     problem = problem_from_scene(scene, area_ids, object_ids, seed)
+    preference: Any = pref
+    info = info | {"holdout": "scene", "preference": pref_kernel}
+    if folds > 0:
+        preference, fold_info = _fold_preferences(scene, problem, folds, seed, pref_kernel)
+        info = info | fold_info
     cfg = MultiConfig(stacking=stacking, seed=seed)
     if quick:
         cfg = cfg.model_copy(update={"n_raw": 80, "max_per_pair": 30})
     t0 = time.perf_counter()
-    mp = plan(problem, stab, pref, cfg)
+    mp = plan(problem, stab, preference, cfg)
     t_plan = time.perf_counter() - t0
     if save_as:
         save_instance(mp.instance, _instances_dir() / f"{save_as}.npz")
@@ -222,8 +258,21 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
                                            "rigid-body simulator with the models, re-solved)"),
            joint: bool = typer.Option(True, "--joint/--no-joint",
                                       help="the check also simulates all chosen placements together"),
+           holdout: str = typer.Option("scene", "--holdout",
+                                       help="what theta_p is trained without: 'scene' (all the scene's objects) "
+                                            "or 'object' (each object scored by a model trained without its fold)"),
+           folds: int = typer.Option(5, "--folds", help="folds over the scene's objects with --holdout object"),
+           preference: str = typer.Option("poly", "--preference",
+                                          help="theta_p's learner: 'poly' or 'linear' (the paper's SVM) or "
+                                               "'trees' (gradient-boosted trees, not the paper's)"),
            seed: int = typer.Option(0, "--seed")) -> None:
     """End-to-end test (paper Table "scenes"): St, Co, Sc of ours and the vert / hori / prior baselines."""
+    if holdout not in ("scene", "object"):
+        raise typer.BadParameter(f"unknown {holdout!r}: expected 'scene' or 'object'", param_hint="--holdout")
+    if preference not in ("poly", "linear", "trees"):
+        raise typer.BadParameter(f"unknown {preference!r}: expected poly, linear or trees", param_hint="--preference")
+    if holdout == "object" and folds < 2:
+        raise typer.BadParameter(f"needs at least 2 folds, got {folds}", param_hint="--folds")
     from worlds.scene import load_scene  # noqa: PLC0415
 
     names = [s for s in only.split(",") if s] or list(SCENES)
@@ -234,7 +283,7 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
         scene = load_scene(name)
         exclude = {o.model.id for o in scene.objects}
         r = run_scene(scene, exclude, pictures=pictures, name=name, seed=seed, quick=quick, save_as=name,
-                      check=check, joint=joint)
+                      check=check, joint=joint, folds=folds if holdout == "object" else 0, pref_kernel=preference)
         methods = (*METHODS, CHECKED) if check else METHODS
         out["scenes"][name] = {m: {k: r[m][k] for k in ("St", "Co", "Sc")} for m in methods}
         details[name] = {k: v for k, v in r.items() if k not in methods} | {"ours_preferred": r["ours"]["preferred"]}
@@ -243,9 +292,27 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
                                            for m in methods) + f"  ({time.perf_counter() - t0:.0f} s)")
     out["average"] = {m: {k: round(float(np.mean([out["scenes"][n][m][k] for n in names])), 2)
                           for k in ("St", "Co", "Sc")} for m in methods}
+    out["protocol"] = {"holdout": holdout, "folds": folds if holdout == "object" else None, "preference": preference,
+                       "seed": seed}
     emit(out, json_path)
     emit({"details": details, "paper": PAPER_SCENES}, json_path.with_name(json_path.stem + "_details.json"))
     json_path.with_suffix(".md").write_text(scenes_markdown(out, details))
+
+
+def _holdout_line(protocol: dict[str, Any] | None) -> str:
+    learner = (protocol or {}).get("preference", "poly")
+    head = ("theta_p: gradient-boosted trees on the 801 semantic features (`--preference trees`, not the paper's "
+            "max-margin model). " if learner == "trees" else f"theta_p: the paper's {learner} SVM. ")
+    return head + _holdout_text(protocol)
+
+
+def _holdout_text(protocol: dict[str, Any] | None) -> str:
+    if protocol and protocol.get("holdout") == "object":
+        return (f"theta_p holdout `object` ({protocol['folds']} folds over the scene's objects): each object is "
+                "scored by a model trained without it and the rest of its fold, so its category may be seen "
+                "(the semantic study's leave-out); theta_s is trained without the whole scene.")
+    return ("Holdout `scene`: theta_s and theta_p are trained without any of the scene's objects, so a category "
+            "that the scene holds entirely (apt-2's shoes, toys and clothes) is unseen.")
 
 
 def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
@@ -257,7 +324,7 @@ def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
              "scenes_details.json, pictures in scenes/. St, Co: % of the scene's objects (labels' definitions); "
              "Sc: the automatic 0-5 score of worlds/bullet/realise.py (the paper's Sc came from two people). "
              "The paper's figures in brackets.", "",
-             "- **ours**: theta_s, theta_p and the ILP from the clouds only.",
+             "- **ours**: theta_s, theta_p and the ILP from the clouds only. " + _holdout_line(out.get("protocol")),
              "- **ours_checked**: the same instance; the chosen placements tested in the rigid-body simulator "
              "with the object models (each pile simulated alone on its area) and the ILP re-solved without the "
              "failures (placer_core.multi.refine_by_check; the paper's protocol for known objects); then all "

@@ -3,7 +3,9 @@
 Construction (:func:`build_instance`), all from the problem's clouds and geometry:
 
 1. Semantic scores: theta_p . phi_p for every (object, area) pair and every (object, object)
-   pair (the latter for stacking), from the 801 semantic features of the clouds.
+   pair (the latter for stacking), from the 801 semantic features of the clouds.  One model
+   for all objects, or one per object (:func:`semantic_scores`: an evaluation that keeps every
+   object new to the model scoring it, without leaving its whole category out).
 2. Area pruning: each object keeps its ``areas_per_object`` best areas by semantic score.  The
    semantic term is the same for every placement in an area, so a worse area only enters the
    optimum when the better ones are full; three areas keep a fallback while cutting the
@@ -34,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,7 +62,7 @@ from placer_core.strategy import (
 )
 
 __all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "solve_instance", "assemble",
-           "describe_problem", "UNPLACED_WEIGHT"]
+           "describe_problem", "semantic_scores", "UNPLACED_WEIGHT"]
 
 UNPLACED_WEIGHT = -50.0
 
@@ -161,8 +164,40 @@ class _Rows:
         return len(self.cols["obj"])
 
 
-def build_instance(problem: MultiProblem, stability: StabilityModel, preference: PreferenceModel,
-                   config: MultiConfig | None = None,
+def semantic_scores(preference: PreferenceModel | Sequence[PreferenceModel], od: Sequence[CloudDescriptors],
+                    ad: Sequence[CloudDescriptors], area_heights: Sequence[float], stacking: bool = True
+                    ) -> tuple[FloatArray, FloatArray]:
+    """theta_p . phi_p of every (object, area) pair (n, m) and (object, base object) pair (n, n).
+
+    Args:
+        preference: one model, or one per object (row ``i`` scored by ``preference[i]``; objects
+            sharing a model are scored in one batch).
+        od: the n objects' descriptors.
+        ad: the m areas' descriptors.
+        area_heights: (m,) each area's base height above the floor, m.
+        stacking: also score object bases (else that matrix is -inf).
+    """
+    n, m = len(od), len(ad)
+    models = [preference] * n if isinstance(preference, PreferenceModel) else list(preference)
+    if len(models) != n:
+        raise ValueError(f"placer_core/multi/build.py: preference: expected one model or {n} (one per object), "
+                         f"got {len(models)}")
+    sem_area = np.zeros((n, m))
+    sem_obj = np.full((n, n), -np.inf)
+    groups: dict[int, list[int]] = {}
+    for i, model in enumerate(models):
+        groups.setdefault(id(model), []).append(i)
+    for rows in groups.values():
+        model = models[rows[0]]
+        pairs: list[Pair] = [(od[i], ad[a], float(area_heights[a])) for i in rows for a in range(m)]
+        sem_area[rows] = model.decision(pairs).reshape(len(rows), m)
+        if stacking:
+            sem_obj[rows] = model.decision([(od[i], od[r], 0.0) for i in rows for r in range(n)]).reshape(len(rows), n)
+    return sem_area, sem_obj
+
+
+def build_instance(problem: MultiProblem, stability: StabilityModel,
+                   preference: PreferenceModel | Sequence[PreferenceModel], config: MultiConfig | None = None,
                    descriptors: tuple[list[CloudDescriptors], list[CloudDescriptors]] | None = None,
                    ) -> tuple[StrategyInstance, PlanGeometry, dict[str, Any]]:
     """The pruned strategy instance of a problem (module docstring: steps and pruning).
@@ -176,10 +211,7 @@ def build_instance(problem: MultiProblem, stability: StabilityModel, preference:
     if n == 0 or m == 0:
         raise ValueError("placer_core/multi/build.py: problem: needs at least one object and one area")
     od, ad = descriptors if descriptors is not None else describe_problem(problem)
-    area_pairs: list[Pair] = [(od[i], ad[a], float(ad[a].top) - problem.floor_z) for i in range(n) for a in range(m)]
-    sem_area = preference.decision(area_pairs).reshape(n, m)
-    obj_pairs: list[Pair] = [(od[i], od[r], 0.0) for i in range(n) for r in range(n)]
-    sem_obj = preference.decision(obj_pairs).reshape(n, n) if cfg.stacking else np.full((n, n), -np.inf)
+    sem_area, sem_obj = semantic_scores(preference, od, ad, [float(d.top) - problem.floor_z for d in ad], cfg.stacking)
     t_sem = time.perf_counter()
 
     rng = np.random.default_rng(cfg.seed)
@@ -399,7 +431,7 @@ def decode(inst: StrategyInstance, geom: PlanGeometry, assignment: Assignment
     return world, base, order
 
 
-def plan(problem: MultiProblem, stability: StabilityModel, preference: PreferenceModel,
+def plan(problem: MultiProblem, stability: StabilityModel, preference: PreferenceModel | Sequence[PreferenceModel],
          config: MultiConfig | None = None,
          descriptors: tuple[list[CloudDescriptors], list[CloudDescriptors]] | None = None) -> MultiPlan:
     """Build, solve (exact ILP and LP relaxation + rounding) and decode a placing strategy.
@@ -407,7 +439,8 @@ def plan(problem: MultiProblem, stability: StabilityModel, preference: Preferenc
     ``stats`` adds ``ilp`` / ``lp`` {method, status, seconds, objective, feasible}, ``lp_bound``,
     ``gap`` (LP bound - ILP objective), ``rounding_gap`` (ILP - rounded objective) and
     ``unplaced`` (objects on the virtual area).  The exact ILP is used when it returns an
-    incumbent, else the rounded LP.
+    incumbent, else the rounded LP.  ``preference``: one model, or one per object
+    (:func:`semantic_scores`).
     """
     cfg = config or MultiConfig()
     inst, geom, stats = build_instance(problem, stability, preference, cfg, descriptors)

@@ -16,9 +16,11 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from sklearn.ensemble import HistGradientBoostingClassifier
 
 from placer_core.evaluation.semantic import CloudDescriptors, Vocabulary, pair_features
 from placer_core.learning.svm import PlacementSVM
@@ -88,10 +90,14 @@ class PreferenceModel:
     """theta_p: SVM over the 801 semantic features of (object, base) pairs.
 
     Args:
-        kernel: "linear" or "poly".
-        C: soft-margin penalty.
+        kernel: "linear" or "poly" (the paper's max-margin model), or "trees": gradient-boosted
+            trees (scikit-learn's HistGradientBoostingClassifier) on the same features, not the
+            paper's method: measured on the scenes' objects (`polar eval scenes`), the SVM's best
+            area is correct for 58-90 % of a scene's objects, the trees' for 72-100 %.  Their
+            decision is the log-odds.
+        C: soft-margin penalty (SVMs only).
         n_words: FPFH vocabulary size (paper 100).
-        random_state: seed of the vocabulary and the SVM.
+        random_state: seed of the vocabulary and the learner.
     """
 
     def __init__(self, kernel: str = "poly", C: float = 1.0, n_words: int = 100, random_state: int = 0) -> None:
@@ -110,7 +116,12 @@ class PreferenceModel:
         self.vocab_ = Vocabulary(self.n_words, 300, 20000, 1, self.random_state).fit(
             [c.fpfh for c in clouds.values()])
         X = self.features(pairs)
-        self.svm_ = PlacementSVM(self.kernel, self.C, "balanced", random_state=self.random_state)  # type: ignore[arg-type]
+        self.svm_: Any
+        if self.kernel == "trees":
+            self.svm_ = HistGradientBoostingClassifier(max_iter=300, class_weight="balanced",
+                                                       random_state=self.random_state)
+        else:
+            self.svm_ = PlacementSVM(self.kernel, self.C, "balanced", random_state=self.random_state)  # type: ignore[arg-type]
         self.svm_.fit(X, y.astype(int))
         return self
 

@@ -348,6 +348,13 @@ def training_objects(exclude: Iterable[str]) -> list[str]:
     return sorted(k for k, o in all_objects().items() if o.category is not None and k not in ex)
 
 
+def train_preference(exclude: Iterable[str], seed: int = 0, kernel: str = "poly"
+                     ) -> tuple[PreferenceModel, list[Pair], np.ndarray]:
+    """theta_p fitted on the library objects not in ``exclude`` (model ids); with its training pairs and labels."""
+    pairs, y = preference_data(training_objects(exclude), seed)
+    return PreferenceModel(kernel, 1.0, random_state=seed).fit(pairs, y), pairs, y
+
+
 def train_models(exclude: Iterable[str], seed: int = 0, n_raw: int = N_RAW, stab_kernel: str = "poly",
                  pref_kernel: str = "poly", progress: Callable[[str], None] | None = None
                  ) -> tuple[StabilityModel, PreferenceModel, dict[str, float]]:
@@ -361,8 +368,7 @@ def train_models(exclude: Iterable[str], seed: int = 0, n_raw: int = N_RAW, stab
     X = np.concatenate([d.X for d in data.values()])
     y = np.concatenate([d.y for d in data.values()])
     stab = StabilityModel(stab_kernel, 1.0, random_state=seed).fit(X, y)
-    pairs, py = preference_data(ids, seed)
-    pref = PreferenceModel(pref_kernel, 1.0, random_state=seed).fit(pairs, py)
+    pref, pairs, py = train_preference(exclude, seed, pref_kernel)
     info = {"train_objects": len(ids), "stability_samples": int(len(y)), "stability_positive": float(y.mean()),
             "preference_pairs": len(pairs), "preference_positive": float(py.mean())}
     return stab, pref, info
