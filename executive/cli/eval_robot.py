@@ -73,6 +73,8 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
           tasks: str = typer.Option("", "--tasks", help="comma-separated object/area (default: the paper's 10)"),
           md_path: Annotated[Path | None, typer.Option("--md", help="also write the table as markdown")] = None,
           resume: bool = typer.Option(False, "--resume", help="keep the trials already in OUT.jsonl"),
+          candidates: int = typer.Option(0, "--candidates", help="raw candidates drawn on the area per trial "
+                                         "(0 = TrialConfig's default)"),
           time_budget: float = typer.Option(0.0, "--time-budget", help="stop starting trials after this many "
                                             "seconds (0 = no limit)"),
           ) -> None:
@@ -80,7 +82,7 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     from placer_core.evaluation.robot import PAPER, neno_params, summarise_trials  # noqa: PLC0415
     from placer_core.evaluation.single import SingleEvalConfig  # noqa: PLC0415
     from placer_core.parallel import LocalExecutor, chunks  # noqa: PLC0415
-    from worlds.bullet.robot_trials import TASKS, TrialJob, run_trial  # noqa: PLC0415
+    from worlds.bullet.robot_trials import TASKS, TrialConfig, TrialJob, run_trial  # noqa: PLC0415
 
     t0 = time.perf_counter()
     task_list: list[tuple[str, str]] = []
@@ -123,7 +125,8 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     typer.echo(f"trained {len(scorers)} scorers on {root} ({time.perf_counter() - t0:.0f} s)")
     # trial-major order, so a run cut short still covers every task and condition; every outcome is
     # appended to OUT.jsonl as it finishes, and --resume skips the trials already there
-    jobs_list = [TrialJob(o, a, s, m, seed * 1000 + k, scorers[(o, a, s)])
+    trial_cfg = TrialConfig(n_candidates=candidates) if candidates > 0 else TrialConfig()
+    jobs_list = [TrialJob(o, a, s, m, seed * 1000 + k, scorers[(o, a, s)], trial_cfg)
                  for k in range(trials) for (o, a) in task_list for m in mods for s in scen]
     log = json_out.with_suffix(".jsonl")
     outcomes: list[dict[str, Any]] = []
@@ -149,7 +152,7 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     result["paper"] = {f"{m}/{s}": v for (m, s), v in PAPER.items()}
     result["config"] = {"trials_per_task_requested": trials, "trials_run": len(outcomes),
                         "seed": seed, "data": root, "scenarios": scen, "models": mods,
-                        "tasks": [f"{o}/{a}" for o, a in task_list], "chosen": chosen,
+                        "tasks": [f"{o}/{a}" for o, a in task_list], "chosen": chosen, "trial": trial_cfg.model_dump(),
                         "seconds": round(time.perf_counter() - t0, 1)}
     emit(result, json_out)
     if md_path is not None:

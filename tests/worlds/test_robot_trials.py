@@ -59,3 +59,19 @@ def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
     assert out["preferred"] <= out["stable"]            # preferred counts only stable placements
     row = summarise_trials([out], [("plate", "flat")])["tasks"][0]
     assert CONTRACT <= set(row) and row["P_s"] in (0.0, 100.0)
+
+
+def test_further_hand_clear_placements_join_the_clear_ones_by_score_and_the_blocked_stay_last() -> None:
+    from skills.goals import Placement  # noqa: PLC0415
+    from worlds.bullet.robot_trials import merge_clear  # noqa: PLC0415
+
+    first = np.array([3.0, 2.0, 1.0, 0.5])      # the placer's scores: two clear, two blocked
+    ranked = [Placement(f"o@a#{k}", "o", "a", world2obj=np.eye(4), score=float(s), extra={"rank": k + 1})
+              for k, s in enumerate(first)]
+    ranked = [ranked[0], ranked[2], ranked[1], ranked[3]]   # #1 (score 2) is blocked, #2 (score 1) clear
+    out = merge_clear(ranked, 2, np.stack([np.eye(4)] * 2), np.array([2.5, 0.7]), first)
+    assert [p.id for p in out] == ["o@a#0", "o@a#g0", "o@a#2", "o@a#g1", "o@a#1", "o@a#3"]
+    assert [p.extra["rank"] for p in out] == [1, 2, 3, 4, 2, 4]
+    assert out[1].extra["dense"] and not out[0].extra.get("dense")
+    with pytest.raises(ValueError, match="2 poses but 1 scores"):
+        merge_clear(ranked, 2, np.stack([np.eye(4)] * 2), np.array([1.0]), first)

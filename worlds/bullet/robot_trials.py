@@ -76,6 +76,9 @@ class TrialConfig(BaseModel):
             grasp (the skill currently fails on the plate, bowl and martini glass).
         grasp_jitter: uniform +- offset of the true grasp from the predefined one, m.
         grasp_jitter_deg: uniform +- rotation of the true grasp about the approach axis, deg.
+        grasp_candidates: further raw candidates drawn once the grasp is known, of which only
+            those the hand clears are featurised, scored and ranked with the clear ones of the
+            first ``n_candidates`` (R0 stays the figure of those first ones); 0 for none.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -95,6 +98,7 @@ class TrialConfig(BaseModel):
     grasp: str = "handover"
     grasp_jitter: float = 0.01
     grasp_jitter_deg: float = 5.0
+    grasp_candidates: int = 1500
 
 
 @dataclass(frozen=True)
@@ -179,7 +183,8 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         {"object", "area", "scenario", "models", "seed", "ok" (placed and verified),
         "stable", "preferred" (ground truth), "R0" (rank of the first candidate passing the
         simulated check, with models; None without), "executed_rank", "failure" (reason or
-        None), "stage", "message", "model_id", "checks", "plans", "seconds", "stability_reason"}.
+        None), "stage", "message", "model_id", "checks", "plans", "plan_failures" ({reason: n} of
+        the placements the planner could not reach), "seconds", "stability_reason"}.
     """
     global _LIB  # noqa: PLW0603
     from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, RankForGraspGoal, VerifyGoal  # noqa: PLC0415
@@ -212,7 +217,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     out: dict[str, Any] = {"object": job.object_id, "area": job.area_id, "scenario": job.scenario,
                            "models": job.models, "seed": job.seed, "ok": False, "stable": False, "preferred": False,
                            "R0": None, "executed_rank": None, "failure": None, "stage": None, "message": "",
-                           "model_id": None, "checks": 0, "plans": 0, "stability_reason": None}
+                           "model_id": None, "checks": 0, "plans": 0, "plan_failures": {}, "stability_reason": None}
 
     def fail(stage: str, reason: str, msg: str = "") -> dict[str, Any]:
         out.update(failure=str(reason), stage=stage, message=msg, seconds=round(time.perf_counter() - t_start, 1))
@@ -297,11 +302,28 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         # placer's figure); its symmetry test wants a dense cloud (the model's, or the fused one)
         dense = model.shape.sample_surface(4000, np.random.default_rng(0))[0] if obs.model_id is not None else pts
         held_scene = MotionScene(static[2:], (model.shape, hand2obj))
-        rank = _run(RankForGraspSkill(robot, lambda o: held_scene, lambda o: dense),
-                    RankForGraspGoal(job.object_id, tuple(placements)), 10)
+        ranker = RankForGraspSkill(robot, lambda o: held_scene, lambda o: dense)
+        rank = _run(ranker, RankForGraspGoal(job.object_id, tuple(placements)), 10)
         if rank.data.get("placements"):   # success, or none clear (no_placement): turned all the same
             placements = list(rank.data["placements"][job.object_id])
             out["hand_blocked"] = int(rank.data["blocked"])
+        if cfg.grasp_candidates > 0:
+            # the grasp rules out most of the preferred placements (a bowl held at its rim can lie
+            # upside down in a rack only with the hand inside it): measured at 300 draws, 1-3 of
+            # bowl/rack1's stable and preferred placements were clear for the hand, so more are
+            # drawn, only those the hand clears are featurised, and they join the ranked list by
+            # score (their rank: where their score would sit among the placer's)
+            fit = ranker.fitter(job.object_id)
+            more = sampler_for(model, area, world2area, seed=job.seed + 7).sample(
+                cfg.grasp_candidates, np.random.default_rng(job.seed + 7)) if fit is not None else None
+            fitted = [fit(W) for W in more.world2obj] if fit is not None and more is not None else []
+            W_clear = [W for W in fitted if W is not None]
+            out["grasp_candidates_clear"] = len(W_clear)
+            if W_clear:
+                s_more = np.asarray(job.scorer.decision_function(feat.batch(o_local, np.stack(W_clear))),
+                                    dtype=np.float64)
+                placements = merge_clear(placements, int(out.get("hand_blocked", 0)), np.stack(W_clear), s_more,
+                                         scores)
 
         # --- the paper's protocol: simulate the top ones (with models), then plan ------------
         check = None
@@ -323,7 +345,8 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
 
             # R0 is the placer's figure: the score rank of the first placement passing the
             # simulated check, whatever the grasp allows (the paper's definition)
-            for p in sorted(placements, key=lambda p: p.score, reverse=True)[: cfg.max_checks]:
+            first = [p for p in placements if not p.extra.get("dense")]
+            for p in sorted(first, key=lambda p: p.score, reverse=True)[: cfg.max_checks]:
                 if p.world2obj is not None and simulate(p.world2obj):
                     out["R0"] = int(p.extra["rank"])
                     break
@@ -351,6 +374,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
                 chosen = pick
                 break
             last_fail = ("plan", str(plan_res.reason), plan_res.message)
+            out["plan_failures"][str(plan_res.reason)] = out["plan_failures"].get(str(plan_res.reason), 0) + 1
         if chosen is None or plan_res is None:
             return fail(*last_fail)
         out["executed_rank"] = int(chosen.extra["rank"])
@@ -394,6 +418,38 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         if tester is not None:
             tester.close()
         client.close()
+
+
+def merge_clear(placements: list[Any], n_blocked: int, world2obj: FloatArray, scores: FloatArray,
+                first_scores: FloatArray) -> list[Any]:
+    """The ranked placements with more hand-clear ones merged in by score.
+
+    Args:
+        placements: rank_for_grasp's order: the clear ones, then the last ``n_blocked`` blocked.
+        n_blocked: how many at the end are blocked for the hand.
+        world2obj: (K, 4, 4) further placements, all clear for the hand (world frame).
+        scores: (K,) their scores.
+        first_scores: the scores of the placer's own candidates (a further placement's rank is
+            where its score would sit among them).
+
+    Returns:
+        the clear placements (both sets) by decreasing score, then the blocked ones as given;
+        further ones are ``Placement`` s with ids ``OBJECT@AREA#gK`` and ``extra`` rank and
+        ``dense=True``.
+    """
+    from skills.goals import Placement  # noqa: PLC0415
+
+    if not placements:
+        raise ValueError("robot_trials.merge_clear: placements: expected the ranked placements, got none")
+    if len(world2obj) != len(scores):
+        raise ValueError(f"robot_trials.merge_clear: {len(world2obj)} poses but {len(scores)} scores")
+    o, a = placements[0].object_id, placements[0].area_id
+    ranked = np.sort(np.asarray(first_scores, dtype=np.float64))[::-1]
+    more = [Placement(f"{o}@{a}#g{k}", o, a, world2obj=W, score=float(sc),
+                      extra={"rank": int(np.sum(ranked > sc)) + 1, "dense": True})
+            for k, (W, sc) in enumerate(zip(world2obj, scores, strict=True))]
+    n_clear = len(placements) - n_blocked
+    return sorted(placements[:n_clear] + more, key=lambda p: -p.score) + placements[n_clear:]
 
 
 #: A hand pose (base frame) to take the handed-over object in: palm down, in front of the base.
@@ -457,4 +513,4 @@ def _at(x: float, y: float, z: float) -> FloatArray:
     return T
 
 
-__all__ = ["LIBRARY_OBJECTS", "TASKS", "TrialConfig", "TrialJob", "run_trial"]
+__all__ = ["LIBRARY_OBJECTS", "TASKS", "TrialConfig", "TrialJob", "merge_clear", "run_trial"]
