@@ -73,6 +73,8 @@ class _MissionBase(BaseModel):
     seed: int = Field(default=0, ge=0)
     tree: TreeConfig = Field(default_factory=TreeConfig)
     faults: list[FaultSpec] = Field(default_factory=list)
+    preference: Literal["poly", "linear", "trees"] = Field(
+        default="poly", description="theta_p's learner: the paper's SVM (poly, linear) or gradient-boosted trees")
 
 
 def _check_area_type(area: str | None) -> str | None:

@@ -296,7 +296,7 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
                        "seed": seed}
     emit(out, json_path)
     emit({"details": details, "paper": PAPER_SCENES}, json_path.with_name(json_path.stem + "_details.json"))
-    json_path.with_suffix(".md").write_text(scenes_markdown(out, details))
+    json_path.with_suffix(".md").write_text(scenes_markdown(out, details, json_path.name, pictures.name))
 
 
 def _holdout_line(protocol: dict[str, Any] | None) -> str:
@@ -315,13 +315,25 @@ def _holdout_text(protocol: dict[str, Any] | None) -> str:
             "that the scene holds entirely (apt-2's shoes, toys and clothes) is unseen.")
 
 
-def scenes_markdown(out: dict[str, Any], details: dict[str, Any]) -> str:
+def _command(protocol: dict[str, Any] | None, json_name: str) -> str:
+    p = protocol or {}
+    cmd = f"polar eval scenes --json docs/results/{json_name}"
+    if p.get("preference", "poly") != "poly":
+        cmd += f" --preference {p['preference']}"
+    if p.get("holdout", "scene") != "scene":
+        cmd += f" --holdout {p['holdout']} --folds {p['folds']}"
+    return cmd + f" --seed {p.get('seed', 0)}"
+
+
+def scenes_markdown(out: dict[str, Any], details: dict[str, Any], json_name: str = "scenes.json",
+                    pictures_name: str = "scenes") -> str:
     """The scenes table (ours and the baselines, the paper's figures in brackets) and the check's figures."""
     methods = [m for m in (*METHODS, CHECKED) if m in out["average"]]
     names = [*out["scenes"], "average"]
     lines = ["# End-to-end scenes (paper Table \"end-to-end\")", "",
-             "Written by `polar eval scenes --json docs/results/scenes.json` (seed 0); per-object outcomes in "
-             "scenes_details.json, pictures in scenes/. St, Co: % of the scene's objects (labels' definitions); "
+             f"Written by `{_command(out.get('protocol'), json_name)}`; per-object outcomes in "
+             f"{json_name.removesuffix('.json')}_details.json, pictures in {pictures_name}/. "
+             "St, Co: % of the scene's objects (labels' definitions); "
              "Sc: the automatic 0-5 score of worlds/bullet/realise.py (the paper's Sc came from two people). "
              "The paper's figures in brackets.", "",
              "- **ours**: theta_s, theta_p and the ILP from the clouds only. " + _holdout_line(out.get("protocol")),

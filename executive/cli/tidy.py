@@ -54,12 +54,15 @@ def resolve_mission(target: str, seed: int | None) -> Any:
     return m
 
 
-def strategy_models(exclude: set[str], seed: int = 0, log: Any = print) -> tuple[Any, Any, dict[str, Any]]:
-    """theta_s, theta_p trained on the library objects not in ``exclude`` (pickled in the cache)."""
+def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preference: str = "poly"
+                    ) -> tuple[Any, Any, dict[str, Any]]:
+    """theta_s, theta_p (its learner: ``preference``) trained on the library objects not in ``exclude`` (pickled)."""
     from worlds.datasets.cache import cache_root  # noqa: PLC0415
     from worlds.datasets.multi import DATA_VERSION, train_models  # noqa: PLC0415
 
-    key = hashlib.sha1(json.dumps([sorted(exclude), seed, DATA_VERSION]).encode()).hexdigest()[:16]
+    # the poly key is the one before the learner became a choice, so its cached models stay valid
+    parts: list[Any] = [sorted(exclude), seed, DATA_VERSION] + ([] if preference == "poly" else [preference])
+    key = hashlib.sha1(json.dumps(parts).encode()).hexdigest()[:16]
     path = cache_root() / "models" / f"tidy-{key}.pkl"
     if path.exists():
         try:
@@ -70,8 +73,8 @@ def strategy_models(exclude: set[str], seed: int = 0, log: Any = print) -> tuple
             pass
     log(f"training the strategy models (theta_s, theta_p) without the scene's {len(exclude)} models ...")
     t0 = time.perf_counter()
-    stab, pref, info = train_models(exclude, seed)
-    info = {**info, "train_seconds": round(time.perf_counter() - t0, 1)}
+    stab, pref, info = train_models(exclude, seed, pref_kernel=preference)
+    info = {**info, "preference": preference, "train_seconds": round(time.perf_counter() - t0, 1)}
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("wb") as f:
         pickle.dump((stab, pref, info), f)
@@ -118,7 +121,8 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
 
     scene = load_scene(mission.scene)
     seed = mission.seed
-    stab, pref, info = models if models is not None else strategy_models({o.model.id for o in scene.objects}, 0, log)
+    stab, pref, info = models if models is not None else strategy_models({o.model.id for o in scene.objects}, 0, log,
+                                                                            mission.preference)
     client = BulletClient()
     room = build_room(client, scene, seed)
     sx, sy = scene.room.size
@@ -247,8 +251,10 @@ def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]
 
 def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Path("out/tidy"), quiet: bool = True,
              models: tuple[Any, Any, dict[str, Any]] | None = None, check: bool = True,
-             max_ticks: int | None = None) -> dict[str, Any]:
+             max_ticks: int | None = None, preference: str | None = None) -> dict[str, Any]:
     """Run a tidy mission end to end and write the outputs (see the module docstring).
+
+    ``preference``: theta_p's learner, overriding the mission's (:class:`executive.mission.TidyRoomMission`).
 
     Returns:
         ``{"metrics": metrics.json dict, "events": [...], "report": RunReport, "world": World}``.
@@ -264,6 +270,8 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     t_wall = time.perf_counter()
     log = (lambda *a: None) if quiet else print
     mission = resolve_mission(target, seed)
+    if preference is not None:
+        mission = mission.model_validate(mission.model_dump() | {"preference": preference})
     world = build_world(mission, log, models, check)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -478,13 +486,18 @@ class _Live:
 def tidy(target: str = typer.Argument(DEFAULT_TARGET, help="scene name/path or mission YAML"),
          seed: int = typer.Option(0, "--seed", help="scatter, robot and sampling seed"),
          out: Path = typer.Option(Path("out/tidy"), "--out", help="output folder"),
-         quiet: bool = typer.Option(False, "--quiet", help="no progress bar or live tree")) -> None:
+         quiet: bool = typer.Option(False, "--quiet", help="no progress bar or live tree"),
+         preference: str | None = typer.Option(None, "--preference",
+                                               help="theta_p's learner: poly or linear (the paper's SVM) or trees "
+                                                    "(default: the mission's, else poly)")) -> None:
     """Tidy a room (or run a task mission) with the simulated POLAR robot and score the result."""
     from executive.mission import MissionError  # noqa: PLC0415
     from worlds.scene import SceneError  # noqa: PLC0415
 
+    if preference is not None and preference not in ("poly", "linear", "trees"):
+        raise typer.BadParameter(f"unknown {preference!r}: expected poly, linear or trees", param_hint="--preference")
     try:
-        res = run_tidy(target, seed, out, quiet)
+        res = run_tidy(target, seed, out, quiet, preference=preference)
     except (MissionError, SceneError) as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(2) from None

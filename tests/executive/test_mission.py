@@ -41,6 +41,12 @@ def test_tidy_room_fields_and_request():
     assert (m.scene, m.constraints, m.time_budget_s, m.seed) == ("apt-1", {"book": "bookshelf"}, 1800.0, 0)
     req = mission_request(m)
     assert req.objects is None and req.constraints == {"book": "bookshelf"} and req.target is None
+    assert m.preference == "poly"   # the paper's SVM unless the mission asks for another learner
+
+
+def test_a_mission_chooses_the_preference_learner(tmp_path):
+    m = load_mission(_write(tmp_path, "kind: tidy_room\nscene: a\npreference: trees\n"))
+    assert m.preference == "trees"
 
 
 def test_dish_rack_task_and_defaults(tmp_path):
@@ -82,6 +88,7 @@ def test_mission_faults_become_an_injector_and_drive_the_tree():
     ("kind: load_dish_rack\nscene: k\nobjects: [plate]\ncount: 0\n", "count"),
     ("kind: load_dish_rack\nscene: k\nobjects: [plate]\ntarget: oven\n", "target"),
     ("kind: bake_cake\nscene: k\n", "kind"),
+    ("kind: tidy_room\nscene: a\npreference: forest\n", "preference"),
     ("scene: k\n", "kind"),
 ])
 def test_bad_file_names_the_file_and_the_field(tmp_path, text, field):
