@@ -78,10 +78,10 @@ def jacobian(q: FloatArray, flange2tool: FloatArray | None = None) -> tuple[Floa
     T = F[-1] if flange2tool is None else F[-1] @ flange2tool
     p = T[:3, 3]
     J = np.empty((6, 7))
-    for i in range(7):
-        z, o = F[i][:3, 2], F[i][:3, 3]
-        J[:3, i] = np.cross(z, p - o)
-        J[3:, i] = z
+    axes, origins = F[:7, :3, 2], F[:7, :3, 3]
+    # one vectorised cross product for the 7 joints (7 calls of np.cross were a fifth of an IK)
+    J[:3] = np.cross(axes, p - origins).T
+    J[3:] = axes.T
     return T, J
 
 
