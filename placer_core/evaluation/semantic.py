@@ -44,6 +44,7 @@ from placer_core.features.semantic import SEMANTIC_FAMILIES
 from placer_core.features.zernike import zernike_descriptors
 from placer_core.learning.metrics import auc
 from placer_core.learning.svm import PlacementSVM
+from placer_core.learning.trees import boosted_trees
 
 FloatArray = NDArray[np.float64]
 
@@ -64,8 +65,12 @@ LEARNED = {
     "poly_eigen": ("poly", ("eigen",)),
     "poly_zernike": ("poly", ("zernike",)),
     "poly_all": ("poly", ("all",)),
+    "trees_all": ("trees", ("all",)),
 }
-"""Learned methods: (kernel, families); "all" is the whole 801-vector including the height."""
+"""Learned methods: (kernel, families); "all" is the whole 801-vector including the height.
+
+``trees_all`` is not the paper's: gradient-boosted trees (:func:`placer_core.learning.trees.boosted_trees`)
+on all the features, measured beside the SVMs."""
 
 METHODS = BASELINES + tuple(LEARNED)
 CONTRACT_METHODS = ("chance", "table", "size", "lin_bow", "lin_color", "lin_curv", "lin_eigen", "lin_zernike",
@@ -316,6 +321,9 @@ def per_object_auc(labels: NDArray[np.bool_], scores: FloatArray) -> FloatArray:
 
 def _fit_score(kernel: str, C: float, cfg: SemanticConfig, Xtr: FloatArray, ytr: NDArray[np.bool_],
                Xte: FloatArray) -> FloatArray:
+    if kernel == "trees":
+        trees = boosted_trees(cfg.random_state)
+        return np.asarray(trees.fit(Xtr, np.where(ytr, 1, -1)).decision_function(Xte), dtype=np.float64)
     svm = PlacementSVM(kernel=kernel, C=C, class_weight=cfg.class_weight,  # type: ignore[arg-type]
                        random_state=cfg.random_state)
     return svm.fit(Xtr, np.where(ytr, 1, -1)).decision_function(Xte)
@@ -323,6 +331,8 @@ def _fit_score(kernel: str, C: float, cfg: SemanticConfig, Xtr: FloatArray, ytr:
 
 def _choose_c(kernel: str, cfg: SemanticConfig, X: FloatArray, y: NDArray[np.bool_], cats: Sequence[str]) -> float:
     """C with the best mean per-object AUC in an object-grouped inner CV; X (n, n_area, p)."""
+    if kernel == "trees":   # no C to choose (0 is recorded)
+        return 0.0
     grid = cfg.c_linear if kernel == "linear" else cfg.c_poly
     if len(grid) == 1:
         return grid[0]

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from sklearn.ensemble import HistGradientBoostingClassifier
 
 from placer_core.evaluation.semantic import CloudDescriptors, Vocabulary, pair_features
 from placer_core.learning.svm import PlacementSVM
+from placer_core.learning.trees import boosted_trees
 
 __all__ = ["StabilityModel", "PreferenceModel", "paper_weight", "Pair"]
 
@@ -118,8 +118,7 @@ class PreferenceModel:
         X = self.features(pairs)
         self.svm_: Any
         if self.kernel == "trees":
-            self.svm_ = HistGradientBoostingClassifier(max_iter=300, class_weight="balanced",
-                                                       random_state=self.random_state)
+            self.svm_ = boosted_trees(self.random_state)
         else:
             self.svm_ = PlacementSVM(self.kernel, self.C, "balanced", random_state=self.random_state)  # type: ignore[arg-type]
         self.svm_.fit(X, y.astype(int))

@@ -168,3 +168,10 @@ def test_bad_input() -> None:
         SemanticData(d.object_ids, d.categories, d.area_ids, d.area_types, d.objects, d.areas, d.labels[:, :2])
     with pytest.raises(ValueError, match="methods"):
         run_semantic(_synthetic(2), _cfg(methods=("nope",)))
+
+
+def test_the_trees_column_learns_separable_data_too() -> None:
+    run = run_semantic(_synthetic(10), _cfg(methods=("chance", "trees_all")))
+    res = summarise(run)
+    assert res["average"]["trees_all"] > 0.9, res["average"]["trees_all"]
+    assert run.chosen_c["trees_all"] == [0.0] * 5    # no C to choose
