@@ -75,6 +75,9 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
           resume: bool = typer.Option(False, "--resume", help="keep the trials already in OUT.jsonl"),
           candidates: int = typer.Option(0, "--candidates", help="raw candidates drawn on the area per trial "
                                          "(0 = TrialConfig's default)"),
+          grasp_candidates: int = typer.Option(-1, "--grasp-candidates",
+                                               help="further draws kept when the hand clears them, once the grasp "
+                                                    "is known (0 = none; -1 = TrialConfig's default)"),
           time_budget: float = typer.Option(0.0, "--time-budget", help="stop starting trials after this many "
                                             "seconds (0 = no limit)"),
           ) -> None:
@@ -125,7 +128,12 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     typer.echo(f"trained {len(scorers)} scorers on {root} ({time.perf_counter() - t0:.0f} s)")
     # trial-major order, so a run cut short still covers every task and condition; every outcome is
     # appended to OUT.jsonl as it finishes, and --resume skips the trials already there
-    trial_cfg = TrialConfig(n_candidates=candidates) if candidates > 0 else TrialConfig()
+    overrides: dict[str, Any] = {}
+    if candidates > 0:
+        overrides["n_candidates"] = candidates
+    if grasp_candidates >= 0:
+        overrides["grasp_candidates"] = grasp_candidates
+    trial_cfg = TrialConfig.model_validate(overrides)
     jobs_list = [TrialJob(o, a, s, m, seed * 1000 + k, scorers[(o, a, s)], trial_cfg)
                  for k in range(trials) for (o, a) in task_list for m in mods for s in scen]
     log = json_out.with_suffix(".jsonl")
