@@ -309,8 +309,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             out["hand_blocked"] = int(rank.data["blocked"])
         if cfg.grasp_candidates > 0:
             # the grasp rules out most of the preferred placements (a bowl held at its rim can lie
-            # upside down in a rack only with the hand inside it): measured at 300 draws, 1-3 of
-            # bowl/rack1's stable and preferred placements were clear for the hand, so more are
+            # upside down in a rack only with the hand inside it): measured at 300 draws, 3 of
+            # bowl/rack1's 12 stable and preferred placements were clear for the hand (0 of
+            # bowl/rack3's 5), so more are
             # drawn, only those the hand clears are featurised, and they join the ranked list by
             # score (their rank: where their score would sit among the placer's)
             fit = ranker.fitter(job.object_id)
