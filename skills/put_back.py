@@ -35,6 +35,10 @@ FLOOR_SPOTS: tuple[tuple[float, float], ...] = (
 )
 
 
+ORIGIN_AREA = "origin"
+"""``Placement.area_id`` of the put-back's target at the pick pose (the motion scene then keeps it clear)."""
+
+
 def resting_on_floor(shape: Shape, world2obj_like: FloatArray, xy: tuple[float, float],
                      gap: float = 0.004) -> FloatArray:
     """world2obj (4, 4) of ``shape`` with the rotation of ``world2obj_like`` resting on z = 0 at ``xy``."""
@@ -106,7 +110,7 @@ class PutBackSkill(SkillBase):
         oid = goal.object_id
         out: list[tuple[str, Placement]] = []
         if goal.world2obj_origin is not None:
-            out.append(("origin", Placement(f"{oid}@origin", oid, "origin",
+            out.append(("origin", Placement(f"{oid}@{ORIGIN_AREA}", oid, ORIGIN_AREA,
                                             world2obj=np.asarray(goal.world2obj_origin, dtype=np.float64))))
         shape = self.geometry(oid)
         like = goal.world2obj_origin if goal.world2obj_origin is not None else self.held_pose(oid)
@@ -163,4 +167,4 @@ class PutBackSkill(SkillBase):
         self.placer.cancel()
 
 
-__all__ = ["FLOOR_SPOTS", "PutBackSkill", "clear_of_origin", "resting_on_floor"]
+__all__ = ["FLOOR_SPOTS", "ORIGIN_AREA", "PutBackSkill", "clear_of_origin", "resting_on_floor"]

@@ -46,7 +46,7 @@ from skills.perception.results import ObjectObservation, Reason
 from skills.perception.self_filter import robot_points_mask
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
-from skills.put_back import PutBackSkill, clear_of_origin
+from skills.put_back import ORIGIN_AREA, PutBackSkill, clear_of_origin
 from skills.rank_grasp import RankForGraspSkill
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
@@ -270,7 +270,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     def scene_fn(goal: PlanGoal) -> MotionScene:
         pl = goal.placement
-        origin = pl.world2obj if pl.area_id == "origin" else None   # the put-back's pick pose
+        origin = pl.world2obj if pl.area_id == ORIGIN_AREA else None   # the put-back's pick pose
         return scene_for(goal.object_id, origin)
 
     def scene_for(oid: str, origin: FloatArray | None = None) -> MotionScene:

@@ -521,7 +521,6 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     return best
 
 
-
 def complete_object(partial: ArrayLike, colors: ArrayLike | None, library: ModelLibrary | None,
                     method: str | None = None, prior: tuple[str | None, ArrayLike] | None = None) -> ObjectObservation:
     """Replace a fused partial cloud by the best-fitting complete model, or keep it raw.

@@ -315,10 +315,11 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             # drawn, only those the hand clears are featurised, and they join the ranked list by
             # score (their rank: where their score would sit among the placer's)
             fit = ranker.fitter(job.object_id)
-            more = sampler_for(model, area, world2area, seed=job.seed + 7).sample(
-                cfg.grasp_candidates, np.random.default_rng(job.seed + 7)) if fit is not None else None
-            fitted = [fit(W) for W in more.world2obj] if fit is not None and more is not None else []
-            W_clear = [W for W in fitted if W is not None]
+            W_clear: list[FloatArray] = []
+            if fit is not None:
+                more = sampler_for(model, area, world2area, seed=job.seed + 7).sample(
+                    cfg.grasp_candidates, np.random.default_rng(job.seed + 7))
+                W_clear = [W for W in (fit(T) for T in more.world2obj) if W is not None]
             out["grasp_candidates_clear"] = len(W_clear)
             if W_clear:
                 s_more = np.asarray(job.scorer.decision_function(feat.batch(o_local, np.stack(W_clear))),
