@@ -39,7 +39,7 @@ from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
 from skills.perceive import PerceiveObjectSkill, crop_object
-from skills.perception.clouds import nearest_distances, pca_extents, upright_box_pose
+from skills.perception.clouds import nearest_distances, tight_extents, upright_box_pose
 from skills.perception.localisation import RoomMap
 from skills.perception.registration import ModelLibrary, complete_object, register_candidates, unmodelled_pose
 from skills.perception.results import ObjectObservation, Reason
@@ -131,7 +131,7 @@ def _recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: se
     """:func:`complete_object` (world frame as the "hand") over the library less ``rejected``."""
     if not rejected:
         return complete_object(points, None, library)
-    ids = [m for m in library.candidates(pca_extents(points)) if m not in rejected]
+    ids = [m for m in library.candidates(tight_extents(points)) if m not in rejected]
     cands = register_candidates(points, library, ids) if ids else []
     C = np.zeros_like(points)
     if not cands or not cands[0].accepted(library.config):

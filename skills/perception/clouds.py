@@ -153,6 +153,36 @@ def pca_extents(points: ArrayLike) -> FloatArray:
     return np.sort(ext)[::-1].copy()
 
 
+def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0) -> FloatArray:
+    """Side lengths (3,), descending, of a tight box around the cloud: principal axes, turned where they are arbitrary.
+
+    Where two principal spreads are alike (ratio over ``similar``: a cube, a mug's round body)
+    the two axes are any pair in their plane, and the box along them can be up to 1.4 times
+    too wide (measured: box-05's partial 0.35 m along its principal axes, 0.26 m along the
+    model's sides, so the model failed the size prefilter). There the axes are turned in that
+    plane, in ``step_deg`` steps over 90 degrees, to the smallest rectangle; rotation-invariant
+    like :func:`pca_extents`, which it equals where the spreads differ.
+    """
+    P = check_points(points)
+    if len(P) < 3:
+        return np.zeros(3)
+    C = P - P.mean(axis=0)
+    vals, vecs = np.linalg.eigh(C.T @ C)
+    proj = C @ vecs
+    sd = np.sqrt(np.maximum(vals, 0.0))
+    angles = np.radians(np.arange(0.0, 90.0, step_deg))
+    cs, sn = np.cos(angles), np.sin(angles)
+    for i, j in ((1, 2), (0, 1), (0, 2), (1, 2)):   # coordinate descent: a cube turns in every plane
+        if min(sd[i], sd[j]) < similar * max(sd[i], sd[j]):
+            continue
+        u = np.outer(proj[:, i], cs) + np.outer(proj[:, j], sn)     # (N, A) the turned axes' coordinates
+        v = np.outer(proj[:, j], cs) - np.outer(proj[:, i], sn)
+        k = int(np.argmin(np.ptp(u, axis=0) * np.ptp(v, axis=0)))
+        proj[:, i], proj[:, j] = u[:, k].copy(), v[:, k].copy()
+    ext = proj.max(axis=0) - proj.min(axis=0)
+    return np.sort(ext)[::-1].copy()
+
+
 def upright_box_pose(points: ArrayLike) -> FloatArray:
     """world2box (4, 4) of a cloud resting on a support: z up, x along its longest horizontal side.
 

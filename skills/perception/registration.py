@@ -2,15 +2,29 @@
 
 Pipeline (partial -> model, because open3d's fitness is relative to the *source*):
 
-1. the library prepares every model once (voxel downsample, normals, 33-D FPFH) and caches it;
-2. candidates are prefiltered by rotation-invariant extents (principal-axis box sides) so only
-   models of a compatible size are tried;
-3. per candidate: global alignment from FPFH correspondences (FGR by default, the faster;
-   RANSAC optional or as a fallback), then point-to-plane ICP coarse -> fine;
-4. candidates are ranked by fitness (fraction of partial points within ``inlier_distance`` of
-   the model), then RMSE; the best is accepted only if fitness >= ``min_fitness``,
-   rmse <= ``max_rmse`` and model coverage >= ``min_coverage`` (fraction of model points that
-   the partial explains, which rejects a small partial "fitting" inside a bigger model).
+1. the library (:mod:`skills.perception.model_library`) prepares every model once: a coarse
+   cloud with normals and 33-D FPFH (for the global search), a fine cloud with normals (for
+   the final ICP) and a k-d tree of a dense cloud (for scoring);
+2. candidates are prefiltered by rotation-invariant extents (a tight box's sides) so only
+   models of a compatible size are tried, best size match first;
+3. per candidate, on the coarse clouds (the partial's at most ``coarse_max_points``): its
+   hypotheses, each refined by point-to-plane ICP and scored.  Until one model fits strongly
+   (``early_accept_fitness``) they are the global alignment from FPFH correspondences (FGR by
+   default; RANSAC optional or as a fallback) and the 4 principal-frame ones; after that, the
+   strong fit's pose and the principal-frame ones (canonical frames agree within a kind), and
+   the models tried before it get its pose too;
+4. the candidates that the coarse scores leave in contention are refined by ICP on the fine
+   clouds and scored there, ranked by fitness (fraction of partial points within
+   ``inlier_distance`` of the model), then RMSE; the best is accepted only if fitness >=
+   ``min_fitness``, rmse <= ``max_rmse`` and model coverage >= ``min_coverage`` (fraction of
+   model points that the partial explains, which rejects a small partial "fitting" inside a
+   bigger model);
+5. geometric ties are broken by colour (:func:`colour_tiebreak`), and the winner's turns
+   about its principal axes are tried (:func:`refine_flips`).
+
+The global search is what cost (FGR on a 5 mm cloud of a book: 1.4 s a model, and it ran for
+every candidate); it needs only to land within ICP's reach, and the fine ICP then decides the
+pose and the acceptance.
 
 Frames: the partial cloud is in the HAND frame; library models are in their canonical object
 frame.  ICP returns ``obj2hand`` (maps hand points into the model frame), so
@@ -20,90 +34,29 @@ frame.  ICP returns ``obj2hand`` (maps hand points into the model frame), so
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike
-from pydantic import BaseModel, ConfigDict
+from scipy.spatial import cKDTree
 
 from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_from, transform_points
-from placer_core.shapes import Shape
-from skills.perception.clouds import o3d_threads, pca_extents, to_o3d, with_normals
+from skills.perception.clouds import o3d_threads, tight_extents
+from skills.perception.model_library import (
+    ModelLibrary,
+    PreparedModel,
+    RegistrationConfig,
+    downsample_with_normals,
+    prepare_features,
+    principal_frame,
+)
 from skills.perception.results import ObjectObservation, Reason
 
 _reg = o3d.pipelines.registration
 
-
-class RegistrationConfig(BaseModel):
-    """Parameters of model completion (metres unless named otherwise)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    voxel: float = 0.005
-    normal_radius_factor: float = 2.0
-    fpfh_radius_factor: float = 5.0
-    global_method: Literal["fgr", "ransac"] = "fgr"
-    fallback_to_ransac: bool = True
-    fallback_candidates: int = 2
-    pca_hypotheses: bool = True
-    early_accept_fitness: float = 0.97
-    ransac_iterations: int = 50_000
-    ransac_confidence: float = 0.999
-    inlier_distance: float = 0.008
-    min_fitness: float = 0.85
-    max_rmse: float = 0.003
-    min_coverage: float = 0.4
-    coverage_distance: float = 0.01
-    extent_rel_tol: float = 0.15
-    prior_fitness_tol: float = 0.02
-    prior_rmse_ratio: float = 1.15
-    flip_hypotheses: bool = True
-    flip_fitness_tol: float = 0.01
-    extent_abs_tol: float = 0.015
-    min_extent_ratio: float = 0.6
-    max_candidates: int = 5
-    min_points: int = 60
-    voxel_per_extent: float = 0.01
-    seed: int = 0
-    threads: int | None = 1
-    colour_fitness_tol: float = 0.02
-    colour_rmse_ratio: float = 1.25
-
-    def voxel_for(self, extents: ArrayLike) -> float:
-        """The matching voxel of a model of principal extents (3,): ``voxel``, coarser for large ones.
-
-        A 1 m garment at 5 mm has 36,000 points, and FGR took 3 s on it per candidate (13-30 s
-        a registration); 1 % of the longest side keeps it near 10,000.
-        """
-        return max(self.voxel, self.voxel_per_extent * float(np.max(np.asarray(extents, dtype=np.float64))))
-
-
-@dataclass(frozen=True)
-class PreparedModel:
-    """A library model prepared once for registration (all in the model's canonical frame).
-
-    Attributes:
-        id: model id.
-        points: (M, 3) full-resolution model cloud.
-        colors: (M, 3) its colours (zeros when unknown).
-        down: open3d cloud downsampled at the config voxel, with normals.
-        fpfh: open3d FPFH features of ``down``.
-        extents: (3,) principal-axis box sides, descending.
-        dense: open3d cloud at ``voxel / 2.5`` (the config's) used to score fits (fitness, rmse).
-        voxel: the voxel of ``down`` and ``fpfh`` (:meth:`RegistrationConfig.voxel_for`).
-    """
-
-    id: str
-    points: FloatArray
-    colors: FloatArray
-    down: o3d.geometry.PointCloud
-    fpfh: o3d.pipelines.registration.Feature
-    extents: FloatArray
-    dense: o3d.geometry.PointCloud
-    voxel: float
+__all__ = ["Candidate", "ModelLibrary", "RegistrationConfig", "colour_distance", "colour_tiebreak", "complete_object",
+           "refine_flips", "refine_from_prior", "register_candidates", "unmodelled_pose"]
 
 
 @dataclass(frozen=True)
@@ -131,123 +84,21 @@ class Candidate:
         return self.fitness >= cfg.min_fitness and self.rmse <= cfg.max_rmse and self.coverage >= cfg.min_coverage
 
 
-def _downsample(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, v: float
-                ) -> o3d.geometry.PointCloud:
-    """The cloud downsampled at voxel ``v``, with outward normals (estimated when not given)."""
-    down = to_o3d(points, None, normals).voxel_down_sample(v)
-    if normals is None or not down.has_normals():
-        with_normals(down, cfg.normal_radius_factor * v)
-        down.orient_normals_towards_camera_location(np.asarray(points).mean(axis=0))
-        # Normals pointing to the centroid: flip so they point outwards (sign is irrelevant for
-        # point-to-plane ICP, but keeps FPFH consistent between model and partial).
-        down.normals = o3d.utility.Vector3dVector(-np.asarray(down.normals))
-    return down
-
-
-def _prepare(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, v: float,
-             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
-    """:func:`_downsample` and the FPFH features of the result (for global alignment)."""
-    down = _downsample(points, normals, cfg, v)
-    # open3d 0.20's generated stub drops the default of ``indices`` (None: every point); passing
-    # ``[]`` instead would compute no features at all, hence the ignore.
-    fpfh = _reg.compute_fpfh_feature(  # type: ignore[call-arg]
-        down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v, max_nn=100))
-    return down, fpfh
-
-
-class ModelLibrary:
-    """Object model clouds, prepared lazily once and cached.
-
-    Args:
-        models: id -> (M, 3) points, or (points, normals) / (points, normals, colors) with
-            (M, 3) arrays (normals may be None), all in the model's canonical object frame.
-        config: registration parameters (the voxel used for the cache).
-    """
-
-    def __init__(self, models: Mapping[str, ArrayLike | tuple], config: RegistrationConfig | None = None) -> None:
-        self.config = config or RegistrationConfig()
-        self._raw: dict[str, tuple[FloatArray, FloatArray | None, FloatArray]] = {}
-        for mid, m in models.items():
-            if isinstance(m, tuple):
-                pts = check_points(m[0], f"model {mid} points")
-                nrm = None if len(m) < 2 or m[1] is None else check_points(m[1], f"model {mid} normals")
-                col = np.zeros_like(pts) if len(m) < 3 or m[2] is None else check_points(m[2], f"model {mid} colors")
-            else:
-                pts, nrm = check_points(m, f"model {mid} points"), None
-                col = np.zeros_like(pts)
-            if len(pts) < 10:
-                raise ValueError(f"registration.ModelLibrary: model {mid!r} has only {len(pts)} points")
-            self._raw[mid] = (pts, nrm, col)
-        self._prepared: dict[str, PreparedModel] = {}
-
-    @classmethod
-    def from_shapes(cls, shapes: Mapping[str, Shape], n_points: int = 20_000, seed: int = 0,
-                    config: RegistrationConfig | None = None, spacing: float = 0.002,
-                    max_points: int = 400_000) -> ModelLibrary:
-        """Build a library by sampling each :class:`Shape`'s outer surface (canonical frame).
-
-        Each model gets ``n_points`` or, for large surfaces, enough points to be ``spacing``
-        apart (``max_points`` at most): fitness and RMSE are distances to the nearest model
-        point, and 20,000 points on a 1.1 m^2 garment are 7 mm apart, so a perfect fit scored
-        an RMSE of 3.2-4.3 mm and was rejected (measured on all five clothes models).
-        """
-        rng = np.random.default_rng(seed)
-        models: dict[str, tuple] = {}
-        for mid, s in shapes.items():
-            area = float(sum(p.mesh().area for p in s.parts))
-            n = int(min(max_points, max(n_points, np.ceil(area / spacing**2))))
-            P, C = s.sample_surface(n, rng)
-            models[mid] = (P, None, C)
-        return cls(models, config)
-
-    @property
-    def ids(self) -> tuple[str, ...]:
-        """Model ids in insertion order."""
-        return tuple(self._raw)
-
-    def prepared(self, model_id: str) -> PreparedModel:
-        """The cached prepared model (prepared on first use)."""
-        if model_id not in self._prepared:
-            pts, nrm, col = self._raw[model_id]
-            ext = pca_extents(pts)
-            v = self.config.voxel_for(ext)
-            down, fpfh = _prepare(pts, nrm, self.config, v)
-            dense = to_o3d(pts).voxel_down_sample(self.config.voxel / 2.5)
-            self._prepared[model_id] = PreparedModel(model_id, pts, col, down, fpfh, ext, dense, v)
-        return self._prepared[model_id]
-
-    def prepare_all(self) -> float:
-        """Prepare every model now; returns the seconds it took."""
-        t0 = time.perf_counter()
-        for mid in self._raw:
-            self.prepared(mid)
-        return time.perf_counter() - t0
-
-    def candidates(self, partial_extents: ArrayLike) -> list[str]:
-        """Model ids whose extents can contain a partial of ``partial_extents`` (3,), best first.
-
-        A partial view is smaller than its model along every principal axis (within noise) and,
-        after fusing several views, not much smaller along the largest one.
-        """
-        cfg = self.config
-        e = np.sort(np.asarray(partial_extents, dtype=np.float64))[::-1]
-        scored: list[tuple[float, str]] = []
-        for mid in self._raw:
-            me = self.prepared(mid).extents
-            fits = bool(np.all(e[:2] <= me[:2] * (1 + cfg.extent_rel_tol) + cfg.extent_abs_tol))
-            big_enough = e[0] >= cfg.min_extent_ratio * me[0] - cfg.extent_abs_tol
-            if fits and big_enough:
-                scored.append((float(np.linalg.norm(me - e)), mid))
-        scored.sort()
-        return [mid for _, mid in scored[: cfg.max_candidates]]
-
-
 def _global(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature, dst: o3d.geometry.PointCloud,
             fd: o3d.pipelines.registration.Feature, method: str, cfg: RegistrationConfig, v: float) -> FloatArray:
     # FGR's tuple test samples with open3d's global random engine, like RANSAC: unseeded, the
     # same partial registered differently on every call (a replayed mission diverged at the
     # first in-hand perception), so it is seeded before every global alignment
     o3d.utility.random.seed(cfg.seed)
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        # a coarse cloud with few distinctive features warns "not enough correspondences" and
+        # FGR returns the identity, which ICP and the other hypotheses then judge
+        return _global_alignment(src, fs, dst, fd, method, cfg, v)
+
+
+def _global_alignment(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature,
+                      dst: o3d.geometry.PointCloud, fd: o3d.pipelines.registration.Feature, method: str,
+                      cfg: RegistrationConfig, v: float) -> FloatArray:
     if method == "fgr":
         opt = _reg.FastGlobalRegistrationOption(maximum_correspondence_distance=1.5 * v)
         res = _reg.registration_fgr_based_on_feature_matching(src, dst, fs, fd, opt)
@@ -259,24 +110,14 @@ def _global(src: o3d.geometry.PointCloud, fs: o3d.pipelines.registration.Feature
     return np.asarray(res.transformation, dtype=np.float64)
 
 
-def _principal_frame(points: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Centroid (3,) and principal axes (3, 3) (columns, descending variance, right-handed)."""
-    c = points.mean(axis=0)
-    _, vecs = np.linalg.eigh(np.cov((points - c).T))
-    axes = vecs[:, ::-1].copy()
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1
-    return c, axes
-
-
-def _pca_hypotheses(partial: FloatArray, model: FloatArray) -> list[FloatArray]:
+def _pca_hypotheses(partial: FloatArray, model: PreparedModel) -> list[FloatArray]:
     """The 4 transforms aligning the partial's principal frame with the model's (sign flips).
 
     A good initialiser where FPFH is weak (flat, thin or rotationally symmetric objects such
     as plates and bottles, whose features are all alike).
     """
-    cp, Ap = _principal_frame(partial)
-    cm, Am = _principal_frame(model)
+    cp, Ap = principal_frame(partial)
+    cm, Am = model.centre, model.axes
     out = []
     for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
         F = np.diag([sx, sy, sx * sy]).astype(np.float64)
@@ -299,63 +140,133 @@ def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: Fl
 
 def _score(src: o3d.geometry.PointCloud, model: PreparedModel, T: FloatArray,
            cfg: RegistrationConfig) -> tuple[float, float, float]:
-    """(fitness, rmse, coverage) of ``T`` against the model's dense cloud."""
-    ev = _reg.evaluate_registration(src, model.dense, cfg.inlier_distance, T)
-    moved = o3d.geometry.PointCloud(src)
-    moved.transform(T)  # in place (the stub types the returned self as Geometry3D)
-    d = np.asarray(model.down.compute_point_cloud_distance(moved))
-    cov = float(np.mean(d <= cfg.coverage_distance)) if len(d) else 0.0
-    rmse = float(ev.inlier_rmse) if ev.fitness > 0 else float("inf")
-    return float(ev.fitness), rmse, cov
+    """(fitness, rmse, coverage) of ``T`` (maps ``src`` into the model frame) on the model's tree."""
+    P = np.asarray(src.points, dtype=np.float64)
+    if not len(P):
+        return 0.0, float("inf"), 0.0
+    moved = P @ T[:3, :3].T + T[:3, 3]
+    d, _ = model.tree.query(moved, distance_upper_bound=cfg.inlier_distance)
+    inl = np.isfinite(d)
+    fitness = float(np.mean(inl))
+    rmse = float(np.sqrt(np.mean(d[inl] ** 2))) if inl.any() else float("inf")
+    dm, _ = cKDTree(moved).query(np.asarray(model.down.points), distance_upper_bound=cfg.coverage_distance)
+    return fitness, rmse, float(np.mean(np.isfinite(dm))) if len(dm) else 0.0
 
 
 class _Partial:
-    """The partial cloud prepared (downsampled, normals, FPFH) once per model voxel."""
+    """The partial cloud prepared once per voxel: with normals (fine) or also FPFH (coarse)."""
 
     def __init__(self, points: FloatArray, cfg: RegistrationConfig) -> None:
         self.points, self.cfg = points, cfg
         self._at: dict[float, tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]] = {}
+        self._fine: dict[float, o3d.geometry.PointCloud] = {}
 
     def at(self, voxel: float) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
+        """Downsampled at ``voxel`` with normals and FPFH, ``coarse_max_points`` at most (the global search's source).
+
+        The features are computed on the whole downsampled cloud, then every k-th point is
+        kept with its feature: the hypotheses' ICP and scores cost in proportion to the
+        source's points (a shoe's 25 coarse refinements took 1.4 s on its 3,000) and need
+        only to rank the hypotheses; the fine ICP decides the pose.
+        """
         if voxel not in self._at:
-            self._at[voxel] = _prepare(self.points, None, self.cfg, voxel)
+            down, fpfh = prepare_features(self.points, None, self.cfg, voxel)
+            k = int(np.ceil(len(down.points) / max(self.cfg.coarse_max_points, 1)))
+            if k > 1:
+                down = down.uniform_down_sample(k)   # keeps indices 0, k, 2k, ...
+                sub = _reg.Feature()
+                sub.data = np.ascontiguousarray(np.asarray(fpfh.data)[:, ::k])
+                fpfh = sub
+            self._at[voxel] = (down, fpfh)
         return self._at[voxel]
 
+    def fine(self, voxel: float) -> o3d.geometry.PointCloud:
+        """Downsampled at ``voxel`` with normals only (ICP needs no FPFH), ``fine_max_points`` at most.
 
-def _register_one(partial: _Partial, m: PreparedModel, method: str, cfg: RegistrationConfig, pca: bool) -> Candidate:
-    """Best of the global alignment (``method``) and, with ``pca``, the 4 principal-frame hypotheses.
+        A book's partial at 5 mm has 8,000 points and each fine ICP took 0.06 s; every k-th
+        point (a fixed choice: replays agree) fits and scores as well at a fraction of it.
+        """
+        if voxel not in self._fine:
+            down = downsample_with_normals(self.points, None, self.cfg, voxel)
+            k = int(np.ceil(len(down.points) / max(self.cfg.fine_max_points, 1)))
+            self._fine[voxel] = down.uniform_down_sample(k) if k > 1 else down
+        return self._fine[voxel]
 
-    Each is refined by ICP and scored on the model's dense cloud.
+
+def _coarse_key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
+    """Ranking of coarse fits: :func:`_key` without the rmse threshold.
+
+    A coarse cloud's points are voxel centroids, off a curved surface by a few millimetres, so
+    its rmse says little about the fine fit's and is not held to ``max_rmse``.
+    """
+    ok = c.fitness >= cfg.min_fitness and c.coverage >= cfg.min_coverage
+    return (ok, round(c.fitness * min(1.0, c.coverage / max(cfg.min_coverage, 1e-9)), 3), -c.rmse)
+
+
+def _strong(c: Candidate, cfg: RegistrationConfig) -> bool:
+    """A coarse fit good enough to stop trying hypotheses (``early_accept_fitness``)."""
+    return _coarse_key(c, cfg)[0] and c.fitness >= cfg.early_accept_fitness
+
+
+def _register_one(partial: _Partial, m: PreparedModel, method: str, cfg: RegistrationConfig,
+                  rival_of: FloatArray | None = None) -> Candidate:
+    """Coarse fit: the best of its hypotheses, each refined by ICP on the coarse clouds and scored.
+
+    The hypotheses are the global alignment (``method``) and the 4 principal-frame ones; once
+    another model fits strongly (``rival_of``: that fit's obj2hand), its pose and the
+    principal-frame ones instead: the library's canonical frames agree within a kind (upright,
+    centred), so a rival that is the right model is found from there, and the global search,
+    the costly step, runs once per registration instead of once per candidate.
     """
     t0 = time.perf_counter()
-    P = partial.points
-    src, fs = partial.at(m.voxel)
-    inits = [_global(src, fs, m.down, m.fpfh, method, cfg, m.voxel)]
-    if pca:
-        inits += _pca_hypotheses(P, m.points)
+    src, fs = partial.at(m.coarse_voxel)
+    inits = [_global(src, fs, m.coarse, m.coarse_fpfh, method, cfg, m.coarse_voxel)] if rival_of is None \
+        else [np.asarray(rival_of, dtype=np.float64)]
+    if cfg.pca_hypotheses:
+        inits += _pca_hypotheses(partial.points, m)
     best: Candidate | None = None
     for init in inits:
-        T = _refine(src, m.down, init, m.voxel)
+        T = _refine(src, m.coarse, init, m.coarse_voxel)
         c = Candidate(m.id, T, *_score(src, m, T, cfg), 0.0)
-        if best is None or _key(c, cfg) > _key(best, cfg):
+        if best is None or _coarse_key(c, cfg) > _coarse_key(best, cfg):
             best = c
-        if best.accepted(cfg) and best.fitness >= cfg.early_accept_fitness:
+        if _strong(best, cfg):
             break  # good enough: skip the remaining hypotheses
     assert best is not None
-    if cfg.flip_hypotheses:
-        best = refine_flips(src, m, best, cfg)
     return Candidate(best.model_id, best.obj2hand, best.fitness, best.rmse, best.coverage, time.perf_counter() - t0)
+
+
+def _retry_from(partial: _Partial, m: PreparedModel, c: Candidate, obj2hand: FloatArray,
+               cfg: RegistrationConfig) -> Candidate:
+    """``c``, or the coarse fit of ``m`` from ``obj2hand`` where that ranks higher."""
+    t0 = time.perf_counter()
+    src, _ = partial.at(m.coarse_voxel)
+    T = _refine(src, m.coarse, obj2hand, m.coarse_voxel)
+    r = Candidate(m.id, T, *_score(src, m, T, cfg), c.seconds + time.perf_counter() - t0)
+    return r if _coarse_key(r, cfg) > _coarse_key(c, cfg) else \
+        Candidate(c.model_id, c.obj2hand, c.fitness, c.rmse, c.coverage, r.seconds)
+
+
+def _finish(partial: _Partial, m: PreparedModel, coarse: Candidate, cfg: RegistrationConfig) -> Candidate:
+    """The coarse fit refined by ICP on the fine clouds and scored there."""
+    t0 = time.perf_counter()
+    src = partial.fine(m.voxel)
+    T = _refine(src, m.down, coarse.obj2hand, m.voxel)
+    return Candidate(m.id, T, *_score(src, m, T, cfg), coarse.seconds + time.perf_counter() - t0)
 
 
 def refine_flips(src: o3d.geometry.PointCloud, m: PreparedModel, best: Candidate, cfg: RegistrationConfig
                  ) -> Candidate:
-    """``best`` or one of its 3 turns by 180 degrees about the model's principal axes, refined.
+    """``best`` or one of its turns about the model's principal axes, refined.
 
     A near-symmetric model (a box with a small feature on one face, a mouse, a pen) fits its
     partial cloud almost as well turned over, and the first fit that is good enough is kept
     (``early_accept_fitness``); the turns are tried from the fit and the one with the lower
     rmse wins at a fitness within ``flip_fitness_tol`` (measured over the perception eval's 220
-    registrations: 11 of its 30 failures were such turns).
+    registrations: 11 of its 30 failures were such turns).  The turns are by 180 degrees about
+    each axis and, about an axis across which the model is about as wide one way as the other
+    (sides within ``quarter_turn_ratio``: a box with a square end, a mug's body), by 90 and 270
+    degrees too (box-04 and mug-04 came out a quarter turn off, rmse 2.7 mm against 1.5).
 
     Args:
         src: the partial cloud (hand frame), prepared at the model's voxel.
@@ -363,18 +274,29 @@ def refine_flips(src: o3d.geometry.PointCloud, m: PreparedModel, best: Candidate
         best: its registration so far.
         cfg: thresholds.
     """
-    c, axes = _principal_frame(m.points)
-    out = best
+    c, axes = m.centre, m.axes
+    sides = np.ptp((np.asarray(m.down.points) - c) @ axes, axis=0)
+    turns: list[tuple[int, float]] = []
     for k in range(3):
-        a = axes[:, k]
+        i, j = [x for x in range(3) if x != k]
+        square = min(sides[i], sides[j]) >= cfg.quarter_turn_ratio * max(sides[i], sides[j])
+        turns += [(k, np.pi)] + ([(k, np.pi / 2), (k, -np.pi / 2)] if square else [])
+    out = best
+    for k, angle in turns:
         F = np.eye(4)
-        F[:3, :3] = 2.0 * np.outer(a, a) - np.eye(3)   # 180 degrees about principal axis k through c
+        F[:3, :3] = _axis_rotation(axes[:, k], angle)   # about principal axis k through c
         F[:3, 3] = c - F[:3, :3] @ c
         T = _refine(src, m.down, F @ best.obj2hand, m.voxel)   # each turn of the first fit
-        k_c = Candidate(m.id, T, *_score(src, m, T, cfg), 0.0)
+        k_c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
         if k_c.accepted(cfg) and k_c.fitness >= out.fitness - cfg.flip_fitness_tol and k_c.rmse < out.rmse:
             out = k_c
     return out
+
+
+def _axis_rotation(axis: FloatArray, angle: float) -> FloatArray:
+    """(3, 3) rotation by ``angle`` (radians) about the unit ``axis`` (Rodrigues)."""
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
 
 
 def _key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
@@ -396,10 +318,21 @@ def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: li
     Returns:
         candidates sorted by (accepted, fitness, -rmse), each with ``obj2hand``.
     """
-    with o3d_threads(library.config.threads):
-        out = _register_candidates(partial, library, model_ids, method)
-    if colors is not None and len(out) > 1:
-        out = colour_tiebreak(out, check_points(partial, "partial"), check_points(colors, "colors"), library)
+    cfg = library.config
+    P = check_points(partial, "partial")
+    if len(P) < cfg.min_points:
+        return []
+    part = _Partial(P, cfg)
+    with o3d_threads(cfg.threads):
+        out = _register_candidates(part, library, model_ids, method)
+        if colors is not None and len(out) > 1:
+            out = colour_tiebreak(out, P, check_points(colors, "colors"), library)
+        if cfg.flip_hypotheses and out and out[0].accepted(cfg):
+            # the turns by 180 degrees of the fit that comes first only: they settle its pose
+            # (a small feature on one face), and trying them on every candidate cost three
+            # fine ICPs a model for a ranking they did not change
+            m = library.prepared(out[0].model_id)
+            out[0] = refine_flips(part.fine(m.voxel), m, out[0], cfg)
     return out
 
 
@@ -410,11 +343,9 @@ def _chroma(c: FloatArray) -> FloatArray:
 
 def colour_distance(partial: FloatArray, colors: FloatArray, model: PreparedModel, obj2hand: FloatArray) -> float:
     """Median chromaticity difference (L1) between partial points and their nearest model points."""
-    from scipy.spatial import cKDTree  # noqa: PLC0415
-
     P = transform_points(obj2hand, partial)
-    _, idx = cKDTree(model.points).query(P)
-    return float(np.median(np.abs(_chroma(colors) - _chroma(model.colors[idx])).sum(axis=1)))
+    _, idx = model.tree.query(P)
+    return float(np.median(np.abs(_chroma(colors) - _chroma(model.tree_colors[idx])).sum(axis=1)))
 
 
 def colour_tiebreak(cands: list[Candidate], partial: FloatArray, colors: FloatArray, library: ModelLibrary
@@ -425,47 +356,87 @@ def colour_tiebreak(cands: list[Candidate], partial: FloatArray, colors: FloatAr
     spoons, a disc and a saucer, fitness 1.0 and RMSE within 0.3 mm), and their colours differ.
     A tie: accepted like the best, fitness within ``colour_fitness_tol``, RMSE within
     ``colour_rmse_ratio`` of the best's.
+
+    A near tie counts too when its colour is far closer (distance under
+    ``colour_clear_ratio`` times the tied pick's): fitness within ``colour_near_fitness_tol``
+    and RMSE within ``colour_near_rmse_ratio``.  Thin look-alikes (a fork, a spoon, pens) fit
+    a 1 cm thick cloud at fitness 1.0 while the right model, a few millimetres off, scored
+    0.94-0.98; its colour distance was 0.001-0.002 against the others' 0.004-0.4 (measured on
+    utensil-02, utensil-04 and the tuning fork).
     """
     cfg = library.config
     best = cands[0]
     if not best.accepted(cfg):
         return cands
+
+    def colour(c: Candidate) -> float:
+        return colour_distance(partial, colors, library.prepared(c.model_id), c.obj2hand)
+
     ties = [c for c in cands if c.accepted(cfg) and c.fitness >= best.fitness - cfg.colour_fitness_tol
             and c.rmse <= best.rmse * cfg.colour_rmse_ratio]
-    if len(ties) < 2:
+    tied = {id(c) for c in ties}
+    near = [c for c in cands if c.accepted(cfg) and id(c) not in tied
+            and c.fitness >= best.fitness - cfg.colour_near_fitness_tol
+            and c.rmse <= best.rmse * cfg.colour_near_rmse_ratio]
+    if len(ties) + len(near) < 2:
         return cands
-    pick = min(ties, key=lambda c: colour_distance(partial, colors, library.prepared(c.model_id), c.obj2hand))
+    dist = {id(c): colour(c) for c in ties + near}
+    pick = min(ties, key=lambda c: dist[id(c)])
+    clear = [c for c in near if dist[id(c)] < cfg.colour_clear_ratio * dist[id(pick)]]
+    if clear:
+        pick = min(clear, key=lambda c: dist[id(c)])
     return [pick] + [c for c in cands if c is not pick]
 
 
-def _register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None,
+def _register_candidates(part: _Partial, library: ModelLibrary, model_ids: list[str] | None,
                          method: str | None) -> list[Candidate]:
     cfg = library.config
-    P = check_points(partial, "partial")
-    if len(P) < cfg.min_points:
-        return []
-    part = _Partial(P, cfg)
-    ids = library.candidates(pca_extents(P)) if model_ids is None else list(model_ids)
+    ids = library.candidates(tight_extents(part.points)) if model_ids is None else list(model_ids)
     meth = method or cfg.global_method
-    out: list[Candidate] = []
-    pca = cfg.pca_hypotheses
+    coarse: list[Candidate] = []
+    strong: Candidate | None = None
     for mid in ids:  # best extent match first
-        out.append(_register_one(part, library.prepared(mid), meth, cfg, pca))
-        if out[-1].accepted(cfg) and out[-1].fitness >= cfg.early_accept_fitness:
-            pca = False  # a strong match exists: rivals only get the (cheap) global hypothesis
-    out.sort(key=lambda c: _key(c, cfg), reverse=True)
+        coarse.append(_register_one(part, library.prepared(mid), meth, cfg,
+                                    None if strong is None else strong.obj2hand))
+        if strong is None and _strong(coarse[-1], cfg):
+            strong = coarse[-1]
+            # the candidates tried before it get its pose too (one ICP each): a thin model
+            # whose own hypotheses all missed (utensil-04: fitness 0.94, 5 mm off) lost to a
+            # look-alike that fitted from its own
+            coarse[:-1] = [_retry_from(part, library.prepared(c.model_id), c, strong.obj2hand, cfg)
+                           for c in coarse[:-1]]
+    out = _refine_contenders(part, library, coarse)
     if out and not out[0].accepted(cfg) and cfg.fallback_to_ransac and meth == "fgr":
         # Second chance for the best-ranked few: RANSAC is slower but more robust than FGR.
-        redo = [_register_one(part, library.prepared(c.model_id), "ransac", cfg, False)
+        redo = [_register_one(part, library.prepared(c.model_id), "ransac", cfg)
                 for c in out[: cfg.fallback_candidates]]
         merged = {c.model_id: c for c in out}
-        for r in redo:
+        for r in _refine_contenders(part, library, redo):
             old = merged[r.model_id]
             if _key(r, cfg) > _key(old, cfg):
                 merged[r.model_id] = Candidate(r.model_id, r.obj2hand, r.fitness, r.rmse, r.coverage,
                                                r.seconds + old.seconds)
         out = sorted(merged.values(), key=lambda c: _key(c, cfg), reverse=True)
     return out
+
+
+def _refine_contenders(part: _Partial, library: ModelLibrary, coarse: list[Candidate]) -> list[Candidate]:
+    """All candidates, best first: the contenders (:func:`_finish`) then the rest, unrefined.
+
+    Contenders are the ``max_fine`` best coarse fits within ``fine_margin`` fitness of the
+    best.  The rest keep their coarse fit with an infinite rmse: never accepted, because
+    acceptance is judged on the fine clouds only.
+    """
+    cfg = library.config
+    if not coarse:
+        return []
+    ranked = sorted(coarse, key=lambda c: _coarse_key(c, cfg), reverse=True)
+    top = ranked[0].fitness
+    n = max(1, sum(1 for c in ranked[: cfg.max_fine] if c.fitness >= top - cfg.fine_margin))
+    fine = sorted((_finish(part, library.prepared(c.model_id), c, cfg) for c in ranked[:n]),
+                  key=lambda c: _key(c, cfg), reverse=True)
+    rest = [Candidate(c.model_id, c.obj2hand, c.fitness, float("inf"), c.coverage, c.seconds) for c in ranked[n:]]
+    return fine + rest
 
 
 def unmodelled_pose(points_hand: FloatArray) -> FloatArray:
@@ -508,7 +479,7 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
         else [prior]
     c: Candidate | None = None
     with o3d_threads(cfg.threads):
-        src = _downsample(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
+        src = downsample_with_normals(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
         for start in starts:
             T = _refine(src, m.down, invert_transform(start), m.voxel)
             k = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)

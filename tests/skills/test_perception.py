@@ -440,7 +440,7 @@ def test_a_fit_turned_over_is_turned_back_by_the_flip_hypotheses(library: ModelL
     m = library.prepared("box")
     cfg = library.config
     src, _ = reg._Partial(partial, cfg).at(m.voxel)
-    c, axes = reg._principal_frame(m.points)
+    c, axes = m.centre, m.axes
     for k in range(3):
         F = np.eye(4)
         F[:3, :3] = 2.0 * np.outer(axes[:, k], axes[:, k]) - np.eye(3)
@@ -451,3 +451,72 @@ def test_a_fit_turned_over_is_turned_back_by_the_flip_hypotheses(library: ModelL
         fixed = reg.refine_flips(src, m, turned, cfg)
         assert rotation_error_deg(invert_transform(fixed.obj2hand)[:3, :3], hand2obj[:3, :3]) < 5.0
         assert fixed.rmse < turned.rmse and fixed.accepted(cfg)
+
+
+def test_tight_extents_see_a_turned_cube_as_a_cube_where_principal_axes_do_not() -> None:
+    # a near-cube's principal axes are arbitrary: the box along them was 0.35 m for a 0.26 m
+    # box (box-05), which then failed the size prefilter and was never tried
+    from skills.perception.clouds import pca_extents, tight_extents  # noqa: PLC0415
+
+    P, _ = Shape((box((0.26, 0.255, 0.25)),)).sample_surface(20_000, np.random.default_rng(0))
+    R = random_rotation(np.random.default_rng(4))
+    turned = P @ R.T
+    assert np.allclose(tight_extents(turned), (0.26, 0.255, 0.25), atol=0.012)
+    assert pca_extents(turned)[0] > 0.28   # what the prefilter used to see
+    # elongated shapes are unchanged: tight_extents is the principal-axis box there
+    L, _ = SHAPES["lshape"].sample_surface(5_000, np.random.default_rng(1))
+    np.testing.assert_allclose(tight_extents(L), pca_extents(L), atol=1e-9)
+
+
+def test_the_coarse_voxel_is_shared_by_models_of_one_size() -> None:
+    from skills.perception.registration import RegistrationConfig  # noqa: PLC0415
+
+    cfg = RegistrationConfig()
+    assert cfg.coarse_voxel_for((0.12, 0.05, 0.03)) == cfg.voxel   # small: the global search at 5 mm
+    a, b = cfg.coarse_voxel_for((0.30, 0.2, 0.03)), cfg.coarse_voxel_for((0.32, 0.2, 0.03))
+    assert a == b and cfg.voxel < a <= 0.03 * 0.30   # on the ladder, never coarser than asked
+
+
+def test_a_quarter_turned_fit_of_a_square_ended_box_is_turned_back(library: ModelLibrary) -> None:
+    """A box with a square end and a block on one long face: a fit turned 90 degrees about its
+    long axis (box-04 came out so, rmse 2.7 mm against 1.5) is replaced by the right one."""
+    from skills.perception import registration as reg  # noqa: PLC0415
+
+    shape = Shape((box((0.16, 0.06, 0.06)), box((0.04, 0.02, 0.008), at=(0.03, 0.0, 0.034))))
+    lib = ModelLibrary.from_shapes({"bar": shape})
+    m = lib.prepared("bar")
+    cfg = lib.config
+    rng = np.random.default_rng(6)
+    hand2obj = np.eye(4)
+    hand2obj[:3, :3] = random_rotation(rng)
+    src = reg._Partial(_partial(shape, hand2obj, rng), cfg).fine(m.voxel)
+    long_axis = m.axes[:, 0]
+    F = np.eye(4)
+    F[:3, :3] = reg._axis_rotation(long_axis, np.pi / 2)
+    F[:3, 3] = m.centre - F[:3, :3] @ m.centre
+    T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel)
+    turned = reg.Candidate("bar", T, *reg._score(src, m, T, cfg), 0.0)
+    assert rotation_error_deg(invert_transform(T)[:3, :3], hand2obj[:3, :3]) > 80.0
+    fixed = reg.refine_flips(src, m, turned, cfg)
+    assert rotation_error_deg(invert_transform(fixed.obj2hand)[:3, :3], hand2obj[:3, :3]) < 5.0
+    assert fixed.rmse < turned.rmse
+
+
+def test_a_near_tie_with_a_far_closer_colour_wins_the_tie_break() -> None:
+    # thin look-alikes fit a 1 cm cloud at fitness 1.0; the right model, a little worse on
+    # geometry (0.94-0.98), was told apart only by its colour (distance 0.001 against 0.04)
+    from skills.perception.registration import Candidate, colour_tiebreak  # noqa: PLC0415
+
+    P, _ = Shape((box((0.18, 0.012, 0.01)),)).sample_surface(8_000, np.random.default_rng(0))
+    grey, red = np.tile((0.5, 0.5, 0.5), (len(P), 1)), np.tile((0.7, 0.2, 0.2), (len(P), 1))
+    lib = ModelLibrary({"fork-grey": (P, None, grey), "pen-red": (P.copy(), None, red)})
+    lib.prepare_all()
+    seen = P[::4] + np.random.default_rng(1).normal(0.0, 0.001, (len(P[::4]), 3))
+    look_alike = Candidate("pen-red", np.eye(4), 1.0, 0.0018, 0.9, 0.0)
+    right = Candidate("fork-grey", np.eye(4), 0.95, 0.0026, 0.9, 0.0)
+    assert colour_tiebreak([look_alike, right], seen, grey[::4], lib)[0].model_id == "fork-grey"
+    # the same near tie with the look-alike's colour seen stays with the better geometry
+    assert colour_tiebreak([look_alike, right], seen, red[::4], lib)[0].model_id == "pen-red"
+    # and a worse fit than the near-tie bounds never wins on colour
+    far = Candidate("fork-grey", np.eye(4), 0.90, 0.0026, 0.9, 0.0)
+    assert colour_tiebreak([look_alike, far], seen, grey[::4], lib)[0].model_id == "pen-red"
