@@ -125,4 +125,8 @@ def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world
     sk0 = InferStrategySkill(K, areas, stab, pref, check_placement=check)
     sk0.config = sk0.config.model_copy(update={"check_rounds": 0})
     got0 = _run(sk0, InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"]
-    assert near(got0[-1].world2obj) and got0[-1].extra["how"] == "ilp"
+    # (behind every passing one; alternatives within 15 cm of it fail too and follow it there:
+    # how many there are depends on the models trained on this machine's data)
+    tail = [p.id for p in got0 if near(p.world2obj)]
+    assert tail and [p.id for p in got0[-len(tail):]] == tail
+    assert next(p for p in got0 if p.id == tail[0]).extra["how"] == "ilp"
