@@ -141,15 +141,22 @@ def nearest_distances(query: ArrayLike, reference: ArrayLike) -> FloatArray:
     return np.asarray(to_o3d(Q).compute_point_cloud_distance(to_o3d(R)), dtype=np.float64)
 
 
-def pca_extents(points: ArrayLike) -> FloatArray:
-    """Side lengths (3,), descending, of the bounding box along the cloud's principal axes."""
+def _principal_coordinates(points: ArrayLike) -> tuple[FloatArray, FloatArray] | None:
+    """The centred cloud in its principal frame (N, 3) and the scatter's eigenvalues (3,); None under 3 points."""
     P = check_points(points)
     if len(P) < 3:
-        return np.zeros(3)
+        return None
     C = P - P.mean(axis=0)
-    _, vecs = np.linalg.eigh(C.T @ C)
-    proj = C @ vecs
-    ext = proj.max(axis=0) - proj.min(axis=0)
+    vals, vecs = np.linalg.eigh(C.T @ C)
+    return C @ vecs, vals
+
+
+def pca_extents(points: ArrayLike) -> FloatArray:
+    """Side lengths (3,), descending, of the bounding box along the cloud's principal axes."""
+    pc = _principal_coordinates(points)
+    if pc is None:
+        return np.zeros(3)
+    ext = pc[0].max(axis=0) - pc[0].min(axis=0)
     return np.sort(ext)[::-1].copy()
 
 
@@ -163,12 +170,10 @@ def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0
     plane, in ``step_deg`` steps over 90 degrees, to the smallest rectangle; rotation-invariant
     like :func:`pca_extents`, which it equals where the spreads differ.
     """
-    P = check_points(points)
-    if len(P) < 3:
+    pc = _principal_coordinates(points)
+    if pc is None:
         return np.zeros(3)
-    C = P - P.mean(axis=0)
-    vals, vecs = np.linalg.eigh(C.T @ C)
-    proj = C @ vecs
+    proj, vals = pc
     sd = np.sqrt(np.maximum(vals, 0.0))
     angles = np.radians(np.arange(0.0, 90.0, step_deg))
     cs, sn = np.cos(angles), np.sin(angles)
