@@ -146,15 +146,13 @@ def downsample_with_normals(points: FloatArray, normals: FloatArray | None, cfg:
     return down
 
 
-def prepare_features(points: FloatArray, normals: FloatArray | None, cfg: RegistrationConfig, v: float,
-             ) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
-    """:func:`_downsample` and the FPFH features of the result (for global alignment)."""
-    down = downsample_with_normals(points, normals, cfg, v)
+def fpfh_features(down: o3d.geometry.PointCloud, cfg: RegistrationConfig, v: float
+                  ) -> o3d.pipelines.registration.Feature:
+    """The FPFH features (for global alignment) of a cloud downsampled at ``v``, with normals."""
     # open3d 0.20's generated stub drops the default of ``indices`` (None: every point); passing
     # ``[]`` instead would compute no features at all, hence the ignore.
-    fpfh = _reg.compute_fpfh_feature(  # type: ignore[call-arg]
+    return _reg.compute_fpfh_feature(  # type: ignore[call-arg]
         down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v, max_nn=100))
-    return down, fpfh
 
 
 class ModelLibrary:
@@ -214,7 +212,9 @@ class ModelLibrary:
             ext = tight_extents(pts)
             v, vc = self.config.voxel_for(ext), self.config.coarse_voxel_for(ext)
             down = downsample_with_normals(pts, nrm, self.config, v)
-            coarse, fpfh = prepare_features(pts, nrm, self.config, vc)
+            # a small model's coarse voxel is its fine one: the same cloud serves both
+            coarse = down if vc == v else downsample_with_normals(pts, nrm, self.config, vc)
+            fpfh = fpfh_features(coarse, self.config, vc)
             dense = to_o3d(pts, col).voxel_down_sample(self.config.voxel / 2.5)
             dense_c = np.asarray(dense.colors, dtype=np.float64) if dense.has_colors() \
                 else np.zeros((len(dense.points), 3))

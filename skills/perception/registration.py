@@ -48,7 +48,7 @@ from skills.perception.model_library import (
     PreparedModel,
     RegistrationConfig,
     downsample_with_normals,
-    prepare_features,
+    fpfh_features,
     principal_frame,
 )
 from skills.perception.results import ObjectObservation, Reason
@@ -158,8 +158,15 @@ class _Partial:
 
     def __init__(self, points: FloatArray, cfg: RegistrationConfig) -> None:
         self.points, self.cfg = points, cfg
+        self._down: dict[float, o3d.geometry.PointCloud] = {}
         self._at: dict[float, tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]] = {}
         self._fine: dict[float, o3d.geometry.PointCloud] = {}
+
+    def _downsampled(self, voxel: float) -> o3d.geometry.PointCloud:
+        """The whole partial downsampled at ``voxel`` with normals (both subsets below are drawn from it)."""
+        if voxel not in self._down:
+            self._down[voxel] = downsample_with_normals(self.points, None, self.cfg, voxel)
+        return self._down[voxel]
 
     def at(self, voxel: float) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
         """Downsampled at ``voxel`` with normals and FPFH, ``coarse_max_points`` at most (the global search's source).
@@ -170,7 +177,8 @@ class _Partial:
         only to rank the hypotheses; the fine ICP decides the pose.
         """
         if voxel not in self._at:
-            down, fpfh = prepare_features(self.points, None, self.cfg, voxel)
+            down = self._downsampled(voxel)
+            fpfh = fpfh_features(down, self.cfg, voxel)
             k = int(np.ceil(len(down.points) / max(self.cfg.coarse_max_points, 1)))
             if k > 1:
                 down = down.uniform_down_sample(k)   # keeps indices 0, k, 2k, ...
@@ -187,7 +195,7 @@ class _Partial:
         point (a fixed choice: replays agree) fits and scores as well at a fraction of it.
         """
         if voxel not in self._fine:
-            down = downsample_with_normals(self.points, None, self.cfg, voxel)
+            down = self._downsampled(voxel)
             k = int(np.ceil(len(down.points) / max(self.cfg.fine_max_points, 1)))
             self._fine[voxel] = down.uniform_down_sample(k) if k > 1 else down
         return self._fine[voxel]
@@ -200,7 +208,7 @@ def _coarse_key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, flo
     its rmse says little about the fine fit's and is not held to ``max_rmse``.
     """
     ok = c.fitness >= cfg.min_fitness and c.coverage >= cfg.min_coverage
-    return (ok, round(c.fitness * min(1.0, c.coverage / max(cfg.min_coverage, 1e-9)), 3), -c.rmse)
+    return (ok, _fit_score(c, cfg), -c.rmse)
 
 
 def _strong(c: Candidate, cfg: RegistrationConfig) -> bool:
@@ -299,8 +307,13 @@ def _axis_rotation(axis: FloatArray, angle: float) -> FloatArray:
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
 
 
+def _fit_score(c: Candidate, cfg: RegistrationConfig) -> float:
+    """Fitness, discounted where the partial explains under ``min_coverage`` of the model."""
+    return round(c.fitness * min(1.0, c.coverage / max(cfg.min_coverage, 1e-9)), 3)
+
+
 def _key(c: Candidate, cfg: RegistrationConfig) -> tuple[bool, float, float]:
-    return (c.accepted(cfg), round(c.fitness * min(1.0, c.coverage / max(cfg.min_coverage, 1e-9)), 3), -c.rmse)
+    return (c.accepted(cfg), _fit_score(c, cfg), -c.rmse)
 
 
 def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: list[str] | None = None,
@@ -328,7 +341,7 @@ def register_candidates(partial: ArrayLike, library: ModelLibrary, model_ids: li
         if colors is not None and len(out) > 1:
             out = colour_tiebreak(out, P, check_points(colors, "colors"), library)
         if cfg.flip_hypotheses and out and out[0].accepted(cfg):
-            # the turns by 180 degrees of the fit that comes first only: they settle its pose
+            # the turns (refine_flips) of the fit that comes first only: they settle its pose
             # (a small feature on one face), and trying them on every candidate cost three
             # fine ICPs a model for a ranking they did not change
             m = library.prepared(out[0].model_id)
