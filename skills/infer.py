@@ -57,6 +57,7 @@ from placer_core.shapes import Shape, box
 from skills.base import FaultInjector, SkillBase
 from skills.goals import InferStrategyGoal, Placement
 from skills.knowledge import Knowledge
+from skills.perception.clouds import trimmed_bounds
 from skills.result import FailureReason, SkillResult
 from skills.verify import CheckPlacement, first_passing_placement
 from worlds.catalog import AreaModel, ObjectModel
@@ -108,7 +109,8 @@ def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
     """The geometry the robot has for a perceived object, as an :class:`ObjectModel`.
 
     The recognised library model when there is one; else a box around the observed cloud in
-    the object's perceived frame (``world2obj``: the cloud's resting box), mass a guess of
+    the object's perceived frame (``world2obj``: the cloud's resting box; its stray points
+    trimmed, :func:`skills.perception.clouds.trimmed_bounds`), mass a guess of
     0.3 kg (only the shape is used by sampling and planning).
     """
     o = knowledge.objects[object_id]
@@ -116,7 +118,7 @@ def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
         m = knowledge.models[o.model_id]
         return ObjectModel(m.id, m.category, m.shape, m.mass)
     local = (invert_transform(o.world2obj)[:3, :3] @ o.cloud.T).T + invert_transform(o.world2obj)[:3, 3]
-    lo, hi = local.min(axis=0), local.max(axis=0)
+    lo, hi = trimmed_bounds(local)   # less the stray points around a far cluster
     ext = np.maximum(hi - lo, 0.02)
     centre = (lo + hi) / 2
     size = (float(ext[0]), float(ext[1]), float(ext[2]))

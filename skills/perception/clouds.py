@@ -13,7 +13,7 @@ import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike, NDArray
 
-from placer_core.geometry import FloatArray, check_points
+from placer_core.geometry import FloatArray, check_points, invert_transform, transform_points
 
 IntArray = NDArray[np.int64]
 
@@ -188,18 +188,66 @@ def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0
     return np.sort(ext)[::-1].copy()
 
 
-def upright_box_pose(points: ArrayLike) -> FloatArray:
+#: stray points trimmed from each side of a cluster's box, per cent per pass (see trimmed_bounds)
+BOX_TRIM_PCT = 1.0
+BOX_TRIM_PASSES = 2
+
+
+def trimmed_bounds(local: ArrayLike, trim_pct: float = BOX_TRIM_PCT, passes: int = BOX_TRIM_PASSES
+                   ) -> tuple[FloatArray, FloatArray]:
+    """Bounds ``lo`` (3,), ``hi`` (3,) of points (N, 3) in their own frame, less the stray points.
+
+    Each pass drops the points outside the ``trim_pct`` / ``100 - trim_pct`` percentiles of
+    each axis, except below: the lowest points are where the object rests. Why: a cluster
+    seen from 2-3 m carries a few isolated points around it (the Kinect's axial noise at its
+    silhouette, floor returns just above the floor band); measured on office-1's survey (23
+    clusters against the objects' true boxes), min-max boxes were 4.0 / 4.6 cm too long / too
+    wide on average and 8 of them wider than the hand closes on; two 1 % passes left 0.6 /
+    1.1 cm and 1 such case. Clouds of fewer than 20 points are kept whole.
+    """
+    Q = check_points(local)
+    if not len(Q):
+        return np.zeros(3), np.zeros(3)
+    for _ in range(passes):
+        if len(Q) < 20:
+            break
+        lo, hi = np.percentile(Q, [trim_pct, 100.0 - trim_pct], axis=0)
+        lo[2] = Q[:, 2].min()
+        Q = Q[np.all((Q >= lo) & (Q <= hi), axis=1)]
+    return Q.min(axis=0), Q.max(axis=0)
+
+
+def upright_box_pose(points: ArrayLike, trim_pct: float = BOX_TRIM_PCT, passes: int = BOX_TRIM_PASSES
+                     ) -> FloatArray:
     """world2box (4, 4) of a cloud resting on a support: z up, x along its longest horizontal side.
 
     The rotation about z is that of the smallest rectangle around the XY points (over the
     directions of their convex hull's edges: the yaw of a book or a bottle lying at an angle),
     the origin the centre of the box around the points in that frame. A world-aligned box
     around a book lying at 45 deg is half again as wide as the book, so a grasp closing
-    across its "narrower side" closed on nothing (measured in tidy-small).
+    across its "narrower side" closed on nothing (measured in tidy-small). Stray points would
+    turn and widen the rectangle, so each of ``passes`` fits drops them as
+    :func:`trimmed_bounds` does and the next fits the rest; the box's bounds in this frame are
+    ``trimmed_bounds`` of the cloud.
     """
+    P = check_points(points)
+    T = _min_rectangle_pose(P)
+    for _ in range(passes):
+        if len(P) < 20:
+            break
+        local = transform_points(invert_transform(T), P)
+        lo, hi = trimmed_bounds(local, trim_pct, passes=1)
+        P = P[np.all((local >= lo - 1e-12) & (local <= hi + 1e-12), axis=1)]
+        T = _min_rectangle_pose(P)
+    lo, hi = trimmed_bounds(transform_points(invert_transform(T), check_points(points)), trim_pct, passes)
+    T[:3, 3] = T[:3, :3] @ ((lo + hi) / 2) + T[:3, 3]
+    return T
+
+
+def _min_rectangle_pose(P: FloatArray) -> FloatArray:
+    """world2box (4, 4) of the smallest XY rectangle around ``P`` (N, 3), z up (see upright_box_pose)."""
     from scipy.spatial import ConvexHull, QhullError  # noqa: PLC0415
 
-    P = check_points(points)
     T = np.eye(4)
     if len(P) < 3:
         T[:3, 3] = P.mean(axis=0) if len(P) else 0.0

@@ -398,6 +398,33 @@ def test_upright_box_pose_follows_a_lying_objects_yaw() -> None:
         assert np.allclose(upright_box_pose(P[::-1]), T)   # the same cloud, the same frame
 
 
+def test_stray_points_around_a_far_cluster_neither_widen_nor_turn_its_box() -> None:
+    from skills.perception.clouds import trimmed_bounds, upright_box_pose  # noqa: PLC0415
+
+    rng = np.random.default_rng(1)
+    # a book standing on its edge, 2.2 cm thick, turned 0.5 rad, as a cluster with 1 % of its
+    # points strewn up to 4 cm around its foot (what a 2.5 m view leaves: office-1's survey)
+    book = Shape((box((0.18, 0.022, 0.24), at=(0.0, 0.0, 0.12)),))
+    W = np.eye(4)
+    W[:3, :3] = rot_z(0.5)
+    W[:3, 3] = (1.0, 0.5, 0.0)
+    P = book.sample_surface(2000, rng)[0] @ W[:3, :3].T + W[:3, 3]
+    stray = W[:3, 3] + np.column_stack([rng.uniform(-0.13, 0.13, 20), rng.uniform(-0.05, 0.05, 20),
+                                        rng.uniform(0.0, 0.03, 20)]) @ W[:3, :3].T
+    cloud = np.vstack([P, stray])
+    T = upright_box_pose(cloud)
+    lo, hi = trimmed_bounds((cloud - T[:3, 3]) @ T[:3, :3])
+    assert hi[1] - lo[1] < 0.035                   # about its 2.2 cm, not the 10 cm of the strays
+    assert abs((hi[0] - lo[0]) - 0.18) < 0.01
+    assert abs(T[2, 3] + lo[2]) < 1e-9             # the foot stays where it rests
+    assert abs(np.sin(np.arctan2(T[1, 0], T[0, 0]) - 0.5)) < 0.03
+    raw = (cloud - T[:3, 3]) @ T[:3, :3]
+    assert np.ptp(raw[:, 1]) > 0.07                # the strays are there: min-max is 3x too wide
+    # few points: kept whole
+    lo_s, hi_s = trimmed_bounds(stray[:10])
+    assert np.allclose(lo_s, stray[:10].min(0)) and np.allclose(hi_s, stray[:10].max(0))
+
+
 def test_an_unrecognised_grasp_tells_an_upright_cup_from_a_flipped_one() -> None:
     """A cup held from the top: the palm hides its top (a knob, here), and its handle (centred
     in height) fits it upside down as well; this real cup's handle sits 4 mm lower than the
