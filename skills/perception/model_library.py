@@ -10,7 +10,7 @@ of model completion (:mod:`skills.perception.registration`).
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -65,6 +65,15 @@ class RegistrationConfig(BaseModel):
     coarse_max_points: int = 1000
     fine_margin: float = 0.05
     max_fine: int = 8
+    # ICP stops once an iteration changes fitness and rmse by less than this (relative): at
+    # open3d's 1e-6 most fits ran all their iterations for no change in the chosen pose
+    icp_relative_tol: float = 1e-4
+    # each coarse hypothesis gets this many ICP iterations first, and only the best
+    # ``screen_keep`` of them the full refinement (0: every one refined in full)
+    screen_iterations: int = 8
+    screen_keep: int = 1
+    screen_max_points: int = 300
+    flip_screen_tol: float = 0.1
     seed: int = 0
     threads: int | None = 1
     colour_fitness_tol: float = 0.02
@@ -146,13 +155,19 @@ def downsample_with_normals(points: FloatArray, normals: FloatArray | None, cfg:
     return down
 
 
-def fpfh_features(down: o3d.geometry.PointCloud, cfg: RegistrationConfig, v: float
-                  ) -> o3d.pipelines.registration.Feature:
-    """The FPFH features (for global alignment) of a cloud downsampled at ``v``, with normals."""
+def fpfh_features(down: o3d.geometry.PointCloud, cfg: RegistrationConfig, v: float,
+                  indices: Sequence[int] | None = None) -> o3d.pipelines.registration.Feature:
+    """The FPFH features (for global alignment) of a cloud downsampled at ``v``, with normals.
+
+    ``indices``: only these points' features (their neighbourhoods still use every point, so
+    each is the same as in the whole cloud's features, at a fraction of the cost).
+    """
+    param = o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v, max_nn=100)
+    if indices is not None:
+        return _reg.compute_fpfh_feature(down, param, list(indices))
     # open3d 0.20's generated stub drops the default of ``indices`` (None: every point); passing
     # ``[]`` instead would compute no features at all, hence the ignore.
-    return _reg.compute_fpfh_feature(  # type: ignore[call-arg]
-        down, o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.fpfh_radius_factor * v, max_nn=100))
+    return _reg.compute_fpfh_feature(down, param)  # type: ignore[call-arg]
 
 
 class ModelLibrary:

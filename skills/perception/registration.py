@@ -129,12 +129,32 @@ def _pca_hypotheses(partial: FloatArray, model: PreparedModel) -> list[FloatArra
     return out
 
 
-def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray, v: float) -> FloatArray:
+def _icp_result(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray, dist: float,
+                iters: int, tol: float) -> o3d.pipelines.registration.RegistrationResult:
+    """Point-to-plane ICP (Tukey loss of width ``dist``) from ``init``, at most ``iters`` iterations."""
+    est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=dist))
+    crit = _reg.ICPConvergenceCriteria(relative_fitness=tol, relative_rmse=tol, max_iteration=iters)
+    return _reg.registration_icp(src, dst, dist, init, est, crit)
+
+
+def _icp(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray, dist: float, iters: int,
+         tol: float) -> FloatArray:
+    """The (4, 4) transform of :func:`_icp_result`."""
+    return np.asarray(_icp_result(src, dst, init, dist, iters, tol).transformation, dtype=np.float64)
+
+
+#: the two ICP stages of a refinement: (correspondence distance in voxels, iterations)
+_STAGES = ((4.0, 15), (1.5, 10))
+
+
+def _refine(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: FloatArray, v: float,
+            tol: float, skip: int = 0) -> FloatArray:
+    """Both ICP stages from ``init`` at voxel ``v`` (the first less ``skip`` iterations already run)."""
     T = init
-    for dist, iters in ((4 * v, 15), (1.5 * v, 10)):
-        est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=dist))
-        res = _reg.registration_icp(src, dst, dist, T, est, _reg.ICPConvergenceCriteria(max_iteration=iters))
-        T = np.asarray(res.transformation, dtype=np.float64)
+    for k, (dist, iters) in enumerate(_STAGES):
+        n = iters - skip if k == 0 else iters
+        if n > 0:
+            T = _icp(src, dst, T, dist * v, n, tol)
     return T
 
 
@@ -171,20 +191,19 @@ class _Partial:
     def at(self, voxel: float) -> tuple[o3d.geometry.PointCloud, o3d.pipelines.registration.Feature]:
         """Downsampled at ``voxel`` with normals and FPFH, ``coarse_max_points`` at most (the global search's source).
 
-        The features are computed on the whole downsampled cloud, then every k-th point is
-        kept with its feature: the hypotheses' ICP and scores cost in proportion to the
+        Every k-th point of the downsampled cloud is kept with its feature (computed for those
+        points only, from their neighbourhoods in the whole cloud): the hypotheses' ICP and scores cost in proportion to the
         source's points (a shoe's 25 coarse refinements took 1.4 s on its 3,000) and need
         only to rank the hypotheses; the fine ICP decides the pose.
         """
         if voxel not in self._at:
             down = self._downsampled(voxel)
-            fpfh = fpfh_features(down, self.cfg, voxel)
             k = int(np.ceil(len(down.points) / max(self.cfg.coarse_max_points, 1)))
-            if k > 1:
+            if k > 1:   # the features of the kept points only (the same as the whole cloud's there)
+                fpfh = fpfh_features(down, self.cfg, voxel, range(0, len(down.points), k))
                 down = down.uniform_down_sample(k)   # keeps indices 0, k, 2k, ...
-                sub = _reg.Feature()
-                sub.data = np.ascontiguousarray(np.asarray(fpfh.data)[:, ::k])
-                fpfh = sub
+            else:
+                fpfh = fpfh_features(down, self.cfg, voxel)
             self._at[voxel] = (down, fpfh)
         return self._at[voxel]
 
@@ -232,9 +251,25 @@ def _register_one(partial: _Partial, m: PreparedModel, method: str, cfg: Registr
         else [np.asarray(rival_of, dtype=np.float64)]
     if cfg.pca_hypotheses:
         inits += _pca_hypotheses(partial.points, m)
+    v, tol = m.coarse_voxel, cfg.icp_relative_tol
+    # Screening: a few wide ICP iterations rank the hypotheses, and only the best go on (on
+    # the perception eval's 22-object sample this cut the coarse ICP time by half with every
+    # registration as right as before); a strong fit ends the search as before.
+    skip = cfg.screen_iterations if len(inits) > cfg.screen_keep else 0
+    if skip:
+        # ranked by ICP's own inlier fraction and rmse: scoring each on the model's tree
+        # (with its coverage) cost more than the screening's ICP itself
+        screened = []
+        k = int(np.ceil(len(src.points) / max(cfg.screen_max_points, 1)))
+        sub = src.uniform_down_sample(k) if k > 1 else src
+        for init in inits:
+            r = _icp_result(sub, m.coarse, init, _STAGES[0][0] * v, skip, tol)
+            screened.append((r.fitness, -r.inlier_rmse, np.asarray(r.transformation, dtype=np.float64)))
+        screened.sort(key=lambda x: (x[0], x[1]), reverse=True)
+        inits = [T for _, _, T in screened[:cfg.screen_keep]]
     best: Candidate | None = None
     for init in inits:
-        T = _refine(src, m.coarse, init, m.coarse_voxel)
+        T = _refine(src, m.coarse, init, v, tol, skip)
         c = Candidate(m.id, T, *_score(src, m, T, cfg), 0.0)
         if best is None or _coarse_key(c, cfg) > _coarse_key(best, cfg):
             best = c
@@ -249,7 +284,7 @@ def _retry_from(partial: _Partial, m: PreparedModel, c: Candidate, obj2hand: Flo
     """``c``, or the coarse fit of ``m`` from ``obj2hand`` where that ranks higher."""
     t0 = time.perf_counter()
     src, _ = partial.at(m.coarse_voxel)
-    T = _refine(src, m.coarse, obj2hand, m.coarse_voxel)
+    T = _refine(src, m.coarse, obj2hand, m.coarse_voxel, cfg.icp_relative_tol)
     r = Candidate(m.id, T, *_score(src, m, T, cfg), c.seconds + time.perf_counter() - t0)
     return r if _coarse_key(r, cfg) > _coarse_key(c, cfg) else \
         Candidate(c.model_id, c.obj2hand, c.fitness, c.rmse, c.coverage, r.seconds)
@@ -259,7 +294,7 @@ def _finish(partial: _Partial, m: PreparedModel, coarse: Candidate, cfg: Registr
     """The coarse fit refined by ICP on the fine clouds and scored there."""
     t0 = time.perf_counter()
     src = partial.fine(m.voxel)
-    T = _refine(src, m.down, coarse.obj2hand, m.voxel)
+    T = _refine(src, m.down, coarse.obj2hand, m.voxel, partial.cfg.icp_relative_tol)
     return Candidate(m.id, T, *_score(src, m, T, cfg), coarse.seconds + time.perf_counter() - t0)
 
 
@@ -290,11 +325,24 @@ def refine_flips(src: o3d.geometry.PointCloud, m: PreparedModel, best: Candidate
         square = min(sides[i], sides[j]) >= cfg.quarter_turn_ratio * max(sides[i], sides[j])
         turns += [(k, np.pi)] + ([(k, np.pi / 2), (k, -np.pi / 2)] if square else [])
     out = best
+    v, tol = m.voxel, cfg.icp_relative_tol
+    dist = _STAGES[0][0] * v
+    k_sub = int(np.ceil(len(src.points) / max(cfg.screen_max_points, 1)))
+    sub = src.uniform_down_sample(k_sub) if k_sub > 1 else src
+    # the fit's own inlier fraction on the screening subset: a turn that after a few ICP
+    # iterations explains clearly less (most of them: the object is not that symmetric) is
+    # not refined in full
+    own = _reg.evaluate_registration(sub, m.down, dist, best.obj2hand).fitness
     for k, angle in turns:
         F = np.eye(4)
         F[:3, :3] = _axis_rotation(axes[:, k], angle)   # about principal axis k through c
         F[:3, 3] = c - F[:3, :3] @ c
-        T = _refine(src, m.down, F @ best.obj2hand, m.voxel)   # each turn of the first fit
+        init = F @ best.obj2hand   # each turn of the first fit
+        if cfg.screen_iterations:
+            r = _icp_result(sub, m.down, init, dist, cfg.screen_iterations, tol)
+            if r.fitness < own - cfg.flip_screen_tol:
+                continue
+        T = _refine(src, m.down, init, v, tol)
         k_c = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
         if k_c.accepted(cfg) and k_c.fitness >= out.fitness - cfg.flip_fitness_tol and k_c.rmse < out.rmse:
             out = k_c
@@ -494,7 +542,7 @@ def refine_from_prior(partial: ArrayLike, library: ModelLibrary, best: Candidate
     with o3d_threads(cfg.threads):
         src = downsample_with_normals(check_points(partial, "partial"), None, cfg, m.voxel)  # ICP needs no FPFH
         for start in starts:
-            T = _refine(src, m.down, invert_transform(start), m.voxel)
+            T = _refine(src, m.down, invert_transform(start), m.voxel, cfg.icp_relative_tol)
             k = Candidate(m.id, T, *_score(src, m, T, cfg), best.seconds)
             if c is None or (k.accepted(cfg), k.fitness, -k.rmse) > (c.accepted(cfg), c.fitness, -c.rmse):
                 c = k

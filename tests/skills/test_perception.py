@@ -472,7 +472,7 @@ def test_a_fit_turned_over_is_turned_back_by_the_flip_hypotheses(library: ModelL
         F = np.eye(4)
         F[:3, :3] = 2.0 * np.outer(axes[:, k], axes[:, k]) - np.eye(3)
         F[:3, 3] = c - F[:3, :3] @ c
-        T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel)
+        T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel, cfg.icp_relative_tol)
         turned = reg.Candidate("box", T, *reg._score(src, m, T, cfg), 0.0)
         assert rotation_error_deg(invert_transform(T)[:3, :3], hand2obj[:3, :3]) > 170.0
         fixed = reg.refine_flips(src, m, turned, cfg)
@@ -521,7 +521,7 @@ def test_a_quarter_turned_fit_of_a_square_ended_box_is_turned_back(library: Mode
     F = np.eye(4)
     F[:3, :3] = reg._axis_rotation(long_axis, np.pi / 2)
     F[:3, 3] = m.centre - F[:3, :3] @ m.centre
-    T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel)
+    T = reg._refine(src, m.down, F @ invert_transform(hand2obj), m.voxel, cfg.icp_relative_tol)
     turned = reg.Candidate("bar", T, *reg._score(src, m, T, cfg), 0.0)
     assert rotation_error_deg(invert_transform(T)[:3, :3], hand2obj[:3, :3]) > 80.0
     fixed = reg.refine_flips(src, m, turned, cfg)
