@@ -192,9 +192,9 @@ class _Partial:
         """Downsampled at ``voxel`` with normals and FPFH, ``coarse_max_points`` at most (the global search's source).
 
         Every k-th point of the downsampled cloud is kept with its feature (computed for those
-        points only, from their neighbourhoods in the whole cloud): the hypotheses' ICP and scores cost in proportion to the
-        source's points (a shoe's 25 coarse refinements took 1.4 s on its 3,000) and need
-        only to rank the hypotheses; the fine ICP decides the pose.
+        points only, from their neighbourhoods in the whole cloud): the hypotheses' ICP and
+        scores cost in proportion to the source's points (a shoe's 25 coarse refinements took
+        1.4 s on its 3,000) and need only to rank the hypotheses; the fine ICP decides the pose.
         """
         if voxel not in self._at:
             down = self._downsampled(voxel)
