@@ -143,6 +143,12 @@ def _icp(src: o3d.geometry.PointCloud, dst: o3d.geometry.PointCloud, init: Float
     return np.asarray(_icp_result(src, dst, init, dist, iters, tol).transformation, dtype=np.float64)
 
 
+def _thinned(pc: o3d.geometry.PointCloud, max_points: int) -> tuple[o3d.geometry.PointCloud, int]:
+    """Every k-th point of ``pc`` (a fixed choice: replays agree), ``max_points`` at most, and k."""
+    k = int(np.ceil(len(pc.points) / max(max_points, 1)))
+    return (pc.uniform_down_sample(k) if k > 1 else pc), max(k, 1)
+
+
 #: the two ICP stages of a refinement: (correspondence distance in voxels, iterations)
 _STAGES = ((4.0, 15), (1.5, 10))
 
@@ -198,13 +204,11 @@ class _Partial:
         """
         if voxel not in self._at:
             down = self._downsampled(voxel)
-            k = int(np.ceil(len(down.points) / max(self.cfg.coarse_max_points, 1)))
-            if k > 1:   # the features of the kept points only (the same as the whole cloud's there)
-                fpfh = fpfh_features(down, self.cfg, voxel, range(0, len(down.points), k))
-                down = down.uniform_down_sample(k)   # keeps indices 0, k, 2k, ...
-            else:
-                fpfh = fpfh_features(down, self.cfg, voxel)
-            self._at[voxel] = (down, fpfh)
+            kept, k = _thinned(down, self.cfg.coarse_max_points)   # indices 0, k, 2k, ...
+            # the features of the kept points only (the same as the whole cloud's there)
+            fpfh = fpfh_features(down, self.cfg, voxel, range(0, len(down.points), k)) if k > 1 \
+                else fpfh_features(down, self.cfg, voxel)
+            self._at[voxel] = (kept, fpfh)
         return self._at[voxel]
 
     def fine(self, voxel: float) -> o3d.geometry.PointCloud:
@@ -214,9 +218,7 @@ class _Partial:
         point (a fixed choice: replays agree) fits and scores as well at a fraction of it.
         """
         if voxel not in self._fine:
-            down = self._downsampled(voxel)
-            k = int(np.ceil(len(down.points) / max(self.cfg.fine_max_points, 1)))
-            self._fine[voxel] = down.uniform_down_sample(k) if k > 1 else down
+            self._fine[voxel] = _thinned(self._downsampled(voxel), self.cfg.fine_max_points)[0]
         return self._fine[voxel]
 
 
@@ -253,15 +255,14 @@ def _register_one(partial: _Partial, m: PreparedModel, method: str, cfg: Registr
         inits += _pca_hypotheses(partial.points, m)
     v, tol = m.coarse_voxel, cfg.icp_relative_tol
     # Screening: a few wide ICP iterations rank the hypotheses, and only the best go on (on
-    # the perception eval's 22-object sample this cut the coarse ICP time by half with every
-    # registration as right as before); a strong fit ends the search as before.
+    # a 22-object sample of the perception eval's captures: 22 right against 21, in about half
+    # the coarse ICP time); a strong fit ends the search as before.
     skip = cfg.screen_iterations if len(inits) > cfg.screen_keep else 0
     if skip:
         # ranked by ICP's own inlier fraction and rmse: scoring each on the model's tree
         # (with its coverage) cost more than the screening's ICP itself
         screened = []
-        k = int(np.ceil(len(src.points) / max(cfg.screen_max_points, 1)))
-        sub = src.uniform_down_sample(k) if k > 1 else src
+        sub = _thinned(src, cfg.screen_max_points)[0]
         for init in inits:
             r = _icp_result(sub, m.coarse, init, _STAGES[0][0] * v, skip, tol)
             screened.append((r.fitness, -r.inlier_rmse, np.asarray(r.transformation, dtype=np.float64)))
@@ -327,12 +328,11 @@ def refine_flips(src: o3d.geometry.PointCloud, m: PreparedModel, best: Candidate
     out = best
     v, tol = m.voxel, cfg.icp_relative_tol
     dist = _STAGES[0][0] * v
-    k_sub = int(np.ceil(len(src.points) / max(cfg.screen_max_points, 1)))
-    sub = src.uniform_down_sample(k_sub) if k_sub > 1 else src
+    sub = _thinned(src, cfg.screen_max_points)[0]
     # the fit's own inlier fraction on the screening subset: a turn that after a few ICP
     # iterations explains clearly less (most of them: the object is not that symmetric) is
     # not refined in full
-    own = _reg.evaluate_registration(sub, m.down, dist, best.obj2hand).fitness
+    own = _reg.evaluate_registration(sub, m.down, dist, best.obj2hand).fitness if cfg.screen_iterations else 0.0
     for k, angle in turns:
         F = np.eye(4)
         F[:3, :3] = _axis_rotation(axes[:, k], angle)   # about principal axis k through c
