@@ -11,7 +11,7 @@ from placer_core.geometry import matrix_to_quat, rot_z
 from placer_core.shapes import Shape, box
 from worlds.bullet.bodies import create_body
 from worlds.bullet.client import BulletClient
-from worlds.bullet.kinect import Kinect, KinectConfig, backproject, look_at
+from worlds.bullet.kinect import Kinect, KinectConfig, backproject, incidence_angles, incidence_within, look_at
 from worlds.bullet.polar import PolarConfig, PolarRobot
 from worlds.robot.interface import CameraIntrinsics
 
@@ -103,6 +103,20 @@ def test_grazing_angles_are_dropped(client: BulletClient) -> None:
     assert low.sum() > 1000 and high.sum() > 500
     assert valid[low].mean() > 0.98
     assert valid[high].mean() < 0.02
+
+
+def test_the_capture_mask_keeps_exactly_the_pixels_within_the_incidence_limit() -> None:
+    # a floor seen at an angle (incidence up to ~87 deg), a slanted box face and a depth edge
+    intr = CameraIntrinsics()
+    v, u = np.mgrid[0:intr.height, 0:intr.width]
+    z = np.minimum(1.3 / np.maximum((v - 200) / intr.fy, 0.05), 4.0)
+    z[150:300, 250:400] = 1.2 + 0.004 * (u[150:300, 250:400] - 250)
+    z += np.random.default_rng(0).normal(0.0, 2e-4, z.shape)
+    for deg in (60.0, 78.0, 85.0):
+        ok = incidence_within(z, intr, np.radians(deg))
+        ref = incidence_angles(z, intr) <= np.radians(deg)
+        assert np.array_equal(ok, ref), deg
+        assert 0 < ok.sum() < ok.size and not ok[0].any() and not ok[:, -1].any()
 
 
 def test_out_of_range_and_too_near_give_no_return(client: BulletClient) -> None:
