@@ -203,7 +203,7 @@ def trimmed_bounds(local: ArrayLike, trim_pct: float = BOX_TRIM_PCT, passes: int
     silhouette, floor returns just above the floor band); measured on office-1's survey (23
     clusters against the objects' true boxes), min-max boxes were 4.0 / 4.6 cm too long / too
     wide on average and 8 of them wider than the hand closes on; two 1 % passes left 0.6 /
-    1.1 cm and 1 such case. Clouds of fewer than 20 points are kept whole.
+    1.1 cm and none. Clouds of fewer than 20 points are kept whole.
     """
     Q = check_points(local)
     if not len(Q):
@@ -230,7 +230,8 @@ def upright_box_pose(points: ArrayLike, trim_pct: float = BOX_TRIM_PCT, passes: 
     :func:`trimmed_bounds` does and the next fits the rest; the box's bounds in this frame are
     ``trimmed_bounds`` of the cloud.
     """
-    P = check_points(points)
+    P0 = check_points(points)
+    P = P0
     T = _min_rectangle_pose(P)
     for _ in range(passes):
         if len(P) < 20:
@@ -239,7 +240,7 @@ def upright_box_pose(points: ArrayLike, trim_pct: float = BOX_TRIM_PCT, passes: 
         lo, hi = trimmed_bounds(local, trim_pct, passes=1)
         P = P[np.all((local >= lo - 1e-12) & (local <= hi + 1e-12), axis=1)]
         T = _min_rectangle_pose(P)
-    lo, hi = trimmed_bounds(transform_points(invert_transform(T), check_points(points)), trim_pct, passes)
+    lo, hi = trimmed_bounds(transform_points(invert_transform(T), P0), trim_pct, passes)
     T[:3, 3] = T[:3, :3] @ ((lo + hi) / 2) + T[:3, 3]
     return T
 

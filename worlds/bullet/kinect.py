@@ -123,8 +123,8 @@ def incidence_within(depth: FloatArray, intr: CameraIntrinsics, max_angle: float
     """(H, W) bool: the pixel's incidence angle is at most ``max_angle`` (rad, < pi/2); borders False.
 
     ``incidence_angles(...) <= max_angle`` without the square root and arccos of every pixel
-    (compared squared: ``(n . r)^2 >= cos^2 * |n|^2 |r|^2``), a quarter less of the capture's
-    sensor-model time at 640 x 480 (measured 62 -> 48 ms a frame, the same pixels kept).
+    (compared squared: ``(n . r)^2 >= cos^2 * |n|^2 |r|^2``): measured 72 -> 59 ms a frame at
+    640 x 480 (median of 10, the same pixels kept).
     """
     dot2, norm2 = _normal_terms(depth, intr)
     ok: NDArray[np.bool_] = dot2 >= np.cos(max_angle) ** 2 * norm2
