@@ -12,6 +12,7 @@ from contextlib import contextmanager
 import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import ConvexHull, QhullError
 
 from placer_core.geometry import FloatArray, check_points, invert_transform, transform_points
 
@@ -160,6 +161,14 @@ def pca_extents(points: ArrayLike) -> FloatArray:
     return np.sort(ext)[::-1].copy()
 
 
+def _hull_vertices(xy: FloatArray) -> IntArray:
+    """Indices of the 2-D convex hull's vertices of ``xy`` (N, 2); every index where it is degenerate."""
+    try:
+        return np.asarray(ConvexHull(xy).vertices, dtype=np.int64)
+    except QhullError:   # under 3 points, or all on a line
+        return np.arange(len(xy), dtype=np.int64)
+
+
 def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0) -> FloatArray:
     """Side lengths (3,), descending, of a tight box around the cloud: principal axes, turned where they are arbitrary.
 
@@ -180,10 +189,15 @@ def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0
     for i, j in ((1, 2), (0, 1), (0, 2), (1, 2)):   # coordinate descent: a cube turns in every plane
         if min(sd[i], sd[j]) < similar * max(sd[i], sd[j]):
             continue
-        u = np.outer(proj[:, i], cs) + np.outer(proj[:, j], sn)     # (N, A) the turned axes' coordinates
-        v = np.outer(proj[:, j], cs) - np.outer(proj[:, i], sn)
+        # a rectangle's sides are set by the points' convex hull in that plane: the turns are
+        # tried on its vertices (tens instead of thousands of points; 28 ms a call was 4 % of
+        # a registration)
+        h = proj[_hull_vertices(proj[:, [i, j]]), :]
+        u = np.outer(h[:, i], cs) + np.outer(h[:, j], sn)     # (K, A) the turned axes' coordinates
+        v = np.outer(h[:, j], cs) - np.outer(h[:, i], sn)
         k = int(np.argmin(np.ptp(u, axis=0) * np.ptp(v, axis=0)))
-        proj[:, i], proj[:, j] = u[:, k].copy(), v[:, k].copy()
+        a, b = proj[:, i].copy(), proj[:, j].copy()
+        proj[:, i], proj[:, j] = a * cs[k] + b * sn[k], b * cs[k] - a * sn[k]
     ext = proj.max(axis=0) - proj.min(axis=0)
     return np.sort(ext)[::-1].copy()
 

@@ -495,6 +495,33 @@ def test_tight_extents_see_a_turned_cube_as_a_cube_where_principal_axes_do_not()
     np.testing.assert_allclose(tight_extents(L), pca_extents(L), atol=1e-9)
 
 
+def test_tight_extents_on_the_hull_equal_the_turns_tried_on_every_point() -> None:
+    # the turns are chosen on each plane's convex hull only; the reference tries them on all
+    # points (the previous code): the same box on a cube, a round body, a partial view
+    from skills.perception.clouds import _principal_coordinates, tight_extents  # noqa: PLC0415
+
+    def every_point(points: np.ndarray, similar: float = 0.8, step_deg: float = 3.0) -> np.ndarray:
+        proj, vals = _principal_coordinates(points)  # type: ignore[misc]
+        sd = np.sqrt(np.maximum(vals, 0.0))
+        ang = np.radians(np.arange(0.0, 90.0, step_deg))
+        for i, j in ((1, 2), (0, 1), (0, 2), (1, 2)):
+            if min(sd[i], sd[j]) < similar * max(sd[i], sd[j]):
+                continue
+            u = np.outer(proj[:, i], np.cos(ang)) + np.outer(proj[:, j], np.sin(ang))
+            v = np.outer(proj[:, j], np.cos(ang)) - np.outer(proj[:, i], np.sin(ang))
+            k = int(np.argmin(np.ptp(u, axis=0) * np.ptp(v, axis=0)))
+            proj[:, i], proj[:, j] = u[:, k].copy(), v[:, k].copy()
+        return np.sort(np.ptp(proj, axis=0))[::-1]
+
+    rng = np.random.default_rng(2)
+    cube, _ = Shape((box((0.2, 0.19, 0.18)),)).sample_surface(8_000, rng)
+    t = rng.uniform(0, 2 * np.pi, 6_000)
+    drum = np.column_stack([0.05 * np.cos(t), 0.05 * np.sin(t), rng.uniform(0, 0.06, 6_000)])
+    partial = cube[cube @ np.array([0.6, 0.5, 0.62]) > 0.0]
+    for P in (cube, drum, partial, cube[:3]):
+        P = P @ random_rotation(rng).T
+        np.testing.assert_allclose(tight_extents(P), every_point(P), atol=1e-12)
+
 def test_the_coarse_voxel_is_shared_by_models_of_one_size() -> None:
     from skills.perception.registration import RegistrationConfig  # noqa: PLC0415
 

@@ -119,6 +119,31 @@ def test_the_capture_mask_keeps_exactly_the_pixels_within_the_incidence_limit() 
         assert 0 < ok.sum() < ok.size and not ok[0].any() and not ok[:, -1].any()
 
 
+
+def test_the_mask_computed_on_a_window_agrees_with_the_whole_frame_where_asked() -> None:
+    # a plane whose incidence falls from 84 to 47 deg across the frame (the limit is crossed
+    # near its middle, so a window placed wrongly in the image changes the answer) before a
+    # far wall; windows on the image border (no margin there), one pixel and none
+    intr = CameraIntrinsics()
+    v, u = np.mgrid[0:intr.height, 0:intr.width]
+    nr = np.sin(np.radians(75.0)) * (u - intr.cx) / intr.fx + np.cos(np.radians(75.0))   # normal . ray
+    z = np.where(nr > 0.02, 0.5 / np.maximum(nr, 0.02), 10.0)
+    z += np.random.default_rng(1).normal(0.0, 2e-4, z.shape)
+    full = incidence_within(z, intr, np.radians(78.0))
+    windows = ((u > 250) & (u < 350) & (v > 100) & (v < 300), (u > 600) & (v < 30), (u < 50) & (v > 400),
+               (u == 310) & (v == 250), np.zeros_like(full))
+    for where in windows:
+        ok = incidence_within(z, intr, np.radians(78.0), where=where)
+        assert np.array_equal(ok[where], full[where])
+        rows, cols = np.flatnonzero(where.any(axis=1)), np.flatnonzero(where.any(axis=0))
+        outside = np.ones_like(where)
+        if len(rows):
+            outside[max(rows[0] - 1, 0):rows[-1] + 2, max(cols[0] - 1, 0):cols[-1] + 2] = False
+        assert not ok[outside].any()
+    # both answers occur in the first window: the limit is crossed inside it
+    assert 1000 < full[windows[0]].sum() < windows[0].sum() - 1000
+
+
 def test_out_of_range_and_too_near_give_no_return(client: BulletClient) -> None:
     _wall(client, 2.0)
     T = np.eye(4)

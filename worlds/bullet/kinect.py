@@ -76,8 +76,11 @@ def backproject(depth: FloatArray, intr: CameraIntrinsics) -> FloatArray:
     return np.stack([(u - intr.cx) * depth / intr.fx, (v - intr.cy) * depth / intr.fy, depth], axis=-1)
 
 
-def _normal_terms(depth: FloatArray, intr: CameraIntrinsics) -> tuple[FloatArray, FloatArray]:
+def _normal_terms(depth: FloatArray, intr: CameraIntrinsics, u0: int = 0, v0: int = 0
+                  ) -> tuple[FloatArray, FloatArray]:
     """``(n . r)^2`` and ``|n|^2 |r|^2`` per pixel (H, W) for the unnormalised normal ``n`` below.
+
+    ``depth`` may be a window of the image whose top-left pixel is column ``u0``, row ``v0``.
 
     With ``P = z r``, ``r = ((u - cx) / fx, (v - cy) / fy, 1)``, the normal ``P_u x P_v`` is
     ``z (-z_u / fy, -z_v / fx, z_u r_x / fy + z_v r_y / fx + z / (fx fy))`` and ``n . r = z^2 / (fx fy)``,
@@ -98,8 +101,8 @@ def _normal_terms(depth: FloatArray, intr: CameraIntrinsics) -> tuple[FloatArray
         return np.moveaxis(g, 0, axis)
 
     zu, zv = grad(1), grad(0)
-    rx = ((np.arange(W) - intr.cx) / intr.fx)[None, :]
-    ry = ((np.arange(H) - intr.cy) / intr.fy)[:, None]
+    rx = ((np.arange(u0, u0 + W) - intr.cx) / intr.fx)[None, :]
+    ry = ((np.arange(v0, v0 + H) - intr.cy) / intr.fy)[:, None]
     nx, ny = -zu / intr.fy, -zv / intr.fx
     nz = zu * rx / intr.fy + zv * ry / intr.fx + z / (intr.fx * intr.fy)
     dot2 = (z / (intr.fx * intr.fy)) ** 2
@@ -119,16 +122,42 @@ def incidence_angles(depth: FloatArray, intr: CameraIntrinsics) -> FloatArray:
     return ang
 
 
-def incidence_within(depth: FloatArray, intr: CameraIntrinsics, max_angle: float) -> NDArray[np.bool_]:
+def incidence_within(depth: FloatArray, intr: CameraIntrinsics, max_angle: float,
+                     where: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
     """(H, W) bool: the pixel's incidence angle is at most ``max_angle`` (rad, < pi/2); borders False.
 
     ``incidence_angles(...) <= max_angle`` without the square root and arccos of every pixel
     (compared squared: ``(n . r)^2 >= cos^2 * |n|^2 |r|^2``): measured 72 -> 59 ms a frame at
     640 x 480 (median of 10, the same pixels kept).
+
+    Args:
+        depth: (H, W) depth image, metres, finite everywhere.
+        intr: its camera.
+        max_angle: the largest incidence kept, rad.
+        where: (H, W) bool, the pixels whose answer is needed, or None for all. Only their
+            bounding box and a one-pixel margin (each pixel's gradients read its neighbours
+            only) are computed, and every pixel outside that is False: the same answer on
+            ``where`` as without it. An object held before the camera fills a few per cent of
+            the frame, and the whole frame's normals were half of a capture's time.
     """
-    dot2, norm2 = _normal_terms(depth, intr)
-    ok: NDArray[np.bool_] = dot2 >= np.cos(max_angle) ** 2 * norm2
-    ok[0, :] = ok[-1, :] = ok[:, 0] = ok[:, -1] = False
+    H, W = depth.shape
+    ok: NDArray[np.bool_] = np.zeros((H, W), dtype=bool)
+    if where is None:
+        v0, v1, u0, u1 = 0, H, 0, W
+    else:
+        rows, cols = np.flatnonzero(where.any(axis=1)), np.flatnonzero(where.any(axis=0))
+        if not len(rows):
+            return ok
+        v0, v1 = max(int(rows[0]) - 1, 0), min(int(rows[-1]) + 2, H)
+        u0, u1 = max(int(cols[0]) - 1, 0), min(int(cols[-1]) + 2, W)
+    if v1 - v0 < 3 or u1 - u0 < 3:
+        return ok   # every pixel is on the image border or next to the window's edge
+    dot2, norm2 = _normal_terms(depth[v0:v1, u0:u1], intr, u0, v0)
+    win = dot2 >= np.cos(max_angle) ** 2 * norm2
+    # the window's own edge rows and columns have one-sided gradients: margin pixels (not in
+    # ``where``) or the image border, False either way
+    win[0, :] = win[-1, :] = win[:, 0] = win[:, -1] = False
+    ok[v0:v1, u0:u1] = win
     return ok
 
 
@@ -194,7 +223,7 @@ class Kinect:
         valid = finite & (true_depth >= intr.min_range) & (true_depth <= intr.max_range)
         if cfg.max_incidence_deg < 90.0:
             valid &= incidence_within(np.where(finite, true_depth, cfg.render_far), intr,
-                                      float(np.radians(cfg.max_incidence_deg)))
+                                      float(np.radians(cfg.max_incidence_deg)), where=valid)
         if dropout:
             valid[:] = False
         depth = np.where(valid, depth, 0.0)
