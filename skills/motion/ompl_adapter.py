@@ -97,6 +97,24 @@ def seed_ompl_once(seed: int) -> None:
         _SEEDED.append(int(seed))
 
 
+def work_bounded(checks: list[int], max_checks: int | None, time_limit: float) -> Any:
+    """An OMPL termination condition: ``max_checks`` validity checks made, or ``time_limit`` s passed.
+
+    ``checks[0]`` is the validity checker's own count. A budget of checks is a fixed amount of
+    work, so a seeded query gets the same answer on a fast or a loaded machine; the wall-clock
+    limit is the backstop (None: the limit alone). Measured in office-1 at f29ae3f, with
+    ``make test`` beside it: every base plan timed out at its 2 s, and the mission placed
+    nothing. Keep the returned object alive for the solve (it holds the Python callable).
+    """
+    from ompl import base as ob  # noqa: PLC0415
+
+    timed = ob.timedPlannerTerminationCondition(float(time_limit))
+    if max_checks is None:
+        return timed
+    budget = int(max_checks)
+    return ob.plannerOrTerminationCondition(ob.PlannerTerminationCondition(lambda: checks[0] >= budget), timed)
+
+
 def _make_planner(name: str, si: Any) -> Any:
     from ompl import geometric as og  # noqa: PLC0415
 
@@ -265,4 +283,5 @@ def _length(path: FloatArray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
-__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "seed_ompl_once", "shortcut"]
+__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "seed_ompl_once", "shortcut",
+           "work_bounded"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from ompl import base as ob
@@ -19,7 +19,7 @@ from ompl import util as ou
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray
-from skills.motion.ompl_adapter import seed_ompl_once
+from skills.motion.ompl_adapter import seed_ompl_once, work_bounded
 from skills.navigation.footprint import FootprintMap
 
 ou.setLogLevel(ou.LOG_ERROR)
@@ -29,9 +29,10 @@ class PlannerConfig(BaseModel):
     """SE(2) planning parameters.
 
     Attributes:
-        time_limit_s: OMPL solve limit.
+        max_checks: footprint tests the planner may make (its work budget: a query's answer
+            does not depend on the machine's speed or load); None: the time limit alone.
+        time_limit_s: wall-clock backstop of the solve.
         resolution: state validity checking resolution (fraction of the space's extent).
-        simplify_s: path simplification time.
         check_step: spacing (m, and 0.1 rad counted as 0.1 m) of the final dense re-check.
         seed: OMPL's RNG seed (OMPL accepts it once per process, before its first sample).
         plan_extra_margin: extra clearance the sampler requires (m), so the simplified path
@@ -40,9 +41,11 @@ class PlannerConfig(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid")
-    time_limit_s: float = 2.0
+    # 20,000 checks: 3x the most a solved query took over 75 random goals in the five paper
+    # scenes (median 164, 90th percentile 2,800, max 6,600), about 0.4 s here
+    max_checks: int | None = 20_000
+    time_limit_s: float = 10.0
     resolution: float = 0.004
-    simplify_s: float = 0.3
     check_step: float = 0.02
     seed: int = 0
     plan_extra_margin: float = 0.015
@@ -140,7 +143,13 @@ def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: Pla
     space.setBounds(b)
     ss = og.SimpleSetup(space)
     extra = float(cfg.plan_extra_margin)
-    ss.setStateValidityChecker(lambda s: fmap.is_free((s.getX(), s.getY(), s.getYaw()), extra))
+    checks = [0]
+
+    def valid(s: Any) -> bool:   # an SE2 state (OMPL type)
+        checks[0] += 1
+        return fmap.is_free((s.getX(), s.getY(), s.getYaw()), extra)
+
+    ss.setStateValidityChecker(valid)
     si = ss.getSpaceInformation()
     si.setStateValidityCheckingResolution(cfg.resolution)
     a, g = space.allocState(), space.allocState()
@@ -150,10 +159,13 @@ def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: Pla
     g.setYaw(float(goal[2]))
     ss.setStartAndGoalStates(a, g)
     ss.setPlanner(og.RRTConnect(si))
-    solved = ss.solve(cfg.time_limit_s)
+    ptc = work_bounded(checks, cfg.max_checks, cfg.time_limit_s)
+    solved = ss.solve(ptc)
     if not solved or "Exact" not in str(ss.getLastPlannerStatus()):
         return None
-    ss.simplifySolution(cfg.simplify_s)
+    # no time limit: OMPL then runs simplifyMax, a fixed amount of work (a timed simplification
+    # made more shortcuts the faster the machine, and replays differed)
+    ss.simplifySolution(0.0)
     p = ss.getSolutionPath()
     out = np.array([[s.getX(), s.getY(), s.getYaw()] for s in p.getStates()], dtype=np.float64)
     del p, ss

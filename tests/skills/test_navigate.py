@@ -133,6 +133,75 @@ def test_planner_detours_around_the_wall_and_path_is_collision_free() -> None:
     assert plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([0.0, -0.5, 0.0])).status == "goal_invalid"
 
 
+def test_is_free_is_the_footprint_clearance_test_on_and_off_the_grid() -> None:
+    # the shortcut and the padded lookup give the definition's answer: poses near and far
+    # from the wall, across the room's edge and off the grid, at two margins
+    fm = _wall_map()
+    rng = np.random.default_rng(3)
+    lo, hi = fm.origin - 0.5, fm._top + 0.5
+    poses = np.column_stack([rng.uniform(lo[0], hi[0], 4000), rng.uniform(lo[1], hi[1], 4000),
+                             rng.uniform(-np.pi, np.pi, 4000)])
+    for extra in (0.0, 0.015):
+        got = [fm.is_free(p, extra) for p in poses]
+        want = [fm.footprint_clearance(p) >= fm._need + extra for p in poses]
+        assert got == want
+        assert 0.2 < np.mean(got) < 0.8   # both answers are common
+
+
+_PLAN_SCRIPT = """
+import sys, time, numpy as np
+sys.path.insert(0, {root!r})
+from tests.skills.test_navigate import _wall_map
+from skills.navigation import plan_se2
+from skills.navigation.planner import PlannerConfig
+fm = _wall_map()
+slow = float(sys.argv[1])
+if slow:
+    free = fm.is_free
+    def is_free(p, extra=0.0):
+        time.sleep(slow)   # a loaded machine: every test takes longer
+        return free(p, extra)
+    fm.is_free = is_free
+res = plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([1.5, -1.0, np.pi / 2]), PlannerConfig(max_checks=4000))
+print(res.status, repr(np.round(res.path, 12).tolist()))
+"""
+
+
+def test_a_work_bounded_base_plan_is_the_same_on_a_slow_machine(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # OMPL is seeded once per process, so each plan runs in a fresh one: a timed simplification
+    # made more shortcuts on a faster machine; a budget of checks makes the same ones
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    script = tmp_path / "plan.py"
+    script.write_text(_PLAN_SCRIPT.format(root=str(Path(__file__).resolve().parents[2])))
+    outs = [subprocess.run([sys.executable, str(script), slow], capture_output=True, text=True, check=True,
+                           timeout=300).stdout.strip().splitlines()[-1] for slow in ("0", "0.0002")]
+    assert outs[0].startswith("ok ") and outs[0] == outs[1]
+
+
+def test_the_check_budget_ends_a_query_that_has_no_path() -> None:
+    # a goal walled in on every side: the planner stops at its budget, not at its time limit
+    walls = Shape((box((0.1, 1.6, 1.0), at=(1.0, 0.0, 0.5)), box((0.1, 1.6, 1.0), at=(2.4, 0.0, 0.5)),
+                   box((1.5, 0.1, 1.0), at=(1.7, 0.8, 0.5)), box((1.5, 0.1, 1.0), at=(1.7, -0.8, 0.5))))
+    fm = FootprintMap.from_geometry([(walls, np.eye(4))], BOUNDS)
+    calls = [0]
+    free = fm.is_free
+
+    def counted(p, extra=0.0):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return free(p, extra)
+
+    fm.is_free = counted  # type: ignore[method-assign]
+    from skills.navigation.planner import PlannerConfig  # noqa: PLC0415
+
+    res = plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([1.7, 0.0, 0.0]),
+                   PlannerConfig(max_checks=3000, time_limit_s=60.0))
+    assert res.status == "timeout" and res.seconds < 30.0
+    assert 3000 <= calls[0] < 3000 + 200   # the budget, and the few checks of one last iteration
+
+
 def test_follower_converges_on_a_kinematic_base() -> None:
     robot = FakeRobot()
     f = PathFollower(np.array([[-1.5, -1.0, 0.0], [0.0, 1.2, 1.0], [1.5, -1.0, 2.0]]))
