@@ -187,7 +187,12 @@ class PlanGoal:
     object_id: str
     placement: Placement
     planner: str = "RRTConnect"
-    time_limit_s: float = 5.0
+    #: wall-clock backstop; the work budget below ends a plan first on this machine even
+    #: under load (20,000 checks took about 2.4 s here)
+    time_limit_s: float = 20.0
+    #: validity checks the arm planner may make (a fixed amount of work: the same plan on
+    #: any machine): 10x the most a transit took in tidy-small seed 0 (1,751 and 1,097)
+    max_checks: int | None = 20_000
 
 
 @dataclass(frozen=True)

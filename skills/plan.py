@@ -269,7 +269,7 @@ class PlanSkill(SkillBase):
         is_valid = start_tolerant(checker, q0, cfg.start_escape_rad)
         out: PlanOutcome = plan_joint_path(q0, c["poses"].descent[0], is_valid, self.robot.arm.lower,
                                            self.robot.arm.upper, goal.planner, goal.time_limit_s, cfg.resolution,
-                                           cfg.check_resolution, cfg.seed)
+                                           cfg.check_resolution, cfg.seed, max_checks=goal.max_checks)
         c["ompl"] = out
         if not out.ok:
             assert out.reason is not None

@@ -131,7 +131,8 @@ class PutBackSkill(SkillBase):
                 return SkillResult.failure(self._last_reason, f"no safe spot planned ({len(self.tried)} tried)",
                                            holding=oid, tried=list(self.tried))
             self._current = self._targets.pop(0)
-            self.planner.start(PlanGoal(oid, self._current[1], time_limit_s=3.0))
+            # half the usual budget: several spots are tried in turn, and a near one is quick
+            self.planner.start(PlanGoal(oid, self._current[1], max_checks=10_000))
             self._phase = "plan"
             return SkillResult.running(f"planning put-back at {self._current[0]}")
         assert self._current is not None

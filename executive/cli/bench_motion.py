@@ -100,7 +100,7 @@ def _bullet_path_free(client: Any, robot: Any, bodies: list[int], path: FloatArr
 
 
 def run_motion_bench(scenes: list[str], per_area: int, planner: str, time_limit: float, seed: int,
-                     bullet_check: bool) -> dict[str, Any]:
+                     bullet_check: bool, max_checks: int | None = 20_000) -> dict[str, Any]:
     """The benchmark as a dict (see :func:`motion`)."""
     from skills.goals import Placement, PlanGoal  # noqa: PLC0415
     from skills.plan import MotionScene, PlanConfig, PlanSkill  # noqa: PLC0415
@@ -157,7 +157,7 @@ def run_motion_bench(scenes: list[str], per_area: int, planner: str, time_limit:
                         return ms
 
                     skill = PlanSkill(robot, scene_fn, PlanConfig(seed=seed, ik_restarts=6))
-                    skill.start(PlanGoal(obj.id, pl, planner=planner, time_limit_s=time_limit))
+                    skill.start(PlanGoal(obj.id, pl, planner=planner, time_limit_s=time_limit, max_checks=max_checks))
                     res = skill.step()
                     while not res.done:
                         res = skill.step()
@@ -182,8 +182,8 @@ def run_motion_bench(scenes: list[str], per_area: int, planner: str, time_limit:
         client.close()
         out_scenes.append(_summary(rows) | {"scene": name})
         all_rows.extend(rows)
-    return {"planner": planner, "time_limit_s": time_limit, "seed": seed, "per_area": per_area,
-            "scenes": out_scenes, "total": _summary(all_rows),
+    return {"planner": planner, "time_limit_s": time_limit, "max_checks": max_checks, "seed": seed,
+            "per_area": per_area, "scenes": out_scenes, "total": _summary(all_rows),
             "failures": {r["reason"]: sum(1 for x in all_rows if x["reason"] == r["reason"])
                          for r in all_rows if r["reason"]}}
 
@@ -213,14 +213,16 @@ def motion(scenes: str = typer.Option("table-small,dish-rack,dish-racks,stemware
                                       "closet-rod,fridge", help="comma-separated scene names"),
            per_area: int = typer.Option(5, "--per-area", help="place queries per area"),
            planner: str = typer.Option("RRTConnect", help="OMPL planner"),
-           time_limit: float = typer.Option(5.0, "--time-limit", help="planner time limit, s"),
+           time_limit: float = typer.Option(20.0, "--time-limit", help="planner wall-clock backstop, s"),
+           max_checks: int = typer.Option(20_000, "--max-checks",
+                                          help="validity checks per plan (the planner's work budget; 0: none)"),
            seed: int = typer.Option(0, help="seed of the placements, IK restarts and OMPL"),
            bullet_check: bool = typer.Option(True, "--bullet-check/--no-bullet-check",
                                              help="re-check each path in pybullet at 0.01 rad"),
            json_out: bool = typer.Option(False, "--json", help="print JSON only")) -> None:
     """IK success and time, OMPL planning success and median time, path length, per scene."""
     out = run_motion_bench([s.strip() for s in scenes.split(",") if s.strip()], per_area, planner, time_limit, seed,
-                           bullet_check)
+                           bullet_check, max_checks or None)
     if json_out:
         emit(out)
         return

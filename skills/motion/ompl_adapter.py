@@ -129,7 +129,7 @@ def _make_planner(name: str, si: Any) -> Any:
 def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArray], bool], lower: FloatArray,
                     upper: FloatArray, planner: str = "RRTConnect", time_limit: float = 5.0,
                     resolution: float = 0.05, check_resolution: float = 0.01, seed: int = 0,
-                    simplify: bool = True) -> PlanOutcome:
+                    simplify: bool = True, max_checks: int | None = None) -> PlanOutcome:
     """Plan a collision-free joint path from ``q0`` to ``q1``.
 
     Args:
@@ -139,11 +139,14 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
         lower: (dof,) lower joint bounds.
         upper: (dof,) upper joint bounds.
         planner: one of :data:`PLANNERS`.
-        time_limit: planner time budget, s (the optimal planners use all of it).
+        time_limit: planner time budget, s (the optimal planners use all of it); with
+            ``max_checks`` the wall-clock backstop.
         resolution: largest joint step (rad) between states the planner checks on an edge.
         check_resolution: largest joint step (rad) of the final dense re-check.
         seed: OMPL's global RNG seed (set before the planner is made).
-        simplify: shortcut and smooth the path (OMPL's simplifier) within the time limit.
+        simplify: shortcut and smooth the path (OMPL's simplifier, a fixed amount of work).
+        max_checks: validity checks the planner may make, over all its solves (see
+            :func:`work_bounded`: the same answer on any machine); None: the time limit alone.
 
     Returns:
         A :class:`PlanOutcome`; expected failures are reasons, not exceptions.
@@ -187,7 +190,8 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
         left = float(time_limit) - (time.perf_counter() - t_start)
         if left <= 0.01:
             break
-        out = _solve(q0, q1, valid, lower, upper, planner, left, res, check_resolution, simplify, is_valid)
+        ptc = work_bounded(checks, max_checks, left)
+        out = _solve(q0, q1, valid, lower, upper, planner, ptc, res, check_resolution, simplify, is_valid)
         out = PlanOutcome(out.path, out.reason, out.plan_s, out.simplify_s, checks[0], out.status, out.length,
                           {"resolution": res})
         if out.reason is not FailureReason.PLANNING_FAILED or "dense" not in out.status:
@@ -196,7 +200,7 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
 
 
 def _solve(q0: FloatArray, q1: FloatArray, valid: Callable[[Any], bool], lower: FloatArray, upper: FloatArray,
-           planner: str, time_limit: float, resolution: float, check_resolution: float, simplify: bool,
+           planner: str, ptc: Any, resolution: float, check_resolution: float, simplify: bool,
            is_valid: Callable[[FloatArray], bool]) -> PlanOutcome:
     """One OMPL solve + simplify + dense check; every OMPL object dies with this frame."""
     from ompl import base as ob  # noqa: PLC0415
@@ -219,7 +223,7 @@ def _solve(q0: FloatArray, q1: FloatArray, valid: Callable[[Any], bool], lower: 
     ss.setStartAndGoalStates(start, goal)
     ss.setPlanner(_make_planner(planner, si))
     t0 = time.perf_counter()
-    status = ss.solve(float(time_limit))
+    status = ss.solve(ptc)
     plan_s = time.perf_counter() - t0
     text = str(status)
     if not ss.haveExactSolutionPath():

@@ -61,6 +61,56 @@ def test_ompl_failure_reasons():
         plan_joint_path(np.array([-1.0, 0.0]), np.array([-1.0, 1.0]), lambda q: q[1] < 0.5, lo, hi, planner="Nope")
 
 
+def test_the_check_budget_ends_an_arm_query_that_has_no_path():
+    # a wall with no way through: the planner stops at its budget of checks (over both of its
+    # resolutions), long before its wall-clock backstop
+    lo, hi = np.array([-2.0, -2.0]), np.array([2.0, 2.0])
+    calls = [0]
+
+    def wall(q):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return abs(q[0]) > 0.3
+
+    out = plan_joint_path(np.array([-1.0, 0.0]), np.array([1.0, 0.0]), wall, lo, hi, time_limit=60.0,
+                          max_checks=2000)
+    assert out.reason is FailureReason.PLANNING_TIMEOUT and out.plan_s < 30.0
+    assert 2000 <= out.checks < 2000 + 200 and calls[0] >= out.checks
+
+
+_ARM_SCRIPT = """
+import sys, time, numpy as np
+sys.path.insert(0, {root!r})
+from skills.motion.ompl_adapter import plan_joint_path
+slow = float(sys.argv[1])
+
+def free(q):
+    if slow:
+        time.sleep(slow)   # a loaded machine: every check takes longer
+    return not (abs(q[0]) < 0.4 and q[1] < 1.5)
+
+q0, q1 = np.full(7, 0.1), np.full(7, 0.1)
+q0[0], q1[0] = -1.5, 1.5
+out = plan_joint_path(q0, q1, free, np.full(7, -2.0), np.full(7, 2.0), planner="RRTstar", time_limit=60.0, seed=3,
+                      max_checks=3000)
+print(out.ok, out.checks, repr(np.round(out.path, 12).tolist()))
+"""
+
+
+def test_a_work_bounded_arm_plan_is_the_same_on_a_slow_machine(tmp_path):  # type: ignore[no-untyped-def]
+    # RRT* improves its path for as long as it may: under a time limit a slower machine gets
+    # a worse path, under a budget of checks the same one. OMPL is seeded once per process,
+    # so each plan runs in a fresh one, one of them with every check slowed down
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    script = tmp_path / "plan.py"
+    script.write_text(_ARM_SCRIPT.format(root=str(Path(__file__).resolve().parents[2])))
+    outs = [subprocess.run([sys.executable, str(script), slow], capture_output=True, text=True, check=True,
+                           timeout=300).stdout.strip().splitlines()[-1] for slow in ("0", "0.0002")]
+    assert outs[0].startswith("True ") and outs[0] == outs[1]
+
+
 def test_time_parameterisation_respects_limits():
     P = np.array([np.zeros(7), [1.0, 0.5, 0, 0, 0, 0, 0], [1.2, 0.6, 0.1, 0, 0, 0, 0], np.zeros(7)])
     T = time_parameterise(P, kin.WAM_MAX_VELOCITY)
