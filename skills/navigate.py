@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from placer_core.geometry import FloatArray, invert_transform, rot_z
 from placer_core.shapes import Shape
@@ -60,6 +60,13 @@ class NavigateConfig(BaseModel):
         reach_heights: heights above the target point whose top-down hand pose must have IK, m.
         avoid_xy: a goal's ``avoid`` poses exclude candidates within this distance, m ...
         avoid_yaw: ... and this heading difference, rad.
+        goal_tries: base poses tried for a target point when the planner finds no path to
+            the chosen one (its budget of checks spent: the pose is in a pocket the base cannot
+            drive into). Measured in office-1 at b93ba5b: the same pose, walled in by furniture
+            even without the objects' margins, was chosen 13 times for one placement, and the
+            object was given up as unreachable.
+        unreachable_radius: a pose the planner found no path to excludes candidates within
+            this distance (any heading: the pocket is a place), m.
         object_margin: clearance kept from perceived objects (``obstacles``), m. When no
             path or goal pose keeps it, the objects are tried without the margin (their own
             footprints); objects already under the base's footprint at the start are left out
@@ -86,6 +93,8 @@ class NavigateConfig(BaseModel):
     reach_heights: tuple[float, ...] = (0.05, 0.2)
     avoid_xy: float = 0.08
     avoid_yaw: float = 0.35
+    goal_tries: int = Field(default=4, ge=1)
+    unreachable_radius: float = 0.3
     object_margin: float = 0.05
     static_fallback: bool = False
     planner: PlannerConfig = PlannerConfig()
@@ -169,6 +178,7 @@ class NavigateSkill(SkillBase):
         self.stats = {"plan_seconds": 0.0, "path_length_m": 0.0, "corrections": 0, "ik_checks": 0,
                       "localisations": [], "object_obstacles": 0}
         self.map = self.static_map
+        self._unreachable: list[FloatArray] = []   # chosen poses the planner found no path to
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         if self.obstacles is not None:
             pieces, fmap = self._clear_of_base(list(self.obstacles(goal)))
@@ -190,6 +200,9 @@ class NavigateSkill(SkillBase):
                 # (only if configured) the static map alone; each step is reported
                 kind, make = self._fallbacks.pop(0)
                 self.map = make()
+                if self._unreachable:
+                    # the poses were unreachable on the other map: choose again on this one
+                    self._unreachable, self._phase = [], "goal"
                 self.stats.setdefault("object_fallbacks", []).append(f"{kind}: {res.message}")
                 if kind == "static_map":
                     self.stats["object_obstacles_ignored"] = res.message
@@ -264,14 +277,17 @@ class NavigateSkill(SkillBase):
             reaches = arm_reaches(self.robot, point, cfg.reach_heights)
             avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
 
+            pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
+
             def fresh_and_reaches(world2base: FloatArray) -> bool:
                 p = se2_of(world2base)
                 near = (np.hypot(*(avoid[:, :2] - p[:2]).T) < cfg.avoid_xy) & \
                     (np.abs(wrap(avoid[:, 2] - p[2])) < cfg.avoid_yaw)
-                return not bool(np.any(near)) and reaches(world2base)
+                walled = np.hypot(*(pockets[:, :2] - p[:2]).T) < cfg.unreachable_radius
+                return not bool(np.any(near)) and not bool(np.any(walled)) and reaches(world2base)
 
             found, checks = select_base_pose(point[:2], self.map, current,
-                                             fresh_and_reaches if len(avoid) else reaches, rc)
+                                             fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc)
             self.stats["ik_checks"] = checks
             if found is None:
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
@@ -291,6 +307,13 @@ class NavigateSkill(SkillBase):
             start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds
+        if res.status == "timeout" and self.goal.world2base_target is None \
+                and len(self._unreachable) + 1 < cfg.goal_tries:
+            # no path within the budget: another pose around the target, away from this one
+            self._unreachable.append(self._goal_pose.copy())
+            self.stats["unreachable_goals"] = [p.round(3).tolist() for p in self._unreachable]
+            self._phase = "goal"
+            return SkillResult.running(f"no base path to {self._goal_pose.round(2)}: choosing another pose")
         if not res.ok:
             reason = FailureReason.PLANNING_TIMEOUT if res.status == "timeout" else FailureReason.UNREACHABLE
             if res.status == "timeout":

@@ -375,6 +375,38 @@ def test_navigate_avoids_the_base_poses_it_is_told_to() -> None:
     assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9   # and still reaches the point
 
 
+def test_a_base_pose_walled_in_from_the_robot_is_given_up_for_the_next_one() -> None:
+    # the candidates nearest the robot stand in a closed pocket (walls all round, as in
+    # office-1, where one such pose was chosen 13 times for one placement): after the planner
+    # spends its budget on one, the next pose away from it is chosen and reached
+    t = 0.05
+    x0, x1, y0, y1 = -1.4, -0.3, 0.1, 1.5   # the pocket's inside
+    walls = Shape((box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y0 - t / 2, 0.5)),
+                   box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y1 + t / 2, 0.5)),
+                   box((t, y1 - y0, 1.0), at=(x0 - t / 2, (y0 + y1) / 2, 0.5)),
+                   box((t, y1 - y0, 1.0), at=(x1 + t / 2, (y0 + y1) / 2, 0.5))))
+    fm = FootprintMap.from_geometry([(walls, np.eye(4))], BOUNDS)
+    robot = FakeRobot((-2.0, 0.8, 0.0))
+    cfg = NavigateConfig()
+    cfg.planner.max_checks = 4000   # the pocket is closed: any budget is spent; a small one is quick
+    nav = NavigateSkill(robot, fm, _Localiser(robot), config=cfg)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(0.05, 0.8, 0.8)))
+    res = _run(nav)
+    assert res.ok, res.message
+    tried = res.data["unreachable_goals"]
+    assert 1 <= len(tried) < cfg.goal_tries
+    assert all(x0 < p[0] < x1 and y0 < p[1] < y1 for p in tried)   # each given up was in the pocket
+    end = robot.base.true
+    assert not (x0 < end[0] < x1 and y0 < end[1] < y1)
+    assert np.linalg.norm(end[:2] - se2_of(res.data["goal"])[:2]) < 0.03
+    # with one try only, the old behaviour: the pocket's pose, and no path
+    one = NavigateSkill(robot := FakeRobot((-2.0, 0.8, 0.0)), fm, _Localiser(robot),  # type: ignore[arg-type]
+                        config=cfg.model_copy(update={"goal_tries": 1}))
+    one.start(NavigateGoal(target=(0.05, 0.8, 0.8)))
+    res = _run(one)
+    assert not res.ok and "no base path (timeout)" in res.message
+
+
 def _ring_of_boxes(centre: tuple[float, float], radius: float) -> list:  # type: ignore[type-arg]
     """Boxes all round ``centre``: a base standing there is boxed in."""
     cube = Shape((box((0.12, 0.12, 0.1), at=(0.0, 0.0, 0.05)),))
