@@ -188,7 +188,7 @@ class PlanGoal:
     placement: Placement
     planner: str = "RRTConnect"
     #: wall-clock backstop; the work budget below ends a plan first on this machine even
-    #: under load (20,000 checks took about 2.4 s here)
+    #: under load (20,000 checks at the 120 us a check measured in tidy-small: about 2.4 s)
     time_limit_s: float = 20.0
     #: validity checks the arm planner may make (a fixed amount of work: the same plan on
     #: any machine): 10x the most a transit took in tidy-small seed 0 (1,751 and 1,097)

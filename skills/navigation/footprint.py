@@ -178,7 +178,7 @@ class FootprintMap:
         The same answer as ``footprint_clearance(pose) >= need``, computed as the planners need
         it (every OMPL state is one call): a pose far from every obstacle is decided by its own
         cell (see ``_reach_m``), any other by its test points' cells, without the general
-        queries' array checks (measured 231 -> 12 us a call over 20,000 random poses in apt-1).
+        queries' array checks (measured 231 -> 36 us a call over 20,000 random poses in apt-1, the same answers).
         """
         x, y, yaw = (float(v) for v in pose)
         need = self._need + extra
