@@ -85,8 +85,8 @@ class FootprintMap:
         self.origin = np.asarray(origin, dtype=np.float64)
         res = self.config.resolution
         self.clearance: FloatArray = distance_transform_edt(~occ) * res  # m to the nearest occupied cell
-        ext = self.origin + np.array(occ.shape) * res
-        self.bounds = np.array([self.origin, ext]) if bounds is None else np.asarray(bounds, dtype=np.float64)
+        self._top = self.origin + np.array(occ.shape) * res   # the grid's upper corner (world XY)
+        self.bounds = np.array([self.origin, self._top]) if bounds is None else np.asarray(bounds, dtype=np.float64)
         self._samples = footprint_samples(self.config)
         # the footprint rectangle is sampled every sample_step; a point's clearance must also
         # cover the gap to its neighbours
@@ -96,7 +96,6 @@ class FootprintMap:
         # the clearance field (a distance transform) changes by at most that distance, so a
         # pose whose own cell has clearance >= need + _reach_m is free without looking further
         self._reach_m = float(np.linalg.norm(self._samples, axis=1).max()) + res * np.sqrt(2.0)
-        self._top = self.origin + np.array(occ.shape) * res
         # is_free's lookup: the clearance padded with zeros (off the grid: no clearance) wide
         # enough that every test point of a pose on the grid falls inside it, flattened, and
         # the test points in cell units
@@ -157,8 +156,7 @@ class FootprintMap:
         P = np.atleast_2d(np.asarray(xy, dtype=np.float64))
         i, j = self.cell(P)
         c = self.clearance[i, j]
-        top = self.origin + np.array(self.occupied.shape) * self.config.resolution
-        outside = np.any((P < self.origin) | (P >= top), axis=1)
+        outside = np.any((P < self.origin) | (P >= self._top), axis=1)
         return np.where(outside, 0.0, c)
 
     def footprint_points(self, pose: FloatsLike) -> FloatArray:

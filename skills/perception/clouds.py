@@ -196,7 +196,7 @@ def tight_extents(points: ArrayLike, similar: float = 0.8, step_deg: float = 3.0
         u = np.outer(h[:, i], cs) + np.outer(h[:, j], sn)     # (K, A) the turned axes' coordinates
         v = np.outer(h[:, j], cs) - np.outer(h[:, i], sn)
         k = int(np.argmin(np.ptp(u, axis=0) * np.ptp(v, axis=0)))
-        a, b = proj[:, i].copy(), proj[:, j].copy()
+        a, b = proj[:, i], proj[:, j]   # both new columns are computed before either is written
         proj[:, i], proj[:, j] = a * cs[k] + b * sn[k], b * cs[k] - a * sn[k]
     ext = proj.max(axis=0) - proj.min(axis=0)
     return np.sort(ext)[::-1].copy()

@@ -206,8 +206,7 @@ class _Partial:
             down = self._downsampled(voxel)
             kept, k = _thinned(down, self.cfg.coarse_max_points)   # indices 0, k, 2k, ...
             # the features of the kept points only (the same as the whole cloud's there)
-            fpfh = fpfh_features(down, self.cfg, voxel, range(0, len(down.points), k)) if k > 1 \
-                else fpfh_features(down, self.cfg, voxel)
+            fpfh = fpfh_features(down, self.cfg, voxel, range(0, len(down.points), k) if k > 1 else None)
             self._at[voxel] = (kept, fpfh)
         return self._at[voxel]
 
@@ -295,7 +294,7 @@ def _finish(partial: _Partial, m: PreparedModel, coarse: Candidate, cfg: Registr
     """The coarse fit refined by ICP on the fine clouds and scored there."""
     t0 = time.perf_counter()
     src = partial.fine(m.voxel)
-    T = _refine(src, m.down, coarse.obj2hand, m.voxel, partial.cfg.icp_relative_tol)
+    T = _refine(src, m.down, coarse.obj2hand, m.voxel, cfg.icp_relative_tol)
     return Candidate(m.id, T, *_score(src, m, T, cfg), coarse.seconds + time.perf_counter() - t0)
 
 
