@@ -37,6 +37,7 @@ from skills.motion.ik import solve_ik, straight_line_ik
 from skills.motion.ompl_adapter import PlanOutcome, plan_joint_path
 from skills.motion.trajectory import Trajectory, time_parameterise
 from skills.result import FailureReason, SkillResult
+from worlds.robot import kinematics as kin
 from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
 
@@ -64,7 +65,16 @@ class PlanConfig(BaseModel):
 
     Attributes:
         preplace_distance: pre-place is this far back along the approach, m.
-        retreat_distance: retreat this far after release, back out of the palm's direction, m.
+        retreat_distance: retreat at least this far after release, back out of the palm's
+            direction, m.
+        max_retreat_distance: the retreat goes on (in ``retreat_step`` steps) until the open
+            hand is ``retreat_clearance`` clear of the released object at its placed pose, up
+            to this far, m. Why: the open fingers reach 0.144 m past the palm, so a 0.10 m
+            retreat left them around the object (measured in tidy-small seed 0: a book placed
+            with a side approach was hooked by a fingertip and dragged 1.1 m off the table
+            when the base drove away).
+        retreat_step: see ``max_retreat_distance``, m.
+        retreat_clearance: see ``max_retreat_distance``, m.
         margin: clearance of arm and hand from obstacles during transit, m.
         descent_margin: clearance of arm and hand during the descent and retreat, m.
         held_margin: clearance of the held object from obstacles, m.
@@ -83,6 +93,9 @@ class PlanConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     preplace_distance: float = 0.10
     retreat_distance: float = 0.10
+    max_retreat_distance: float = 0.26
+    retreat_step: float = 0.02
+    retreat_clearance: float = 0.01
     margin: float = 0.01
     descent_margin: float = 0.0
     held_margin: float = 0.0
@@ -141,11 +154,42 @@ class _Poses:
     retreat: FloatArray      # (M, 7) place -> retreat
 
 
+def retreat_path(q_place: FloatArray, base2hand_place: FloatArray, retreat_valid: Callable[[FloatArray], bool],
+                 released_clear: Callable[[FloatArray], bool] | None, cfg: PlanConfig,
+                 lower: FloatArray = kin.WAM_LOWER, upper: FloatArray = kin.WAM_UPPER) -> FloatArray | None:
+    """(M, 7) straight retreat of the open hand from ``q_place``, back out of the palm's direction.
+
+    At least ``cfg.retreat_distance``; then on in ``cfg.retreat_step`` steps until
+    ``released_clear`` (the open hand clear of the object just released) holds at the end, up
+    to ``cfg.max_retreat_distance``. None when a waypoint has no IK or collides
+    (``retreat_valid``), or the hand is still around the object at the longest retreat.
+    """
+    back = -base2hand_place[:3, 2]
+    path = straight_line_ik(q_place, base2hand_place, back, cfg.retreat_distance, retreat_valid,
+                            lower=lower, upper=upper)
+    done = cfg.retreat_distance
+    while path is not None and released_clear is not None and not released_clear(path[-1]):
+        if done + 1e-9 >= cfg.max_retreat_distance:
+            return None
+        step = min(cfg.retreat_step, cfg.max_retreat_distance - done)
+        T = np.array(base2hand_place, dtype=np.float64)
+        T[:3, 3] += back * done
+        more = straight_line_ik(path[-1], T, back, step, retreat_valid, lower=lower, upper=upper)
+        path = None if more is None else np.vstack([path, more[1:]])
+        done += step
+    return path
+
+
 def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base: FloatArray, q_ref: FloatArray,
                 descend_valid: Callable[[FloatArray], bool], transit_valid: Callable[[FloatArray], bool],
                 retreat_valid: Callable[[FloatArray], bool], cfg: PlanConfig,
-                lower: FloatArray, upper: FloatArray) -> tuple[_Poses | None, FailureReason | None, str]:
+                lower: FloatArray, upper: FloatArray,
+                released_clear: Callable[[FloatArray], bool] | None = None
+                ) -> tuple[_Poses | None, FailureReason | None, str]:
     """Place, pre-place and retreat configurations (and the straight paths between them).
+
+    ``released_clear``: the open hand is clear of the released object at its placed pose
+    (see :func:`retreat_path`); None: the retreat is ``cfg.retreat_distance`` long.
 
     Returns:
         (poses, None, "") or (None, reason, message): NO_IK when no IK solution exists for the
@@ -167,8 +211,7 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
         # the open hand backs out of the palm's direction (up for a top-down grasp): lifted
         # straight up, fingers open around a side-gripped glass catch its widening bowl and
         # topple it (measured: every martini glass placed that way moved)
-        retreat = straight_line_ik(q_place, base2hand_place, -base2hand_place[:3, 2], cfg.retreat_distance,
-                                   retreat_valid, lower=lower, upper=upper)
+        retreat = retreat_path(q_place, base2hand_place, retreat_valid, released_clear, cfg, lower, upper)
         if retreat is None:
             why = "no collision-free straight retreat"
             continue
@@ -248,10 +291,13 @@ class PlanSkill(SkillBase):
         transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers)
         descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers)
         retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
+        # the object itself, released at its target: the open hand must end clear of it
+        released = mk(self.arm_model, [(scene.held[0], np.asarray(pl.world2obj, dtype=np.float64))], None,
+                      cfg.retreat_clearance, 0.0, world2base, (0.0, 0.0, 0.0), self_collision=False, check_body=False)
         q0 = arm.joint_positions()
         t0 = time.perf_counter()
         poses, reason, msg = place_poses(self.arm_model, base2hand, approach, q0, descend.is_valid, transit.is_valid,
-                                         retreat.is_valid, cfg, arm.lower, arm.upper)
+                                         retreat.is_valid, cfg, arm.lower, arm.upper, released.is_valid)
         ik_s = time.perf_counter() - t0
         if poses is None:
             assert reason is not None

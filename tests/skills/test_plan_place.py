@@ -154,6 +154,42 @@ def test_plan_unreachable_no_ik_collision_lost_invalid():
     assert skill.step().reason is FailureReason.INVALID_GOAL
 
 
+def _hand_clear_of(q, shape, world2obj, world2base, margin):
+    from skills.motion.collision import ArmCollisionChecker
+    return ArmCollisionChecker(MODEL, [(shape, world2obj)], None, margin, 0.0, world2base, (0.0, 0.0, 0.0),
+                               self_collision=False, check_body=False).is_valid(q)
+
+
+def test_the_retreat_goes_on_until_the_open_fingers_are_clear_of_the_released_object():
+    # a box held deep in the hand (touching the palm), wider than the open fingers' span
+    # (0.092 m), released: the open fingertips reach 0.132 m past the palm and rest on it, so
+    # the fixed 0.10 m retreat left them touching it (a book was dragged off the table by a
+    # fingertip when the base drove away)
+    from skills.plan import PlanConfig
+    robot = FakeRobot()
+    wide = Shape((box((0.10, 0.06, 0.10)),))
+    deep = transform_from(np.diag([1.0, -1.0, -1.0]), (0, 0, 0.05))
+    w2o = robot.base.odometry() @ MODEL.base2hand(READY) @ deep
+    w2b = robot.base.odometry()
+    for cfg, clear in ((PlanConfig(), True), (PlanConfig(max_retreat_distance=0.10), None)):
+        skill = PlanSkill(robot, lambda g: MotionScene([], (wide, deep)), config=cfg)
+        skill.start(PlanGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o)))
+        res = next(r for r in iter(skill.step, None) if r.done)
+        if clear is None:   # the hand cannot get clear within 0.10 m: no plan, not a hooked object
+            assert not res.ok and res.message == "no collision-free straight retreat"
+            continue
+        assert res.ok, res.message
+        plan = res.data["trajectory"]
+        q_end = plan.retreat.waypoints[-1]
+        back = MODEL.base2hand(q_end)[:3, 3] - MODEL.base2hand(plan.q_place)[:3, 3]
+        assert 0.14 <= float(np.linalg.norm(back)) <= 0.17
+        assert _hand_clear_of(q_end, wide, w2o, w2b, 0.009)
+        # 10 cm back along the same line the fingers still straddle the box
+        ten = next(q for q in plan.retreat.waypoints
+                   if np.linalg.norm(MODEL.base2hand(q)[:3, 3] - MODEL.base2hand(plan.q_place)[:3, 3]) >= 0.099)
+        assert not _hand_clear_of(ten, wide, w2o, w2b, 0.0)
+
+
 def test_plan_timeout_injected():
     robot = FakeRobot()
     inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1, at_step=2)])
@@ -185,9 +221,11 @@ def test_place_success_opens_and_retreats():
     res = _run(skill)
     assert res.ok and res.data["holding"] is None
     assert robot.hand.opened == 1
-    # ended at the retreat, 10 cm above the place pose
+    # ended at the retreat, straight above the place pose, at least 10 cm and clear of the box
     end = MODEL.base2hand(robot.arm.q)[:3, 3]
-    assert np.allclose(end - MODEL.base2hand(plan.q_place)[:3, 3], [0, 0, 0.10], atol=0.01)
+    rise = end - MODEL.base2hand(plan.q_place)[:3, 3]
+    assert np.allclose(rise[:2], 0.0, atol=0.01) and 0.09 <= rise[2] <= 0.27
+    assert np.allclose(robot.arm.q, plan.retreat.waypoints[-1], atol=0.01)
     assert skill.steps < 400                                 # bounded: <= 24 physics steps per tick
     assert robot.n <= skill.steps * 24
 
