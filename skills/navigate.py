@@ -2,6 +2,8 @@
 
 Phases, each :meth:`step` advancing the simulation at most ``max_steps_per_tick`` physics steps:
 
+0. **stow** (with an injected :class:`skills.stow.StowSkill`): the arm and what it holds in
+   over the base first, since the footprint map tests the base alone; failure stops here;
 1. **goal**: a given ``world2base_target``, or for a ``target`` point (or an object/area the
    injected ``resolve_target`` turns into a point) a base pose from which the arm reaches it
    (:func:`skills.navigation.reach.select_base_pose`: free footprint + IK of a top-down hand
@@ -37,6 +39,7 @@ from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
 from skills.result import FailureReason, SkillResult
+from skills.stow import StowGoal, StowSkill
 from worlds.robot.interface import Robot
 
 #: hand z pointing at the floor, hand x along the base's x
@@ -152,9 +155,11 @@ class NavigateSkill(SkillBase):
     def __init__(self, robot: Robot, footprint_map: FootprintMap, localiser: LocaliseSkill | None = None,
                  resolve_target: Callable[[NavigateGoal], FloatArray | None] | None = None,
                  config: NavigateConfig | None = None, injector: FaultInjector | None = None,
-                 obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None) -> None:
+                 obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None,
+                 stow: StowSkill | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
+        self.stow = stow
         self.static_map = footprint_map
         self.map = footprint_map
         self.obstacles = obstacles
@@ -169,6 +174,9 @@ class NavigateSkill(SkillBase):
     # --- skill ---------------------------------------------------------------------------
     def _start(self, goal: NavigateGoal) -> None:
         self._phase = "goal"
+        if self.stow is not None:   # the arm in over the base before the base moves
+            self.stow.start(StowGoal())
+            self._phase = "stow"
         self._follower = None
         self._stalled = 0
         self._wait = 0
@@ -192,6 +200,17 @@ class NavigateSkill(SkillBase):
 
     def _step(self) -> SkillResult:
         r, cfg = self.robot, self.config
+        if self._phase == "stow":
+            assert self.stow is not None
+            res = self.stow.step()
+            if not res.done:
+                return res
+            if not res.ok:
+                return SkillResult.failure(res.reason or FailureReason.COLLISION,
+                                           f"cannot stow the arm before driving: {res.message}", **self.stats)
+            self.stats["stowed"] = bool(res.data.get("moved", False))
+            self._phase = "goal"
+            return SkillResult.running(res.message)
         if self._phase in ("goal", "plan"):
             res = self._choose_goal() if self._phase == "goal" else self._plan()
             if res.done and not res.ok and self._fallbacks and res.reason in (
@@ -251,6 +270,8 @@ class NavigateSkill(SkillBase):
 
     def _cancel(self) -> None:
         self.robot.base.stop()
+        if self.stow is not None:
+            self.stow.cancel()
         if self.localiser is not None:
             self.localiser.cancel()
         self._phase = "idle"

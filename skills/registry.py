@@ -50,6 +50,7 @@ from skills.put_back import ORIGIN_AREA, PutBackSkill, clear_of_origin
 from skills.rank_grasp import RankForGraspSkill
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
+from skills.stow import StowConfig, StowSkill
 from skills.survey import NextViewConfig, NextViewSkill
 from skills.verify import CheckPlacement, VerifySkill
 from worlds.robot.interface import Robot
@@ -67,6 +68,7 @@ class TidyState:
         cluster: object id -> (segmented cloud, box pose) before a close-range recognition.
         rejected: object id -> models a failed grasp disproved.
         first_seen: object id -> (4, 4) where segmentation first saw it (what it is, for reports).
+        grasped: the object the last successful grasp took (held while the hand holds anything).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -76,6 +78,7 @@ class TidyState:
     cluster: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
     rejected: dict[str, set[str]] = field(default_factory=dict)
     first_seen: dict[str, FloatArray] = field(default_factory=dict)
+    grasped: str | None = None
 
 
 class ObservedSkill:
@@ -183,6 +186,7 @@ class SkillSettings:
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     next_view: NextViewConfig = field(default_factory=NextViewConfig)
     navigate: NavigateConfig = field(default_factory=NavigateConfig)
+    stow: StowConfig = field(default_factory=StowConfig)
     # the locate step (one-view ICP of the model) loses floor objects seen from the mast (object_lost):
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
     grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
@@ -296,6 +300,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             clouds.pop((oid, None), None)
         if res.ok:
             oid = goal.object_id
+            st.grasped = oid
             st.hand2obj[oid] = np.asarray(res.data["hand2obj"], dtype=np.float64)
             st.origin[oid] = np.asarray(res.data["world2obj"], dtype=np.float64)
             K.objects[oid].world2obj = st.origin[oid].copy()
@@ -371,6 +376,13 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     # -- the skills --------------------------------------------------------------------------
     localise = LocaliseSkill(robot, room_map, injector=injector)
     nav_localiser = LocaliseSkill(robot, room_map)
+
+    def stow_scene() -> MotionScene:
+        # every known obstacle; the held object (if any) moves with the hand
+        if robot.hand.state().holding and st.grasped is not None:
+            return scene_for(st.grasped)
+        return MotionScene([*K.static_obstacles(), *((object_geometry(K, oid).shape, o.world2obj)
+                                                     for oid, o in K.objects.items())], None)
     planner = PlanSkill(robot, scene_fn, injector=injector)
 
     class _LiftedPlan(ObservedSkill):
@@ -470,7 +482,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
                                              injector=injector, grasp_fit=rank.fitter),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
-                                  obstacles=nav_obstacles),
+                                  obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
+                                                                          injector=injector)),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id

@@ -60,6 +60,10 @@ class PlanOutcome:
         return self.reason is None
 
 
+#: rad a measured start configuration may lie past a joint limit and still be planned from
+START_LIMIT_TOL = 0.02
+
+
 def dense_path(path: FloatArray, resolution: float) -> FloatArray:
     """Linearly interpolate ``path`` (K, dof) so no joint moves more than ``resolution`` rad per step.
 
@@ -164,6 +168,9 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
                          f"{q0.shape}/{q1.shape}/{upper.shape}")
     if planner not in PLANNERS:
         raise ValueError(f"skills/motion/ompl_adapter.py: planner: unknown {planner!r}, expected one of {PLANNERS}")
+    # a measured start a hair past a limit (the joint controller's overshoot) starts at the limit
+    q0 = np.where((q0 < lower) & (q0 >= lower - START_LIMIT_TOL), lower,
+                  np.where((q0 > upper) & (q0 <= upper + START_LIMIT_TOL), upper, q0))
     if np.any(q0 < lower - 1e-9) or np.any(q0 > upper + 1e-9) or not is_valid(q0):
         return PlanOutcome(None, FailureReason.COLLISION, status="invalid start")
     if np.any(q1 < lower - 1e-9) or np.any(q1 > upper + 1e-9) or not is_valid(q1):

@@ -283,3 +283,58 @@ def test_place_cancel_is_safe():
     assert np.allclose(robot.arm.target, q) and robot.hand.closed and robot.hand.opened == 0
     skill.cancel()   # idempotent
     assert invert_transform(np.eye(4)).shape == (4, 4)
+
+
+# -- stow: the arm in over the base before the base drives -----------------------------------
+
+def _stow(robot, obstacles=(), held=(OBJ, H2O), max_ticks=3000):
+    from skills.stow import StowGoal, StowSkill
+    skill = StowSkill(robot, lambda: MotionScene(list(obstacles), held))
+    skill.start(StowGoal())
+    return skill, _run(skill, max_ticks)
+
+
+def test_stow_brings_the_hand_and_the_held_box_in_over_the_base_without_touching_the_table():
+    from skills.motion.collision import ArmCollisionChecker
+    from skills.stow import StowSkill
+    robot = FakeRobot()
+    w2o = _target(robot)
+    table = _table_under(w2o)
+    trail = []
+    step = robot.arm.step
+    robot.arm.step = lambda: (step(), trail.append(robot.arm.q.copy()))
+    from worlds.bullet.polar import HOME_Q
+    probe = StowSkill(robot, lambda: MotionScene([table], (OBJ, H2O)))
+    assert not probe.stowed(READY, MotionScene([], (OBJ, H2O)))
+    assert probe.stowed(HOME_Q, MotionScene([], None))      # the folded start pose needs no stowing
+    skill, res = _stow(robot, [table])
+    assert res.ok and res.data["moved"], res.message
+    assert skill.stowed(robot.arm.q, MotionScene([], (OBJ, H2O)))
+    hand = MODEL.base2hand(robot.arm.q)[:3, 3]
+    assert abs(hand[0]) <= 0.325 and abs(hand[1]) <= 0.275
+    checker = ArmCollisionChecker(MODEL, [table], (OBJ, H2O), 0.0, 0.0, robot.base.odometry(), (0.2, 0.2, 0.2))
+    assert len(trail) > 50 and all(checker.is_valid(q) for q in trail[::5])
+    # already stowed: nothing moves
+    n = robot.arm.steps
+    _, again = _stow(robot, [table])
+    assert again.ok and not again.data["moved"] and robot.arm.steps == n
+
+
+def test_stow_fails_without_moving_when_no_carry_pose_is_free():
+    robot = FakeRobot()
+    lid = (Shape((box((0.9, 0.9, 0.1)),)), transform_from(np.eye(3), (1.0, 2.0, 1.0)))  # over the base at 1 m
+    _, res = _stow(robot, [lid])
+    assert res.reason is FailureReason.NO_IK and robot.arm.steps == 0
+
+
+def test_navigate_does_not_drive_when_the_arm_cannot_be_stowed():
+    from skills.goals import NavigateGoal
+    from skills.navigate import NavigateSkill
+    from skills.stow import StowSkill
+    robot = FakeRobot()
+    robot.base.command_velocity = lambda *a: (_ for _ in ()).throw(AssertionError("the base moved"))
+    lid = (Shape((box((0.9, 0.9, 0.1)),)), transform_from(np.eye(3), (1.0, 2.0, 1.0)))
+    nav = NavigateSkill(robot, None, stow=StowSkill(robot, lambda: MotionScene([lid], (OBJ, H2O))))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(3.0, 2.0, 0.5)))
+    res = _run(nav)
+    assert res.reason is FailureReason.NO_IK and res.message.startswith("cannot stow the arm before driving")

@@ -1,0 +1,226 @@
+"""The ``stow`` step of navigation: bring the arm (and what it holds) in over the base first.
+
+The base planner tests the base's footprint only (:class:`skills.navigation.footprint.FootprintConfig`:
+"the base with the arm folded over it"), so a base that drives with the arm still out where
+it placed or picked sweeps the hand through whatever is there (measured in tidy-small seed 0:
+a book placed and verified was pushed 1.1 m along the table and off it by the open hand as
+the base drove to the next object). :class:`StowSkill`:
+
+1. **check**: nothing to do when the arm from the shoulder on (the link frames, the elbow
+   among them), the hand's parts and the held object's centre already lie over the base's
+   footprint (``footprint``, base frame XY);
+2. **ik**: a carry configuration: the palm at the first of ``carry_points`` (base frame;
+   ``carry_points_held`` while holding) that has a collision-free IK solution (arm, hand and
+   held object against the known obstacles and the robot's body), keeping the hand's current
+   orientation (the held object does not turn in the hand), else palm down;
+3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`);
+4. **move**: follow it; an arm that lags its set-points is blocked (``collision``).
+
+Failures (``no_ik``, ``planning_timeout``, ``collision``) stop the navigation: driving
+with the arm out is what this prevents.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from placer_core.geometry import FloatArray, transform_points
+from skills.base import FaultInjector, SkillBase
+from skills.motion.collision import ArmCollisionChecker
+from skills.motion.ik import solve_ik
+from skills.motion.ompl_adapter import plan_joint_path
+from skills.motion.trajectory import TrajectoryFollower, time_parameterise
+from skills.plan import MotionScene, start_tolerant
+from skills.result import FailureReason, SkillResult
+from worlds.robot.arm_model import ArmModel
+from worlds.robot.interface import Robot
+
+#: palm down, hand x along the base's x
+PALM_DOWN: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+class StowGoal(BaseModel):
+    """No parameters: stow for the robot's current hand state."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class StowConfig(BaseModel):
+    """Stow parameters (base frame, metres).
+
+    Attributes:
+        footprint: (length, width) of the rectangle, centred on the base origin, that the arm,
+            hand and held object must lie over: the base (0.65 x 0.55) with 7.5 cm more
+            front and back (the folded start pose has its elbow 6.4 cm behind the base) and
+            the base planner's 5 cm margin at the sides.
+        carry_points: palm positions tried for an empty hand, in order. To the right of the
+            Kinect's line of sight, so the stowed hand does not hide the floor in front.
+        carry_points_held: palm positions tried while holding an object (over the middle, high:
+            the object hangs below the palm and must clear the base's top at 0.31 m).
+        margin: clearance of arm and hand from the obstacles, m.
+        ik_restarts: random IK restarts per carry point.
+        ik_solutions: distinct collision-free solutions per carry point searched for one
+            whose elbow is over the base too.
+        limit_margin: the carry configuration keeps this far inside the joint limits, rad
+            (the arm held there overshoots a little; a start past a limit cannot be planned from).
+        max_checks: the planner's budget of validity checks.
+        time_limit_s: the planner's wall-clock backstop, s.
+        resolution: planner edge-check step, rad.
+        check_resolution: dense re-check step of the final path, rad.
+        start_escape_rad: collisions present at the start are forgiven this close to it, rad.
+        velocity_scale: fraction of the joint speed limits used.
+        collision_tol: joint lag (rad) behind the set-points that means the arm is blocked.
+        steps_per_tick: physics steps per :meth:`step`.
+        physics_hz: physics steps per second.
+        seed: IK restarts and OMPL seed.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    footprint: tuple[float, float] = (0.8, 0.65)
+    carry_points: tuple[tuple[float, float, float], ...] = ((0.18, -0.2, 0.95), (0.22, -0.12, 1.0),
+                                                           (0.2, 0.0, 1.05))
+    carry_points_held: tuple[tuple[float, float, float], ...] = ((0.2, 0.0, 1.05), (0.1, 0.0, 1.0),
+                                                                (0.25, 0.0, 0.95))
+    margin: float = 0.01
+    ik_restarts: int = 6
+    ik_solutions: int = 4
+    limit_margin: float = 0.1
+    max_checks: int = 10000
+    time_limit_s: float = 20.0
+    resolution: float = 0.05
+    check_resolution: float = 0.01
+    start_escape_rad: float = 0.35
+    velocity_scale: float = 0.6
+    collision_tol: float = 0.35
+    steps_per_tick: int = 24
+    physics_hz: float = 240.0
+    seed: int = 0
+
+
+def over_footprint(points_base: FloatArray, footprint: tuple[float, float]) -> bool:
+    """True when every (N, 3) base-frame point lies over the (length, width) base rectangle."""
+    hx, hy = footprint[0] / 2, footprint[1] / 2
+    p = np.asarray(points_base, dtype=np.float64).reshape(-1, 3)
+    return bool(np.all(np.abs(p[:, 0]) <= hx) and np.all(np.abs(p[:, 1]) <= hy))
+
+
+class StowSkill(SkillBase):
+    """Move the arm to a carry configuration over the base (see the module docstring).
+
+    Args:
+        robot: the robot (arm, hand, base odometry).
+        scene_fn: ``() -> MotionScene``: the known obstacles and the held object, if any.
+        config: parameters.
+        injector: shared fault script.
+        arm_model: link geometry.
+
+    SUCCESS data: ``moved`` (False when already stowed), ``q`` (7,), ``checks``.
+    """
+
+    name = "stow"
+    goal_type = StowGoal
+
+    def __init__(self, robot: Robot, scene_fn: Callable[[], MotionScene], config: StowConfig | None = None,
+                 injector: FaultInjector | None = None, arm_model: ArmModel | None = None) -> None:
+        super().__init__(injector)
+        self.robot = robot
+        self.scene_fn = scene_fn
+        self.config = config or StowConfig()
+        self.arm_model = arm_model if arm_model is not None else ArmModel()
+        self._follower: TrajectoryFollower | None = None
+        self._cmd = np.zeros(7)
+
+    def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
+        """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
+        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        # link frames 3-7 (the elbow is frame 4: a folded arm can still point it out forward), palm, fingers
+        poses = self.arm_model.moving_poses(q, fingers)[2:]
+        pts = [poses[:, :3, 3]]
+        if scene.held is not None:
+            pts.append(transform_points(self.arm_model.base2hand(q) @ np.asarray(scene.held[1]), np.zeros((1, 3))))
+        return over_footprint(np.vstack(pts), self.config.footprint)
+
+    def _start(self, goal: StowGoal) -> None:
+        self._phase = "check"
+        self._follower = None
+        self._t = 0.0
+
+    def _step(self) -> SkillResult:
+        if self._phase == "check":
+            return self._plan()
+        return self._move()
+
+    def _plan(self) -> SkillResult:
+        cfg, arm = self.config, self.robot.arm
+        q0 = np.asarray(arm.joint_positions(), dtype=np.float64)
+        scene = self.scene_fn()
+        if self.stowed(q0, scene):
+            return SkillResult.success("already stowed", moved=False, q=q0, checks=0)
+        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        checker = ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.margin, 0.0,
+                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), fingers)
+        R_now = self.arm_model.base2hand(q0)[:3, :3]
+        goal_q = None
+        for point in (cfg.carry_points_held if scene.held is not None else cfg.carry_points):
+            for R in (R_now, PALM_DOWN):
+                T = np.eye(4)
+                T[:3, :3], T[:3, 3] = R, point
+                sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,
+                                np.asarray(arm.upper) - cfg.limit_margin, restarts=cfg.ik_restarts,
+                                seed=cfg.seed, max_solutions=cfg.ik_solutions)
+                goal_q = next((q for q in sols.solutions if self.stowed(q, scene)), None)
+                if goal_q is not None:
+                    break
+            if goal_q is not None:
+                break
+        if goal_q is None:
+            return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
+        out = plan_joint_path(q0, goal_q, start_tolerant(checker, q0, cfg.start_escape_rad), arm.lower, arm.upper,
+                              "RRTConnect", cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
+                              max_checks=cfg.max_checks)
+        if not out.ok or out.path is None:
+            reason = out.reason if out.reason is not None else FailureReason.PLANNING_TIMEOUT
+            return SkillResult.failure(reason, f"no arm path to the carry configuration ({out.status})",
+                                       checks=out.checks)
+        traj = time_parameterise(out.path, arm.max_velocity, velocity_scale=cfg.velocity_scale)
+
+        def set_targets(q: FloatArray) -> None:
+            self._cmd = np.asarray(q, dtype=np.float64)
+            arm.set_joint_targets(self._cmd)
+
+        self._follower = TrajectoryFollower(traj, set_targets, self.robot.sim_step, 1.0 / cfg.physics_hz)
+        self._goal_q, self._checks = goal_q, out.checks
+        self._phase = "move"
+        return SkillResult.running("stowing the arm", checks=out.checks)
+
+    def _move(self) -> SkillResult:
+        cfg, arm = self.config, self.robot.arm
+        f = self._follower
+        assert f is not None
+        f.step(cfg.steps_per_tick)
+        lag = float(np.max(np.abs(arm.joint_positions() - self._cmd)))
+        if lag > cfg.collision_tol:
+            self._halt_arm()
+            return SkillResult.failure(FailureReason.COLLISION, f"arm blocked while stowing (lag {lag:.2f} rad)")
+        if f.done and (arm.at_target(0.02) or self._t > 2.0):
+            return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks)
+        if f.done:
+            self._t += cfg.steps_per_tick / cfg.physics_hz
+        return SkillResult.running("stowing the arm")
+
+    def _halt_arm(self) -> None:
+        q = self.robot.arm.joint_positions()
+        self._cmd = np.asarray(q, dtype=np.float64)
+        self.robot.arm.set_joint_targets(q)
+
+    def _cancel(self) -> None:
+        if self._follower is not None:
+            self._halt_arm()
+        self._follower = None
+        self._phase = "check"
+
+
+__all__ = ["PALM_DOWN", "StowConfig", "StowGoal", "StowSkill", "over_footprint"]
