@@ -338,3 +338,17 @@ def test_navigate_does_not_drive_when_the_arm_cannot_be_stowed():
     nav.start(NavigateGoal(target=(3.0, 2.0, 0.5)))
     res = _run(nav)
     assert res.reason is FailureReason.NO_IK and res.message.startswith("cannot stow the arm before driving")
+
+
+def test_a_fault_injected_into_the_stow_stops_the_navigation_before_the_base_moves():
+    from skills.goals import NavigateGoal
+    from skills.navigate import NavigateSkill
+    from skills.stow import StowSkill
+    robot = FakeRobot()
+    robot.base.command_velocity = lambda *a: (_ for _ in ()).throw(AssertionError("the base moved"))
+    inj = FaultInjector([Fault("stow", FaultKind.PLANNER_TIMEOUT, attempt=1, at_step=1)])
+    nav = NavigateSkill(robot, None, stow=StowSkill(robot, lambda: MotionScene([], (OBJ, H2O)), injector=inj))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(3.0, 2.0, 0.5)))
+    res = _run(nav)
+    assert res.reason is FailureReason.PLANNING_TIMEOUT and "cannot stow the arm" in res.message
+    assert robot.arm.steps == 0
