@@ -13,7 +13,8 @@ the base drove to the next object). :class:`StowSkill`:
    ``carry_points_held`` while holding) that has a collision-free IK solution (arm, hand and
    held object against the known obstacles and the robot's body), keeping the hand's current
    orientation (the held object does not turn in the hand), else palm down;
-3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`);
+3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
+   forgiving near the start whatever the arm touches there (:func:`escape_valid`);
 4. **move**: follow it; an arm that lags its set-points is blocked (``collision``).
 
 Failures (``no_ik``, ``planning_timeout``, ``collision``) stop the navigation: driving
@@ -33,7 +34,7 @@ from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import solve_ik
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.motion.trajectory import TrajectoryFollower, time_parameterise
-from skills.plan import MotionScene, start_tolerant
+from skills.plan import MotionScene
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
@@ -98,6 +99,32 @@ class StowConfig(BaseModel):
     steps_per_tick: int = 24
     physics_hz: float = 240.0
     seed: int = 0
+
+
+def escape_valid(checker: ArmCollisionChecker, q_start: FloatArray, radius: float) -> Callable[[FloatArray], bool]:
+    """Validity for leaving ``q_start``: every contact present there is forgiven near it.
+
+    Unlike :func:`skills.plan.start_tolerant` (which never forgives an arm part touching the
+    world), the stow must get the arm out of wherever a failed skill left it: the arm is
+    physically there, so a part "inside" an obstacle at the start is the error of a believed
+    pose (measured, tidy-small seed 2: after a grasp slipped, the fingers inside the small
+    bottle's believed box made every stow ``invalid start`` and the bottle was given up).
+    Within ``radius`` rad (L-inf) of the start, the parts touching the world and the pairs in
+    self-collision at the start are ignored; farther away everything is checked.
+    """
+    rep = checker.report(q_start)
+    if rep.free:
+        return checker.is_valid
+    parts = frozenset(name for name, _ in rep.world)
+    pairs = frozenset(frozenset(p) for p in rep.self_pairs)
+    q_start = np.asarray(q_start, dtype=np.float64)
+
+    def is_valid(q: FloatArray) -> bool:
+        if float(np.max(np.abs(np.asarray(q) - q_start))) < radius:
+            return checker.is_valid(q, pairs, parts)
+        return checker.is_valid(q)
+
+    return is_valid
 
 
 def over_footprint(points_base: FloatArray, footprint: tuple[float, float]) -> bool:
@@ -178,7 +205,7 @@ class StowSkill(SkillBase):
                 break
         if goal_q is None:
             return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
-        out = plan_joint_path(q0, goal_q, start_tolerant(checker, q0, cfg.start_escape_rad), arm.lower, arm.upper,
+        out = plan_joint_path(q0, goal_q, escape_valid(checker, q0, cfg.start_escape_rad), arm.lower, arm.upper,
                               "RRTConnect", cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
                               max_checks=cfg.max_checks)
         if not out.ok or out.path is None:
@@ -223,4 +250,4 @@ class StowSkill(SkillBase):
         self._phase = "check"
 
 
-__all__ = ["PALM_DOWN", "StowConfig", "StowGoal", "StowSkill", "over_footprint"]
+__all__ = ["PALM_DOWN", "StowConfig", "StowGoal", "StowSkill", "escape_valid", "over_footprint"]

@@ -352,3 +352,21 @@ def test_a_fault_injected_into_the_stow_stops_the_navigation_before_the_base_mov
     res = _run(nav)
     assert res.reason is FailureReason.PLANNING_TIMEOUT and "cannot stow the arm" in res.message
     assert robot.arm.steps == 0
+
+
+def test_stow_gets_the_hand_out_of_an_object_it_is_believed_to_be_inside():
+    # after a slipped grasp the fingers can sit inside the object's believed box: the arm is
+    # physically there, so the stow forgives that contact near the start (tidy-small seed 2:
+    # every stow was an invalid start and the object was given up)
+    from skills.motion.collision import ArmCollisionChecker
+    from skills.plan import start_tolerant
+    from skills.stow import escape_valid
+    robot = FakeRobot()
+    hand_w = robot.base.odometry() @ MODEL.base2hand(READY)
+    inside = (Shape((box((0.08, 0.08, 0.08)),)), hand_w)
+    checker = ArmCollisionChecker(MODEL, [inside], (OBJ, H2O), 0.01, 0.0, robot.base.odometry(), (0.2, 0.2, 0.2))
+    assert not start_tolerant(checker, READY, 0.35)(READY)          # the plan skill's rule: invalid start
+    assert escape_valid(checker, READY, 0.35)(READY)
+    skill, res = _stow(robot, [inside])
+    assert res.ok and res.data["moved"], res.message
+    assert skill.stowed(robot.arm.q, MotionScene([], (OBJ, H2O))) and checker.is_valid(robot.arm.q)
