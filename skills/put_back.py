@@ -124,7 +124,10 @@ class PutBackSkill(SkillBase):
 
     def _step(self) -> SkillResult:
         oid = self.goal.object_id
-        if not self.robot.hand.grasped():
+        # an empty hand ends the put-back, except while placing: the place skill opens the hand
+        # itself and must finish its retreat (measured, office-1: every put-back reported "the
+        # hand is empty" the step after the release, leaving the open hand where it let go)
+        if self._phase != "place" and not self.robot.hand.grasped():
             return SkillResult.success("the hand is empty", holding=None, world2obj=None, where="none")
         if self._phase == "next":
             if not self._targets:

@@ -370,3 +370,21 @@ def test_stow_gets_the_hand_out_of_an_object_it_is_believed_to_be_inside():
     skill, res = _stow(robot, [inside])
     assert res.ok and res.data["moved"], res.message
     assert skill.stowed(robot.arm.q, MotionScene([], (OBJ, H2O))) and checker.is_valid(robot.arm.q)
+
+
+def test_a_put_back_finishes_the_retreat_after_the_hand_opens_and_says_where():
+    # the hand is empty from the release on: the put-back must not take that for "nothing to
+    # put back" and leave the open hand where it let go (office-1: every put-back did)
+    from skills.goals import PutBackGoal
+    from skills.put_back import PutBackSkill
+    robot = FakeRobot()
+    w2o = _target(robot)
+    table = _table_under(w2o)
+    planner = PlanSkill(robot, lambda g: MotionScene([table], (OBJ, H2O)))
+    skill = PutBackSkill(robot, planner, PlaceSkill(robot), lambda o: OBJ, lambda o: None)
+    skill.start(PutBackGoal("box-1", world2obj_origin=w2o, allow_floor=False))
+    res = _run(skill)
+    assert res.ok and res.data["where"] == "origin" and res.message == "put back at origin", res.message
+    assert robot.hand.opened == 1
+    place_z = (robot.base.odometry() @ MODEL.base2hand(READY))[2, 3] - 0.12       # _target's dz
+    assert (robot.base.odometry() @ MODEL.base2hand(robot.arm.q))[2, 3] >= place_z + 0.09   # retreated
