@@ -34,6 +34,7 @@ from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import NavigateGoal
 from skills.localise import LocaliseSkill
+from skills.motion.ik import TOP_DOWN
 from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
@@ -41,9 +42,6 @@ from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base
 from skills.result import FailureReason, SkillResult
 from skills.stow import StowGoal, StowSkill
 from worlds.robot.interface import Robot
-
-#: hand z pointing at the floor, hand x along the base's x
-TOP_DOWN: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
 class NavigateConfig(BaseModel):

@@ -69,7 +69,7 @@ class PlanConfig(BaseModel):
             direction, m.
         max_retreat_distance: the retreat goes on (in ``retreat_step`` steps) until the open
             hand is ``retreat_clearance`` clear of the released object at its placed pose, up
-            to this far, m. Why: the open fingers reach 0.144 m past the palm, so a 0.10 m
+            to this far, m. Why: the open fingers reach 0.132 m past the palm, so a 0.10 m
             retreat left them around the object (measured in tidy-small seed 0: a book placed
             with a side approach was hooked by a fingertip and dragged 1.1 m off the table
             when the base drove away).

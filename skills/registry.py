@@ -277,13 +277,14 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         origin = pl.world2obj if pl.area_id == ORIGIN_AREA else None   # the put-back's pick pose
         return scene_for(goal.object_id, origin)
 
-    def scene_for(oid: str, origin: FloatArray | None = None) -> MotionScene:
-        shape = geometry(oid)
+    def scene_for(oid: str | None, origin: FloatArray | None = None) -> MotionScene:
+        # oid: the object in the hand (not an obstacle), None for an empty hand
+        shape = geometry(oid) if oid is not None else None
         others = [(object_geometry(K, other).shape, o.world2obj) for other, o in K.objects.items() if other != oid]
         if origin is not None and shape is not None:
             others = clear_of_origin(others, shape, origin)
         obstacles = [*K.static_obstacles(), *others]
-        held = (shape, st.hand2obj[oid]) if shape is not None and oid in st.hand2obj else None
+        held = (shape, st.hand2obj[oid]) if shape is not None and oid is not None and oid in st.hand2obj else None
         return MotionScene(obstacles, held)
 
     # -- hooks ------------------------------------------------------------------------------
@@ -379,10 +380,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     def stow_scene() -> MotionScene:
         # every known obstacle; the held object (if any) moves with the hand
-        if robot.hand.state().holding and st.grasped is not None:
-            return scene_for(st.grasped)
-        return MotionScene([*K.static_obstacles(), *((object_geometry(K, oid).shape, o.world2obj)
-                                                     for oid, o in K.objects.items())], None)
+        return scene_for(st.grasped if robot.hand.state().holding else None)
+
     planner = PlanSkill(robot, scene_fn, injector=injector)
 
     class _LiftedPlan(ObservedSkill):

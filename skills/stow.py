@@ -31,16 +31,13 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
-from skills.motion.ik import solve_ik
+from skills.motion.ik import TOP_DOWN, solve_ik
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.motion.trajectory import TrajectoryFollower, time_parameterise
 from skills.plan import MotionScene
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
-
-#: palm down, hand x along the base's x
-PALM_DOWN: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
 class StowGoal(BaseModel):
@@ -162,13 +159,16 @@ class StowSkill(SkillBase):
 
     def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
         """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
-        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
         # link frames 3-7 (the elbow is frame 4: a folded arm can still point it out forward), palm, fingers
-        poses = self.arm_model.moving_poses(q, fingers)[2:]
+        poses = self.arm_model.moving_poses(q, self._fingers(scene))[2:]
         pts = [poses[:, :3, 3]]
         if scene.held is not None:
             pts.append(transform_points(self.arm_model.base2hand(q) @ np.asarray(scene.held[1]), np.zeros((1, 3))))
         return over_footprint(np.vstack(pts), self.config.footprint)
+
+    def _fingers(self, scene: MotionScene) -> tuple[float, float, float]:
+        """The scene's finger angles, else the hand's own."""
+        return scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
 
     def _start(self, goal: StowGoal) -> None:
         self._phase = "check"
@@ -186,13 +186,12 @@ class StowSkill(SkillBase):
         scene = self.scene_fn()
         if self.stowed(q0, scene):
             return SkillResult.success("already stowed", moved=False, q=q0, checks=0)
-        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
         checker = ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.margin, 0.0,
-                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), fingers)
+                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), self._fingers(scene))
         R_now = self.arm_model.base2hand(q0)[:3, :3]
         goal_q = None
         for point in (cfg.carry_points_held if scene.held is not None else cfg.carry_points):
-            for R in (R_now, PALM_DOWN):
+            for R in (R_now, TOP_DOWN):
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = R, point
                 sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,
@@ -219,7 +218,7 @@ class StowSkill(SkillBase):
             arm.set_joint_targets(self._cmd)
 
         self._follower = TrajectoryFollower(traj, set_targets, self.robot.sim_step, 1.0 / cfg.physics_hz)
-        self._goal_q, self._checks = goal_q, out.checks
+        self._checks = out.checks
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=out.checks)
 
@@ -250,4 +249,4 @@ class StowSkill(SkillBase):
         self._phase = "check"
 
 
-__all__ = ["PALM_DOWN", "StowConfig", "StowGoal", "StowSkill", "escape_valid", "over_footprint"]
+__all__ = ["StowConfig", "StowGoal", "StowSkill", "escape_valid", "over_footprint"]

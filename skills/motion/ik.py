@@ -20,6 +20,9 @@ from placer_core.geometry import FloatArray, invert_transform
 from worlds.robot import kinematics as kin
 from worlds.robot.urdf import base2shoulder, flange2hand
 
+#: hand z pointing at the floor, hand x along the base's x
+TOP_DOWN: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+
 #: joint-space distance weights (proximal joints move more mass)
 JOINT_WEIGHTS: FloatArray = np.array([2.0, 2.0, 1.5, 1.5, 1.0, 1.0, 0.5])
 
@@ -138,4 +141,4 @@ def straight_line_ik(q_start: FloatArray, base2hand_start: FloatArray, direction
     return np.asarray(out)
 
 
-__all__ = ["IKSolutions", "JOINT_WEIGHTS", "joint_distance", "solve_ik", "straight_line_ik"]
+__all__ = ["IKSolutions", "JOINT_WEIGHTS", "TOP_DOWN", "joint_distance", "solve_ik", "straight_line_ik"]
