@@ -622,3 +622,29 @@ class CountingRetry(py_trees.decorators.Retry):
             rec[self.kind] = rec.get(self.kind, 0) + 1
             self.bb.set(keys.RECOVERIES, rec)
         return status
+
+
+class RetryUnless(py_trees.decorators.Retry):
+    """:class:`py_trees.decorators.Retry` that stops at once after a failure no retry can change.
+
+    When the child fails and the latest failure (``LAST_FAILURE``) has one of ``final``
+    reasons, the decorator fails without re-running it. Why: a navigation that found no free
+    base pose for a point fails the same way from the same place on the same map (measured in
+    office-1 at c51e965: 3 identical "no free base pose reaches" per delivery, 51 in all, each
+    costing up to 40 failing IK tests).
+    """
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, num_failures: int,
+                 final: Iterable[FailureReason]) -> None:
+        super().__init__(name=name, child=child, num_failures=num_failures)
+        self.final = frozenset(final)
+        self.bb = _Client(self, reads=[keys.LAST_FAILURE])
+
+    def update(self) -> Status:
+        """Reflect Retry, except FAILURE at once after a final failure."""
+        if self.decorated.status == Status.FAILURE:
+            rec: FailureRecord | None = self.bb.get(keys.LAST_FAILURE)
+            if rec is not None and rec.reason in self.final:
+                self.feedback_message = f"not retried: {rec.reason.value}"
+                return Status.FAILURE
+        return super().update()

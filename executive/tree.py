@@ -6,11 +6,14 @@ Sequence(recovery, Failure)))``, so every failure of the action runs its recover
 next try (also after the last try: a re-localisation before giving up is harmless).
 
 Recovery map:
-- navigation failure -> re-localise, navigate again (``navigate_tries``); after a drop, re-grasp
+- navigation failure -> re-localise, navigate again (``navigate_tries``); after a drop, re-grasp;
+  "unreachable" (no free base pose reaches the goal, no path) is not retried
+  (:class:`RetryUnless`): the same map gives the same answer
 - grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``)
 - planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
   re-plans that happen are counted); when exhausted -> next-best placement
-- place/verify failure -> reject the placement, next attempt takes the next-best one
+- place/verify failure, or the placement's area unreachable -> reject the placement, next
+  attempt takes the next-best one
 - area full -> mark it full, re-infer the remaining objects' placements, reorder the queue
 - no placement left -> re-infer the current object
 - object in hand not what was expected -> re-infer its placement
@@ -49,6 +52,7 @@ from executive.behaviours import (
     RecordOutcome,
     RejectPlacement,
     ResultFn,
+    RetryUnless,
     SelectPlacement,
     SkillAction,
     SkillTimeout,
@@ -270,7 +274,8 @@ def create_navigate(cfg: TreeConfig | None, name: str, goal: GoalFn, reads: tupl
         relocalise])
     if guard_holding:
         body = Sequence(f"{name}IfHolding", memory=True, children=[IsHolding(f"StillHolding{name}?"), body])
-    return py_trees.decorators.Retry(f"Retry{name}", body, c.navigate_tries)
+    # "unreachable" is the map's and the arm's answer for this goal: the same call gives it again
+    return RetryUnless(f"Retry{name}", body, c.navigate_tries, final=(FailureReason.UNREACHABLE,))
 
 
 def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
@@ -387,6 +392,13 @@ def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:
         Sequence("NextPlacementRecovery", memory=True, children=[
             OnFailure("PlacementFailed?", skills=["plan", "place", "verify"]), RejectPlacement("RejectPlacement"),
             CountRecovery("CountNextPlacement", "next_placement")]),
+        # no base pose reaches the placement: the next one (measured in office-1 at c51e965: the
+        # same unreachable placement on the drawer unit chosen again on 3 attempts, 9 navigations)
+        Sequence("PlacementUnreachableRecovery", memory=True, children=[
+            OnFailure("PlacementUnreachable?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
+                      behaviours=["NavigateToArea"]),
+            RejectPlacement("RejectUnreachablePlacement"),
+            CountRecovery("CountUnreachablePlacement", "next_placement")]),
         py_trees.behaviours.Success("NoAttemptRecovery")])
 
 

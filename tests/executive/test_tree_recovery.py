@@ -84,6 +84,27 @@ def test_planning_exhausted_moves_to_next_best_placement_without_regrasp():
     assert rep.metrics["per_object"][0]["attempts"] == 2
 
 
+def test_unreachable_placement_is_rejected_and_the_next_best_one_taken():
+    # navigating to the chosen placement's area finds no base pose: not retried, the placement
+    # is rejected, and the next attempt (still holding, no re-grasp) delivers to the next one
+    rep, skills, world, _ = run_tidy(scripts={"navigate": ["success", FailureReason.UNREACHABLE]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["navigate"], s["grasp"], s["plan"], s["place"], s["verify"]) == (3, 1, 1, 1, 1)
+    assert [g.placement.id for g in skills["place"].goals] == ["mug-1@area-B#1"]
+    assert world.placed == {"mug-1": "mug-1@area-B#1"}
+    assert rep.metrics["recoveries_by_kind"] == {"next_placement": 1}
+
+
+def test_a_navigation_failure_other_than_unreachable_is_retried_after_relocalising():
+    rep, skills, _, _ = run_tidy(scripts={"navigate": ["success", FailureReason.BLOCKED_PATH]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["navigate"], s["localise"], s["place"]) == (3, 2, 1)
+    assert [g.placement.id for g in skills["place"].goals] == ["mug-1@area-A#0"]
+    assert rep.metrics["recoveries_by_kind"] == {"relocalise": 1}
+
+
 def test_failed_verify_retries_with_next_best_placement():
     rep, skills, world, _ = run_tidy(scripts={"verify": [FailureReason.UNSTABLE]})
     assert rep.status == "SUCCESS"
@@ -303,10 +324,12 @@ def test_no_survey_when_survey_views_is_zero():
 
 
 def test_unreachable_object_goes_to_the_back_of_the_queue_and_is_tidied_later():
-    unreachable = [FailureReason.UNREACHABLE] * 3   # navigate_tries: the first approach to "a" fails
-    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"navigate": unreachable})
+    # the first approach to "a" fails "unreachable": not retried (the same map gives the same
+    # answer), the object is deferred at once
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"navigate": [FailureReason.UNREACHABLE]})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
     assert [g.object_id for g in skills["grasp"].goals] == ["b", "a"]
+    assert skills["navigate"].starts == 5   # a (unreachable), b to object and area, a to object and area
     assert rep.metrics["recoveries_by_kind"]["defer"] == 1
     assert skills["localise"].starts == 1   # no re-localising after "unreachable": the map says so
     assert all(o["status"] == "placed" for o in rep.metrics["per_object"])
