@@ -38,6 +38,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.candidates import Candidates, Sampler
@@ -66,6 +67,10 @@ from worlds.sampling import sampler_for
 #: ``object_id -> (world2obj -> world2obj turned for its grasp, or None if blocked) or None``
 GraspFit = Callable[[str], Callable[[FloatArray], FloatArray | None] | None]
 
+#: ``(N, 3) world points -> (N,) bool``: some free base pose lets the arm reach the point
+#: (:class:`skills.navigation.reach_table.PointReachability`)
+Reachable = Callable[[FloatArray], NDArray[np.bool_]]
+
 OBJECT_POINTS = 2000
 
 
@@ -76,6 +81,8 @@ class InferConfig(BaseModel):
         alternatives: ranked candidates kept per object (the ILP's choice included).
         grasp_draw_factor: a held object's candidates are drawn this many times over and
             filtered by its grasp (:class:`GraspFilteredSampler`).
+        reach_draw_factor: with a ``reachable`` test, candidates are drawn this many times over
+            and those no base pose reaches dropped (:class:`ReachFilteredSampler`).
         multi: instance construction and solver settings.
         max_checks: placements simulated per object by ``check_placement`` (0: none).
         check_rounds: re-solves of the strategy without the chosen placements that failed
@@ -88,6 +95,7 @@ class InferConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     alternatives: int = 8
     grasp_draw_factor: int = 4
+    reach_draw_factor: int = 2
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
     max_checks: int = 4
     check_rounds: int = 6
@@ -142,6 +150,11 @@ class InferStrategySkill(SkillBase):
             (:meth:`skills.rank_grasp.RankForGraspSkill.fitter`). Used when the goal is
             ``in_hand``: the object's candidates in every allowed area are searched, best first,
             for those its grasp can make (a book held from the top fits no bookshelf slot).
+        reachable: ``(N, 3) world points -> (N,) bool``, whether some free base pose lets the
+            arm reach a placement's position; candidates it rules out are not part of the
+            strategy (measured in office-1 at c51e965: placements on the drawer unit's top
+            against the wall and in the corner of the small table, which no base pose reaches,
+            were chosen and re-chosen). None: every candidate is kept.
     """
 
     name = "infer_strategy"
@@ -150,9 +163,10 @@ class InferStrategySkill(SkillBase):
     def __init__(self, knowledge: Knowledge, areas: Mapping[str, MapAreaModel], stability: StabilityModel,
                  preference: PreferenceModel, check_placement: CheckPlacement | None = None,
                  config: InferConfig | None = None, injector: FaultInjector | None = None,
-                 grasp_fit: GraspFit | None = None) -> None:
+                 grasp_fit: GraspFit | None = None, reachable: Reachable | None = None) -> None:
         super().__init__(injector)
         self.grasp_fit = grasp_fit
+        self.reachable = reachable
         self.knowledge = knowledge
         self.areas = dict(areas)
         self.stability = stability
@@ -275,7 +289,10 @@ class InferStrategySkill(SkillBase):
 
         def factory(i: int, k: int) -> Sampler:
             a = self.areas[areas[k]]
-            s = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k], seed=cfg.seed + 7919 * i + k)
+            s: Sampler = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k],
+                                     seed=cfg.seed + 7919 * i + k)
+            if self.reachable is not None:
+                s = ReachFilteredSampler(s, self.reachable, cfg.reach_draw_factor)
             fit = fits[i]
             return s if fit is None else GraspFilteredSampler(s, fit, cfg.grasp_draw_factor)
 
@@ -395,6 +412,29 @@ class GraspFilteredSampler:
         return c.subset(np.array(keep, dtype=np.intp), np.array(poses) if poses else np.zeros((0, 4, 4)))
 
 
+class ReachFilteredSampler:
+    """Only the placements some free base pose lets the arm reach.
+
+    It draws ``factor`` times as many candidates and keeps those whose position passes
+    ``reachable``, up to the number asked for (an area half against a wall keeps its
+    reachable half well sampled).
+    """
+
+    def __init__(self, inner: Sampler, reachable: Reachable, factor: int = 2) -> None:
+        self.inner = inner
+        self.reachable = reachable
+        self.factor = factor
+
+    def sample(self, n: int, rng: np.random.Generator, check_collision: bool = True) -> Candidates:
+        """Up to ``n`` reachable candidates."""
+        c = self.inner.sample(n * self.factor, rng, check_collision)
+        if len(c) == 0:
+            return c
+        keep = np.flatnonzero(self.reachable(c.world2obj[:, :3, 3]))[:n]
+        return c.subset(keep)
+
+
 ProblemHook = Callable[[MultiProblem], None]
 
-__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]
+__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "ReachFilteredSampler",
+           "object_geometry"]

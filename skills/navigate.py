@@ -39,6 +39,7 @@ from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
+from skills.navigation.reach_table import ReachTable
 from skills.result import FailureReason, SkillResult
 from skills.stow import StowGoal, StowSkill
 from worlds.robot.interface import Robot
@@ -145,6 +146,10 @@ class NavigateSkill(SkillBase):
         obstacles: ``goal -> [(Shape, world2shape)]`` perceived objects to keep clear of (the
             caller leaves out the goal's own object and the held one); they are added to the
             static footprint map, grown by ``config.object_margin``, for this goal.
+        stow: the arm-stowing skill run before any base motion, None for none.
+        reach_table: the arm's tabulated reach (:mod:`skills.navigation.reach_table`, for
+            ``config.reach_heights``): candidate base poses it rules out for a target point are
+            skipped without running IK (a failing IK test costs about 2.3 s), None to test all.
     """
 
     name = "navigate"
@@ -154,8 +159,13 @@ class NavigateSkill(SkillBase):
                  resolve_target: Callable[[NavigateGoal], FloatArray | None] | None = None,
                  config: NavigateConfig | None = None, injector: FaultInjector | None = None,
                  obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None,
-                 stow: StowSkill | None = None) -> None:
+                 stow: StowSkill | None = None, reach_table: ReachTable | None = None) -> None:
         super().__init__(injector)
+        cfg = config or NavigateConfig()
+        if reach_table is not None and tuple(reach_table.hand_heights) != tuple(cfg.reach_heights):
+            raise ValueError(f"NavigateSkill: the reach table is for hand heights {reach_table.hand_heights}, "
+                             f"the config tests {cfg.reach_heights}")
+        self.reach_table = reach_table
         self.robot = robot
         self.stow = stow
         self.static_map = footprint_map
@@ -163,7 +173,7 @@ class NavigateSkill(SkillBase):
         self.obstacles = obstacles
         self.localiser = localiser
         self.resolve_target = resolve_target
-        self.config = config or NavigateConfig()
+        self.config = cfg
         self._phase = "idle"
         self._goal_pose = np.zeros(3)
         self._follower: PathFollower | None = None
@@ -294,6 +304,7 @@ class NavigateSkill(SkillBase):
             dists = tuple(d for d in cfg.reach.distances if d <= g.reach + 0.1) or cfg.reach.distances
             rc = cfg.reach.model_copy(update={"distances": dists})
             reaches = arm_reaches(self.robot, point, cfg.reach_heights)
+            prefilter = None if self.reach_table is None else _table_reaches(self.reach_table, point)
             avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
 
             pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
@@ -306,7 +317,8 @@ class NavigateSkill(SkillBase):
                 return not bool(np.any(near)) and not bool(np.any(walled)) and reaches(world2base)
 
             found, checks = select_base_pose(point[:2], self.map, current,
-                                             fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc)
+                                             fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
+                                             prefilter=prefilter)
             self.stats["ik_checks"] = checks
             if found is None:
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
@@ -408,6 +420,17 @@ class NavigateSkill(SkillBase):
         self._corrections += 1
         self._phase = "plan"
         return SkillResult.running(f"correcting {err * 100:.1f} cm")
+
+
+def _table_reaches(table: ReachTable, world_point: FloatArray) -> Callable[[FloatArray], bool]:
+    """``world2base -> bool``: the table does not rule out the point's distance and height from the base."""
+    p = np.asarray(world_point, dtype=np.float64)
+
+    def test(world2base: FloatArray) -> bool:
+        d = float(np.hypot(p[0] - world2base[0, 3], p[1] - world2base[1, 3]))
+        return table.reaches(d, float(p[2] - world2base[2, 3]))
+
+    return test
 
 
 __all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches"]

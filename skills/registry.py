@@ -10,6 +10,8 @@ one shared :class:`~skills.knowledge.Knowledge`, and adds the adapters between t
   recognition (an object recognised only in the hand is reported as "not what was expected",
   so the tree re-infers its placement with the real model), the placed and verified poses;
 - ``navigate`` keeps clear of the perceived objects but the approached and the held one;
+- the arm's tabulated reach (:mod:`skills.navigation.reach_table`) prunes ``navigate``'s base
+  poses before IK, and keeps ``infer_strategy`` to placements some free base pose reaches;
 - ``plan`` sees the static map, the floor and the other perceived objects as obstacles, the
   held object as its model (or its observed box) at the grasp's ``hand2obj``; placements are
   aimed ``place_lift`` above the candidate pose (the descent stops on contact);
@@ -38,6 +40,7 @@ from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
+from skills.navigation.reach_table import PointReachability, ReachTable, load_reach_table
 from skills.perceive import PerceiveObjectSkill, crop_object
 from skills.perception.clouds import nearest_distances, tight_extents, upright_box_pose
 from skills.perception.localisation import RoomMap
@@ -199,6 +202,9 @@ class SkillSettings:
     # after no_ik or a slip it also rejected right models, the object knocked or dropped since
     doubt_recognition_after: tuple[FailureReason, ...] = (FailureReason.GRASP_FAILED,)
     infer: InferConfig = field(default_factory=InferConfig)
+    # the arm's tabulated reach (skills.navigation.reach_table): the navigation skips base
+    # poses it rules out before IK, the strategy keeps only placements a free base pose reaches
+    use_reach_table: bool = True
     place_lift: float = 0.01
     wall_margin: float = 0.06
     # the arm and hand in a close view are the robot, not the object (skills.perception.self_filter)
@@ -210,7 +216,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                  footprint: FootprintMap, stability: StabilityModel, preference: PreferenceModel,
                  library: ModelLibrary | None, check_placement: CheckPlacement | None = None,
                  injector: FaultInjector | None = None, settings: SkillSettings | None = None,
-                 state: TidyState | None = None) -> dict[str, Any]:
+                 state: TidyState | None = None, reach_table: ReachTable | None = None) -> dict[str, Any]:
     """The registry name -> skill of the real skills (module docstring).
 
     Args:
@@ -227,8 +233,16 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         injector: shared fault script (every top-level skill).
         settings: per-skill configurations.
         state: shared held-object state (a fresh one if None).
+        reach_table: the arm's tabulated reach for the navigation's hand heights (default: the
+            shipped one, :func:`skills.navigation.reach_table.load_reach_table`), used unless
+            ``settings.use_reach_table`` is off.
     """
     cfg = settings or SkillSettings()
+    table = None
+    if cfg.use_reach_table:
+        table = reach_table if reach_table is not None else load_reach_table(cfg.navigate.reach_heights)
+    # the static map: objects on the floor move as the room is tidied
+    reachable = None if table is None else PointReachability(footprint, table, cfg.navigate.reach)
     st = state if state is not None else TidyState()
     K = knowledge
     clouds: dict[tuple[str, str | None], FloatArray] = {}
@@ -479,10 +493,11 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             "object_margin": cfg.navigate.object_margin, "extra_margin": cfg.navigate.planner.plan_extra_margin}),
             injector=injector, obstacles=lambda: nav_obstacles(NavigateGoal(world2base_target=np.eye(4)))),
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
-                                             injector=injector, grasp_fit=rank.fitter),
+                                             injector=injector, grasp_fit=rank.fitter, reachable=reachable),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
                                   obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
-                                                                          injector=injector)),
+                                                                          injector=injector),
+                                  reach_table=table),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id

@@ -64,3 +64,31 @@ def single(n_raw: int = typer.Option(1800, "--n-raw", help="random placements pe
                f"test positives per pair: min {counts.min()}, median {int(np.median(counts))}, max {counts.max()}")
     typer.echo(f"cache: {root}")
     typer.echo(f"generation took {secs:.1f} s")
+
+
+@app.command("reach-table")
+def reach_table(out: str = typer.Option("", "--out", help="where to write it (default: the shipped table)"),
+                jobs: int = typer.Option(0, "--jobs", help="worker processes (0 = all cores)")) -> None:
+    """Rebuild the arm's tabulated top-down reach (skills/navigation/data/reach_topdown.json).
+
+    About 500 IK tests: 10 minutes on 2 cores. Needed only when the arm's kinematics change
+    (its key no longer matches; the skills then rebuild it into the cache on first use).
+    """
+    from pathlib import Path  # noqa: PLC0415
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn  # noqa: PLC0415
+
+    from placer_core.parallel import LocalExecutor  # noqa: PLC0415
+    from skills.navigate import NavigateConfig  # noqa: PLC0415
+    from skills.navigation.reach_table import DISTANCES, HEIGHTS, SHIPPED, compute_reach_table  # noqa: PLC0415
+
+    heights = NavigateConfig().reach_heights
+    t0 = time.perf_counter()
+    with Progress(TextColumn("[bold]reach table"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
+        task = bar.add_task("cells", total=len(DISTANCES) * len(HEIGHTS))
+        table = compute_reach_table(heights, executor=LocalExecutor(n_jobs=jobs or None, batch_size=4),
+                                    progress=lambda k: bar.advance(task, k))
+    path = Path(out) if out else SHIPPED
+    path.write_text(table.to_json())
+    typer.echo(f"{int(table.reachable.sum())} of {table.reachable.size} cells reachable; key {table.key}; "
+               f"{time.perf_counter() - t0:.0f} s; written to {path}")

@@ -66,7 +66,7 @@ def candidate_poses(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLi
 
 def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLike,
                      reachable: Callable[[FloatArray], bool], config: ReachConfig | None = None,
-                     ) -> tuple[FloatArray | None, int]:
+                     prefilter: Callable[[FloatArray], bool] | None = None) -> tuple[FloatArray | None, int]:
     """The best free base pose from which ``reachable`` holds.
 
     Args:
@@ -75,6 +75,8 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
         current: (3,) current believed pose (x, y, yaw).
         reachable: ``world2base (4, 4) -> bool`` (e.g. an IK test of the grasp pose).
         config: parameters.
+        prefilter: ``world2base (4, 4) -> bool``, a cheap necessary condition (e.g. the
+            tabulated reach): candidates failing it are skipped and not counted as IK checks.
 
     Returns:
         (pose (3,) or None when none passes, number of IK checks made).
@@ -84,6 +86,8 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
     for pose in candidate_poses(target_xy, fmap, current, cfg):
         if checks >= cfg.max_ik_checks:
             break
+        if prefilter is not None and not prefilter(se2_matrix(pose)):
+            continue
         checks += 1
         if reachable(se2_matrix(pose)):
             return pose, checks

@@ -130,3 +130,36 @@ def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world
     tail = [p.id for p in got0 if near(p.world2obj)]
     assert tail and [p.id for p in got0[-len(tail):]] == tail
     assert next(p for p in got0 if p.id == tail[0]).extra["how"] == "ilp"
+
+
+def test_reach_filtered_sampler_keeps_up_to_n_reachable_candidates() -> None:
+    from skills.infer import ReachFilteredSampler  # noqa: PLC0415
+
+    lib = all_objects()
+    area = load_scene("tidy-small").areas[0]
+    inner = sampler_for(lib["book-01"], area.model, area.world2area, seed=0)
+    cx = float(area.world2area[0, 3])
+    asked: list[int] = []
+
+    def west(P: FloatArray) -> np.ndarray:
+        asked.append(len(P))
+        return P[:, 0] < cx
+
+    c = ReachFilteredSampler(inner, west, factor=3).sample(20, np.random.default_rng(0))
+    assert 0 < len(c) <= 20 and all(W[0, 3] < cx for W in c.world2obj)
+    assert asked and asked[0] > 20   # drawn three times over
+    assert len(ReachFilteredSampler(inner, lambda P: np.zeros(len(P), bool)).sample(20, np.random.default_rng(0))) == 0
+
+
+def test_the_strategy_leaves_out_placements_no_base_pose_reaches(world) -> None:  # type: ignore[no-untyped-def]
+    K, areas, stab, pref = world
+    first = _run(InferStrategySkill(K, areas, stab, pref), InferStrategyGoal(("obj-01",)))
+    chosen = first.data["placements"]["obj-01"][0].area_id
+    lo = areas[chosen].world2area[:2, 3]
+    # the chosen area's points within 0.8 m of its centre are out of reach (against a wall, say)
+    unreachable = lambda P: np.hypot(*(P[:, :2] - lo).T) > 0.8  # noqa: E731
+    res = _run(InferStrategySkill(K, areas, stab, pref, reachable=unreachable), InferStrategyGoal(("obj-01",)))
+    got = res.data["placements"]["obj-01"]
+    assert res.ok and got
+    assert all(float(np.hypot(*(p.world2obj[:2, 3] - lo))) > 0.8 for p in got)
+    assert got[0].area_id != chosen

@@ -1,0 +1,100 @@
+"""The arm's tabulated reach: the shipped table against the IK, lookups, and points a free base pose reaches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.shapes import Shape, box
+from skills.navigation.footprint import FootprintMap
+from skills.navigation.reach import ReachConfig, select_base_pose
+from skills.navigation.reach_table import (
+    PointReachability,
+    ReachTable,
+    kinematics_key,
+    load_reach_table,
+    topdown_reaches,
+)
+
+
+def _table(max_d: float) -> ReachTable:
+    D = np.round(np.arange(0.40, 1.1001, 0.05), 3)
+    Z = np.round(np.arange(0.0, 1.6001, 0.05), 3)
+    R = np.repeat((D <= max_d + 1e-9)[:, None], len(Z), axis=1)
+    R[:, Z > 1.0] = False
+    return ReachTable(D, Z, R, (0.05, 0.2), "test")
+
+
+def test_shipped_table_is_for_these_kinematics_and_agrees_with_the_ik_at_its_edges() -> None:
+    table = load_reach_table((0.05, 0.2))
+    assert table.key == kinematics_key((0.05, 0.2))
+    # cells on both sides of the reachable region's edge (the IK is run here, a few seconds)
+    for d, z in ((0.85, 0.75), (0.90, 0.75), (0.40, 0.0), (0.45, 0.0), (0.60, 0.90), (0.60, 0.95)):
+        i = int(np.argmin(np.abs(table.distances - d)))
+        j = int(np.argmin(np.abs(table.heights - z)))
+        assert bool(table.reachable[i, j]) == topdown_reaches((d, z, (0.05, 0.2))), (d, z)
+    assert table.reachable.any() and not table.reachable.all()
+
+
+def test_load_rebuilds_a_stale_table_into_the_cache(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    stale = tmp_path / "stale.json"
+    stale.write_text(ReachTable(np.array([0.5, 0.6]), np.array([0.0, 0.1]), np.ones((2, 2), bool),
+                                (0.05, 0.2), "not-this-arm").to_json())
+    cached = tmp_path / "cache" / f"reach-{kinematics_key((0.05, 0.2))}.json"
+    cached.parent.mkdir()
+    fresh = _table(0.7)
+    cached.write_text(ReachTable(fresh.distances, fresh.heights, fresh.reachable, (0.05, 0.2),
+                                 kinematics_key((0.05, 0.2))).to_json())
+    got = load_reach_table((0.05, 0.2), path=stale, cache_dir=cached.parent)
+    np.testing.assert_array_equal(got.reachable, fresh.reachable)   # the cached rebuild, not the stale one
+
+
+def test_lookup_is_optimistic_between_cells_and_false_outside() -> None:
+    t = _table(0.70)
+    assert t.reaches(0.70, 0.5) and t.reaches(0.72, 0.5)   # 0.72: next to the 0.70 cell
+    assert not t.reaches(0.76, 0.5)                        # both neighbours (0.75, 0.80) out
+    assert t.reaches(0.6, 1.02) and not t.reaches(0.6, 1.06)
+    assert not t.reaches(0.2, 0.5) and not t.reaches(1.3, 0.5) and not t.reaches(0.6, 2.0)
+    assert t.reaches(0.6, -0.1)   # below the floor row: the floor row
+    t2 = ReachTable.from_json(t.to_json())
+    np.testing.assert_array_equal(t2.reachable, t.reachable)
+    assert t2.hand_heights == t.hand_heights and t2.key == "test"
+
+
+@pytest.fixture(scope="module")
+def block_map() -> FootprintMap:
+    # a 1 m square block (a table) in the middle of a 6 x 6 m room
+    return FootprintMap.from_geometry([(Shape((box((1.0, 1.0, 0.7), at=(0.0, 0.0, 0.35)),)), np.eye(4))],
+                                      np.array([[-3.0, -3.0], [3.0, 3.0]]))
+
+
+def test_a_point_is_reachable_when_a_free_base_pose_on_a_ring_the_table_reaches_faces_it(
+        block_map: FootprintMap) -> None:
+    reach = PointReachability(block_map, _table(0.85))
+    # the block's centre: the base stands at least 0.5 + 0.325 + 0.065 m away, beyond every ring
+    # near its edge: the 0.55 m ring has free poses
+    got = reach(np.array([[0.0, 0.0, 0.75], [0.42, 0.0, 0.75], [0.42, 0.0, 1.2]]))
+    assert got.tolist() == [False, True, False]   # too high for the table at 1.2 m
+    assert PointReachability(block_map, _table(0.50))(np.array([[0.42, 0.0, 0.75]])).tolist() == [False]
+
+
+def test_select_base_pose_skips_prefiltered_candidates_without_counting_them(block_map: FootprintMap) -> None:
+    cfg = ReachConfig(max_ik_checks=3)
+    tested: list[np.ndarray] = []
+
+    def ik(T: np.ndarray) -> bool:
+        tested.append(T)
+        return bool(T[0, 3] < -0.5)   # only poses west of the block reach
+
+    east = lambda T: bool(T[0, 3] > 0.5)   # noqa: E731 - the prefilter rules the west out
+    found, checks = select_base_pose((0.42, 0.0), block_map, (2.0, 0.0, np.pi), ik, cfg, prefilter=east)
+    assert found is None and checks == 3 and all(T[0, 3] > 0.5 for T in tested)
+    # near the block's north-east corner, from the north: the north poses come first (less
+    # travel) and are ruled out; one IK check is enough for the first east one
+    one = ReachConfig(max_ik_checks=1)
+    tested.clear()
+    found, checks = select_base_pose((0.42, 0.42), block_map, (0.0, 2.0, -np.pi / 2), lambda T: True, one,
+                                     prefilter=east)
+    assert found is not None and found[0] > 0.5 and checks == 1
+    first, _ = select_base_pose((0.42, 0.42), block_map, (0.0, 2.0, -np.pi / 2), lambda T: True, one)
+    assert first is not None and first[0] < 0.5   # without the prefilter the first is a north one
