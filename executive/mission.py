@@ -8,7 +8,12 @@ field, before anything moves. Example files: ``executive/missions/*.yaml``.
     objects: all                        objects: [plate]
     constraints: {book: bookshelf}      count: 16
     time_budget_s: 1800                 target: dish_rack
+    sim_budget_s: 900
     seed: 0
+
+``time_budget_s`` is wall-clock time (a safety limit: where it halts depends on the machine);
+``sim_budget_s``, optional, is simulated time: a run halted by it replays tick for tick from
+the seed and the mission.
 """
 
 from __future__ import annotations
@@ -70,6 +75,9 @@ class _MissionBase(BaseModel):
     name: str = ""
     scene: str = Field(min_length=1, description="scene name or path to a scene YAML")
     time_budget_s: float = Field(default=1800.0, gt=0, description="wall-clock budget of the whole mission")
+    sim_budget_s: float | None = Field(
+        default=None, gt=0, description="simulated-time budget of the whole mission: a run halted by it replays "
+                                        "tick for tick from the seed (a wall-clock halt depends on the machine)")
     seed: int = Field(default=0, ge=0)
     tree: TreeConfig = Field(default_factory=TreeConfig)
     faults: list[FaultSpec] = Field(default_factory=list)

@@ -97,6 +97,10 @@ class Runner:
         robot: passed to ``setup`` too (behaviours may ignore it).
         max_ticks: tick budget; the run is halted when it is used up.
         time_budget_s: wall-time budget (None: none); the run is halted when it is used up.
+            Where it halts depends on the machine: the event log replays only up to there.
+        sim_budget_s: simulated-time budget (None: none), read from ``sim_clock`` before each
+            tick; a halt by it is the same on every machine (same seed, same ticks).
+        sim_clock: simulated seconds (the robot's ``time``); required with ``sim_budget_s``.
         safe_stop: tree ticked after a halt (default :func:`executive.tree.create_safe_stop`).
         max_safe_ticks: tick budget of the safe stop.
         clock: monotonic seconds (injectable for tests).
@@ -106,7 +110,13 @@ class Runner:
     def __init__(self, root: Behaviour, *, skills: Mapping[str, Any], robot: Any = None, max_ticks: int = 100_000,
                  time_budget_s: float | None = None, safe_stop: Behaviour | None = None, max_safe_ticks: int = 10_000,
                  clock: Callable[[], float] = time.monotonic,
-                 post_tick: Callable[[Runner], None] | None = None) -> None:
+                 post_tick: Callable[[Runner], None] | None = None, sim_budget_s: float | None = None,
+                 sim_clock: Callable[[], float] | None = None) -> None:
+        if sim_budget_s is not None and sim_clock is None:
+            raise ValueError("Runner: sim_budget_s needs a sim_clock (the robot's simulated time)")
+        self.sim_budget_s = sim_budget_s
+        self.sim_clock = sim_clock
+        self._sim0: float | None = None
         self.root = root
         self.skills = skills
         self.robot = robot
@@ -149,6 +159,8 @@ class Runner:
         """Tick the mission tree once."""
         if self._t0 is None:
             self._t0 = self.clock()
+        if self._sim0 is None and self.sim_clock is not None:
+            self._sim0 = self.sim_clock()
         self.tree.tick()
         self.ticks += 1
         self._wall = self.clock() - self._t0
@@ -162,8 +174,13 @@ class Runner:
             if self.ticks >= self.max_ticks:
                 self.halt(f"tick budget of {self.max_ticks} used up")
                 break
+            if self.sim_budget_s is not None and self._sim0 is not None and self.sim_clock is not None \
+                    and self.sim_clock() - self._sim0 >= self.sim_budget_s:
+                self.halt(f"simulated-time budget of {self.sim_budget_s:g} s used up")
+                break
             if self.time_budget_s is not None and self._t0 is not None and self._wall >= self.time_budget_s:
-                self.halt(f"time budget of {self.time_budget_s:g} s used up")
+                self.halt(f"time budget of {self.time_budget_s:g} s used up (wall clock: not replayable past "
+                          f"tick {self.ticks})")
                 break
             self.tick()
         return self.report()
@@ -239,7 +256,11 @@ def mission_runner(mission: TidyRoomMission | TaskMission, skills: Mapping[str, 
     Build the skills with :func:`executive.mission.fault_injector` of the mission to rehearse
     its scripted faults.
     """
+    sim_clock = getattr(robot, "time", None) if mission.sim_budget_s is not None else None
+    if mission.sim_budget_s is not None and sim_clock is None:
+        raise ValueError("mission: sim_budget_s needs a robot with a simulated clock")
     runner = Runner(create_root(mission.tree), skills=skills, robot=robot, time_budget_s=mission.time_budget_s,
-                    safe_stop=create_safe_stop(mission.tree), post_tick=post_tick).setup()
+                    safe_stop=create_safe_stop(mission.tree), post_tick=post_tick,
+                    sim_budget_s=mission.sim_budget_s, sim_clock=sim_clock).setup()
     runner.write_mission(**mission_request(mission).as_kwargs())
     return runner

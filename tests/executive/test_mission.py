@@ -120,3 +120,22 @@ def test_mission_runner_uses_the_mission():
     goal = skills["segment"].goals[0]
     assert goal.source_area == "table" and goal.objects == ("dishware", "mug", "martini_glass", "utensil")
     assert skills["infer_strategy"].goals[0].target_area == "dish_rack"
+
+
+def test_a_simulated_time_budget_reads_the_robots_clock_and_needs_one(tmp_path: Path) -> None:
+    m = load_mission("clear_table").model_copy(update={"sim_budget_s": 3.0})
+
+    class Clock:
+        t = 0.0
+
+        def time(self) -> float:
+            Clock.t += 1.0   # one simulated second per read
+            return Clock.t
+
+    runner = mission_runner(m, make_fake_skills(["cup-1", "plate-1"]), robot=Clock())
+    rep = runner.run()
+    assert rep.halted == "simulated-time budget of 3 s used up" and rep.metrics["placed"] < 2
+    with pytest.raises(ValueError, match="simulated clock"):
+        mission_runner(m, make_fake_skills(["cup-1"]))
+    with pytest.raises(MissionError, match="sim_budget_s"):
+        load_mission(_write(tmp_path, "kind: tidy_room\nscene: a\nsim_budget_s: 0\n"))

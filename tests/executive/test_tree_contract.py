@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import shutil
 
@@ -208,4 +209,25 @@ def test_time_budget_halts_the_run_with_an_injected_clock():
     t = iter(range(10**6))
     skills = make_fake_skills(["mug-1"], steps=50)
     rep = Runner(create_root(), skills=skills, time_budget_s=5.0, clock=lambda: float(next(t))).setup().run()
-    assert rep.halted == "time budget of 5 s used up" and rep.ticks == 5
+    assert rep.halted == "time budget of 5 s used up (wall clock: not replayable past tick 5)" and rep.ticks == 5
+
+
+def test_simulated_time_budget_halts_at_the_same_tick_whatever_the_wall_clock():
+    def run(wall_step: float):  # type: ignore[no-untyped-def]
+        wall = itertools.count(0.0, wall_step)
+        skills = make_fake_skills(["mug-1"], steps=50)
+        ticks = {"n": 0}
+
+        def sim() -> float:   # 0.5 simulated seconds per tick
+            return 0.5 * ticks["n"]
+
+        runner = Runner(create_root(), skills=skills, time_budget_s=1e9, clock=lambda: float(next(wall)),
+                        sim_budget_s=4.0, sim_clock=sim, post_tick=lambda r: ticks.__setitem__("n", r.ticks)).setup()
+        return runner.run(), list(runner.log.events)
+
+    fast, log_fast = run(0.001)
+    slow, log_slow = run(7.0)
+    assert fast.halted == slow.halted == "simulated-time budget of 4 s used up"
+    assert fast.ticks == slow.ticks == 8 and log_fast == log_slow
+    with pytest.raises(ValueError, match="sim_clock"):
+        Runner(create_root(), skills=make_fake_skills(["mug-1"]), sim_budget_s=4.0)
