@@ -167,8 +167,17 @@ class StowSkill(SkillBase):
         return over_footprint(np.vstack(pts), self.config.footprint)
 
     def _fingers(self, scene: MotionScene) -> tuple[float, float, float]:
-        """The scene's finger angles, else the hand's own."""
-        return scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        """The scene's finger angles, else the hand's own; open (0) when the hand is told to open.
+
+        The fingers of a hand commanded open are still on their way out when the stow plans
+        (measured in tidy-small seed 0: after a grasp closed on nothing, the stow planned with
+        the fingers curled, they opened on the way, and the open F2 fingertip swept a placed mug
+        off the table; the checker flags that configuration with open fingers, not with closed).
+        """
+        if scene.finger_angles is not None:
+            return scene.finger_angles
+        state = self.robot.hand.state()
+        return state.finger_angles if state.closed else (0.0, 0.0, 0.0)
 
     def _start(self, goal: StowGoal) -> None:
         self._phase = "check"

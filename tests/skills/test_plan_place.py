@@ -388,3 +388,27 @@ def test_a_put_back_finishes_the_retreat_after_the_hand_opens_and_says_where():
     assert robot.hand.opened == 1
     place_z = (robot.base.odometry() @ MODEL.base2hand(READY))[2, 3] - 0.12       # _target's dz
     assert (robot.base.odometry() @ MODEL.base2hand(robot.arm.q))[2, 3] >= place_z + 0.09   # retreated
+
+
+def test_stow_plans_for_open_fingers_when_the_hand_is_told_to_open():
+    # after a grasp closed on nothing the fingers are still curled while the open command
+    # moves them out: the stow must plan with them open (tidy-small seed 0: a placed mug swept
+    # off the table by the opening fingertips)
+    from skills.motion.collision import ArmCollisionChecker
+    from skills.stow import StowSkill
+    robot = FakeRobot()
+    robot.hand.open()
+    robot.hand.state = lambda: HandState(False, (2.4, 2.4, 2.4), (False,) * 3, False)  # curled, opening
+    table = _table_under(_target(robot))
+    probe = StowSkill(robot, lambda: MotionScene([table], None))
+    assert probe._fingers(MotionScene([table], None)) == (0.0, 0.0, 0.0)
+    robot.hand.state = lambda: HandState(True, (2.4, 2.4, 2.4), (False,) * 3, False)   # told to close
+    assert probe._fingers(MotionScene([table], None)) == (2.4, 2.4, 2.4)
+    robot.hand.state = lambda: HandState(False, (2.4, 2.4, 2.4), (False,) * 3, False)
+    trail = []
+    step = robot.arm.step
+    robot.arm.step = lambda: (step(), trail.append(robot.arm.q.copy()))
+    _, res = _stow(robot, [table], held=None)
+    assert res.ok, res.message
+    open_hand = ArmCollisionChecker(MODEL, [table], None, 0.0, 0.0, robot.base.odometry(), (0.0, 0.0, 0.0))
+    assert trail and all(open_hand.is_valid(q) for q in trail[::5])
