@@ -9,8 +9,9 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
 2. **choose**: the object's predefined grasps for the way it lies now
    (:func:`skills.grasps.grasps_for_pose`: top-down ones of its box when it has fallen over;
    yaw variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
-   lift hand poses all have IK (seeded along the chain) wins; none: ``unreachable`` when the
-   grasp point is beyond the arm's reach, else ``no_ik``;
+   lift hand poses all have IK (seeded along the chain) wins; grasps that slipped or closed on
+   nothing on this object before go after the others; none: ``unreachable`` when the grasp
+   point is beyond the arm's reach, else ``no_ik``;
 3. **approach**: open the hand, move above the pre-grasp pose, then straight down the approach
    axis in small IK steps (simple Cartesian moves);
 4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
@@ -104,6 +105,11 @@ class GraspSkill(SkillBase):
         self.config = config or GraspConfig()
         self._clouds: dict[str, FloatArray] = {}
         self.info: dict[str, Any] = {}
+        #: object id -> {grasp name: times it slipped or closed on nothing}; grasps that failed
+        #: on an object are tried after the others (measured in office-1 at 2fdbb6b: a 2 cm thick
+        #: phone slipped from the top grasp 9 times over 3 attempts, 2600 ticks, then its edge
+        #: grasp, tried first nowhere, held it at once)
+        self.failures: dict[str, dict[str, int]] = {}
 
     # --- skill ---------------------------------------------------------------------------
     def _start(self, goal: GraspGoal) -> None:
@@ -168,6 +174,7 @@ class GraspSkill(SkillBase):
             st = r.hand.state()
             if not st.holding:
                 self._back_off()
+                self._record_failure()
                 return SkillResult.failure(FailureReason.GRASP_FAILED, "the fingers closed on nothing",
                                            holding=None, contacts=st.contacts)
             self._was_holding = True
@@ -226,7 +233,7 @@ class GraspSkill(SkillBase):
         q_now = r.arm.joint_positions()
         tried = 0
         far = True
-        for g0 in grasps_for_pose(self._model, self._world2obj, n_yaw=cfg.n_yaw):
+        for g0 in self._ranked():
             for g in g0.variants(cfg.n_yaw):
                 tried += 1
                 grasp = base2obj @ g.obj2hand
@@ -285,7 +292,19 @@ class GraspSkill(SkillBase):
                 self._queue.pop(0)  # settled as close as it gets (contact): carry on
         return SkillResult.running("moving the arm")
 
+    def _record_failure(self) -> None:
+        if self._grasp is not None:
+            seen = self.failures.setdefault(self.goal.object_id, {})
+            seen[self._grasp.name] = seen.get(self._grasp.name, 0) + 1
+
+    def _ranked(self) -> list[Grasp]:
+        """The grasps for the way the object lies, those that failed on it least often first (stable)."""
+        failed = self.failures.get(self.goal.object_id, {})
+        grasps = grasps_for_pose(self._model, self._world2obj, n_yaw=self.config.n_yaw)
+        return sorted(grasps, key=lambda g: failed.get(g.name, 0))
+
     def _slipped(self) -> SkillResult:
+        self._record_failure()
         self.robot.arm.set_joint_targets(self.robot.arm.joint_positions())
         self.robot.hand.open()
         return SkillResult.failure(FailureReason.GRASP_SLIPPED, "the object slipped out of the hand", holding=None)

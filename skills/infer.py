@@ -71,6 +71,9 @@ GraspFit = Callable[[str], Callable[[FloatArray], FloatArray | None] | None]
 #: (:class:`skills.navigation.reach_table.PointReachability`)
 Reachable = Callable[[FloatArray], NDArray[np.bool_]]
 
+#: ``goal -> Reachable``, called once per inference: the test for the room as it is then
+ReachableFor = Callable[[InferStrategyGoal], Reachable]
+
 OBJECT_POINTS = 2000
 
 
@@ -150,11 +153,12 @@ class InferStrategySkill(SkillBase):
             (:meth:`skills.rank_grasp.RankForGraspSkill.fitter`). Used when the goal is
             ``in_hand``: the object's candidates in every allowed area are searched, best first,
             for those its grasp can make (a book held from the top fits no bookshelf slot).
-        reachable: ``(N, 3) world points -> (N,) bool``, whether some free base pose lets the
-            arm reach a placement's position; candidates it rules out are not part of the
-            strategy (measured in office-1 at c51e965: placements on the drawer unit's top
-            against the wall and in the corner of the small table, which no base pose reaches,
-            were chosen and re-chosen). None: every candidate is kept.
+        reachable: ``goal -> ((N, 3) world points -> (N,) bool)``, called at each start: whether
+            some free base pose lets the arm reach a placement's position (in the room as it is
+            when the goal is inferred); candidates it rules out are not part of the strategy
+            (measured in office-1 at c51e965: placements on the drawer unit's top against the
+            wall and in the corner of the small table, which no base pose reaches, were chosen
+            and re-chosen). None: every candidate is kept.
     """
 
     name = "infer_strategy"
@@ -163,7 +167,7 @@ class InferStrategySkill(SkillBase):
     def __init__(self, knowledge: Knowledge, areas: Mapping[str, MapAreaModel], stability: StabilityModel,
                  preference: PreferenceModel, check_placement: CheckPlacement | None = None,
                  config: InferConfig | None = None, injector: FaultInjector | None = None,
-                 grasp_fit: GraspFit | None = None, reachable: Reachable | None = None) -> None:
+                 grasp_fit: GraspFit | None = None, reachable: ReachableFor | None = None) -> None:
         super().__init__(injector)
         self.grasp_fit = grasp_fit
         self.reachable = reachable
@@ -179,6 +183,7 @@ class InferStrategySkill(SkillBase):
 
     # -- SkillBase ------------------------------------------------------------------------
     def _start(self, goal: InferStrategyGoal) -> None:
+        self._reach = self.reachable(goal) if self.reachable is not None else None
         self._groups = self._group(goal)
         self._out: dict[str, list[Placement]] = {o: [] for o in goal.object_ids if o in self.knowledge.objects}
         self._planned: list[tuple[Shape, FloatArray]] = []
@@ -291,8 +296,8 @@ class InferStrategySkill(SkillBase):
             a = self.areas[areas[k]]
             s: Sampler = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k],
                                      seed=cfg.seed + 7919 * i + k)
-            if self.reachable is not None:
-                s = ReachFilteredSampler(s, self.reachable, cfg.reach_draw_factor)
+            if self._reach is not None:
+                s = ReachFilteredSampler(s, self._reach, cfg.reach_draw_factor)
             fit = fits[i]
             return s if fit is None else GraspFilteredSampler(s, fit, cfg.grasp_draw_factor)
 

@@ -33,7 +33,7 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from placer_core.multi import PreferenceModel, StabilityModel
 from placer_core.shapes import Shape
 from skills.base import FaultInjector
-from skills.goals import NavigateGoal, PlanGoal
+from skills.goals import InferStrategyGoal, NavigateGoal, PlanGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
 from skills.knowledge import Knowledge, PerceivedObject
@@ -241,8 +241,17 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     table = None
     if cfg.use_reach_table:
         table = reach_table if reach_table is not None else load_reach_table(cfg.navigate.reach_heights)
-    # the static map: objects on the floor move as the room is tidied
-    reachable = None if table is None else PointReachability(footprint, table, cfg.navigate.reach)
+
+    def reachable_for(goal: InferStrategyGoal) -> PointReachability:
+        # the room as it is now: the objects this inference places will move, the others stay
+        # for now and block base poses (measured in office-1 at 2fdbb6b: on the static map a
+        # pose beside the bookshelf reached the drawer top, with the floor objects none did)
+        assert table is not None
+        stay = [(object_geometry(K, oid).shape, o.world2obj) for oid, o in K.objects.items()
+                if oid not in goal.object_ids]
+        fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
+        return PointReachability(fmap, table, cfg.navigate.reach)
+
     st = state if state is not None else TidyState()
     K = knowledge
     clouds: dict[tuple[str, str | None], FloatArray] = {}
@@ -493,7 +502,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             "object_margin": cfg.navigate.object_margin, "extra_margin": cfg.navigate.planner.plan_extra_margin}),
             injector=injector, obstacles=lambda: nav_obstacles(NavigateGoal(world2base_target=np.eye(4)))),
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
-                                             injector=injector, grasp_fit=rank.fitter, reachable=reachable),
+                                             injector=injector, grasp_fit=rank.fitter,
+                                             reachable=reachable_for if table is not None else None),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
                                   obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
                                                                           injector=injector),

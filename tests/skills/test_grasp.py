@@ -292,3 +292,25 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     sk.start(GraspGoal("mug-01"))
     res = _run(sk)
     assert res.ok and res.data["world2obj"][0, 3] == pytest.approx(0.78)   # grasped where it is now
+
+
+def test_a_grasp_that_slipped_or_closed_on_nothing_is_tried_after_the_others() -> None:
+    bottle = get_object("small_bottle-01")
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.5)
+    robot = FakeRobot(slips_after=20)
+    sk = GraspSkill(robot, lambda o: bottle, lambda o: W, GraspConfig(refine=False))  # type: ignore[arg-type]
+    first = grasps_for(bottle)[0].name
+    sk.start(GraspGoal("b"))
+    assert _run(sk).reason is FailureReason.GRASP_SLIPPED
+    assert sk.failures == {"b": {first: 1}}
+    robot.hand.slips_after = None
+    sk.start(GraspGoal("b"))
+    res = _run(sk)
+    assert res.ok and res.data["grasp"] != first            # the other grasp first now
+    sk.start(GraspGoal("other"))
+    assert _run(sk).data["grasp"] == first                   # per object
+    robot.hand.holds = False
+    sk.start(GraspGoal("b"))
+    assert _run(sk).reason is FailureReason.GRASP_FAILED      # closed on nothing: counted too
+    assert sum(sk.failures["b"].values()) == 2

@@ -158,7 +158,8 @@ def test_the_strategy_leaves_out_placements_no_base_pose_reaches(world) -> None:
     lo = areas[chosen].world2area[:2, 3]
     # the chosen area's points within 0.8 m of its centre are out of reach (against a wall, say)
     unreachable = lambda P: np.hypot(*(P[:, :2] - lo).T) > 0.8  # noqa: E731
-    res = _run(InferStrategySkill(K, areas, stab, pref, reachable=unreachable), InferStrategyGoal(("obj-01",)))
+    res = _run(InferStrategySkill(K, areas, stab, pref, reachable=lambda goal: unreachable),
+               InferStrategyGoal(("obj-01",)))
     got = res.data["placements"]["obj-01"]
     assert res.ok and got
     assert all(float(np.hypot(*(p.world2obj[:2, 3] - lo))) > 0.8 for p in got)
