@@ -56,6 +56,7 @@ from placer_core.multi import (
 from placer_core.multi import plan as multi_plan
 from placer_core.shapes import Shape, box
 from skills.base import FaultInjector, SkillBase
+from skills.candidate_filters import FilteredSampler, both, edge_keep, reach_keep
 from skills.goals import InferStrategyGoal, Placement
 from skills.knowledge import Knowledge
 from skills.perception.clouds import trimmed_bounds
@@ -84,8 +85,10 @@ class InferConfig(BaseModel):
         alternatives: ranked candidates kept per object (the ILP's choice included).
         grasp_draw_factor: a held object's candidates are drawn this many times over and
             filtered by its grasp (:class:`GraspFilteredSampler`).
-        reach_draw_factor: with a ``reachable`` test, candidates are drawn this many times over
-            and those no base pose reaches dropped (:class:`ReachFilteredSampler`).
+        filter_draw_factor: with a ``reachable`` test or an ``edge_margin``, candidates are
+            drawn this many times over and filtered (:class:`skills.candidate_filters.FilteredSampler`).
+        edge_margin: placements on a surface keep the whole object this far inside its region
+            (itself 2 cm inside the surface's edges), m; 0: only the object's centre is inside.
         multi: instance construction and solver settings.
         max_checks: placements simulated per object by ``check_placement`` (0: none).
         check_rounds: re-solves of the strategy without the chosen placements that failed
@@ -98,7 +101,8 @@ class InferConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     alternatives: int = 8
     grasp_draw_factor: int = 4
-    reach_draw_factor: int = 2
+    filter_draw_factor: int = 2
+    edge_margin: float = 0.01
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
     max_checks: int = 4
     check_rounds: int = 6
@@ -292,12 +296,17 @@ class InferStrategySkill(SkillBase):
         fits = {i: self.grasp_fit(o) if self.goal.in_hand and self.grasp_fit is not None else None
                 for i, o in enumerate(objs)}
 
+        vertices = [np.concatenate([np.asarray(p.mesh().vertices) for p in o[2].shape.parts]) for o in oin]
+
         def factory(i: int, k: int) -> Sampler:
             a = self.areas[areas[k]]
             s: Sampler = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k],
                                      seed=cfg.seed + 7919 * i + k)
-            if self._reach is not None:
-                s = ReachFilteredSampler(s, self._reach, cfg.reach_draw_factor)
+            keep = both(reach_keep(self._reach) if self._reach is not None else None,
+                        edge_keep(a.model.regions, a.world2area, vertices[i], cfg.edge_margin)
+                        if cfg.edge_margin > 0 else None)
+            if keep is not None:
+                s = FilteredSampler(s, keep, cfg.filter_draw_factor)
             fit = fits[i]
             return s if fit is None else GraspFilteredSampler(s, fit, cfg.grasp_draw_factor)
 
@@ -417,29 +426,6 @@ class GraspFilteredSampler:
         return c.subset(np.array(keep, dtype=np.intp), np.array(poses) if poses else np.zeros((0, 4, 4)))
 
 
-class ReachFilteredSampler:
-    """Only the placements some free base pose lets the arm reach.
-
-    It draws ``factor`` times as many candidates and keeps those whose position passes
-    ``reachable``, up to the number asked for (an area half against a wall keeps its
-    reachable half well sampled).
-    """
-
-    def __init__(self, inner: Sampler, reachable: Reachable, factor: int = 2) -> None:
-        self.inner = inner
-        self.reachable = reachable
-        self.factor = factor
-
-    def sample(self, n: int, rng: np.random.Generator, check_collision: bool = True) -> Candidates:
-        """Up to ``n`` reachable candidates."""
-        c = self.inner.sample(n * self.factor, rng, check_collision)
-        if len(c) == 0:
-            return c
-        keep = np.flatnonzero(self.reachable(c.world2obj[:, :3, 3]))[:n]
-        return c.subset(keep)
-
-
 ProblemHook = Callable[[MultiProblem], None]
 
-__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "ReachFilteredSampler",
-           "object_geometry"]
+__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from placer_core.geometry import FloatArray, invert_transform, rot_z
+from placer_core.geometry import FloatArray, invert_transform
 from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import NavigateGoal
@@ -39,7 +39,7 @@ from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
-from skills.navigation.reach_table import ReachTable
+from skills.navigation.reach_table import ReachTable, topdown_targets
 from skills.result import FailureReason, SkillResult
 from skills.stow import StowGoal, StowSkill
 from worlds.robot.interface import Robot
@@ -108,25 +108,14 @@ def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...
                 ) -> Callable[[FloatArray], bool]:
     """An IK reachability test ``world2base -> bool`` for top-down hand poses above ``world_point``.
 
-    Two hand yaws are tried per height (hand x along, and across, the base-to-point line).
+    The poses of :func:`skills.navigation.reach_table.topdown_targets` (the tabulated reach
+    is the same test): two hand yaws, every height of one of them must have IK.
     """
     p = np.append(np.asarray(world_point, dtype=np.float64), 1.0)
 
     def test(world2base: FloatArray) -> bool:
         pb = (invert_transform(world2base) @ p)[:3]
-        yaw = float(np.arctan2(pb[1], pb[0]))
-        for dyaw in (0.0, np.pi / 2):
-            ok = True
-            for h in heights:
-                T = np.eye(4)
-                T[:3, :3] = rot_z(yaw + dyaw) @ TOP_DOWN
-                T[:3, 3] = pb + [0.0, 0.0, h]
-                if not robot.arm.ik(T).success:
-                    ok = False
-                    break
-            if ok:
-                return True
-        return False
+        return any(all(robot.arm.ik(T).success for T in poses) for poses in topdown_targets(pb, heights))
 
     return test
 

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from placer_core.geometry import FloatArray, invert_transform, rot_z
 from placer_core.parallel import Executor, SerialExecutor
+from skills.motion.ik import TOP_DOWN
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach import ReachConfig
 
@@ -40,9 +41,6 @@ SHIPPED = Path(__file__).with_name("data") / "reach_topdown.json"
 #: the grid: distances from the base centre and heights above the floor, m
 DISTANCES: tuple[float, ...] = tuple(float(v) for v in np.round(np.arange(0.40, 1.1001, 0.05), 3))
 HEIGHTS: tuple[float, ...] = tuple(float(v) for v in np.round(np.arange(0.0, 1.6001, 0.05), 3))
-
-#: hand z pointing at the floor, hand x along the base's x (as :data:`skills.motion.ik.TOP_DOWN`)
-_TOP_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
 @dataclass(frozen=True)
@@ -102,12 +100,33 @@ def kinematics_key(hand_heights: Sequence[float]) -> str:
     from worlds.robot import kinematics as kin  # noqa: PLC0415
     from worlds.robot.urdf import base2shoulder, flange2hand  # noqa: PLC0415
 
-    parts = [base2shoulder(), flange2hand(), kin.WAM_LOWER, kin.WAM_UPPER, _TOP_DOWN,
+    parts = [base2shoulder(), flange2hand(), kin.WAM_LOWER, kin.WAM_UPPER, TOP_DOWN,
              np.asarray(hand_heights, dtype=np.float64)]
     h = hashlib.sha256()
     for p in parts:
         h.update(np.round(np.asarray(p, dtype=np.float64), 6).tobytes())
     return h.hexdigest()[:16]
+
+
+def topdown_targets(point_base: FloatArray, hand_heights: Sequence[float]) -> list[list[FloatArray]]:
+    """The palm poses of the reach test for a base-frame point: per hand yaw, one per height.
+
+    The palm points down, ``h`` above the point for each ``h`` in ``hand_heights``; hand x
+    along the base-to-point line, then across it. The test holds when every pose of one yaw
+    has IK.
+    """
+    p = np.asarray(point_base, dtype=np.float64)
+    yaw = float(np.arctan2(p[1], p[0]))
+    out = []
+    for dyaw in (0.0, np.pi / 2):
+        poses = []
+        for h in hand_heights:
+            T = np.eye(4)
+            T[:3, :3] = rot_z(yaw + dyaw) @ TOP_DOWN
+            T[:3, 3] = p + [0.0, 0.0, h]
+            poses.append(T)
+        out.append(poses)
+    return out
 
 
 def topdown_reaches(cell: tuple[float, float, tuple[float, ...]]) -> bool:
@@ -124,18 +143,8 @@ def topdown_reaches(cell: tuple[float, float, tuple[float, ...]]) -> bool:
     d, z, hand_heights = cell
     s2b = invert_transform(base2shoulder())
     f2h = flange2hand()
-    for dyaw in (0.0, np.pi / 2):
-        ok = True
-        for h in hand_heights:
-            T = np.eye(4)
-            T[:3, :3] = rot_z(dyaw) @ _TOP_DOWN
-            T[:3, 3] = (d, 0.0, z + h)
-            if not kin.ik(s2b @ T, None, flange2tool=f2h, rng=np.random.default_rng(0)).success:
-                ok = False
-                break
-        if ok:
-            return True
-    return False
+    return any(all(kin.ik(s2b @ T, None, flange2tool=f2h, rng=np.random.default_rng(0)).success for T in poses)
+               for poses in topdown_targets(np.array([d, 0.0, z]), hand_heights))
 
 
 def compute_reach_table(hand_heights: Sequence[float] = (0.05, 0.2),
@@ -227,4 +236,4 @@ class PointReachability:
 
 
 __all__ = ["DISTANCES", "HEIGHTS", "SHIPPED", "PointReachability", "ReachTable", "compute_reach_table",
-           "kinematics_key", "load_reach_table", "topdown_reaches"]
+           "kinematics_key", "load_reach_table", "topdown_reaches", "topdown_targets"]

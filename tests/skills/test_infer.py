@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from placer_core.geometry import FloatArray
+from placer_core.geometry import FloatArray, invert_transform
 from skills.goals import InferStrategyGoal
 from skills.infer import InferStrategySkill, MapAreaModel
 from skills.knowledge import Knowledge, MapArea, ObjectModelInfo, PerceivedObject
@@ -124,16 +124,19 @@ def test_simulated_check_re_solves_the_strategy_so_the_first_choice_passes(world
     # without the re-solve the failing choice is only moved to the back of the list
     sk0 = InferStrategySkill(K, areas, stab, pref, check_placement=check)
     sk0.config = sk0.config.model_copy(update={"check_rounds": 0})
+    poses.clear()
     got0 = _run(sk0, InferStrategyGoal(("obj-01",))).data["placements"]["obj-01"]
-    # (behind every passing one; alternatives within 15 cm of it fail too and follow it there:
-    # how many there are depends on the models trained on this machine's data)
-    tail = [p.id for p in got0 if near(p.world2obj)]
+    # (behind every passing one; alternatives within 15 cm of it that were simulated fail too
+    # and follow it there: how many depends on the models trained on this machine's data)
+    simulated = set(poses)
+    tail = [p.id for p in got0 if near(p.world2obj) and np.asarray(p.world2obj, dtype=np.float64).tobytes()
+            in simulated]
     assert tail and [p.id for p in got0[-len(tail):]] == tail
     assert next(p for p in got0 if p.id == tail[0]).extra["how"] == "ilp"
 
 
-def test_reach_filtered_sampler_keeps_up_to_n_reachable_candidates() -> None:
-    from skills.infer import ReachFilteredSampler  # noqa: PLC0415
+def test_filtered_sampler_keeps_up_to_n_reachable_candidates() -> None:
+    from skills.candidate_filters import FilteredSampler, reach_keep  # noqa: PLC0415
 
     lib = all_objects()
     area = load_scene("tidy-small").areas[0]
@@ -145,10 +148,33 @@ def test_reach_filtered_sampler_keeps_up_to_n_reachable_candidates() -> None:
         asked.append(len(P))
         return P[:, 0] < cx
 
-    c = ReachFilteredSampler(inner, west, factor=3).sample(20, np.random.default_rng(0))
+    c = FilteredSampler(inner, reach_keep(west), factor=3).sample(20, np.random.default_rng(0))
     assert 0 < len(c) <= 20 and all(W[0, 3] < cx for W in c.world2obj)
     assert asked and asked[0] > 20   # drawn three times over
-    assert len(ReachFilteredSampler(inner, lambda P: np.zeros(len(P), bool)).sample(20, np.random.default_rng(0))) == 0
+    none = FilteredSampler(inner, reach_keep(lambda P: np.zeros(len(P), bool))).sample(20, np.random.default_rng(0))
+    assert len(none) == 0
+
+
+def test_edge_filter_keeps_whole_objects_over_the_table_top() -> None:
+    from skills.candidate_filters import edge_keep  # noqa: PLC0415
+
+    mug = all_objects()["mug-01"]
+    area = load_scene("tidy-small").areas[0]   # table-small: one surface region
+    reg = area.model.regions[0]
+    assert reg.kind == "surface"
+    c = sampler_for(mug, area.model, area.world2area, seed=0).sample(300, np.random.default_rng(0))
+    V = np.concatenate([np.asarray(p.mesh().vertices) for p in mug.shape.parts])
+    kept = edge_keep(area.model.regions, area.world2area, V, 0.01)(c)
+    inv = invert_transform(area.world2area @ reg.area2region)
+
+    def overhang(W: FloatArray) -> float:   # how far the mug reaches past the region's sides, m
+        T = inv @ W
+        P = V @ T[:3, :3].T + T[:3, 3]
+        return float(max(np.abs(P[:, 0]).max() - reg.size[0] / 2, np.abs(P[:, 1]).max() - reg.size[1] / 2))
+
+    over = np.array([overhang(W) for W in c.world2obj])
+    assert 0 < kept.sum() < len(c)
+    assert np.all(over[kept] <= -0.01 + 1e-9) and np.all(over[~kept] > -0.01)
 
 
 def test_the_strategy_leaves_out_placements_no_base_pose_reaches(world) -> None:  # type: ignore[no-untyped-def]
