@@ -12,8 +12,10 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    lift hand poses all have IK (seeded along the chain) wins; grasps that slipped or closed on
    nothing on this object before go after the others; none: ``unreachable`` when the grasp
    point is beyond the arm's reach, else ``no_ik``;
-3. **approach**: open the hand, move above the pre-grasp pose, then straight down the approach
-   axis in small IK steps (simple Cartesian moves);
+3. **approach**: open the hand, move above the pre-grasp pose (with a ``scene``: along a
+   collision-free joint path among the known obstacles, the direct one when it is free; no
+   path -> the next grasp, none left -> ``planning_timeout``), then straight down the
+   approach axis in small IK steps (simple Cartesian moves);
 4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
    -> ``grasp_failed`` (the hand opens and backs off);
 5. **lift** straight up and hold still for ``hold_s``; the fingers lose the object
@@ -26,19 +28,24 @@ SUCCESS data (:mod:`skills.goals`): ``holding``, ``world2obj`` (where it was), `
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, invert_transform
+from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import GraspGoal
 from skills.grasps import Grasp, grasps_for_pose
+from skills.motion.collision import ArmCollisionChecker
+from skills.motion.ompl_adapter import plan_joint_path
 from skills.perceive import estimate_object_pose
 from skills.result import FailureReason, SkillResult
+from skills.stow import escape_valid
 from worlds.catalog import ObjectModel
+from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
 
 ARM_REACH = 1.0  # m from the shoulder to the palm, fully stretched (0.55 + 0.3 + 0.06 + palm)
@@ -59,6 +66,10 @@ class GraspConfig(BaseModel):
         model_points: model cloud samples used for pose refinement.
         refine: refine the believed pose by perception (False: trust the belief).
         n_yaw: yaw variants of yaw-free grasps.
+        transit_margin: with a ``scene``, clearance of the arm and the open hand from the known
+            obstacles on the way to the first pose above the object, m.
+        transit_max_checks: the transit planner's budget of validity checks (work-bounded).
+        transit_step: the planned transit is followed through waypoints this far apart, rad.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -73,6 +84,9 @@ class GraspConfig(BaseModel):
     model_points: int = 3000
     refine: bool = True
     n_yaw: int = 8
+    transit_margin: float = 0.01
+    transit_max_checks: int = 6000
+    transit_step: float = 0.05
 
 
 class GraspSkill(SkillBase):
@@ -92,8 +106,16 @@ class GraspSkill(SkillBase):
     def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
                  injector: FaultInjector | None = None,
-                 recognise: Callable[[str, FloatArray], bool | None] | None = None) -> None:
+                 recognise: Callable[[str, FloatArray], bool | None] | None = None,
+                 scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None) -> None:
         super().__init__(injector)
+        # scene(object_id) -> the known obstacles but that object (world frame, (Shape, world2shape)):
+        # the move to the first pose above the
+        # object is planned among them (OMPL, the direct joint path first), not a bare joint
+        # move (measured in tidy-small seed 0 at f23b135: the arm's swing from the stowed pose
+        # to above the small bottle flung the placed mug off the table); None: a joint move
+        self.scene = scene
+        self.arm_model = ArmModel()
         self.robot = robot
         self.model_of = model_of
         self.belief = belief
@@ -231,7 +253,7 @@ class GraspSkill(SkillBase):
         r, cfg = self.robot, self.config
         base2obj = invert_transform(r.base.odometry()) @ self._world2obj
         q_now = r.arm.joint_positions()
-        tried = 0
+        tried = unplanned = 0
         far = True
         for g0 in self._ranked():
             for g in g0.variants(cfg.n_yaw):
@@ -254,8 +276,12 @@ class GraspSkill(SkillBase):
                 up = self._line(grasp, lift, down[-1][0])
                 if up is None:
                     continue
+                transit = self._transit(q_now, first.q)
+                if transit is None:
+                    unplanned += 1
+                    continue
                 self._grasp, self._base2grasp, self._lift = g, grasp, up
-                self._queue = [(first.q, 0.02)] + down
+                self._queue = transit + [(first.q, 0.02)] + down
                 self.robot.hand.open()
                 spread = getattr(self.robot.hand, "set_spread", None)  # hands without a spread: fixed
                 if spread is not None:
@@ -264,7 +290,31 @@ class GraspSkill(SkillBase):
                 return SkillResult.running(f"grasp {g.name} chosen ({tried} tried)")
         if far:
             return SkillResult.failure(FailureReason.UNREACHABLE, "the object is beyond the arm's reach", tried=tried)
+        if unplanned:
+            return SkillResult.failure(FailureReason.PLANNING_TIMEOUT,
+                                       f"no collision-free arm path to {unplanned} of {tried} grasps (the others "
+                                       "had no IK)", tried=tried)
         return SkillResult.failure(FailureReason.NO_IK, f"no IK for any of {tried} grasps", tried=tried)
+
+    def _transit(self, q0: FloatArray, q1: FloatArray) -> list[tuple[FloatArray, float]] | None:
+        """Waypoints of a collision-free joint path to ``q1`` (open hand), [] without a scene, None if none."""
+        if self.scene is None:
+            return []
+        cfg, arm = self.config, self.robot.arm
+        obstacles = list(self.scene(self.goal.object_id))
+        checker = ArmCollisionChecker(self.arm_model, obstacles, None, cfg.transit_margin, 0.0,
+                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), (0.0, 0.0, 0.0))
+        lower, upper = np.asarray(arm.lower), np.asarray(arm.upper)
+        out = plan_joint_path(np.clip(q0, lower, upper), q1, escape_valid(checker, np.clip(q0, lower, upper), 0.35),
+                              lower, upper, "RRTConnect", 20.0, 0.05, 0.01, 0, max_checks=cfg.transit_max_checks)
+        self.info["transit"] = out.status
+        if not out.ok or out.path is None:
+            return None
+        pts: list[FloatArray] = []
+        for a, b in zip(out.path[:-1], out.path[1:], strict=True):
+            k = max(1, int(np.ceil(float(np.max(np.abs(b - a))) / cfg.transit_step)))
+            pts.extend(a + (b - a) * (j / k) for j in range(1, k + 1))
+        return [(q, cfg.transit_step) for q in pts[:-1]]   # passed within a step: corners cut little
 
     def _lift_queue(self) -> list[tuple[FloatArray, float]]:
         return list(self._lift)

@@ -509,7 +509,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                                                           injector=injector),
                                   reach_table=table),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
-                                          recognise=recognise if cfg.recognise_on_approach else None), on_grasp),
+                                          recognise=recognise if cfg.recognise_on_approach else None,
+                                          scene=lambda oid: scene_for(oid).obstacles), on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id
                                                              if o in K.objects else None, injector=injector,
                                                              expected_grasp=st.hand2obj.get),

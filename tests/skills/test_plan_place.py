@@ -412,3 +412,34 @@ def test_stow_plans_for_open_fingers_when_the_hand_is_told_to_open():
     assert res.ok, res.message
     open_hand = ArmCollisionChecker(MODEL, [table], None, 0.0, 0.0, robot.base.odometry(), (0.0, 0.0, 0.0))
     assert trail and all(open_hand.is_valid(q) for q in trail[::5])
+
+
+def test_the_grasp_plans_its_transit_around_what_the_straight_joint_move_would_hit():
+    # the arm's move to the first pose above the object was a bare joint move (tidy-small seed
+    # 0: the swing to above the small bottle flung the placed mug off the table)
+    from skills.goals import GraspGoal
+    from skills.grasp import GraspSkill
+    from skills.motion.collision import ArmCollisionChecker
+    from skills.motion.ompl_adapter import path_is_valid
+    robot = FakeRobot()
+    q0 = READY.copy()
+    q1 = READY + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    mid = robot.base.odometry() @ MODEL.base2hand(READY + np.array([0.6, 0, 0, 0, 0, 0, 0]))
+    mug = (Shape((box((0.1, 0.1, 0.1)),)), transform_from(np.eye(3), mid[:3, 3] - [0.0, 0.0, 0.12]))
+    checker = ArmCollisionChecker(MODEL, [mug], None, 0.01, 0.0, robot.base.odometry(), (0.0, 0.0, 0.0))
+    assert not path_is_valid(np.stack([q0, q1]), checker.is_valid, 0.01)   # the bare move hits it
+    bare = GraspSkill(robot, lambda o: None, lambda o: None)   # type: ignore[arg-type]
+    bare.start(GraspGoal("bottle"))
+    assert bare._transit(q0, q1) == []
+    asked: list[str] = []
+    skill = GraspSkill(robot, lambda o: None, lambda o: None,   # type: ignore[arg-type]
+                       scene=lambda oid: (asked.append(oid), [mug])[1])
+    skill.start(GraspGoal("bottle"))
+    way = skill._transit(q0, q1)
+    assert way is not None and len(way) > 2 and asked == ["bottle"]
+    path = np.stack([q0, *[q for q, _ in way], q1])
+    assert path_is_valid(path, checker.is_valid, 0.01)   # every waypoint and the segments between
+    assert max(float(np.max(np.abs(b - a))) for a, b in zip(path[:-1], path[1:])) <= 0.05 + 1e-9
+    blocked = (Shape((box((0.5, 0.5, 0.5)),)), robot.base.odometry() @ MODEL.base2hand(q1))   # around the goal
+    skill.scene = lambda oid: [blocked]
+    assert skill._transit(q0, q1) is None
