@@ -66,7 +66,7 @@ def test_tidy_small_scene_end_to_end(tmp_path: Path, models) -> None:  # type: i
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert tuple(m) == METRIC_KEYS
     assert m["objects"] == 3
-    assert m["placed"] >= 2, res["extra"]  # measured 1 of 3 at the time of writing: see the issue 7 note
+    assert m["placed"] >= 2, res["extra"]  # measured at 91b6aaa: 2 of 3 (the small bottle slips); see the issue 7 note
     assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
     assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
     for name in ("report.md", "before.png", "after.png", "events.json"):
