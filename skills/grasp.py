@@ -109,11 +109,11 @@ class GraspSkill(SkillBase):
                  recognise: Callable[[str, FloatArray], bool | None] | None = None,
                  scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None) -> None:
         super().__init__(injector)
-        # scene(object_id) -> the known obstacles but that object (world frame, (Shape, world2shape)):
-        # the move to the first pose above the
-        # object is planned among them (OMPL, the direct joint path first), not a bare joint
-        # move (measured in tidy-small seed 0 at f23b135: the arm's swing from the stowed pose
-        # to above the small bottle flung the placed mug off the table); None: a joint move
+        # scene(object_id) -> the known obstacles but that object ((Shape, world2shape), world):
+        # the move to the first pose above the object is planned among them (OMPL, the direct
+        # joint path first), not a bare joint move (measured in tidy-small seed 0 at f23b135:
+        # the swing from the stowed pose to above the small bottle flung the placed mug off the
+        # table); None: a bare joint move
         self.scene = scene
         self.arm_model = ArmModel()
         self.robot = robot
@@ -130,7 +130,7 @@ class GraspSkill(SkillBase):
         #: object id -> {grasp name: times it slipped or closed on nothing}; grasps that failed
         #: on an object are tried after the others (measured in office-1 at 2fdbb6b: a 2 cm thick
         #: phone slipped from the top grasp 9 times over 3 attempts, 2600 ticks, then its edge
-        #: grasp, tried first nowhere, held it at once)
+        #: grasp, never tried before, held it at once)
         self.failures: dict[str, dict[str, int]] = {}
 
     # --- skill ---------------------------------------------------------------------------

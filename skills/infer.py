@@ -16,7 +16,8 @@ Procedure (one :meth:`step` of pure computation per group of objects):
    a group;
 2. per group, :func:`placer_core.multi.plan` builds the candidate set (sampled with
    :func:`worlds.sampling.sampler_for`, objects already resting in the areas and the
-   placements chosen for earlier groups as obstacles), scores it with theta_s and theta_p and
+   placements chosen for earlier groups as obstacles; less those no free base pose lets the
+   arm reach and those over a surface's edge, :mod:`skills.candidate_filters`), scores it with theta_s and theta_p and
    solves the ILP (stacking included); with a simulated ``check_placement`` the chosen area
    placements of modelled objects are tested and the ILP re-solved without the failures
    (:func:`placer_core.multi.refine_by_check`, at most ``check_rounds`` solves), so every
@@ -102,7 +103,11 @@ class InferConfig(BaseModel):
     alternatives: int = 8
     grasp_draw_factor: int = 4
     filter_draw_factor: int = 2
-    edge_margin: float = 0.01
+    # off by default: with 1 cm (3 cm from a table's edges) tidy-mini seed 0 at 91b6aaa placed
+    # nothing (the test's models): the placements left near the small table's centre had no IK
+    # for their place poses, which the reach filter (the object's centre, the palm 5-20 cm
+    # above it) does not see; the mug it was for is now kept safe by the grasp's planned swing
+    edge_margin: float = 0.0
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
     max_checks: int = 4
     check_rounds: int = 6
