@@ -439,7 +439,7 @@ def test_the_grasp_plans_its_transit_around_what_the_straight_joint_move_would_h
     assert way is not None and len(way) > 2 and asked == ["bottle"]
     path = np.stack([q0, *[q for q, _ in way], q1])
     assert path_is_valid(path, checker.is_valid, 0.01)   # every waypoint and the segments between
-    assert max(float(np.max(np.abs(b - a))) for a, b in zip(path[:-1], path[1:])) <= 0.05 + 1e-9
+    assert max(float(np.max(np.abs(b - a))) for a, b in zip(path[:-1], path[1:], strict=True)) <= 0.05 + 1e-9
     blocked = (Shape((box((0.5, 0.5, 0.5)),)), robot.base.odometry() @ MODEL.base2hand(q1))   # around the goal
     skill.scene = lambda oid: [blocked]
     assert skill._transit(q0, q1) is None
