@@ -5,10 +5,11 @@ some are stable by the rigid-body test yet no good for this robot:
 
 - **out of reach**: no free base pose lets the arm get to the position
   (:func:`reach_keep`, over :class:`skills.navigation.reach_table.PointReachability`);
-- **at a surface's edge**: an object overhanging a table's edge is stable, but the arm
-  working in front of the table brushes it off (measured in tidy-small seed 0 at f23b135: the mug
-  placed with 2.7 cm of it over the table's front edge was knocked off during the next
-  object's grasps, twice in two runs) (:func:`edge_keep`).
+- **at a surface's edge**: an object overhanging a table's edge is stable, but exposed to
+  the arm working in front of the table (tidy-small seed 0: the mug, placed with 2.7 cm of it
+  over the table's front edge, was knocked off by the arm in two runs, by two causes since
+  fixed) (:func:`edge_keep`; off by default, ``InferConfig.edge_margin``: it leaves
+  placements near a small table's centre whose place poses have no IK).
 
 :class:`FilteredSampler` draws more candidates than asked and keeps those every filter
 passes, so an area half out of reach keeps its good half well sampled.

@@ -9,7 +9,7 @@ centre and height ``z`` above the floor, from the arm's kinematics alone:
 
 - the navigate skill skips candidate poses the table rules out before running IK;
 - the strategy inference keeps only placements some free base pose reaches
-  (:func:`reachable_points`), so the plan never sends the robot to a point against a wall
+  (:class:`PointReachability`), so the plan never sends the robot to a point against a wall
   that the arm cannot get to from any pose the base fits in.
 
 The table is shipped (``data/reach_topdown.json``); :func:`load_reach_table` checks its key
@@ -195,8 +195,8 @@ class PointReachability:
     navigate skill tries first, less its heading offsets.
 
     Args:
-        fmap: the room's static footprint map (objects on the floor move as the room is
-            tidied: they are not obstacles here).
+        fmap: the footprint map to stand in (the registry gives the static map plus the
+            perceived objects the inference at hand does not move).
         table: the reach table.
         config: the navigate skill's candidate settings.
         cell: points are answered per XY cell of this size and Z cell of this size, m.
