@@ -245,8 +245,12 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
         with o3d_threads(1):         # and its threads race for the best plane (see o3d_threads)
             plane, idx = pc.segment_plane(0.006, 3, 200)
         if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
-            z0 = -plane[3] / plane[2]
-            Q = Q[Q[:, 2] > z0 + 0.008]
+            # height above the plane itself, not above its height at the world origin: the fit
+            # is tilted by noise (measured: 0.005 rad), which 1.3 m from the origin moved the
+            # cut 6 mm into the floor and kept the floor around a mug (fitness 0.18, no refinement)
+            n = np.asarray(plane[:3], dtype=np.float64) * np.sign(plane[2])
+            above = (Q @ n + float(plane[3]) * np.sign(plane[2])) / float(np.linalg.norm(n))
+            Q = Q[above > 0.008]
     if len(Q) < min_points:
         return Q
     labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))

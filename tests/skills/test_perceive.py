@@ -7,7 +7,7 @@ import pytest
 
 from placer_core.geometry import rot_z, transform_points
 from skills.goals import LocaliseGoal, PerceiveObjectGoal
-from skills.perceive import PerceiveObjectSkill, estimate_object_pose, hand_geometry
+from skills.perceive import PerceiveObjectSkill, crop_object, estimate_object_pose, hand_geometry
 from skills.result import FailureReason, SkillResult
 from worlds.library.objects import get_object
 from worlds.robot import kinematics as kin
@@ -42,6 +42,27 @@ def test_estimate_object_pose_refines_a_belief_from_a_partial_view() -> None:
     assert est.ok and np.linalg.norm(est.world2obj[:3, 3] - true[:3, 3]) < 0.008
     far = estimate_object_pose(P, np.array([[1, 0, 0, 3.0], [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1.0]]), M)
     assert not far.ok and far.n_points == 0
+
+
+def test_the_support_is_cut_at_its_own_height_under_a_far_object_when_its_fit_is_tilted() -> None:
+    # the floor's RANSAC fit is tilted by noise; 1.3 m from the world origin its height at the
+    # origin was 6 mm off, the cut kept the floor around the mug and the pose fit 0.18
+    mug = get_object("mug-01")
+    rng = np.random.default_rng(2)
+    M = mug.shape.sample_surface(3000, rng)[0]
+    true = np.eye(4)
+    true[:3, 3] = (-1.3, -0.35, mug.shape.extents()[2] / 2)
+    P = transform_points(true, M)
+    P = P[P[:, 0] > -1.31]
+    tilt = 0.006   # rad about y: the floor under the mug at z = 0, at the origin 7.8 mm lower
+    xy = np.column_stack([rng.uniform(-1.5, -1.1, 3000), rng.uniform(-0.55, -0.15, 3000)])
+    floor = np.column_stack([xy, -tilt * (xy[:, 0] + 1.3) + rng.normal(0, 0.0015, 3000)])
+    P = np.vstack([P + rng.normal(0, 0.001, P.shape), floor])
+    Q = crop_object(P, true[:3, 3], 0.2, 0.12)
+    assert len(Q) > 40 and Q[:, 2].min() > 0.004   # the floor is gone, the mug is kept
+    est = estimate_object_pose(P, true @ np.array([[1, 0, 0, 0.02], [0, 1, 0, -0.02], [0, 0, 1, 0], [0, 0, 0, 1.0]]),
+                               M)
+    assert est.ok and est.fitness > 0.9 and np.linalg.norm(est.world2obj[:2, 3] - true[:2, 3]) < 0.008
 
 
 def test_hand_geometry_covers_palm_and_fingers() -> None:
