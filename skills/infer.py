@@ -128,22 +128,29 @@ class MapAreaModel:
 def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
     """The geometry the robot has for a perceived object, as an :class:`ObjectModel`.
 
-    The recognised library model when there is one; else a box around the observed cloud in
-    the object's perceived frame (``world2obj``: the cloud's resting box; its stray points
-    trimmed, :func:`skills.perception.clouds.trimmed_bounds`), mass a guess of
-    0.3 kg (only the shape is used by sampling and planning).
+    The recognised library model when there is one; else :func:`box_geometry` of its cloud.
     """
     o = knowledge.objects[object_id]
     if o.model_id is not None:
         m = knowledge.models[o.model_id]
         return ObjectModel(m.id, m.category, m.shape, m.mass)
-    local = (invert_transform(o.world2obj)[:3, :3] @ o.cloud.T).T + invert_transform(o.world2obj)[:3, 3]
+    return box_geometry(f"{object_id}-box", o.world2obj, o.cloud)
+
+
+def box_geometry(model_id: str, world2obj: FloatArray, cloud_world: FloatArray) -> ObjectModel:
+    """An unmodelled object as the box around its cloud (N, 3, world) in its frame ``world2obj``.
+
+    ``world2obj`` is the cloud's resting box frame; the box is the cloud's bounds in it, its
+    stray points trimmed (:func:`skills.perception.clouds.trimmed_bounds`), at least 2 cm each
+    way; mass a guess of 0.3 kg (only the shape is used by sampling and planning).
+    """
+    local = (invert_transform(world2obj)[:3, :3] @ np.asarray(cloud_world).T).T + invert_transform(world2obj)[:3, 3]
     lo, hi = trimmed_bounds(local)   # less the stray points around a far cluster
     ext = np.maximum(hi - lo, 0.02)
     centre = (lo + hi) / 2
     size = (float(ext[0]), float(ext[1]), float(ext[2]))
     at = (float(centre[0]), float(centre[1]), float(centre[2]))
-    return ObjectModel(f"{object_id}-box", None, Shape((box(size, at=at),)), 0.3)
+    return ObjectModel(model_id, None, Shape((box(size, at=at),)), 0.3)
 
 
 class InferStrategySkill(SkillBase):
@@ -433,4 +440,5 @@ class GraspFilteredSampler:
 
 ProblemHook = Callable[[MultiProblem], None]
 
-__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "object_geometry"]
+__all__ = ["GraspFilteredSampler", "InferConfig", "InferStrategySkill", "MapAreaModel", "box_geometry",
+           "object_geometry"]

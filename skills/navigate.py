@@ -40,8 +40,10 @@ from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
 from skills.navigation.reach_table import ReachTable, topdown_targets
+from skills.navigation.sight import SelfOcclusion
 from skills.result import FailureReason, SkillResult
 from skills.stow import StowGoal, StowSkill
+from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
 
 
@@ -76,6 +78,11 @@ class NavigateConfig(BaseModel):
         static_fallback: when the objects' own footprints still block every path, plan on the
             static map alone (the base then pushes objects aside: measured in office-1, one
             such drive moved 8 objects up to 1.7 m, so off by default: the goal is unreachable).
+        see_target: base poses from which the head camera sees a target point past the
+            robot's own arm and pedestal are tried first (:mod:`skills.navigation.sight`;
+            measured: an object on the floor 0.65 m straight ahead, the pose preferred before,
+            is wholly hidden behind the shoulder, so the grasp's close look saw nothing of it).
+        sight_clearance: a line of sight this close to the robot's parts counts as blocked, m.
         planner: SE(2) planner settings.
         follower: path follower settings.
         reach: base pose candidate settings.
@@ -99,6 +106,8 @@ class NavigateConfig(BaseModel):
     unreachable_radius: float = 0.3
     object_margin: float = 0.05
     static_fallback: bool = False
+    see_target: bool = True
+    sight_clearance: float = 0.01
     planner: PlannerConfig = PlannerConfig()
     follower: FollowerConfig = FollowerConfig()
     reach: ReachConfig = ReachConfig()
@@ -155,6 +164,7 @@ class NavigateSkill(SkillBase):
             raise ValueError(f"NavigateSkill: the reach table is for hand heights {reach_table.hand_heights}, "
                              f"the config tests {cfg.reach_heights}")
         self.reach_table = reach_table
+        self.arm_model = ArmModel()
         self.robot = robot
         self.stow = stow
         self.static_map = footprint_map
@@ -305,9 +315,17 @@ class NavigateSkill(SkillBase):
                 walled = np.hypot(*(pockets[:, :2] - p[:2]).T) < cfg.unreachable_radius
                 return not bool(np.any(near)) and not bool(np.any(walled)) and reaches(world2base)
 
+            prefer = None
+            if cfg.see_target:   # the arm is stowed by now: as it will be while the head looks
+                sight = SelfOcclusion(self.arm_model, self.robot.arm.joint_positions(),
+                                      self.robot.hand.state().finger_angles, cfg.sight_clearance)
+
+                def prefer(world2base: FloatArray) -> bool:
+                    return sight.sees_from(world2base, point)
+
             found, checks = select_base_pose(point[:2], self.map, current,
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
-                                             prefilter=prefilter)
+                                             prefilter=prefilter, prefer=prefer)
             self.stats["ik_checks"] = checks
             if found is None:
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",

@@ -32,3 +32,20 @@ def test_bench_stability_json_contract():
     d = json.loads(r.stdout[r.stdout.index("{"):])
     assert d["tests"] == 40 and d["seconds"] > 0 and d["tests_per_s"] > 0
     assert 0.0 < d["stable_fraction"] < 1.0
+
+
+@pytest.mark.sim
+def test_bench_grasp_json_contract_and_a_mug_is_lifted(tmp_path):
+    out = tmp_path / "grasp.json"
+    r = runner.invoke(app, ["bench", "grasp", "--objects", "mug-01", "--modes", "model,box", "--jobs", "1",
+                            "--json", str(out)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(out.read_text())
+    assert {"summary", "trials", "approach", "wall_seconds"} <= set(d)
+    assert set(d["summary"]) == {"model", "box"}
+    for mode, s in d["summary"].items():
+        assert {"trials", "lifted", "lifted_rate", "per_category", "reasons", "median_sim_s"} <= set(s), mode
+        assert s["trials"] == 1 and s["per_category"]["mug"]["trials"] == 1
+    row = next(t for t in d["trials"] if t["mode"] == "model")
+    assert row["navigate"] == "ok" and 0.4 < row["object_distance_m"] < 0.9
+    assert row["lifted"] and row["reason"] == "ok", row   # the known mug, from the chosen base pose

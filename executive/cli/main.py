@@ -14,6 +14,7 @@ app = typer.Typer(help="polar-tidy: a POLAR robot that tidies rooms.", no_args_i
 def _register() -> None:
     from executive.cli import (  # noqa: PLC0415
         bench,
+        bench_grasp,
         bench_motion,
         bench_navigate,
         bt,
@@ -28,6 +29,7 @@ def _register() -> None:
     )
 
     # commands that live in their own modules join their sub-apps here
+    bench.app.command("grasp")(bench_grasp.grasp)
     bench.app.command("motion")(bench_motion.motion)
     bench.app.command("navigate")(bench_navigate.navigate)
     evaluate.app.command("stability-raw")(eval_raw.stability_raw)

@@ -66,7 +66,8 @@ def candidate_poses(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLi
 
 def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLike,
                      reachable: Callable[[FloatArray], bool], config: ReachConfig | None = None,
-                     prefilter: Callable[[FloatArray], bool] | None = None) -> tuple[FloatArray | None, int]:
+                     prefilter: Callable[[FloatArray], bool] | None = None,
+                     prefer: Callable[[FloatArray], bool] | None = None) -> tuple[FloatArray | None, int]:
     """The best free base pose from which ``reachable`` holds.
 
     Args:
@@ -77,17 +78,23 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
         config: parameters.
         prefilter: ``world2base (4, 4) -> bool``, a cheap necessary condition (e.g. the
             tabulated reach): candidates failing it are skipped and not counted as IK checks.
+        prefer: ``world2base (4, 4) -> bool``, a cheap wish (e.g. the camera sees the target):
+            the candidates meeting it are tried first, in their order, then the others.
 
     Returns:
         (pose (3,) or None when none passes, number of IK checks made).
     """
     cfg = config or ReachConfig()
     checks = 0
-    for pose in candidate_poses(target_xy, fmap, current, cfg):
+    poses = [p for p in candidate_poses(target_xy, fmap, current, cfg)
+             if prefilter is None or prefilter(se2_matrix(p))]
+    if prefer is not None:
+        wished = [prefer(se2_matrix(p)) for p in poses]
+        poses = [p for p, w in zip(poses, wished, strict=True) if w] + \
+            [p for p, w in zip(poses, wished, strict=True) if not w]
+    for pose in poses:
         if checks >= cfg.max_ik_checks:
             break
-        if prefilter is not None and not prefilter(se2_matrix(pose)):
-            continue
         checks += 1
         if reachable(se2_matrix(pose)):
             return pose, checks

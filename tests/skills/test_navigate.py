@@ -14,7 +14,7 @@ from skills.navigation import FootprintMap, PathFollower, plan_se2
 from skills.navigation.planner import densify
 from skills.navigation.reach import se2_matrix, se2_of, select_base_pose
 from skills.result import FailureReason, SkillResult, SkillStatus
-from worlds.robot.interface import IKResult
+from worlds.robot.interface import HandState, IKResult
 
 BOUNDS = np.array([[-2.5, -2.0], [2.5, 2.0]])
 
@@ -72,6 +72,14 @@ class _Arm:
         ok = float(np.hypot(*base2hand[:2, 3])) < 0.9 and base2hand[0, 3] > 0.3
         return IKResult(np.zeros(7), ok, 0.0, 0.0, 1)
 
+    def joint_positions(self) -> np.ndarray:   # the folded start pose (the line of sight test)
+        return np.array([0.0, -1.9, 0.0, 2.9, 0.0, 0.6, 0.0])
+
+
+class _Hand:
+    def state(self) -> HandState:
+        return HandState(False, (0.0, 0.0, 0.0), (False, False, False), False)
+
 
 class FakeRobot:
     """Kinematic base (exact odometry unless told), IK = a reach disc in front of the base."""
@@ -80,6 +88,7 @@ class FakeRobot:
                  speed_scale: float = 1.0, true_scale: float = 1.0) -> None:
         self.base = _Base(pose, blocked_after_m)
         self.arm = _Arm()
+        self.hand = _Hand()
         self._t = 0.0
         self.speed_scale = speed_scale
         self.true_scale = true_scale
@@ -488,3 +497,23 @@ def test_objects_the_base_stands_against_do_not_box_it_in() -> None:
     res = _run(nav)
     assert res.ok, res.message
     assert res.data["objects_under_base"] == 2 and res.data["object_obstacles"] == 1   # the far one kept
+
+
+def test_reach_tries_the_preferred_poses_first_and_falls_back_to_the_others() -> None:
+    fm = _wall_map()
+
+    def reachable(T: np.ndarray) -> bool:
+        p = invert_transform(T) @ np.array([0.3, -0.5, 0.8, 1.0])
+        return 0.45 < p[0] < 0.9 and abs(p[1]) < 0.3
+
+    def facing(T: np.ndarray) -> bool:   # the target straight ahead
+        p = invert_transform(T) @ np.array([0.3, -0.5, 0.8, 1.0])
+        return abs(float(np.arctan2(p[1], p[0]))) < 0.1
+
+    plain, _ = select_base_pose((0.3, -0.5), fm, (1.5, -1.0, 0.0), reachable)
+    wished, _ = select_base_pose((0.3, -0.5), fm, (1.5, -1.0, 0.0), reachable,
+                                 prefer=lambda T: not facing(T))
+    never, _ = select_base_pose((0.3, -0.5), fm, (1.5, -1.0, 0.0), reachable, prefer=lambda T: False)
+    assert plain is not None and wished is not None and never is not None
+    assert facing(se2_matrix(plain)) and not facing(se2_matrix(wished))   # the plain best faces it
+    assert np.allclose(never, plain)   # nothing meets the wish: the same order as without one

@@ -1,0 +1,215 @@
+"""`polar bench grasp --json`: how often each object's predefined grasps pick it up, in pybullet.
+
+The grasp is what limits whole-room tidying (office-1 seed 0 at 91b6aaa: 21 re-grasps, 11
+closes on nothing and 9 slips, one object placed), so this measures the grasp alone: each
+object of the chosen scenes, resting on the floor as the scene starts it (its rest
+orientation, a random yaw), grasped by the grasp skill from the stowed arm (no obstacles
+planned around, no recognition). Where the robot stands (``--approach``):
+
+- ``navigate`` (default): the object lies 1.2-1.6 m from the robot's start in a free 4 x 4 m
+  room; the navigate skill stows the arm, chooses the base pose (reach and, by default, the
+  camera's line of sight), plans and drives there (no re-localisation), as in the tidy;
+- ``front``: the robot stays at the origin and the object lies 0.55-0.75 m ahead of it, within
+  10 cm of the centre line (where the arm's shoulder hides the floor from the head camera).
+
+Two modes of what the robot knows:
+
+- ``model``: the robot knows the object's library model; its belief is the true pose moved
+  2 cm sideways (perception refines it from the close view, as in the tidy);
+- ``box``: the object is unmodelled, known only as the box around its cloud. The cloud is the
+  model's surface sampled above the floor (not a Kinect capture), so this measures the box
+  grasps, not perception.
+
+Ground truth places the objects and scores the trials (lifted: still held, its centre 5 cm
+higher than it rested); it is never the robot's input beyond the belief built from it here.
+A trial is an item of the executor seam (``placer_core.parallel``): one pybullet client each.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+
+from executive.cli.output import emit
+
+#: the scenes whose objects the tidy meets (every paper scene and the small test scenes)
+DEFAULT_SCENES = "office-1,office-2,office-3,apt-1,apt-2,tidy-small"
+MAX_TICKS = 2000       # grasp skill steps per trial (24 physics steps each: 200 s simulated)
+EXTRA_HOLD_S = 2.0     # held this much longer after success (slips during transport show up)
+
+
+def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
+    """One trial: ``item`` = {scene, object, mode, approach, seed}; returns the row of the JSON ``trials``."""
+    from placer_core.geometry import transform_points  # noqa: PLC0415
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+    from skills.goals import GraspGoal, NavigateGoal  # noqa: PLC0415
+    from skills.grasp import GraspSkill  # noqa: PLC0415
+    from skills.infer import box_geometry  # noqa: PLC0415
+    from skills.navigate import NavigateConfig, NavigateSkill  # noqa: PLC0415
+    from skills.navigation import FootprintMap  # noqa: PLC0415
+    from skills.navigation.reach_table import load_reach_table  # noqa: PLC0415
+    from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
+    from skills.plan import MotionScene  # noqa: PLC0415
+    from skills.stow import StowGoal, StowSkill  # noqa: PLC0415
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    scene = load_scene(item["scene"])
+    so = next(o for o in scene.objects if o.id == item["object"])
+    model = so.model
+    rng = np.random.default_rng(item["seed"])
+    t0 = time.perf_counter()
+    with BulletClient() as c:
+        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5),
+                                                 seed=int(item["seed"])))
+        floor = np.eye(4)
+        floor[2, 3] = -0.05
+        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        yaw = rng.uniform(-np.pi, np.pi)
+        W = np.eye(4)
+        W[:3, :3] = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
+                              [0.0, 0.0, 1.0]]) @ so.rest
+        verts = np.concatenate([p.mesh().vertices for p in model.shape.parts])
+        if "at" in item:   # a given floor point (x, y) with the robot at the origin (tests, studies)
+            W[:3, 3] = (float(item["at"][0]), float(item["at"][1]), 0.0)
+        elif item["approach"] == "front":
+            W[:3, 3] = (rng.uniform(0.55, 0.75), rng.uniform(-0.1, 0.1), 0.0)
+        else:
+            dist, a = rng.uniform(1.2, 1.6), rng.uniform(-np.pi, np.pi)
+            W[:3, 3] = (dist * np.cos(a), dist * np.sin(a), 0.0)
+        W[2, 3] = 0.002 - float((verts @ W[:3, :3].T)[:, 2].min())
+        body, com = create_body(c, model.shape, model.mass, W, model.friction)
+        robot.sim_step(240)
+        nav_row: dict[str, Any] = {}
+        if item["approach"] == "front" or "at" in item:   # stowed, as the tidy grasps
+            stow = StowSkill(robot, MotionScene)
+            stow.start(StowGoal())
+            for _ in range(MAX_TICKS):
+                if stow.step().done:
+                    break
+        else:
+            fmap = FootprintMap.from_geometry([], np.array([[-2.0, -2.0], [2.0, 2.0]]))
+            nav = NavigateSkill(robot, fmap, None, stow=StowSkill(robot, MotionScene),
+                                config=NavigateConfig(relocalise=False, see_target=item.get("see", True)),
+                                reach_table=load_reach_table())
+            nav.start(NavigateGoal(target=(float(W[0, 3]), float(W[1, 3]), float(W[2, 3]))))
+            for _ in range(MAX_TICKS):
+                nres = nav.step()
+                if nres.done:
+                    break
+            base = robot.true_world2base()   # scoring only: where the base stopped
+            o = np.linalg.inv(base) @ np.append(W[:3, 3], 1.0)
+            nav_row = {"navigate": _why(nres),
+                       "object_distance_m": round(float(np.hypot(o[0], o[1])), 3),
+                       "object_bearing_deg": round(float(np.degrees(np.arctan2(o[1], o[0]))), 1)}
+            if not nres.ok:
+                return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
+                        "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], "ok": False,
+                        "reason": "navigate_" + _why(nres), "message": nres.message, "grasp": None,
+                        "held_after_s": False, "lifted": False, **nav_row,
+                        "extents_m": [round(float(x), 3) for x in model.shape.extents()], "ticks": 0,
+                        "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+        rest = body_pose(c, body, com)   # ground truth: the belief is built from it, then scored
+        if item["mode"] == "model":
+            belief = rest.copy()
+            a = rng.uniform(-np.pi, np.pi)
+            belief[:2, 3] += 0.02 * np.array([np.cos(a), np.sin(a)])
+            known = model
+        else:
+            pts = transform_points(rest, model.shape.sample_surface(3000, rng)[0])
+            pts = pts[pts[:, 2] > 0.004]   # what a camera could see of it: not its underside
+            belief = upright_box_pose(pts)
+            known = box_geometry(f"{model.id}-box", belief, pts)
+        sk = GraspSkill(robot, lambda _o: known, lambda _o: belief)
+        sk.start(GraspGoal(so.id))
+        res, ticks = None, 0
+        for ticks in range(1, MAX_TICKS + 1):   # noqa: B007 - the count is reported
+            r = sk.step()
+            if r.done:
+                res = r
+                break
+        held_after = False
+        if res is not None and res.ok:
+            robot.sim_step(int(EXTRA_HOLD_S * 240))
+            held_after = bool(robot.hand.state().holding)
+        end = body_pose(c, body, com)
+        lifted = bool(robot.hand.state().holding) and end[2, 3] - rest[2, 3] > 0.05
+        return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
+                "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], **nav_row,
+                "ok": bool(res is not None and res.ok), "reason": "timeout" if res is None else _why(res),
+                "message": "" if res is None else res.message,
+                "grasp": None if res is None else (res.data.get("grasp") if res.ok else None),
+                "held_after_s": held_after, "lifted": lifted and held_after,
+                "extents_m": [round(float(x), 3) for x in model.shape.extents()],
+                "ticks": ticks, "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+
+
+def _why(res: Any) -> str:
+    """'ok' or the failure reason's name."""
+    return "ok" if res.ok else (res.reason.value if res.reason is not None else "failed")
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per mode: lifted fraction overall and per category, and the failure reasons."""
+    out: dict[str, Any] = {}
+    for mode in sorted({r["mode"] for r in rows}):
+        rs = [r for r in rows if r["mode"] == mode]
+        cats: dict[str, list[bool]] = defaultdict(list)
+        for r in rs:
+            cats[r["category"] or "?"].append(r["lifted"])
+        out[mode] = {"trials": len(rs), "lifted": sum(r["lifted"] for r in rs),
+                     "lifted_rate": float(np.mean([r["lifted"] for r in rs])) if rs else 0.0,
+                     "per_category": {k: {"trials": len(v), "lifted_rate": float(np.mean(v))}
+                                      for k, v in sorted(cats.items())},
+                     "reasons": dict(Counter(r["reason"] if not r["ok"] or r["lifted"] else "dropped_after"
+                                             for r in rs if not r["lifted"])),
+                     "median_sim_s": float(np.median([r["sim_s"] for r in rs])) if rs else 0.0}
+    return out
+
+
+def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scenes whose objects are grasped"),
+          modes: str = typer.Option("model,box", help="model (library model known) and/or box (unmodelled)"),
+          trials: int = typer.Option(1, help="seeded trials per object and mode"),
+          approach: str = typer.Option("navigate", help="navigate (drive to a chosen base pose) or front"),
+          see: bool = typer.Option(True, help="navigate prefers base poses whose camera sees the object"),
+          objects: str = typer.Option("", help="only these model ids or categories (comma-separated)"),
+          seed: int = typer.Option(0, help="seed"),
+          jobs: int = typer.Option(0, help="worker processes (0 = all cores)"),
+          json_path: Path | None = typer.Option(None, "--json", help="write the JSON here (default: stdout)"),
+          ) -> None:
+    """Grasp success per object category: each scene object lifted from the floor in pybullet."""
+    from placer_core.parallel import LocalExecutor  # noqa: PLC0415
+    from worlds.scene import load_scene  # noqa: PLC0415
+
+    if approach not in ("navigate", "front"):
+        raise typer.BadParameter(f"--approach: unknown {approach!r} (navigate, front)")
+    only = {s for s in objects.split(",") if s}
+    seen: set[str] = set()
+    items: list[dict[str, Any]] = []
+    for name in [s for s in scenes.split(",") if s]:
+        for o in load_scene(name).objects:
+            if o.model.id in seen or (only and not ({o.model.id, o.model.category or ""} & only)):
+                continue   # each model once, where it first appears
+            seen.add(o.model.id)
+            for mode in [m for m in modes.split(",") if m]:
+                if mode not in ("model", "box"):
+                    raise typer.BadParameter(f"--modes: unknown mode {mode!r} (model, box)")
+                items.extend({"scene": name, "object": o.id, "mode": mode, "approach": approach, "see": see,
+                              "seed": seed * 1000 + k} for k in range(trials))
+    t0 = time.perf_counter()
+    rows = LocalExecutor(jobs or None, batch_size=1).map(grasp_trial, items)
+    emit({"command": "polar bench grasp", "scenes": scenes, "trials_per_object": trials, "seed": seed,
+          "approach": approach, "see_target": see,
+          "wall_seconds": round(time.perf_counter() - t0, 1), "summary": summarise(rows), "trials": rows},
+         json_path)
+
+
+__all__ = ["grasp", "grasp_trial", "summarise"]
