@@ -35,7 +35,7 @@ def test_bench_stability_json_contract():
 
 
 @pytest.mark.sim
-def test_bench_grasp_json_contract_and_a_mug_is_lifted(tmp_path):
+def test_bench_grasp_json_contract_and_a_mug_is_lifted(tmp_path) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "grasp.json"
     r = runner.invoke(app, ["bench", "grasp", "--objects", "mug-01", "--modes", "model,box", "--jobs", "1",
                             "--json", str(out)])
