@@ -31,11 +31,22 @@ import numpy as np
 from placer_core.geometry import FloatArray, invert_transform, rot_z
 from worlds.catalog import ObjectModel
 
-FINGER_REACH = 0.12  # m, palm to fingertip with the fingers open (proximal 0.07 + distal 0.05)
+#: palm surface to the open fingertips, m: the finger hinges sit 12 mm beyond the palm, then the
+#: proximal (7 cm) and distal (5 cm) links (worlds.robot.urdf; until 2026-12 this read 0.12,
+#: leaving out the hinge offset, and every clearance below was 12 mm smaller than it said)
+FINGER_REACH = 0.132
 MAX_SPAN = 0.10  # m, widest part the open fingers straddle
 NARROW = 0.06  # m, objects thinner than this are gripped from the side first (see grasps_for)
 TRIPOD_SPREAD = np.pi / 3  # rad, F1/F2 spread of the tripod grasp of small objects
-FLOOR_CLEARANCE = 0.02  # m, open fingertips above the support (the fingers hinge 12 mm below the palm)
+#: open fingertips above the support of a top grasp, m: 8 mm is what the grasps were tuned at
+#: (polar bench grasp: a 2 cm thick phone and a 1.2 cm food pack are lifted from the floor;
+#: fingertips pushed into the floor stall the arm's descent)
+FLOOR_CLEARANCE = 0.008
+#: the open fingertips of a rim or edge pinch start this far *below* the support's top, m: the
+#: descent ends on contact with the support and the fingers close from there, scraping under
+#: the rim (measured on three plates with the rim grasp: 6 of 9 lifted; starting 5 mm above
+#: the support instead, 2 of 9)
+PINCH_PRESS = 0.007
 
 #: hand z down (-z_obj), hand x along +y_obj
 _TOP = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -106,7 +117,7 @@ def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp
     """
     e, c = hi - lo, (lo + hi) / 2
     # palm 3 cm above the top, but never so low that the open fingertips hit the support
-    # (a 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
+    # (an 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
     z_top = max(hi[2] + 0.03, lo[2] + FINGER_REACH + FLOOR_CLEARANCE)
     at = (float(c[0]), float(c[1]), float(z_top))
     out: list[Grasp] = []
@@ -121,7 +132,7 @@ def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp
         out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), at)))
     if not out and edge:  # wider than the hand both ways: pinch an end
         R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-        z = max(hi[2] + 0.02, lo[2] + FINGER_REACH + 0.005)
+        z = max(hi[2] + 0.02, lo[2] + FINGER_REACH - PINCH_PRESS)
         for s in (1.0, -1.0):
             Rs = R if s > 0 else rot_z(np.pi) @ R
             out.append(Grasp("edge", _pose(Rs, (float(c[0] + s * (e[0] / 2 - 0.01)), float(c[1]), float(z)))))
@@ -145,7 +156,7 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
         r_rim = float(min(e[0], e[1]) / 2) - 0.01
         # hand x radial (towards the centre is -x_obj here), palm over the wall
         R = np.column_stack([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
-        z = max(top + 0.02, -top + FINGER_REACH + 0.005)  # fingertips stay just above the support
+        z = max(top + 0.02, -top + FINGER_REACH - PINCH_PRESS)  # fingertips pressed to the support
         out.append(Grasp("rim", _pose(R, (x + r_rim, y, z)), yaw_free=True))
         return out
     if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
@@ -197,5 +208,6 @@ def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: floa
     return out
 
 
-__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "TRIPOD_SPREAD", "grasps_for",
+__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS", "TRIPOD_SPREAD",
+           "grasps_for",
            "grasps_for_pose"]

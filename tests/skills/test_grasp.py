@@ -216,7 +216,7 @@ def _lying(oid: str, xy: tuple[float, float]) -> np.ndarray:
 
 
 def test_grasps_of_a_fallen_object_come_from_above_and_clear_the_floor() -> None:
-    from skills.grasps import FINGER_REACH, FLOOR_CLEARANCE, grasps_for_pose  # noqa: PLC0415
+    from skills.grasps import FINGER_REACH, FLOOR_CLEARANCE, PINCH_PRESS, grasps_for_pose  # noqa: PLC0415
 
     for oid in ("small_bottle-01", "book-01", "mug-01"):
         m = get_object(oid)
@@ -230,8 +230,8 @@ def test_grasps_of_a_fallen_object_come_from_above_and_clear_the_floor() -> None
         for g in gs:
             world2hand = W @ g.obj2hand
             assert world2hand[:3, 2] == pytest.approx([0.0, 0.0, -1.0], abs=1e-9), oid  # straight down
-            # an edge pinch of a flat book goes lower (fingertips 5 mm above the floor) by design
-            clearance = FLOOR_CLEARANCE if g.name == "top" else 0.005
+            # an edge pinch of a flat book goes lower (fingertips pressed to the floor) by design
+            clearance = FLOOR_CLEARANCE if g.name == "top" else -PINCH_PRESS
             assert world2hand[2, 3] - FINGER_REACH >= verts[:, 2].min() + clearance - 1e-9, oid
             if g.name != "top":
                 continue
