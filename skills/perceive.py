@@ -226,7 +226,8 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     """The points of the object near ``centre`` in a world-frame view.
 
     Crops a vertical cylinder (``radius``, +-``height`` around ``centre``), drops a horizontal
-    support plane under the object, and keeps the cluster nearest to ``centre``.
+    support plane under the object (fitted below ``centre``; what is within 8 mm of it goes),
+    and keeps the cluster nearest to ``centre``.
 
     Returns:
         (K, 3) world-frame points (possibly fewer than ``min_points``: nothing there).
@@ -238,13 +239,15 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     Q = P[sel]
     if len(Q) < min_points:
         return Q
-    pc = to_o3d(Q)
-    # drop a horizontal support plane under the object
-    if len(Q) > 3 * min_points:
+    # drop a horizontal support plane under the object, fitted to the points below the believed
+    # centre only: over all of them, a box's broad top was the best plane and the cut above it
+    # took the whole box away (measured: a 33 x 21 x 12 cm box, 6 points left, object_lost)
+    low = Q[Q[:, 2] < c[2]]
+    if len(low) > 3 * min_points:
         o3d.utility.random.seed(0)   # RANSAC: the same view gives the same crop (replay from a seed)
         with o3d_threads(1):         # and its threads race for the best plane (see o3d_threads)
-            plane, idx = pc.segment_plane(0.006, 3, 200)
-        if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(Q):
+            plane, idx = to_o3d(low).segment_plane(0.006, 3, 200)
+        if abs(plane[2]) > 0.95 and len(idx) > 0.2 * len(low):
             # height above the plane itself, not above its height at the world origin: the fit
             # is tilted by noise (measured: 0.005 rad), which 1.3 m from the origin moved the
             # cut 6 mm into the floor and kept the floor around a mug (fitness 0.18, no refinement)

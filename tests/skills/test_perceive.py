@@ -65,6 +65,24 @@ def test_the_support_is_cut_at_its_own_height_under_a_far_object_when_its_fit_is
     assert est.ok and est.fitness > 0.9 and np.linalg.norm(est.world2obj[:2, 3] - true[:2, 3]) < 0.008
 
 
+def test_a_broad_flat_top_is_not_taken_for_the_support() -> None:
+    # the box's 33 x 21 cm top was the crop's best plane: the cut above it left 6 points
+    rng = np.random.default_rng(3)
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+
+    shape = Shape((box((0.33, 0.21, 0.12)),))
+    true = np.eye(4)
+    true[:3, 3] = (1.0, 0.5, 0.06)
+    M = shape.sample_surface(4000, rng)[0]
+    P = transform_points(true, M)
+    P = P[(P[:, 2] > 0.11) | (P[:, 0] < 0.84)]   # the top and the side facing the camera
+    xy = np.column_stack([rng.uniform(0.8, 1.2, 2500), rng.uniform(0.3, 0.7, 2500)])
+    xy = xy[~((np.abs(xy[:, 0] - 1.0) < 0.165) & (np.abs(xy[:, 1] - 0.5) < 0.105))]   # under the box: hidden
+    P = np.vstack([P + rng.normal(0, 0.0015, P.shape), np.column_stack([xy, rng.normal(0, 0.0015, len(xy))])])
+    Q = crop_object(P, true[:3, 3], 0.2, 0.12)
+    assert len(Q) > 500 and Q[:, 2].min() > 0.004 and Q[:, 2].max() > 0.11   # the box, top and side
+
+
 def test_hand_geometry_covers_palm_and_fingers() -> None:
     g = hand_geometry((0.0, 0.0, 0.0))
     assert g.link_points is not None and g.shape is not None
