@@ -221,13 +221,20 @@ class PoseEstimate:
     ok: bool
 
 
+#: clusters of the close view whose centre is this near the believed one may be the object (m) ...
+NEAR_XY = 0.08
+#: ... and those this near the largest of them are parts of it (m)
+STACKED_XY = 0.04
+
+
 def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.2, height: float = 0.2,
                 min_points: int = 40) -> FloatArray:
     """The points of the object near ``centre`` in a world-frame view.
 
     Crops a vertical cylinder (``radius``, +-``height`` around ``centre``), drops a horizontal
     support plane under the object (fitted below ``centre``; what is within 8 mm of it goes),
-    and keeps the cluster nearest to ``centre``.
+    and keeps the largest cluster within ``NEAR_XY`` of ``centre`` (else the nearest) with the
+    clusters stacked over it (their centres within ``STACKED_XY``).
 
     Returns:
         (K, 3) world-frame points (possibly fewer than ``min_points``: nothing there).
@@ -258,12 +265,17 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
         return Q
     labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))
     if labels.max() >= 0:
-        best, bd = -1, np.inf
-        for lab in range(int(labels.max()) + 1):
-            d = float(np.linalg.norm(Q[labels == lab].mean(axis=0)[:2] - c[:2]))
-            if d < bd:
-                best, bd = lab, d
-        Q = Q[labels == best]
+        ks = range(int(labels.max()) + 1)
+        xy = np.array([Q[labels == k].mean(axis=0)[:2] for k in ks])
+        size = np.array([int(np.sum(labels == k)) for k in ks])
+        d = np.linalg.norm(xy - c[:2], axis=1)
+        # the largest cluster near the centre, not the nearest one: a toy's head or a glass's
+        # foot, seen apart from the rest, was nearer (measured: 10 of 221 points kept, lost)
+        near = d <= NEAR_XY
+        best = int(np.argmax(np.where(near, size, -1))) if near.any() else int(np.argmin(d))
+        # and the parts stacked over it (the glass's bowl over its foot, the stem unseen)
+        keep = np.flatnonzero(np.linalg.norm(xy - xy[best], axis=1) <= STACKED_XY)
+        Q = Q[np.isin(labels, keep)]
     return Q
 
 

@@ -83,6 +83,27 @@ def test_a_broad_flat_top_is_not_taken_for_the_support() -> None:
     assert len(Q) > 500 and Q[:, 2].min() > 0.004 and Q[:, 2].max() > 0.11   # the box, top and side
 
 
+def test_the_crop_keeps_the_largest_cluster_near_the_belief_and_what_stands_over_it() -> None:
+    # a glass seen as its foot (small, nearest the belief) and its bowl (the stem unseen), and a
+    # neighbour 15 cm away: the nearest cluster alone was the foot (22 of 232 points)
+    rng = np.random.default_rng(4)
+    c = np.array([0.5, 0.2, 0.07])
+
+    def blob(centre: tuple[float, float, float], n: int, r: float, dz: float) -> np.ndarray:
+        a = rng.uniform(0, 2 * np.pi, n)
+        rr = r * np.sqrt(rng.uniform(0, 1, n))
+        return np.column_stack([centre[0] + rr * np.cos(a), centre[1] + rr * np.sin(a),
+                                centre[2] + rng.uniform(-dz, dz, n)])
+
+    foot = blob((0.505, 0.2, 0.02), 30, 0.025, 0.008)
+    bowl = blob((0.53, 0.215, 0.12), 300, 0.05, 0.025)
+    other = blob((0.5, 0.05, 0.05), 300, 0.03, 0.04)
+    floor = np.column_stack([rng.uniform(0.3, 0.7, 3000), rng.uniform(0.0, 0.4, 3000), rng.normal(0, 0.0015, 3000)])
+    Q = crop_object(np.vstack([foot, bowl, other, floor]), c, 0.2, 0.14)
+    assert len(Q) == len(foot) + len(bowl)
+    assert np.all(np.hypot(Q[:, 0] - 0.5, Q[:, 1] - 0.05) > 0.06)   # nothing of the neighbour
+
+
 def test_hand_geometry_covers_palm_and_fingers() -> None:
     g = hand_geometry((0.0, 0.0, 0.0))
     assert g.link_points is not None and g.shape is not None
