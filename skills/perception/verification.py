@@ -82,16 +82,22 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
         icp_gain: fitness the ICP pose must add over a plan that explains ``plan_fraction``.
         plan_fraction: when the object at its planned pose already explains this fraction of
             what it should show, the ICP pose is taken only if it explains ``icp_gain`` more
-            (fitness); otherwise the object is where it was planned. One view
+            (fitness); below it, if it explains more at all; otherwise the object is where it
+            was planned. One view
             of a bowl or glass fits as well tilted by 10-60 deg (measured: a bowl resting
             upright as planned "verified" 30-64 deg off in 8 of 20 robot trials), so the view
             has to contradict the plan before the plan is doubted.
     """
     obs = check_points(observed_world, "observed_world")
     T = check_transform(world2obj_planned, "world2obj_planned")
-    E = transform_points(T, check_points(expected_obj, "expected_obj"))
-    if viewpoint_world is not None and len(E) >= 4:
-        E = E[hidden_point_removal(E, viewpoint_world)]
+    M = check_points(expected_obj, "expected_obj")
+
+    def shown(world2obj: FloatArray) -> FloatArray:
+        """The expected points the camera would see of the object at ``world2obj``."""
+        E = transform_points(world2obj, M)
+        return E[hidden_point_removal(E, viewpoint_world)] if viewpoint_world is not None and len(E) >= 4 else E
+
+    E = shown(T)
     if len(obs) < 10 or len(E) == 0:
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
     frac = float(np.mean(nearest_distances(E, obs) <= tolerance))
@@ -104,8 +110,16 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
                                         _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
                                         _reg.ICPConvergenceCriteria(max_iteration=30))
             D_icp = np.asarray(res.transformation, dtype=np.float64)
-            fit_icp = float(_reg.evaluate_registration(to_o3d(E), tgt, tolerance, D_icp).fitness)
-        if not (keeps_plan and fit_icp < frac + icp_gain):
+        # the ICP pose is scored on what the object would show *there* (the plan's visible
+        # points moved with it undercount a real tilt: a bowl 35 deg over scored 0.37, 0.44 so),
+        # and taken where it explains icp_gain more than a plan that explains plan_fraction,
+        # or, below that, where it is a finding itself (min_fraction; or the plan is none).
+        # Measured in tidy-small seed 0: a book partly hidden by the retreating hand, ICP slid
+        # off it, verify took that pose, found none of the view on the object there and
+        # reported the placed book gone.
+        E_icp = shown(D_icp @ T)
+        fit_icp = float(np.mean(nearest_distances(E_icp, obs) <= tolerance)) if len(E_icp) else 0.0
+        if fit_icp >= (frac + icp_gain if keeps_plan else min(frac, min_fraction)):
             D, fit = D_icp, fit_icp
     W = D @ T
     rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))

@@ -574,3 +574,40 @@ def test_a_near_tie_with_a_far_closer_colour_wins_the_tie_break() -> None:
     # and a worse fit than the near-tie bounds never wins on colour
     far = Candidate("fork-grey", np.eye(4), 0.90, 0.0026, 0.9, 0.0)
     assert colour_tiebreak([look_alike, far], seen, grey[::4], lib)[0].model_id == "pen-red"
+
+
+def test_verification_keeps_the_plan_when_the_icp_fit_explains_less(monkeypatch: pytest.MonkeyPatch) -> None:
+    # half the box hidden (the plan explains ~0.5-0.8 of what it should show) and ICP sliding
+    # 8 cm off: the plan's pose is kept, not the worse fit (verify then found nothing of the
+    # view on the object at the slid pose and reported a placed book gone)
+    import skills.perception.verification as ver  # noqa: PLC0415
+
+    rng = np.random.default_rng(5)
+    obj = SHAPES["box"]
+    planned = np.eye(4)
+    planned[:3, 3] = [0.5, 0.0, 0.74]
+    sc = RaycastScene()
+    m = obj.mesh()
+    m.apply_transform(planned)
+    sc.add(m, 1)
+    eye = (0.0, -0.8, 1.5)
+    P = sc.render(look_at(eye, (0.5, 0.0, 0.74)), rng).points_world
+    P = P[P[:, 0] < 0.5]   # the other half hidden
+    model, _ = obj.sample_surface(8000, rng)
+    honest = compare_placement(P, model, planned, viewpoint_world=eye)
+    assert honest.ok and honest.shift_m < 0.01
+
+    real_icp = ver._reg.registration_icp
+
+    def slid(*args, **kwargs):  # type: ignore[no-untyped-def]
+        real_icp(*args, **kwargs)
+        T = np.eye(4)
+        T[0, 3] = 0.08
+
+        class _R:
+            transformation = T
+        return _R()
+
+    monkeypatch.setattr(ver._reg, "registration_icp", slid)
+    chk = compare_placement(P, model, planned, viewpoint_world=eye)
+    assert chk.ok and chk.shift_m < 1e-9 and chk.icp_fitness == pytest.approx(chk.matched_fraction)
