@@ -175,6 +175,35 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def markdown(result: dict[str, Any]) -> str:
+    """The bench's JSON as a markdown report: lifted per category and mode, failure reasons."""
+    summ = result["summary"]
+    modes = sorted(summ)
+    cats = sorted({c for m in modes for c in summ[m]["per_category"]})
+    lines = ["# Grasp benchmark (`polar bench grasp`)", "",
+             f"Command: `{result['command']} --approach {result['approach']} --trials {result['trials_per_object']}"
+             f" --seed {result['seed']}`{'' if result['see_target'] else ' --no-see'}; scenes {result['scenes']};"
+             f" {result['wall_seconds']:.0f} s wall here.", "",
+             "Each object of those scenes lies on the floor as its scene starts it (rest orientation, random yaw);"
+             " the robot grasps it with the grasp skill and must hold it lifted 2 s longer. `model`: the library"
+             " model is known (belief 2 cm off); `box`: only the box around its surface is. Ground truth places"
+             " and scores.", "",
+             "| category | " + " | ".join(f"{m} lifted" for m in modes) + " |",
+             "|---|" + "---|" * len(modes)]
+    for c in cats:
+        cells = []
+        for m in modes:
+            pc = summ[m]["per_category"].get(c)
+            cells.append("-" if pc is None else f"{pc['lifted_rate'] * 100:.0f}% of {pc['trials']}")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines.append("| **all** | " + " | ".join(f"**{summ[m]['lifted_rate'] * 100:.1f}%** of {summ[m]['trials']}"
+                                              for m in modes) + " |")
+    lines += ["", "Failures by reason: " + "; ".join(
+        f"{m}: " + ", ".join(f"{k} {v}" for k, v in sorted(summ[m]["reasons"].items(), key=lambda kv: -kv[1]))
+        for m in modes) + "."]
+    return "\n".join(lines) + "\n"
+
+
 def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scenes whose objects are grasped"),
           modes: str = typer.Option("model,box", help="model (library model known) and/or box (unmodelled)"),
           trials: int = typer.Option(1, help="seeded trials per object and mode"),
@@ -184,6 +213,7 @@ def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scene
           seed: int = typer.Option(0, help="seed"),
           jobs: int = typer.Option(0, help="worker processes (0 = all cores)"),
           json_path: Path | None = typer.Option(None, "--json", help="write the JSON here (default: stdout)"),
+          md_path: Path | None = typer.Option(None, "--md", help="also write a markdown report here"),
           ) -> None:
     """Grasp success per object category: each scene object lifted from the floor in pybullet."""
     from placer_core.parallel import LocalExecutor  # noqa: PLC0415
@@ -206,10 +236,13 @@ def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scene
                               "seed": seed * 1000 + k} for k in range(trials))
     t0 = time.perf_counter()
     rows = LocalExecutor(jobs or None, batch_size=1).map(grasp_trial, items)
-    emit({"command": "polar bench grasp", "scenes": scenes, "trials_per_object": trials, "seed": seed,
-          "approach": approach, "see_target": see,
-          "wall_seconds": round(time.perf_counter() - t0, 1), "summary": summarise(rows), "trials": rows},
-         json_path)
+    result = {"command": "polar bench grasp", "scenes": scenes, "trials_per_object": trials, "seed": seed,
+              "approach": approach, "see_target": see,
+              "wall_seconds": round(time.perf_counter() - t0, 1), "summary": summarise(rows), "trials": rows}
+    emit(result, json_path)
+    if md_path is not None:
+        md_path.parent.mkdir(parents=True, exist_ok=True)
+        md_path.write_text(markdown(result))
 
 
-__all__ = ["grasp", "grasp_trial", "summarise"]
+__all__ = ["grasp", "grasp_trial", "markdown", "summarise"]
