@@ -9,7 +9,9 @@ Recovery map:
 - navigation failure -> re-localise, navigate again (``navigate_tries``); after a drop, re-grasp;
   "unreachable" (no free base pose reaches the goal, no path) is not retried
   (:class:`RetryUnless`): the same map gives the same answer
-- grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``)
+- grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``);
+  "no_grasp" (every grasp of the object slipped or missed too often) is not retried and ends
+  the object's attempts
 - planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
   re-plans that happen are counted); when exhausted -> next-best placement
 - place/verify failure, or the placement's area unreachable -> reject the placement, next
@@ -300,13 +302,16 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
     grasp = skill_action(cfg, "Grasp", "grasp", lambda v: GraspGoal(_obj(v)), reads=(keys.CURRENT_OBJECT,),
                          writes=(keys.ORIGIN, keys.PERCEIVED), on_result=_grasp_result, hand=True)
     regrasp = Sequence("RegraspRecovery", memory=True, children=[
+        # no re-approach once every grasp of the object has failed too often (no_grasp)
+        py_trees.decorators.Inverter("GraspsLeft?", OnFailure("NoGraspLeft", skills=["grasp"],
+                                                             reasons=[FailureReason.NO_GRASP])),
         CountRecovery("CountRegrasp", "regrasp"),
         skill_action(cfg, "ReapproachObject", "navigate", reapproach_goal,
                      reads=(keys.CURRENT_OBJECT, keys.APPROACHED_FROM), writes=(keys.APPROACHED_FROM,),
                      on_result=approached, hand=True),
         py_trees.behaviours.Failure("RegraspNow")])
-    retry_grasp = py_trees.decorators.Retry("RetryGrasp", Selector("GraspOrRegrasp", memory=True,
-                                                                   children=[grasp, regrasp]), c.grasp_tries)
+    retry_grasp = RetryUnless("RetryGrasp", Selector("GraspOrRegrasp", memory=True, children=[grasp, regrasp]),
+                              c.grasp_tries, final=(FailureReason.NO_GRASP,))
     return Selector("Acquire", memory=True, children=[
         IsHolding("Holding?"),
         Sequence("FetchObject", memory=True, children=[
@@ -455,7 +460,9 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
 def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:
     """Tidy the current object within bounded attempts and time, else give up and put it back."""
     c = _cfg(cfg)
-    attempts = py_trees.decorators.Retry("ObjectAttempts", create_attempt(cfg), c.max_object_attempts)
+    # another attempt cannot change a no_grasp (the grasp skill remembers every failed grasp)
+    attempts = RetryUnless("ObjectAttempts", create_attempt(cfg), c.max_object_attempts,
+                           final=(FailureReason.NO_GRASP,))
     return Selector("HandleObject", memory=True, children=[
         SkillTimeout("ObjectTimeout", attempts, c.object_timeout_s, skill="object"),
         Sequence("GiveUp", memory=True, children=[RecordOutcome("RecordGiveUp", "gave_up"),

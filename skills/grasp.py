@@ -16,6 +16,8 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    collision-free joint path among the known obstacles, the direct one when it is free; no
    path -> the next grasp, none left -> ``planning_timeout``), then straight down the
    approach axis in small IK steps (simple Cartesian moves);
+   A grasp that slipped or missed ``max_grasp_failures`` times on the object is not tried
+   again; none left -> ``no_grasp``;
 4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
    -> ``grasp_failed`` (the hand opens and backs off);
 5. **lift** straight up and hold still for ``hold_s``; the fingers lose the object
@@ -70,6 +72,10 @@ class GraspConfig(BaseModel):
             obstacles on the way to the first pose above the object, m.
         transit_max_checks: the transit planner's budget of validity checks (work-bounded).
         transit_step: the planned transit is followed through waypoints this far apart, rad.
+        max_grasp_failures: a grasp (by name) that slipped or closed on nothing this often on an
+            object is not tried on it again; with none left the skill fails ``no_grasp`` before
+            moving (measured in office-1 at 6740faa: a keyboard and a phone slipped from their
+            grasps 21 times over 6 attempts, 60% of the mission's time, and were given up anyway).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -87,6 +93,7 @@ class GraspConfig(BaseModel):
     transit_margin: float = 0.01
     transit_max_checks: int = 6000
     transit_step: float = 0.05
+    max_grasp_failures: int = 2
 
 
 class GraspSkill(SkillBase):
@@ -187,6 +194,11 @@ class GraspSkill(SkillBase):
             self._phase = "choose"
             return SkillResult.running(f"located {oid} (fitness {est.fitness:.2f})")
         if self._phase == "choose":
+            failed = self.failures.get(oid, {})
+            names = {g.name for g in grasps_for_pose(self._model, self._world2obj, n_yaw=1)}
+            if names and all(failed.get(n, 0) >= cfg.max_grasp_failures for n in names):
+                return SkillResult.failure(FailureReason.NO_GRASP, "every grasp slipped or missed on it: " + ", ".join(
+                    f"{n} {failed[n]}x" for n in sorted(names)), holding=None)
             return self._choose()
         if self._phase == "move":
             return self._move()
@@ -348,10 +360,11 @@ class GraspSkill(SkillBase):
             seen[self._grasp.name] = seen.get(self._grasp.name, 0) + 1
 
     def _ranked(self) -> list[Grasp]:
-        """The grasps for the way the object lies, those that failed on it least often first (stable)."""
+        """The grasps for the way the object lies that may still be tried, least failed first (stable)."""
         failed = self.failures.get(self.goal.object_id, {})
         grasps = grasps_for_pose(self._model, self._world2obj, n_yaw=self.config.n_yaw)
-        return sorted(grasps, key=lambda g: failed.get(g.name, 0))
+        fresh = [g for g in grasps if failed.get(g.name, 0) < self.config.max_grasp_failures]
+        return sorted(fresh, key=lambda g: failed.get(g.name, 0))
 
     def _slipped(self) -> SkillResult:
         self._record_failure()

@@ -31,6 +31,7 @@ class FailureReason(StrEnum):
     COLLISION = "collision"  #: unexpected contact while moving
     GRASP_FAILED = "grasp_failed"  #: the fingers closed on nothing
     GRASP_SLIPPED = "grasp_slipped"  #: the object slipped while lifting
+    NO_GRASP = "no_grasp"  #: every predefined grasp of the object has slipped or missed too often on it
     OBJECT_LOST = "object_lost"  #: the object is no longer where it was perceived
     PERCEPTION_FAILED = "perception_failed"  #: capture/segmentation/registration failed (sensor dropout)
     UNEXPECTED_OBJECT = "unexpected_object"  #: the object in hand is not what was expected
@@ -48,7 +49,8 @@ class FailureReason(StrEnum):
 
 #: Reasons after which the hand is known to be empty.
 HAND_EMPTY_REASONS: frozenset[FailureReason] = frozenset(
-    {FailureReason.DROPPED, FailureReason.GRASP_SLIPPED, FailureReason.GRASP_FAILED, FailureReason.OBJECT_LOST}
+    {FailureReason.DROPPED, FailureReason.GRASP_SLIPPED, FailureReason.GRASP_FAILED, FailureReason.OBJECT_LOST,
+     FailureReason.NO_GRASP}
 )
 
 

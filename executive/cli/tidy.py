@@ -413,6 +413,7 @@ _EXPLAIN = {
     "no_placement": "every candidate placement was tried and rejected (or none was inferred).",
     "grasp_failed": "the fingers closed on nothing (pose belief off, or the object is too wide).",
     "grasp_slipped": "the object slipped out of the hand while lifting.",
+    "no_grasp": "every predefined grasp of the object slipped or closed on nothing too often (given up early).",
     "object_lost": "the object was not where the robot believed it was.",
     "unstable": "the placed object moved during verification.",
     "wrong_orientation": "the placed object ended more than 15 degrees off the intended orientation.",

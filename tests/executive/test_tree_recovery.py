@@ -66,6 +66,21 @@ def test_grasp_slip_reapproaches_and_regrasps():
     assert world.held is None
 
 
+def test_no_grasp_left_is_not_retried_and_gives_the_object_up_at_once():
+    # one slip, then the grasp skill reports no grasp left: no re-approach, no second attempt
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"grasp": [FailureReason.GRASP_SLIPPED,
+                                                                     FailureReason.NO_GRASP]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    # a: navigate, slip, re-approach, no_grasp; b: navigate to it and to its area
+    assert (s["grasp"], s["navigate"], s["place"], s["put_back"]) == (3, 4, 1, 0)
+    assert rep.metrics["recoveries_by_kind"] == {"regrasp": 1}
+    outcome = {o["object"]: o for o in rep.metrics["per_object"]}
+    assert outcome["a"]["status"] == "gave_up" and outcome["a"]["attempts"] == 1
+    assert rep.metrics["failures"] == {"no_grasp": 1}
+    assert world.held is None and set(world.placed) == {"b"}
+
+
 def test_planning_timeout_replans_same_placement():
     inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1)])
     rep, skills, _, _ = run_tidy(injector=inj)

@@ -314,3 +314,20 @@ def test_a_grasp_that_slipped_or_closed_on_nothing_is_tried_after_the_others() -
     sk.start(GraspGoal("b"))
     assert _run(sk).reason is FailureReason.GRASP_FAILED      # closed on nothing: counted too
     assert sum(sk.failures["b"].values()) == 2
+
+
+def test_no_grasp_once_every_grasp_failed_max_times_on_the_object() -> None:
+    robot = FakeRobot(slips_after=20)
+    sk = _skill(robot)   # the mug: its grasps are all named "top"
+    for _ in range(GraspConfig().max_grasp_failures):
+        sk.start(GraspGoal("mug-01"))
+        assert _run(sk).reason is FailureReason.GRASP_SLIPPED
+    assert sk.failures == {"mug-01": {"top": 2}}
+    robot.arm.q = np.full(7, 0.3)
+    robot.hand.slips_after = None   # it would hold now, but no grasp is left to try
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.reason is FailureReason.NO_GRASP and "top 2x" in res.message
+    assert np.allclose(robot.arm.q, 0.3) and not robot.hand.closed   # decided before moving
+    sk.start(GraspGoal("mug-02"))   # another object is grasped as before
+    assert _run(sk).ok
