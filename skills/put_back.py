@@ -3,7 +3,8 @@
 Targets, tried in order until one plans: where the object was picked (``world2obj_origin``,
 when the arm reaches it from here), then free spots on the floor around the robot (a ring of
 positions in front of and beside the base, the object resting in its picked orientation on
-the floor, checked against the robot's knowledge of obstacles by the planner). Each target is
+the floor, turned about the vertical so that a top-down hand meets it along, then across, the
+line from the base; checked against the robot's knowledge of obstacles by the planner). Each target is
 planned with the injected :class:`skills.plan.PlanSkill` and executed with
 :class:`skills.place.PlaceSkill`; a failed place goes on to the next target while the object is
 still held. Nothing here reads simulator truth: the object's geometry comes from ``geometry``
@@ -116,11 +117,38 @@ class PutBackSkill(SkillBase):
         like = goal.world2obj_origin if goal.world2obj_origin is not None else self.held_pose(oid)
         if goal.allow_floor and shape is not None and like is not None:
             base = self.robot.base.odometry()
-            for k, (x, y) in enumerate(self.spots):
-                p = base @ np.array([x, y, 0.0, 1.0])
-                W = resting_on_floor(shape, like, (float(p[0]), float(p[1])))
-                out.append(("floor", Placement(f"{oid}@floor#{k}", oid, "floor", world2obj=W)))
+            spots = [(k, base @ np.array([x, y, 0.0, 1.0])) for k, (x, y) in enumerate(self.spots)]
+            # every spot with the object turned about the vertical so that the hand meets it
+            # along, then across, the line from the base (the reach test's two hand yaws), not
+            # in the picked yaw: from where the robot stands then, that yaw had no IK at any of
+            # the 8 spots (measured in tidy-small seed 0 at 3b17a58: a bottle picked lying, every
+            # put-back no_ik, the mission ended holding it)
+            for turn, tag in ((0.0, ""), (np.pi / 2, "x")):
+                for k, p in spots:
+                    R = self._facing(like, base, p[:2], turn)
+                    W = resting_on_floor(shape, R, (float(p[0]), float(p[1])))
+                    out.append(("floor", Placement(f"{oid}@floor#{k}{tag}", oid, "floor", world2obj=W)))
         return out
+
+    def _facing(self, like: FloatArray, world2base: FloatArray, xy: FloatArray, turn: float) -> FloatArray:
+        """``like``'s rotation turned about the world's z so the held hand's x lies along base -> ``xy`` (+ turn).
+
+        The hand's yaw follows from its grasp (hand2obj, from odometry, forward kinematics and
+        the believed held pose); a hand not pointing down (a side grasp) keeps ``like``.
+        """
+        R = np.asarray(like, dtype=np.float64)[:3, :3]
+        now = self.held_pose(self.goal.object_id)
+        if now is None:
+            return R
+        world2hand = np.asarray(self.robot.base.odometry(), dtype=np.float64) @ self.robot.arm.fk()
+        obj2hand = np.linalg.inv(np.asarray(now, dtype=np.float64)) @ world2hand
+        Rh = R @ obj2hand[:3, :3]   # the hand's rotation when the object rests with rotation R
+        if Rh[2, 2] > -0.9:          # not a top-down hand
+            return R
+        want = float(np.arctan2(xy[1] - world2base[1, 3], xy[0] - world2base[0, 3])) + turn
+        psi = want - float(np.arctan2(Rh[1, 0], Rh[0, 0]))
+        c, s = np.cos(psi), np.sin(psi)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
 
     def _step(self) -> SkillResult:
         oid = self.goal.object_id

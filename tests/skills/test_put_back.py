@@ -34,3 +34,50 @@ def test_resting_on_floor_keeps_the_rotation_and_touches_z0() -> None:
     T = resting_on_floor(BOX, R, (0.4, -0.2), gap=0.004)
     np.testing.assert_allclose(T[:3, :3], R[:3, :3])
     np.testing.assert_allclose(T[:3, 3], [0.4, -0.2, 0.034], atol=1e-9)
+
+
+def test_floor_spots_turn_the_object_so_a_top_down_hand_meets_it_along_then_across_the_line_from_the_base(
+) -> None:
+    from skills.goals import PutBackGoal  # noqa: PLC0415
+    from skills.put_back import FLOOR_SPOTS, PutBackSkill  # noqa: PLC0415
+
+    # a bottle held lying, gripped from above: hand z down, hand x 40 deg off the object's x
+    a = np.radians(40.0)
+    obj2hand = np.eye(4)
+    obj2hand[:3, :3] = np.array([[np.cos(a), np.sin(a), 0.0], [np.sin(a), -np.cos(a), 0.0], [0.0, 0.0, -1.0]])
+    obj2hand[:3, 3] = (0.0, 0.0, 0.12)
+    world2base = np.eye(4)
+    world2base[:2, :2] = [[0.0, -1.0], [1.0, 0.0]]   # the base faces world +y
+    world2base[:2, 3] = (1.0, 2.0)
+    origin = _at(3.0, 0.0, 0.03)   # picked far away, lying along the world's x
+
+    class _Arm:
+        def fk(self) -> np.ndarray:   # the hand above the base, holding the object as gripped
+            return np.linalg.inv(world2base) @ _at(1.0, 2.3, 1.0) @ np.diag([1.0, -1.0, -1.0, 1.0])
+
+    class _Base:
+        def odometry(self) -> np.ndarray:
+            return world2base
+
+    class _Hand:
+        def grasped(self) -> bool:
+            return True
+
+    class _Robot:
+        arm, base, hand = _Arm(), _Base(), _Hand()
+
+    world2hand = world2base @ _Arm().fk()
+    held = world2hand @ np.linalg.inv(obj2hand)   # the believed object pose in the hand now
+    sk = PutBackSkill(_Robot(), None, None, lambda o: BOX, lambda o: held)  # type: ignore[arg-type]
+    sk.start(PutBackGoal("b", world2obj_origin=origin))
+    targets = sk._targets
+    assert [w for w, _ in targets] == ["origin"] + ["floor"] * (2 * len(FLOOR_SPOTS))
+    for k, (_, pl) in enumerate(targets[1:]):
+        W = pl.world2obj
+        hand = W @ obj2hand
+        assert hand[:3, 2] @ [0.0, 0.0, -1.0] > 0.999            # still a top-down hand
+        assert W[:3, 2] @ origin[:3, 2] > 0.999                   # resting the same way up
+        line = W[:2, 3] - world2base[:2, 3]
+        line /= np.linalg.norm(line)
+        along = abs(float(hand[:2, 0] @ line))
+        assert along > 0.999 if k < len(FLOOR_SPOTS) else along < 1e-6, (pl.id, along)
