@@ -164,7 +164,7 @@ def _perceive_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
 def _area_goal(v: Mapping[str, Any]) -> NavigateGoal:
     p = v[keys.CURRENT_PLACEMENT]
     target = None if p.world2obj is None else tuple(float(x) for x in p.world2obj[:3, 3])
-    return NavigateGoal(target=target, area_id=p.area_id)  # type: ignore[arg-type]
+    return NavigateGoal(target=target, area_id=p.area_id, world2obj=p.world2obj)  # type: ignore[arg-type]
 
 
 def _origin_goal(v: Mapping[str, Any]) -> NavigateGoal:

@@ -123,7 +123,9 @@ class NavigateGoal:
     ``target`` (a world point (x, y, z), m, to reach within ``reach`` metres) is given;
     ``object_id``/``area_id`` name what is being approached (for re-perception). ``avoid``:
     base poses (x, y, yaw) not to choose again for a target point (see ``NavigateConfig.avoid_xy``
-    and ``avoid_yaw``): a re-approach after a grasp that failed from there.
+    and ``avoid_yaw``): a re-approach after a grasp that failed from there. ``world2obj``: the
+    placement (4, 4) the held object is being brought to, when there is one: the base pose is
+    then chosen for the hand poses placing it needs (the navigate skill's ``hand_targets``).
     """
 
     target: tuple[float, float, float] | None = None
@@ -132,6 +134,7 @@ class NavigateGoal:
     object_id: str | None = None
     area_id: str | None = None
     avoid: tuple[tuple[float, float, float], ...] = ()
+    world2obj: FloatArray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         given = (self.target is not None) + (self.world2base_target is not None)

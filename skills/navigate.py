@@ -129,6 +129,17 @@ def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...
     return test
 
 
+def poses_reach(robot: Robot, world2hands: list[FloatArray]) -> Callable[[FloatArray], bool]:
+    """An IK reachability test ``world2base -> bool``: every palm pose (4, 4, world) has IK from there."""
+    poses = [np.asarray(H, dtype=np.float64) for H in world2hands]
+
+    def test(world2base: FloatArray) -> bool:
+        base2world = invert_transform(world2base)
+        return all(robot.arm.ik(base2world @ H).success for H in poses)
+
+    return test
+
+
 class NavigateSkill(SkillBase):
     """Drive the base to a goal pose or to where the arm reaches a point (see the module docstring).
 
@@ -148,6 +159,12 @@ class NavigateSkill(SkillBase):
         reach_table: the arm's tabulated reach (:mod:`skills.navigation.reach_table`, for
             ``config.reach_heights``): candidate base poses it rules out for a target point are
             skipped without running IK (a failing IK test costs about 2.3 s), None to test all.
+        hand_targets: ``goal -> [(4, 4) world2hand]``, the palm poses the arm must reach from
+            the chosen base pose, when the goal needs particular ones (placing the held object
+            at ``goal.world2obj``: its place and pre-place palm poses, from its grasp); [] or
+            None: the top-down poses above the target point. Why: the top-down test passed
+            base poses from which the place pose itself had no IK (measured in tidy-small seed 1
+            at 3b17a58: 12 "no IK solution for the place pose" plans, two objects given up).
     """
 
     name = "navigate"
@@ -157,13 +174,15 @@ class NavigateSkill(SkillBase):
                  resolve_target: Callable[[NavigateGoal], FloatArray | None] | None = None,
                  config: NavigateConfig | None = None, injector: FaultInjector | None = None,
                  obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None,
-                 stow: StowSkill | None = None, reach_table: ReachTable | None = None) -> None:
+                 stow: StowSkill | None = None, reach_table: ReachTable | None = None,
+                 hand_targets: Callable[[NavigateGoal], list[FloatArray]] | None = None) -> None:
         super().__init__(injector)
         cfg = config or NavigateConfig()
         if reach_table is not None and tuple(reach_table.hand_heights) != tuple(cfg.reach_heights):
             raise ValueError(f"NavigateSkill: the reach table is for hand heights {reach_table.hand_heights}, "
                              f"the config tests {cfg.reach_heights}")
         self.reach_table = reach_table
+        self.hand_targets = hand_targets
         self.arm_model = ArmModel()
         self.robot = robot
         self.stow = stow
@@ -302,8 +321,16 @@ class NavigateSkill(SkillBase):
                 return SkillResult.failure(FailureReason.INVALID_GOAL, "no target point for this goal")
             dists = tuple(d for d in cfg.reach.distances if d <= g.reach + 0.1) or cfg.reach.distances
             rc = cfg.reach.model_copy(update={"distances": dists})
-            reaches = arm_reaches(self.robot, point, cfg.reach_heights)
-            prefilter = None if self.reach_table is None else _table_reaches(self.reach_table, point)
+            hands = list(self.hand_targets(g)) if self.hand_targets is not None else []
+            if hands:
+                reaches = poses_reach(self.robot, hands)
+                # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
+                down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
+                palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
+                prefilter = _table_reaches(self.reach_table, palm) if self.reach_table is not None and down else None
+            else:
+                reaches = arm_reaches(self.robot, point, cfg.reach_heights)
+                prefilter = None if self.reach_table is None else _table_reaches(self.reach_table, point)
             avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
 
             pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
@@ -440,4 +467,4 @@ def _table_reaches(table: ReachTable, world_point: FloatArray) -> Callable[[Floa
     return test
 
 
-__all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches"]
+__all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches", "poses_reach"]

@@ -418,6 +418,23 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                 goal = replace(goal, placement=replace(goal.placement, world2obj=W))
             super().start(goal)
 
+    def place_hands(goal: NavigateGoal) -> list[FloatArray]:
+        """The palm poses placing the held object at ``goal.world2obj`` needs (what plan solves IK for).
+
+        The plan's target is the placement ``place_lift`` higher (the descent stops on contact)
+        and its pre-place ``preplace_distance`` above that, the palm at each from the grasp's
+        believed hand2obj; [] without a placement or a known grasp.
+        """
+        oid = st.grasped if robot.hand.state().holding else None
+        if goal.world2obj is None or oid is None or oid not in st.hand2obj:
+            return []
+        W = np.asarray(goal.world2obj, dtype=np.float64).copy()
+        W[2, 3] += cfg.place_lift
+        place = W @ invert_transform(st.hand2obj[oid])
+        pre = place.copy()
+        pre[2, 3] += planner.config.preplace_distance
+        return [place, pre]
+
     def model_of(oid: str) -> Any:
         return object_geometry(K, oid) if oid in K.objects else None
 
@@ -507,7 +524,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
                                   obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
                                                                           injector=injector),
-                                  reach_table=table),
+                                  reach_table=table, hand_targets=place_hands),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,
                                           scene=lambda oid: scene_for(oid).obstacles), on_grasp),

@@ -517,3 +517,32 @@ def test_reach_tries_the_preferred_poses_first_and_falls_back_to_the_others() ->
     assert plain is not None and wished is not None and never is not None
     assert facing(se2_matrix(plain)) and not facing(se2_matrix(wished))   # the plain best faces it
     assert np.allclose(never, plain)   # nothing meets the wish: the same order as without one
+
+
+def test_navigate_chooses_the_base_pose_for_the_given_hand_poses_not_the_point() -> None:
+    # placing a held object: its palm pose lies 45 cm beside the placement's point (a long
+    # object held at one end); the base must reach the palm pose, not the point
+    palm = np.eye(4)
+    palm[:3, 3] = (1.0, 1.45, 0.8)
+    asked: list[NavigateGoal] = []
+
+    def hands(goal: NavigateGoal) -> list[np.ndarray]:
+        asked.append(goal)
+        return [palm] if goal.world2obj is not None else []
+
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), hand_targets=hands)  # type: ignore[arg-type]
+    W = np.eye(4)
+    W[:3, 3] = (1.0, 1.0, 0.8)
+    nav.start(NavigateGoal(target=(1.0, 1.0, 0.8), world2obj=W))
+    res = _run(nav)
+    assert res.ok, res.message
+    T = se2_matrix(robot.base.true)
+    p = invert_transform(T) @ np.append(palm[:3, 3], 1.0)
+    assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9            # the fake arm's reach
+    assert len(asked) == 1 and asked[0].world2obj is W
+    # the same point without a placement: the top-down test above the point
+    nav.start(NavigateGoal(target=(1.0, 1.0, 0.8)))
+    assert _run(nav).ok
+    q = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
+    assert 0.3 < q[0] < 0.9
