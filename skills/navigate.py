@@ -322,7 +322,9 @@ class NavigateSkill(SkillBase):
             dists = tuple(d for d in cfg.reach.distances if d <= g.reach + 0.1) or cfg.reach.distances
             rc = cfg.reach.model_copy(update={"distances": dists})
             hands = list(self.hand_targets(g)) if self.hand_targets is not None else []
+            ring = point[:2]   # base poses are drawn on rings around what the arm must reach
             if hands:
+                ring = np.asarray(hands[0], dtype=np.float64)[:2, 3]
                 reaches = poses_reach(self.robot, hands)
                 # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
@@ -350,7 +352,7 @@ class NavigateSkill(SkillBase):
                 def prefer(world2base: FloatArray) -> bool:
                     return sight.sees_from(world2base, point)
 
-            found, checks = select_base_pose(point[:2], self.map, current,
+            found, checks = select_base_pose(ring, self.map, current,
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
                                              prefilter=prefilter, prefer=prefer)
             self.stats["ik_checks"] = checks
