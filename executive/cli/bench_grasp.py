@@ -141,7 +141,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             robot.sim_step(int(EXTRA_HOLD_S * 240))
             held_after = bool(robot.hand.state().holding)
         end = body_pose(c, body, com)
-        lifted = bool(robot.hand.state().holding) and end[2, 3] - rest[2, 3] > 0.05
+        lifted = bool(robot.hand.state().holding) and bool(end[2, 3] - rest[2, 3] > 0.05)
         return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
                 "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], **nav_row,
                 "ok": bool(res is not None and res.ok), "reason": "timeout" if res is None else _why(res),
