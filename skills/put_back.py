@@ -3,8 +3,8 @@
 Targets, tried in order until one plans: where the object was picked (``world2obj_origin``,
 when the arm reaches it from here), then free spots on the floor around the robot (a ring of
 positions in front of and beside the base, the object resting in its picked orientation on
-the floor, turned about the vertical so that a top-down hand meets it along, then across, the
-line from the base; checked against the robot's knowledge of obstacles by the planner). Each target is
+the floor, then turned about the vertical so that a top-down hand meets it along, then across,
+the line from the base; checked against the robot's knowledge of obstacles by the planner). Each target is
 planned with the injected :class:`skills.plan.PlanSkill` and executed with
 :class:`skills.place.PlaceSkill`; a failed place goes on to the next target while the object is
 still held. Nothing here reads simulator truth: the object's geometry comes from ``geometry``
@@ -118,14 +118,16 @@ class PutBackSkill(SkillBase):
         if goal.allow_floor and shape is not None and like is not None:
             base = self.robot.base.odometry()
             spots = [(k, base @ np.array([x, y, 0.0, 1.0])) for k, (x, y) in enumerate(self.spots)]
-            # every spot with the object turned about the vertical so that the hand meets it
-            # along, then across, the line from the base (the reach test's two hand yaws), not
-            # in the picked yaw: from where the robot stands then, that yaw had no IK at any of
-            # the 8 spots (measured in tidy-small seed 0 at 3b17a58: a bottle picked lying, every
-            # put-back no_ik, the mission ended holding it)
-            for turn, tag in ((0.0, ""), (np.pi / 2, "x")):
+            # every spot in the picked yaw, then with the object turned about the vertical so
+            # that the hand meets it along, then across, the line from the base (the reach test's
+            # two hand yaws): from where the robot stood, the picked yaw had no IK at any of the
+            # 8 spots (measured in tidy-small seed 0 at 3b17a58: a bottle picked lying, every
+            # put-back no_ik, the mission ended holding it); the picked yaw stays first, since
+            # without it tidy-mini's mug found no spot (make test at beb7fa3)
+            for turn, tag in ((None, ""), (0.0, "a"), (np.pi / 2, "x")):
                 for k, p in spots:
-                    R = self._facing(like, base, p[:2], turn)
+                    R = np.asarray(like, dtype=np.float64)[:3, :3] if turn is None else \
+                        self._facing(like, base, p[:2], turn)
                     W = resting_on_floor(shape, R, (float(p[0]), float(p[1])))
                     out.append(("floor", Placement(f"{oid}@floor#{k}{tag}", oid, "floor", world2obj=W)))
         return out

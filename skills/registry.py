@@ -205,6 +205,11 @@ class SkillSettings:
     # the arm's tabulated reach (skills.navigation.reach_table): the navigation skips base
     # poses it rules out before IK, the strategy keeps only placements a free base pose reaches
     use_reach_table: bool = True
+    # navigate to a placement for the held object's place and pre-place palm poses
+    # (NavigateSkill.hand_targets); off by default: with it, tidy-mini seed 0's mug was given up
+    # and no put-back spot planned, the run ended holding it (make test at beb7fa3; not yet
+    # understood, see the issue 7 note)
+    place_hand_targets: bool = False
     place_lift: float = 0.01
     wall_margin: float = 0.06
     # the arm and hand in a close view are the robot, not the object (skills.perception.self_filter)
@@ -524,7 +529,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
                                   obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
                                                                           injector=injector),
-                                  reach_table=table, hand_targets=place_hands),
+                                  reach_table=table, hand_targets=place_hands if cfg.place_hand_targets else None),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,
                                           scene=lambda oid: scene_for(oid).obstacles), on_grasp),

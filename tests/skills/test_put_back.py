@@ -71,8 +71,11 @@ def test_floor_spots_turn_the_object_so_a_top_down_hand_meets_it_along_then_acro
     sk = PutBackSkill(_Robot(), None, None, lambda o: BOX, lambda o: held)  # type: ignore[arg-type]
     sk.start(PutBackGoal("b", world2obj_origin=origin))
     targets = sk._targets
-    assert [w for w, _ in targets] == ["origin"] + ["floor"] * (2 * len(FLOOR_SPOTS))
-    for k, (_, pl) in enumerate(targets[1:]):
+    n = len(FLOOR_SPOTS)
+    assert [w for w, _ in targets] == ["origin"] + ["floor"] * (3 * n)
+    for _, pl in targets[1:n + 1]:   # first the picked yaw, as before
+        np.testing.assert_allclose(pl.world2obj[:3, :3], origin[:3, :3], atol=1e-12)
+    for k, (_, pl) in enumerate(targets[n + 1:]):
         W = pl.world2obj
         hand = W @ obj2hand
         assert hand[:3, 2] @ [0.0, 0.0, -1.0] > 0.999            # still a top-down hand
