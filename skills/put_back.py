@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from placer_core.collision import shapes_collide
-from placer_core.geometry import FloatArray, transform_points
+from placer_core.geometry import FloatArray, rot_z, transform_points
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlaceGoal, Placement, PlanGoal, PutBackGoal
@@ -69,6 +69,22 @@ def clear_of_origin(obstacles: Sequence[tuple[Shape, FloatArray]], held: Shape, 
         world2obj_origin: (4, 4) its pick pose.
     """
     return [(sh, T) for sh, T in obstacles if not shapes_collide(held, world2obj_origin, sh, T)]
+
+
+def _facing(like: FloatArray, obj2hand: FloatArray | None, world2base: FloatArray, xy: FloatArray,
+            turn: float) -> FloatArray:
+    """``like``'s rotation turned about the world's z so the hand's x lies along base -> ``xy`` (+ ``turn``).
+
+    ``obj2hand``: the grasp; a hand not pointing down (a side grasp), or no grasp known, keeps ``like``.
+    """
+    R = np.asarray(like, dtype=np.float64)[:3, :3]
+    if obj2hand is None:
+        return R
+    Rh = R @ obj2hand[:3, :3]   # the hand's rotation when the object rests with rotation R
+    if Rh[2, 2] > -0.9:          # not a top-down hand
+        return R
+    want = float(np.arctan2(xy[1] - world2base[1, 3], xy[0] - world2base[0, 3])) + turn
+    return rot_z(want - float(np.arctan2(Rh[1, 0], Rh[0, 0]))) @ R
 
 
 class PutBackSkill(SkillBase):
@@ -124,33 +140,22 @@ class PutBackSkill(SkillBase):
             # 8 spots (measured in tidy-small seed 0 at 3b17a58: a bottle picked lying, every
             # put-back no_ik, the mission ended holding it); the picked yaw stays first, since
             # without it tidy-mini's mug found no spot (make test at beb7fa3)
+            obj2hand = self._obj2hand()
             for turn, tag in ((None, ""), (0.0, "a"), (np.pi / 2, "x")):
                 for k, p in spots:
                     R = np.asarray(like, dtype=np.float64)[:3, :3] if turn is None else \
-                        self._facing(like, base, p[:2], turn)
+                        _facing(like, obj2hand, base, p[:2], turn)
                     W = resting_on_floor(shape, R, (float(p[0]), float(p[1])))
                     out.append(("floor", Placement(f"{oid}@floor#{k}{tag}", oid, "floor", world2obj=W)))
         return out
 
-    def _facing(self, like: FloatArray, world2base: FloatArray, xy: FloatArray, turn: float) -> FloatArray:
-        """``like``'s rotation turned about the world's z so the held hand's x lies along base -> ``xy`` (+ turn).
-
-        The hand's yaw follows from its grasp (hand2obj, from odometry, forward kinematics and
-        the believed held pose); a hand not pointing down (a side grasp) keeps ``like``.
-        """
-        R = np.asarray(like, dtype=np.float64)[:3, :3]
+    def _obj2hand(self) -> FloatArray | None:
+        """(4, 4) the held hand in the held object's frame now (odometry, forward kinematics, belief)."""
         now = self.held_pose(self.goal.object_id)
         if now is None:
-            return R
+            return None
         world2hand = np.asarray(self.robot.base.odometry(), dtype=np.float64) @ self.robot.arm.fk()
-        obj2hand = np.linalg.inv(np.asarray(now, dtype=np.float64)) @ world2hand
-        Rh = R @ obj2hand[:3, :3]   # the hand's rotation when the object rests with rotation R
-        if Rh[2, 2] > -0.9:          # not a top-down hand
-            return R
-        want = float(np.arctan2(xy[1] - world2base[1, 3], xy[0] - world2base[0, 3])) + turn
-        psi = want - float(np.arctan2(Rh[1, 0], Rh[0, 0]))
-        c, s = np.cos(psi), np.sin(psi)
-        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+        return np.linalg.inv(np.asarray(now, dtype=np.float64)) @ world2hand
 
     def _step(self) -> SkillResult:
         oid = self.goal.object_id
