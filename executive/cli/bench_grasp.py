@@ -45,7 +45,7 @@ EXTRA_HOLD_S = 2.0     # held this much longer after success (slips during trans
 
 def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
     """One trial: ``item`` = {scene, object, mode, approach, seed}; returns the row of the JSON ``trials``."""
-    from placer_core.geometry import transform_points  # noqa: PLC0415
+    from placer_core.geometry import rot_z, transform_points  # noqa: PLC0415
     from placer_core.shapes import Shape, box  # noqa: PLC0415
     from skills.goals import GraspGoal, NavigateGoal  # noqa: PLC0415
     from skills.grasp import GraspSkill  # noqa: PLC0415
@@ -75,8 +75,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
         create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
         yaw = rng.uniform(-np.pi, np.pi)
         W = np.eye(4)
-        W[:3, :3] = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0],
-                              [0.0, 0.0, 1.0]]) @ so.rest
+        W[:3, :3] = rot_z(yaw) @ so.rest
         verts = np.concatenate([p.mesh().vertices for p in model.shape.parts])
         if "at" in item:   # a given floor point (x, y) with the robot at the origin (tests, studies)
             W[:3, 3] = (float(item["at"][0]), float(item["at"][1]), 0.0)
