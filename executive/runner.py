@@ -21,6 +21,7 @@ from py_trees.common import Access, Status
 
 from executive import keys
 from executive.mission import TaskMission, TidyRoomMission, mission_request
+from executive.profile import SkillProfile
 from executive.tree import create_root, create_safe_stop
 
 Behaviour = py_trees.behaviour.Behaviour
@@ -118,7 +119,11 @@ class Runner:
         self.sim_clock = sim_clock
         self._sim0: float | None = None
         self.root = root
-        self.skills = skills
+        # the tree gets the timed skills; the profile has its own wall clock so an injected
+        # ``clock`` (a test's scripted budget) is read only by the budget
+        robot_time = getattr(robot, "time", None)
+        self.profile = SkillProfile(skills, sim_clock=sim_clock or (robot_time if callable(robot_time) else None))
+        self.skills: Mapping[str, Any] = self.profile.skills
         self.robot = robot
         self.max_ticks = max_ticks
         self.time_budget_s = time_budget_s
@@ -218,7 +223,8 @@ class Runner:
             ``{"status", "objects", "placed", "gave_up", "not_attempted", "recoveries",
             "recoveries_by_kind", "failures" (give-up reasons: n), "skill_failures"
             (every skill failure reason: n), "holding_at_end", "ticks", "wall_seconds",
-            "halted", "per_object"}``; the CLI adds the world's scores (St, Co, ...).
+            "halted", "skill_time" (skill: :class:`executive.profile.SkillTime` totals), "per_object"}``;
+            the CLI adds the world's scores (St, Co, ...).
         """
         outcomes: dict[str, dict[str, Any]] = dict(self._get(keys.OUTCOMES, {}) or {})
         objects = list(self._get(keys.SCENE_OBJECTS, []) or []) or list(outcomes)
@@ -241,7 +247,7 @@ class Runner:
             "failures": dict(Counter(o["reason"] for o in per_object if o["status"] == "gave_up")),
             "skill_failures": dict(Counter(r["reason"] for r in log)),
             "holding_at_end": self._get(keys.HOLDING), "ticks": self.ticks, "wall_seconds": round(self._wall, 3),
-            "halted": self.halted, "per_object": per_object,
+            "halted": self.halted, "skill_time": self.profile.as_dict(), "per_object": per_object,
         }
 
     def report(self) -> RunReport:

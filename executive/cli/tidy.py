@@ -332,6 +332,7 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
         "failures": failures,
         "sim_seconds": round(float(world.robot.time()), 2),
         "wall_seconds": round(time.perf_counter() - t_wall, 1),
+        "skill_time": m["skill_time"],
         "per_object": truth,
     }
     extra = {"scene": world.scene.name, "seed": mission.seed, "mission": mission.kind, "status": m["status"],
@@ -383,6 +384,7 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
                      + (f" ({t['reason']})" if t.get("reason") else "") + f" | {t['attempts']} | {t['placed']} | "
                      f"{t['area'] or '-'}{' on ' + t['on_object'] if t['on_object'] else ''} | "
                      f"{t['stable']} ({t['stable_reason']}) | {t['correct']} | {t['preferred']} |")
+    lines += _time_md(m)
     lines += ["", "## Failures explained", ""]
     if not m["failures"] and not failure_log:
         lines.append("No failures.")
@@ -401,6 +403,24 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
         lines += ["", "## What the robot learned on the way", ""] + [f"- {e}" for e in x["knowledge_events"]]
     lines += ["", "Files: metrics.json, events.json (every behaviour status change), before.png, after.png.", ""]
     return "\n".join(lines)
+
+
+def _time_md(m: dict[str, Any]) -> list[str]:
+    """The "where the time went" table: wall and simulated seconds per skill."""
+    times: dict[str, dict[str, Any]] = m.get("skill_time") or {}
+    if not times:
+        return []
+    total = sum(t["wall_s"] for t in times.values())
+    lines = ["", "## Where the time went", "",
+             f"Inside skills: {total:.1f} s of {m['wall_seconds']} s wall (the rest: building the world, training "
+             "or loading models, the tree itself, scoring).", "",
+             "| skill | starts | succeeded | failed | wall s | wall % | sim s | wall s / start |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, t in times.items():
+        lines.append(f"| {name} | {t['starts']} | {t['succeeded']} | {t['failed']} | {t['wall_s']:.1f} | "
+                     f"{100.0 * t['wall_s'] / max(total, 1e-9):.0f} | {t['sim_s']:.1f} | "
+                     f"{t['wall_s'] / max(t['starts'], 1):.2f} |")
+    return lines
 
 
 _EXPLAIN = {
