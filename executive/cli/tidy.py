@@ -332,7 +332,6 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
         "failures": failures,
         "sim_seconds": round(float(world.robot.time()), 2),
         "wall_seconds": round(time.perf_counter() - t_wall, 1),
-        "skill_time": m["skill_time"],
         "per_object": truth,
     }
     extra = {"scene": world.scene.name, "seed": mission.seed, "mission": mission.kind, "status": m["status"],
@@ -340,7 +339,7 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
              "recoveries_by_kind": m["recoveries_by_kind"], "skill_failures": m["skill_failures"],
              "held_at_end": {"blackboard": held_bb, "hand": held_hand}, "ticks": m["ticks"],
              "models": world.model_info, "perceived": len(world.knowledge.objects),
-             "knowledge_events": list(world.state.events)}
+             "knowledge_events": list(world.state.events), "skill_time": m["skill_time"]}
     try:
         failure_log = runner.bb.get(keys.FAILURE_LOG)
     except KeyError:
@@ -348,6 +347,10 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     if out is not None:
         (out / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
         (out / "events.json").write_text(json.dumps(report.events, indent=1, default=str))
+        # metrics.json keeps the issue's exact keys; the time profile is a file of its own
+        (out / "profile.json").write_text(json.dumps({"wall_seconds": metrics["wall_seconds"],
+                                                      "sim_seconds": metrics["sim_seconds"],
+                                                      "skills": m["skill_time"]}, indent=1))
         (out / "report.md").write_text(_report_md(metrics, extra, list(failure_log or []), world))
     if world.tester is not None:
         world.tester.close()
@@ -384,7 +387,7 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
                      + (f" ({t['reason']})" if t.get("reason") else "") + f" | {t['attempts']} | {t['placed']} | "
                      f"{t['area'] or '-'}{' on ' + t['on_object'] if t['on_object'] else ''} | "
                      f"{t['stable']} ({t['stable_reason']}) | {t['correct']} | {t['preferred']} |")
-    lines += _time_md(m)
+    lines += _time_md(x["skill_time"], m["wall_seconds"])
     lines += ["", "## Failures explained", ""]
     if not m["failures"] and not failure_log:
         lines.append("No failures.")
@@ -401,18 +404,18 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
                   " (`not_on_an_area`: the object is on the floor, never placed or put back there)."]
     if x["knowledge_events"]:
         lines += ["", "## What the robot learned on the way", ""] + [f"- {e}" for e in x["knowledge_events"]]
-    lines += ["", "Files: metrics.json, events.json (every behaviour status change), before.png, after.png.", ""]
+    lines += ["", "Files: metrics.json, events.json (every behaviour status change), profile.json (time per skill), "
+              "before.png, after.png.", ""]
     return "\n".join(lines)
 
 
-def _time_md(m: dict[str, Any]) -> list[str]:
+def _time_md(times: dict[str, dict[str, Any]], wall_seconds: float) -> list[str]:
     """The "where the time went" table: wall and simulated seconds per skill."""
-    times: dict[str, dict[str, Any]] = m.get("skill_time") or {}
     if not times:
         return []
     total = sum(t["wall_s"] for t in times.values())
     lines = ["", "## Where the time went", "",
-             f"Inside skills: {total:.1f} s of {m['wall_seconds']} s wall (the rest: building the world, training "
+             f"Inside skills: {total:.1f} s of {wall_seconds} s wall (the rest: building the world, training "
              "or loading models, the tree itself, scoring).", "",
              "| skill | starts | succeeded | failed | wall s | wall % | sim s | wall s / start |",
              "|---|---|---|---|---|---|---|---|"]
@@ -525,6 +528,7 @@ def tidy(target: str = typer.Argument(DEFAULT_TARGET, help="scene name/path or m
     m = res["metrics"]
     typer.echo(f"{res['extra']['scene']}: {m['placed']}/{m['objects']} placed, St {m['St']} %, Co {m['Co']} %, "
                f"{m['recoveries']} recoveries, {m['wall_seconds']} s")
-    typer.echo(f"report: {out / 'report.md'}  (metrics.json, events.json, before.png, after.png in {out})")
+    typer.echo(f"report: {out / 'report.md'}  (metrics.json, events.json, profile.json, before.png, after.png "
+               f"in {out})")
     if res["extra"]["held_at_end"]["hand"]:
         raise typer.Exit(1)

@@ -33,9 +33,12 @@ def _check_outputs(out: Path, m: dict, res: dict) -> None:
     # never ends holding an object, on the robot or in the executive's belief
     assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
     assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
-    for name in ("report.md", "before.png", "after.png", "events.json"):
+    for name in ("report.md", "before.png", "after.png", "events.json", "profile.json"):
         assert (out / name).stat().st_size > 0
     report = (out / "report.md").read_text()
+    prof = json.loads((out / "profile.json").read_text())["skills"]
+    assert prof["navigate"]["starts"] >= 1 and prof["navigate"]["sim_s"] > 0  # driving takes simulated time
+    assert sum(p["wall_s"] for p in prof.values()) <= m["wall_seconds"]
     for o in m["per_object"]:
         assert o["id"] in report  # every object, and what happened to it, is in the report
         if not o["placed"]:
