@@ -210,6 +210,8 @@ class SkillSettings:
     # and no put-back spot planned, the run ended holding it (make test at beb7fa3; not yet
     # understood, see the issue 7 note)
     place_hand_targets: bool = False
+    # verify with the arm stowed (VerifySkill's stow): the hand retreated from the placement hides it
+    stow_before_verify: bool = True
     place_lift: float = 0.01
     wall_margin: float = 0.06
     # the arm and hand in a close view are the robot, not the object (skills.perception.self_filter)
@@ -411,6 +413,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return scene_for(st.grasped if robot.hand.state().holding else None)
 
     planner = PlanSkill(robot, scene_fn, injector=injector)
+    # one stow for navigation and verification (never both at once): the arm comes in over the
+    # base before the base drives and before a placed object is looked at
+    stow = StowSkill(robot, stow_scene, cfg.stow, injector=injector)
 
     class _LiftedPlan(ObservedSkill):
         """The plan skill aiming ``place_lift`` above each candidate (descent stops on contact)."""
@@ -527,8 +532,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                              injector=injector, grasp_fit=rank.fitter,
                                              reachable=reachable_for if table is not None else None),
         "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
-                                  obstacles=nav_obstacles, stow=StowSkill(robot, stow_scene, cfg.stow,
-                                                                          injector=injector),
+                                  obstacles=nav_obstacles, stow=stow,
                                   reach_table=table, hand_targets=place_hands if cfg.place_hand_targets else None),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,
@@ -540,7 +544,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "rank_for_grasp": rank,
         "plan": _LiftedPlan(planner, lambda g, r: r),
         "place": ObservedSkill(PlaceSkill(robot, injector=injector), on_place),
-        "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector), on_verify),
+        "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector,
+                                            stow=stow if cfg.stow_before_verify else None), on_verify),
         "put_back": ObservedSkill(put_back, on_put_back),
     }
     return skills

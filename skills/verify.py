@@ -3,7 +3,10 @@
 ``verify`` re-perceives a placed object (stable, right orientation); the protocol helper
 simulates the top placements and takes the first that passes.
 
-:class:`VerifySkill`: look at the planned pose, capture, find the object there
+:class:`VerifySkill`: stow the arm (given a :class:`skills.stow.StowSkill`: the hand just
+retreated from the placement hides part of it, so the ICP fit has less to explain and slides
+off; measured in tidy-small at 19c8d34, a bottle matched 0.38 and a mug standing correct
+0.00), look at the planned pose, capture, find the object there
 (:func:`skills.perception.verification.compare_placement`: ICP of the object's cloud from the
 planned pose to the observation), wait ``settle_s`` (2 s: the labels' stability window) of
 simulation, capture again.  Not found -> ``object_lost``; the object's points of the first
@@ -26,11 +29,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, rotation_angle
-from skills.base import FaultInjector, SkillBase
+from skills.base import FaultInjector, Skill, SkillBase
 from skills.goals import Placement, VerifyGoal
 from skills.perception.clouds import nearest_distances
 from skills.perception.verification import compare_placement
-from skills.result import FailureReason, SkillResult
+from skills.result import FailureReason, SkillResult, SkillStatus
+from skills.stow import StowGoal
 from worlds.robot.interface import Robot
 
 CheckPlacement = Callable[[str, FloatArray, str], bool]
@@ -70,22 +74,33 @@ class VerifySkill(SkillBase):
             captured in the hand).
         config: parameters.
         injector: shared fault script.
+        stow: a :class:`skills.stow.StowSkill`, bringing the arm in over the base before the
+            first capture (None: verify with the arm where the place skill left it). A stow that fails is not a failed
+            verification: the object is judged from where the arm is (navigation stows again
+            and stops there if it still cannot).
 
-    SUCCESS data: ``world2obj`` (observed), ``stable`` (True), ``angle_deg``, ``shift_m``.
+    SUCCESS data: ``world2obj`` (observed), ``stable`` (True), ``angle_deg``, ``shift_m``,
+    ``stowed`` (whether the arm was stowed for the views).
     """
 
     name = "verify"
     goal_type = VerifyGoal
 
     def __init__(self, robot: Robot, object_cloud: Callable[[str], FloatArray], config: VerifyConfig | None = None,
-                 injector: FaultInjector | None = None) -> None:
+                 injector: FaultInjector | None = None, stow: Skill | None = None) -> None:
         super().__init__(injector)
         self.robot = robot
         self.object_cloud = object_cloud
         self.config = config or VerifyConfig()
+        self.stow = stow
+        self._phase = "idle"
+        self._stowed = False
 
     def _start(self, goal: VerifyGoal) -> None:
-        self._phase, self._t = "look", 0.0
+        self._phase, self._t, self._stowed = "look", 0.0, False
+        if self.stow is not None:
+            self.stow.start(StowGoal())
+            self._phase = "stow"
         self._first: FloatArray | None = None
         self._first_points: FloatArray = np.zeros((0, 3))
         W = goal.placement.world2obj
@@ -114,6 +129,12 @@ class VerifySkill(SkillBase):
 
     def _step(self) -> SkillResult:
         cfg, g = self.config, self.goal
+        if self._phase == "stow":
+            assert self.stow is not None
+            r = self.stow.step()
+            if r.status is SkillStatus.RUNNING:
+                return SkillResult.running(f"stowing the arm: {r.message}")
+            self._stowed, self._phase = r.status is SkillStatus.SUCCESS, "look"
         if self._phase == "look":
             self.robot.camera.look_at(self._planned[:3, 3])
             self._phase, self._t = "first", 0.0
@@ -151,7 +172,7 @@ class VerifySkill(SkillBase):
         # upright on the table verified at 15.8 deg "off", most of it about its own axis)
         angle = float(np.degrees(np.arccos(np.clip(W[:3, 2] @ self._planned[:3, 2], -1.0, 1.0))))
         data = {"world2obj": W, "shift_m": change, "changed_fraction": gone, "angle_deg": angle,
-                "full_angle_deg": full}
+                "full_angle_deg": full, "stowed": self._stowed}
         if gone >= 1.0 - cfg.min_fraction:
             return SkillResult.failure(FailureReason.OBJECT_LOST if gone > 0.95 else FailureReason.UNSTABLE,
                                        f"{gone:.0%} of its points gone in {g.settle_s:.0f} s", stable=False, **data)
@@ -164,6 +185,8 @@ class VerifySkill(SkillBase):
         return SkillResult.success(f"stable, {angle:.1f} deg off", stable=True, **data)
 
     def _cancel(self) -> None:
+        if self._phase == "stow" and self.stow is not None:
+            self.stow.cancel()
         self._phase = "idle"
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from placer_core.geometry import rot_x, rot_z, transform_points
+from skills.fake import FakeSkill
 from skills.goals import Placement, VerifyGoal
 from skills.result import FailureReason, SkillResult
 from skills.verify import VerifySkill, first_passing_placement
@@ -60,6 +61,36 @@ def _verify(pose_at) -> SkillResult:  # type: ignore[no-untyped-def]
         if r.done:
             return r
     raise AssertionError
+
+
+@pytest.mark.parametrize(("stow_outcome", "expect"), [("success", None),
+                                                      (FailureReason.NO_IK, FailureReason.OBJECT_LOST)])
+def test_verify_stows_the_arm_before_it_looks(stow_outcome, expect) -> None:  # type: ignore[no-untyped-def]
+    # the arm hides the placed mug until it is stowed; a stow that fails is no verify failure
+    # of its own: the object is judged as seen from where the arm is (here: hidden, so lost)
+    stowed: list[bool] = []
+    stow = FakeSkill("stow", [stow_outcome], steps=3, on_done=lambda g, r: stowed.append(r.ok))
+    robot = FakeRobot(lambda t: _pose(np.eye(3), (0.8, 0.0, 0.5)) if stowed == [True] else None)
+    sk = VerifySkill(robot, lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    first = [sk.step() for _ in range(2)]
+    assert all(r.message.startswith("stowing the arm") for r in first) and robot.t == 0.0  # no capture yet
+    for _ in range(500):
+        r = sk.step()
+        if r.done:
+            break
+    assert stow.starts == 1 and stow.step_calls == 3
+    assert r.reason is expect and (not r.ok or r.data["stowed"])
+
+
+def test_verify_cancelled_while_stowing_cancels_the_stow() -> None:
+    stow = FakeSkill("stow", steps=5)
+    sk = VerifySkill(FakeRobot(lambda t: None), lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    sk.step()
+    sk.cancel()
+    sk.cancel()  # idempotent
+    assert stow.cancels == 1 and not stow.running
 
 
 def test_verify_success() -> None:
