@@ -59,6 +59,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.sleeping import enable_sleeping  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
     from worlds.scene import load_scene  # noqa: PLC0415
 
@@ -87,6 +88,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
         W[2, 3] = 0.002 - float((verts @ W[:3, :3].T)[:, 2].min())
         body, com = create_body(c, model.shape, model.mass, W, model.friction)
         robot.sim_step(240)
+        enable_sleeping(c, [body])   # as polar tidy's room does
         nav_row: dict[str, Any] = {}
         if item["approach"] == "front" or "at" in item:   # stowed, as the tidy grasps
             stow = StowSkill(robot, MotionScene)

@@ -124,7 +124,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     stab, pref, info = models if models is not None else strategy_models({o.model.id for o in scene.objects}, 0, log,
                                                                             mission.preference)
     client = BulletClient()
-    room = build_room(client, scene, seed)
+    room = build_room(client, scene, seed, sleeping=True)   # resting objects sleep: a step costs an eighth
     sx, sy = scene.room.size
     bounds = np.array([[-sx / 2, -sy / 2], [sx / 2, sy / 2]])
     pieces = [(p.shape, p.world2shape) for p in room.static]
@@ -187,10 +187,12 @@ def _bottom_area(room: Any, oid: str, contacts: dict[str, set[int]], seen: set[s
 def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
     """Simulate ``duration_s`` with everything free and score every scene object (module docstring)."""
     from placer_core.geometry import rotation_angle  # noqa: PLC0415
+    from worlds.bullet.sleeping import wake  # noqa: PLC0415
     from worlds.bullet.stability import judge  # noqa: PLC0415
     from worlds.labels import category_rule, semantically_correct, stacked_correct  # noqa: PLC0415
 
     room, c = world.room, world.client
+    wake(c, room.object_bodies.values())   # the judge's 2 s are with every object awake
     start = room.object_poses()
     world.robot.sim_step(int(round(duration_s * 240)))
     out = []

@@ -17,6 +17,7 @@ from placer_core.geometry import FloatArray, transform_from
 from placer_core.shapes import Shape, box
 from worlds.bullet.bodies import body_pose, create_body
 from worlds.bullet.client import BulletClient
+from worlds.bullet.sleeping import enable_sleeping
 from worlds.scene import Scene, initial_object_poses
 
 FLOOR_T = 0.1  # m, thickness of the floor slab (its top is z = 0)
@@ -129,7 +130,7 @@ def settle(client: BulletClient, bodies: list[int], max_s: float = 2.0, lin_tol:
 
 
 def build_room(client: BulletClient, scene: Scene, seed: int, objects: bool = True, settle_s: float = 2.0,
-               visual: bool = True) -> Room:
+               visual: bool = True, sleeping: bool = False) -> Room:
     """Create the scene's floor, walls, areas (fixed) and, optionally, its scattered objects.
 
     Args:
@@ -139,6 +140,8 @@ def build_room(client: BulletClient, scene: Scene, seed: int, objects: bool = Tr
         objects: also create the objects to tidy at their scatter poses and let them settle.
         settle_s: at most this many simulated seconds of settling (0: none).
         visual: create visual shapes (needed for camera images).
+        sleeping: let the objects sleep once at rest, after the settling
+            (:mod:`worlds.bullet.sleeping`: a step costs an eighth; teleports must wake them).
 
     Returns:
         the built room.
@@ -163,6 +166,8 @@ def build_room(client: BulletClient, scene: Scene, seed: int, objects: bool = Tr
             room.object_coms[o.id] = com
         if settle_s > 0:
             settle(client, list(room.object_bodies.values()), settle_s)
+        if sleeping:
+            enable_sleeping(client, room.object_bodies.values())
     return room
 
 
