@@ -44,6 +44,7 @@ from skills.grasps import Grasp, grasps_for_pose
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.perceive import estimate_object_pose
+from skills.perception.temporal import average_frames
 from skills.result import FailureReason, SkillResult
 from skills.stow import escape_valid
 from worlds.catalog import ObjectModel
@@ -65,6 +66,10 @@ class GraspConfig(BaseModel):
         close_s: time allowed for the fingers to close.
         hold_s: wait after lifting before judging the grasp (slips show up).
         head_wait_s: time for the head to turn before the locate capture.
+        locate_frames: depth frames averaged for the locate view, one per ``1 / frame_hz``
+            (:func:`skills.perception.temporal.average_frames`: a thin object on the floor is
+            inside one frame's noise).
+        frame_hz: the camera's frame rate.
         model_points: model cloud samples used for pose refinement.
         refine: refine the believed pose by perception (False: trust the belief).
         n_yaw: yaw variants of yaw-free grasps.
@@ -87,6 +92,8 @@ class GraspConfig(BaseModel):
     close_s: float = 1.5
     hold_s: float = 1.0
     head_wait_s: float = 1.0
+    locate_frames: int = 4
+    frame_hz: float = 30.0
     model_points: int = 3000
     refine: bool = True
     n_yaw: int = 8
@@ -168,7 +175,7 @@ class GraspSkill(SkillBase):
         if self._phase == "locate":
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
-            view = r.camera.capture().points
+            view = self._still_view()
             found = self.recognise(oid, view) if self.recognise is not None else False
             if found is None:   # the close view shows it is not where it was believed
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
@@ -237,6 +244,15 @@ class GraspSkill(SkillBase):
             self.robot.hand.open()
 
     # --- helpers -------------------------------------------------------------------------
+    def _still_view(self) -> FloatArray:
+        """(N, 3) world-frame points of ``locate_frames`` averaged frames from the still head."""
+        cfg = self.config
+        frames = [self.robot.camera.capture()]
+        for _ in range(cfg.locate_frames - 1):
+            self.robot.sim_step(max(1, int(round(cfg.physics_hz / cfg.frame_hz))))
+            frames.append(self.robot.camera.capture())
+        return average_frames(frames).points
+
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)
         self._t += self.config.max_steps_per_tick / self.config.physics_hz

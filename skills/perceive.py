@@ -225,6 +225,8 @@ class PoseEstimate:
 NEAR_XY = 0.08
 #: ... and those this near the largest of them are parts of it (m)
 STACKED_XY = 0.04
+#: the support-plane cut's bounds (m): 8 mm is three sigmas of one frame's floor 0.65 m ahead
+CUT_MIN, CUT_MAX = 0.004, 0.008
 
 
 def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.2, height: float = 0.2,
@@ -232,24 +234,25 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     """The points of the object near ``centre`` in a world-frame view.
 
     Crops a vertical cylinder (``radius``, +-``height`` around ``centre``), drops a horizontal
-    support plane under the object (fitted below ``centre``; what is within 8 mm of it goes),
-    and keeps the largest cluster within ``NEAR_XY`` of ``centre`` (else the nearest) with the
-    clusters stacked over it (their centres within ``STACKED_XY``).
+    support plane under the object (fitted below ``centre``; what is within three noise sigmas
+    of it goes, ``CUT_MIN`` to ``CUT_MAX``), and keeps the largest cluster within ``NEAR_XY`` of
+    ``centre`` (else the nearest) with the clusters stacked over it (their centres within
+    ``STACKED_XY``).
 
     Returns:
         (K, 3) world-frame points (possibly fewer than ``min_points``: nothing there).
     """
     P = check_points(points_world, "points_world")
     c = np.asarray(centre, dtype=np.float64)
-    sel = (np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius) & (P[:, 2] > c[2] - height) & \
-        (P[:, 2] < c[2] + height)
-    Q = P[sel]
+    cyl = np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius
+    Q = P[cyl & (P[:, 2] > c[2] - height) & (P[:, 2] < c[2] + height)]
     if len(Q) < min_points:
         return Q
     # drop a horizontal support plane under the object, fitted to the points below the believed
     # centre only: over all of them, a box's broad top was the best plane and the cut above it
-    # took the whole box away (measured: a 33 x 21 x 12 cm box, 6 points left, object_lost)
-    low = Q[Q[:, 2] < c[2]]
+    # took the whole box away (measured: a 33 x 21 x 12 cm box, 6 points left, object_lost);
+    # 2 cm deeper than the crop, so a thin object's crop does not truncate the support's noise
+    low = P[cyl & (P[:, 2] > c[2] - height - 0.02) & (P[:, 2] < c[2])]
     if len(low) > 3 * min_points:
         o3d.utility.random.seed(0)   # RANSAC: the same view gives the same crop (replay from a seed)
         with o3d_threads(1):         # and its threads race for the best plane (see o3d_threads)
@@ -259,8 +262,19 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
             # is tilted by noise (measured: 0.005 rad), which 1.3 m from the origin moved the
             # cut 6 mm into the floor and kept the floor around a mug (fitness 0.18, no refinement)
             n = np.asarray(plane[:3], dtype=np.float64) * np.sign(plane[2])
-            above = (Q @ n + float(plane[3]) * np.sign(plane[2])) / float(np.linalg.norm(n))
-            Q = Q[above > 0.008]
+            n_len = float(np.linalg.norm(n))
+            off = float(plane[3]) * np.sign(plane[2])
+            # the cut follows the view's noise (three robust sigmas of the plane's inliers, 4 to
+            # 8 mm), centred on them: an averaged close view (skills.perception.temporal) keeps
+            # a pen lying on the floor, 8 mm tall, that one frame's 8 mm cut took away
+            # (the noise is read in a 12 mm band either side: RANSAC's 6 mm inliers, or the
+            # points below the centre, would truncate it)
+            r = (P[cyl] @ n + off) / n_len
+            r = r[np.abs(r) < 0.012]
+            mid = float(np.median(r))
+            sigma = 1.4826 * float(np.median(np.abs(r - mid)))
+            above = (Q @ n + off) / n_len - mid
+            Q = Q[above > float(np.clip(3.0 * sigma, CUT_MIN, CUT_MAX))]
     if len(Q) < min_points:
         return Q
     labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))

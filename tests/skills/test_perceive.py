@@ -228,3 +228,19 @@ def test_localisation_fails_on_sensor_dropout(office2) -> None:  # type: ignore[
     res = _run(sk)
     assert res.reason is FailureReason.LOCALISATION_FAILED
     assert np.allclose(robot.base.odometry(), before)  # odometry untouched on failure
+
+
+@pytest.mark.parametrize(("floor_sigma", "kept"), [(0.0013, True), (0.0026, False)])
+def test_the_support_cut_follows_the_view_noise(floor_sigma: float, kept: bool) -> None:
+    # a 6 mm thick bar lying on the floor: above an averaged view's floor (1.3 mm noise, cut at
+    # three sigmas, 4 mm) its top stays; one frame's floor (2.6 mm) is cut near 8 mm, it goes
+    rng = np.random.default_rng(5)
+    bar = np.column_stack([rng.uniform(0.4, 0.56, 200), rng.uniform(0.198, 0.202, 200),
+                           0.006 + rng.normal(0, 0.001, 200)])
+    floor = np.column_stack([rng.uniform(0.3, 0.7, 3000), rng.uniform(0.0, 0.4, 3000),
+                             rng.normal(0, floor_sigma, 3000)])
+    Q = crop_object(np.vstack([bar, floor]), np.array([0.48, 0.2, 0.003]), 0.2, 0.0075)
+    n_bar = int(np.sum(np.abs(Q[:, 1] - 0.2) < 0.003))
+    assert n_bar > 170 if kept else n_bar < 40, n_bar
+    if kept:   # and what is kept is the bar, not the floor's noise
+        assert len(Q) - n_bar < 10

@@ -59,6 +59,21 @@ class CameraIntrinsics:
         """The (3, 3) camera matrix K."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
+    def unproject(self, depth: FloatArray, valid: NDArray[np.bool_]) -> tuple[IntArray, FloatArray]:
+        """The valid pixels of a depth image as camera-frame points.
+
+        Args:
+            depth: (H, W) metres along the optical axis.
+            valid: (H, W) which pixels to return.
+
+        Returns:
+            ``(idx, points)``: (N,) flat pixel indices ``v * W + u`` and (N, 3) camera-frame points.
+        """
+        idx = np.flatnonzero(np.asarray(valid).ravel())
+        u, v = (idx % self.width).astype(np.float64), (idx // self.width).astype(np.float64)
+        z = np.asarray(depth, dtype=np.float64).ravel()[idx]
+        return idx.astype(np.int64), np.stack([(u - self.cx) * z / self.fx, (v - self.cy) * z / self.fy, z], axis=-1)
+
 
 @dataclass(frozen=True, eq=False)
 class CameraFrame:
