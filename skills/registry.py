@@ -206,12 +206,14 @@ class SkillSettings:
     # poses it rules out before IK, the strategy keeps only placements a free base pose reaches
     use_reach_table: bool = True
     # navigate to a placement for the held object's place and pre-place palm poses
-    # (NavigateSkill.hand_targets); off by default: with it, tidy-mini seed 0's mug was given up
-    # and no put-back spot planned, the run ended holding it (make test at beb7fa3; not yet
-    # understood, see the issue 7 note)
-    place_hand_targets: bool = False
-    # verify with the arm stowed (VerifySkill's stow): the hand retreated from the placement hides it
-    stow_before_verify: bool = True
+    # (NavigateSkill.hand_targets). Off at 3abf73b after tidy-mini seed 0 ended holding its mug
+    # (make test at beb7fa3, before the put-back's turned floor spots of 82550b9/3abf73b); on
+    # again: without it the base stops where the place pose has no IK (tidy-mini seed 0 at
+    # this commit: the book's plan failed no_ik/collision 6 times and it was given up)
+    place_hand_targets: bool = True
+    # verify looks again with the arm stowed when it does not find the object at first
+    # (VerifySkill's stow): the hand just retreated from the placement hides part of it
+    verify_stow_retry: bool = True
     place_lift: float = 0.01
     wall_margin: float = 0.06
     # the arm and hand in a close view are the robot, not the object (skills.perception.self_filter)
@@ -545,7 +547,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "plan": _LiftedPlan(planner, lambda g, r: r),
         "place": ObservedSkill(PlaceSkill(robot, injector=injector), on_place),
         "verify": ObservedSkill(VerifySkill(robot, object_cloud, injector=injector,
-                                            stow=stow if cfg.stow_before_verify else None), on_verify),
+                                            stow=stow if cfg.verify_stow_retry else None), on_verify),
         "put_back": ObservedSkill(put_back, on_put_back),
     }
     return skills

@@ -3,13 +3,16 @@
 ``verify`` re-perceives a placed object (stable, right orientation); the protocol helper
 simulates the top placements and takes the first that passes.
 
-:class:`VerifySkill`: stow the arm (given a :class:`skills.stow.StowSkill`: the hand just
-retreated from the placement hides part of it, so the ICP fit has less to explain and slides
-off; measured in tidy-small at 19c8d34, a bottle matched 0.38 and a mug standing correct
-0.00), look at the planned pose, capture, find the object there
+:class:`VerifySkill`: look at the planned pose, capture, find the object there
 (:func:`skills.perception.verification.compare_placement`: ICP of the object's cloud from the
 planned pose to the observation), wait ``settle_s`` (2 s: the labels' stability window) of
-simulation, capture again.  Not found -> ``object_lost``; the object's points of the first
+simulation, capture again.  Not found at first with the arm where the place skill left it
+(given a :class:`skills.stow.StowSkill`) -> stow the arm and look again: the hand just
+retreated from the placement hides part of it and the ICP fit slides off (measured in
+tidy-small at 19c8d34: a bottle matched 0.38, a mug standing correct 0.00). Stowing first
+is no better: the stowed arm's shoulder hides low places near the base (with stow-first, in
+tidy-mini seed 0 three verifications of a mug placed on the low bookshelf found 0.08 to 0.31
+of it). Still not found -> ``object_lost``; the object's points of the first
 view are on average more than ``max_change_m`` from the second view's (or most are gone) ->
 ``unstable``; the observed orientation is more than the goal's tolerance (15 deg) off the
 intended one (the tilt of its up axis; the yaw about it is not judged) ->
@@ -31,6 +34,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray, rotation_angle
 from skills.base import FaultInjector, Skill, SkillBase
 from skills.goals import Placement, VerifyGoal
+from skills.perceive import estimate_object_pose
 from skills.perception.clouds import nearest_distances
 from skills.perception.verification import compare_placement
 from skills.result import FailureReason, SkillResult, SkillStatus
@@ -53,6 +57,10 @@ class VerifyConfig(BaseModel):
             ~2 mm at 1 m).
         tolerance: neighbour distance for matching expected and observed points, m.
         min_fraction: matched fraction below which the object counts as lost.
+        search_radius: not found from the plan, the object is looked for this far around it
+            (horizontally), m; 0: no search.
+        search_dz: ... at most this far above or below the planned height, m (an object found
+            lower has fallen off its support).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -63,6 +71,8 @@ class VerifyConfig(BaseModel):
     max_change_m: float = 0.006
     tolerance: float = 0.012
     min_fraction: float = 0.4
+    search_radius: float = 0.12
+    search_dz: float = 0.03
 
 
 class VerifySkill(SkillBase):
@@ -74,13 +84,14 @@ class VerifySkill(SkillBase):
             captured in the hand).
         config: parameters.
         injector: shared fault script.
-        stow: a :class:`skills.stow.StowSkill`, bringing the arm in over the base before the
-            first capture (None: verify with the arm where the place skill left it). A stow that fails is not a failed
-            verification: the object is judged from where the arm is (navigation stows again
-            and stops there if it still cannot).
+        stow: a :class:`skills.stow.StowSkill`, bringing the arm in over the base for a second
+            look when the first does not find the object (None: no second look). A stow that
+            fails is not a failed verification: the object is judged from where the arm is
+            (navigation stows again and stops there if it still cannot).
 
     SUCCESS data: ``world2obj`` (observed), ``stable`` (True), ``angle_deg``, ``shift_m``,
-    ``stowed`` (whether the arm was stowed for the views).
+    ``stowed`` (whether the arm was stowed, or tried to, for the views), ``offset_m`` (how far
+    from the plan it was found, horizontally; 0 when found by the ICP from the plan).
     """
 
     name = "verify"
@@ -95,12 +106,10 @@ class VerifySkill(SkillBase):
         self.stow = stow
         self._phase = "idle"
         self._stowed = False
+        self._offset = 0.0
 
     def _start(self, goal: VerifyGoal) -> None:
-        self._phase, self._t, self._stowed = "look", 0.0, False
-        if self.stow is not None:
-            self.stow.start(StowGoal())
-            self._phase = "stow"
+        self._phase, self._t, self._stowed, self._offset = "look", 0.0, False, 0.0
         self._first: FloatArray | None = None
         self._first_points: FloatArray = np.zeros((0, 3))
         W = goal.placement.world2obj
@@ -116,11 +125,30 @@ class VerifySkill(SkillBase):
             frame.world2camera[:3, 3]
 
     def _observe(self, reference: FloatArray) -> tuple[FloatArray | None, float, FloatArray]:
-        """Observed object pose by ICP from ``reference`` (the plan), matched fraction, the cropped cloud."""
+        """Observed object pose by ICP from ``reference`` (the plan), matched fraction, the cropped cloud.
+
+        Not found from the plan, the object is searched for within ``search_radius`` of it at
+        the planned height (:func:`skills.perceive.estimate_object_pose`: crop, centroid and
+        yaw hypotheses), and that pose is checked as the plan would have been.
+        """
+        cfg = self.config
         P, eye = self._view()
-        chk = compare_placement(P, self.object_cloud(self.goal.object_id), reference, self.config.tolerance,
-                                viewpoint_world=eye, min_fraction=self.config.min_fraction)
-        return (chk.world2obj_observed if chk.ok else None), chk.matched_fraction, P
+        cloud = self.object_cloud(self.goal.object_id)
+        chk = compare_placement(P, cloud, reference, cfg.tolerance, viewpoint_world=eye, min_fraction=cfg.min_fraction)
+        if chk.ok or cfg.search_radius <= 0 or len(P) == 0:
+            return (chk.world2obj_observed if chk.ok else None), chk.matched_fraction, P
+        # a few centimetres off the plan (the in-hand pose was off, or it slid on release) is
+        # beyond the ICP's reach from the plan: measured in tidy-mini seed 0, a mug placed
+        # upright on the table 7 cm from its plan "not found" (0.16), taken back and regrasped
+        est = estimate_object_pose(P, reference, np.asarray(cloud, dtype=np.float64), radius=cfg.search_radius)
+        if not est.ok or abs(float(est.world2obj[2, 3] - reference[2, 3])) > cfg.search_dz:
+            return None, chk.matched_fraction, P
+        found = compare_placement(P, cloud, est.world2obj, cfg.tolerance, viewpoint_world=eye,
+                                  min_fraction=cfg.min_fraction)
+        if not found.ok:
+            return None, chk.matched_fraction, P
+        self._offset = float(np.linalg.norm(found.world2obj_observed[:2, 3] - reference[:2, 3]))
+        return found.world2obj_observed, found.matched_fraction, P
 
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)
@@ -134,7 +162,7 @@ class VerifySkill(SkillBase):
             r = self.stow.step()
             if r.status is SkillStatus.RUNNING:
                 return SkillResult.running(f"stowing the arm: {r.message}")
-            self._stowed, self._phase = r.status is SkillStatus.SUCCESS, "look"
+            self._phase = "look"
         if self._phase == "look":
             self.robot.camera.look_at(self._planned[:3, 3])
             self._phase, self._t = "first", 0.0
@@ -143,6 +171,11 @@ class VerifySkill(SkillBase):
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
             W, frac, P = self._observe(self._planned)
+            if W is None and self.stow is not None and not self._stowed:
+                # not found with the arm where the place left it: stow it and look again
+                self.stow.start(StowGoal())
+                self._phase, self._stowed = "stow", True
+                return SkillResult.running(f"not found ({frac:.2f}) with the arm out: stowing it")
             if W is None:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"not found at the placement ({frac:.2f})",
                                            stable=False)
@@ -172,7 +205,7 @@ class VerifySkill(SkillBase):
         # upright on the table verified at 15.8 deg "off", most of it about its own axis)
         angle = float(np.degrees(np.arccos(np.clip(W[:3, 2] @ self._planned[:3, 2], -1.0, 1.0))))
         data = {"world2obj": W, "shift_m": change, "changed_fraction": gone, "angle_deg": angle,
-                "full_angle_deg": full, "stowed": self._stowed}
+                "full_angle_deg": full, "stowed": self._stowed, "offset_m": self._offset}
         if gone >= 1.0 - cfg.min_fraction:
             return SkillResult.failure(FailureReason.OBJECT_LOST if gone > 0.95 else FailureReason.UNSTABLE,
                                        f"{gone:.0%} of its points gone in {g.settle_s:.0f} s", stable=False, **data)

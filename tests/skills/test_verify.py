@@ -65,7 +65,7 @@ def _verify(pose_at) -> SkillResult:  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize(("stow_outcome", "expect"), [("success", None),
                                                       (FailureReason.NO_IK, FailureReason.OBJECT_LOST)])
-def test_verify_stows_the_arm_before_it_looks(stow_outcome, expect) -> None:  # type: ignore[no-untyped-def]
+def test_verify_stows_the_arm_and_looks_again_when_it_does_not_find_the_object(stow_outcome, expect) -> None:  # type: ignore[no-untyped-def]
     # the arm hides the placed mug until it is stowed; a stow that fails is no verify failure
     # of its own: the object is judged as seen from where the arm is (here: hidden, so lost)
     stowed: list[bool] = []
@@ -73,24 +73,47 @@ def test_verify_stows_the_arm_before_it_looks(stow_outcome, expect) -> None:  # 
     robot = FakeRobot(lambda t: _pose(np.eye(3), (0.8, 0.0, 0.5)) if stowed == [True] else None)
     sk = VerifySkill(robot, lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
     sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
-    first = [sk.step() for _ in range(2)]
-    assert all(r.message.startswith("stowing the arm") for r in first) and robot.t == 0.0  # no capture yet
+    msgs = []
+    for _ in range(500):
+        r = sk.step()
+        msgs.append(r.message)
+        if r.done:
+            break
+    assert stow.starts == 1 and stow.step_calls == 3
+    assert any(m.startswith("not found (0.00) with the arm out") for m in msgs)
+    assert r.reason is expect and (not r.ok or r.data["stowed"])
+
+
+def test_verify_does_not_stow_when_it_finds_the_object_at_once() -> None:
+    stow = FakeSkill("stow", steps=3)
+    sk = VerifySkill(FakeRobot(lambda t: _pose(np.eye(3), (0.8, 0.0, 0.5))), lambda o: CLOUD,  # type: ignore[arg-type]
+                     stow=stow)
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
     for _ in range(500):
         r = sk.step()
         if r.done:
             break
-    assert stow.starts == 1 and stow.step_calls == 3
-    assert r.reason is expect and (not r.ok or r.data["stowed"])
+    assert r.ok and not r.data["stowed"] and stow.starts == 0
 
 
 def test_verify_cancelled_while_stowing_cancels_the_stow() -> None:
-    stow = FakeSkill("stow", steps=5)
+    stow = FakeSkill("stow", steps=50)
     sk = VerifySkill(FakeRobot(lambda t: None), lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
     sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    while not stow.running:
+        sk.step()
     sk.step()
     sk.cancel()
     sk.cancel()  # idempotent
     assert stow.cancels == 1 and not stow.running
+
+
+def test_verify_finds_an_object_resting_a_few_centimetres_off_its_plan() -> None:
+    # beyond the ICP's reach from the plan, found by the search around it, and stable there
+    res = _verify(lambda t: _pose(rot_z(0.4), (0.86, 0.04, 0.5)))
+    assert res.ok and res.data["offset_m"] == pytest.approx(0.072, abs=0.006)
+    # below the planned height it has fallen off its support: lost
+    assert _verify(lambda t: _pose(np.eye(3), (0.86, 0.04, 0.42))).reason is FailureReason.OBJECT_LOST
 
 
 def test_verify_success() -> None:
