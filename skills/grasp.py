@@ -247,6 +247,8 @@ class GraspSkill(SkillBase):
     def _still_view(self) -> FloatArray:
         """(N, 3) world-frame points of ``locate_frames`` averaged frames from the still head."""
         cfg = self.config
+        if cfg.locate_frames <= 1:
+            return self.robot.camera.capture().points
         frames = [self.robot.camera.capture()]
         for _ in range(cfg.locate_frames - 1):
             self.robot.sim_step(max(1, int(round(cfg.physics_hz / cfg.frame_hz))))

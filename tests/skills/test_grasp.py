@@ -277,7 +277,8 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     mug = get_object("mug-01")
     belief = {"mug-01": np.eye(4)}
     belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
-    lost = GraspSkill(robot, lambda o: mug, belief.get, GraspConfig(refine=False),  # type: ignore[arg-type]
+    one = GraspConfig(refine=False, locate_frames=1)   # the fake camera gives points, no depth image
+    lost = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
                       recognise=lambda o, view: None)
     lost.start(GraspGoal("mug-01"))
     res = _run(lost)
@@ -287,7 +288,7 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
         belief[oid] = belief[oid].copy()
         belief[oid][0, 3] += 0.08
         return False
-    sk = GraspSkill(robot, lambda o: mug, belief.get, GraspConfig(refine=False),  # type: ignore[arg-type]
+    sk = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
                     recognise=moved)
     sk.start(GraspGoal("mug-01"))
     res = _run(sk)
