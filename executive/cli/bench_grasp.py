@@ -59,8 +59,8 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
-    from worlds.bullet.sleeping import enable_sleeping  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+    from worlds.bullet.sleeping import enable_sleeping  # noqa: PLC0415
     from worlds.scene import load_scene  # noqa: PLC0415
 
     scene = load_scene(item["scene"])
