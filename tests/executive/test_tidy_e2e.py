@@ -69,7 +69,8 @@ def test_tidy_small_scene_end_to_end(tmp_path: Path, models) -> None:  # type: i
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert tuple(m) == METRIC_KEYS
     assert m["objects"] == 3
-    assert m["placed"] >= 2, res["extra"]  # measured at 91b6aaa: 2 of 3 (the small bottle slips); see the issue 7 note
+    # measured at d28f7d8: all 3 placed, stable and correct (at 91b6aaa 2: the small bottle slipped)
+    assert m["placed"] == m["stable"] == m["correct"] == 3, res["extra"]
     assert not res["extra"]["held_at_end"]["hand"] and res["extra"]["held_at_end"]["blackboard"] is None
     assert 0.0 <= m["St"] <= 100.0 and m["sim_seconds"] > 0
     for name in ("report.md", "before.png", "after.png", "events.json"):
