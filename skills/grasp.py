@@ -253,7 +253,11 @@ class GraspSkill(SkillBase):
         for _ in range(cfg.locate_frames - 1):
             self.robot.sim_step(max(1, int(round(cfg.physics_hz / cfg.frame_hz))))
             frames.append(self.robot.camera.capture())
-        return average_frames(frames).points
+        try:
+            return average_frames(frames).points
+        except ValueError:   # the head still moving: the latest frame alone
+            self.info["locate_frames"] = 1
+            return frames[-1].points
 
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)

@@ -18,17 +18,21 @@ import numpy as np
 from worlds.robot.interface import CameraFrame
 
 
-def check_same_view(frames: Sequence[CameraFrame], max_shift_m: float = 1e-3, max_turn_rad: float = 1e-3) -> None:
+def check_same_view(frames: Sequence[CameraFrame], max_shift_m: float = 2e-3, max_turn_rad: float | None = None
+                    ) -> None:
     """Raise a ValueError unless every frame was taken from the first one's camera pose and model.
 
     Args:
         frames: the captures, >= 1.
         max_shift_m: largest camera shift tolerated (the head settling), m.
-        max_turn_rad: largest camera turn tolerated, rad.
+        max_turn_rad: largest camera turn tolerated, rad; default one pixel (``1 / fx``): the
+            head servo still creeps by a tenth of a degree a second after a turn (measured in
+            ``polar bench grasp``: 0.12 deg between frames 1/30 s apart, 0.6 of a pixel).
     """
     if not frames:
         raise ValueError("average_frames: expected at least one frame, got none")
     T0, intr = frames[0].world2camera, frames[0].intrinsics
+    max_turn_rad = 1.0 / intr.fx if max_turn_rad is None else max_turn_rad
     for k, f in enumerate(frames[1:], start=1):
         if f.intrinsics != intr or f.depth.shape != frames[0].depth.shape:
             raise ValueError(f"average_frames: frame {k} has another camera model than frame 0")

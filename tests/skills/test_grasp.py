@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from placer_core.geometry import invert_transform
+from placer_core.geometry import invert_transform, rot_z
 from skills.goals import GraspGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.grasps import grasps_for
@@ -293,6 +293,39 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     sk.start(GraspGoal("mug-01"))
     res = _run(sk)
     assert res.ok and res.data["world2obj"][0, 3] == pytest.approx(0.78)   # grasped where it is now
+
+
+def test_the_locate_view_is_the_latest_frame_when_the_head_still_moves() -> None:
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from worlds.robot.interface import CameraFrame, CameraIntrinsics  # noqa: PLC0415
+
+    intr = CameraIntrinsics().scaled(0.125)
+    frames: list[CameraFrame] = []
+
+    def capture() -> CameraFrame:   # each frame 2 degrees further round: never one still view
+        k = len(frames)
+        T = np.eye(4)
+        T[:3, :3] = rot_z(np.radians(2.0 * k))
+        depth = np.full((intr.height, intr.width), 1.0 + k)
+        idx, cam = intr.unproject(depth, depth > 0)
+        z = np.zeros(depth.shape, np.int64)
+        frames.append(CameraFrame(depth, np.zeros((*depth.shape, 3), np.uint8), cam @ T[:3, :3].T, np.zeros(cam.shape),
+                                  idx, T, np.eye(4), intr, 0.0, z, z, T))
+        return frames[-1]
+
+    robot = FakeRobot()
+    robot.camera = SimpleNamespace(look_at=lambda p: None, capture=capture)  # type: ignore[attr-defined]
+    seen: list[np.ndarray] = []
+    mug = get_object("mug-01")
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.5)
+    sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False),  # type: ignore[arg-type]
+                    recognise=lambda o, view: seen.append(view) or False)
+    sk.start(GraspGoal("mug-01"))
+    _run(sk)
+    assert len(frames) == 4 and len(seen) == 1
+    assert np.array_equal(seen[0], frames[-1].points) and sk.info["locate_frames"] == 1
 
 
 def test_a_grasp_that_slipped_or_closed_on_nothing_is_tried_after_the_others() -> None:

@@ -54,3 +54,16 @@ def test_frames_from_a_moving_camera_are_refused() -> None:
         average_frames([_frame(d), _frame(d, moved)])
     with pytest.raises(ValueError, match="at least one frame"):
         average_frames([])
+
+
+def test_a_turn_under_a_pixel_is_still_one_view() -> None:
+    d = np.full((INTR.height, INTR.width), 2.0)
+
+    def turned(rad: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = np.array([[np.cos(rad), -np.sin(rad), 0], [np.sin(rad), np.cos(rad), 0], [0, 0, 1]])
+        return T
+
+    assert len(average_frames([_frame(d), _frame(d, turned(0.5 / INTR.fx))]).points) == d.size
+    with pytest.raises(ValueError, match="camera moved"):
+        average_frames([_frame(d), _frame(d, turned(2.0 / INTR.fx))])
