@@ -9,10 +9,10 @@ planned pose to the observation), wait ``settle_s`` (2 s: the labels' stability 
 simulation, capture again.  Not found at first with the arm where the place skill left it
 (given a :class:`skills.stow.StowSkill`) -> stow the arm and look again: the hand just
 retreated from the placement hides part of it and the ICP fit slides off (measured in
-tidy-small at 19c8d34: a bottle matched 0.38, a mug standing correct 0.00). Stowing first
-is no better: the stowed arm's shoulder hides low places near the base (with stow-first, in
-tidy-mini seed 0 three verifications of a mug placed on the low bookshelf found 0.08 to 0.31
-of it). Still not found -> ``object_lost``; the object's points of the first
+tidy-small at 19c8d34: a bottle matched 0.38, a mug standing correct 0.00). Only then: a
+stow costs an arm plan and motion, the first look usually finds the object, and the stowed
+arm's shoulder hides low places near the base (``skills.navigation.sight``). Still not found
+-> ``object_lost``; the object's points of the first
 view are on average more than ``max_change_m`` from the second view's (or most are gone) ->
 ``unstable``; the observed orientation is more than the goal's tolerance (15 deg) off the
 intended one (the tilt of its up axis; the yaw about it is not judged) ->
