@@ -208,8 +208,8 @@ class SkillSettings:
     # navigate to a placement for the held object's place and pre-place palm poses
     # (NavigateSkill.hand_targets). Off at 3abf73b after tidy-mini seed 0 ended holding its mug
     # (make test at beb7fa3, before the put-back's turned floor spots of 82550b9/3abf73b); on
-    # again: without it the base stops where the place pose has no IK (tidy-mini seed 0 at
-    # this commit: the book's plan failed no_ik/collision 6 times and it was given up)
+    # again at 3cdfbcf: without it the base stops where the place pose has no IK (tidy-mini
+    # seed 0: the book's plan failed no_ik/collision 6 times and it was given up)
     place_hand_targets: bool = True
     # verify looks again with the arm stowed when it does not find the object at first
     # (VerifySkill's stow): the hand just retreated from the placement hides part of it
@@ -416,7 +416,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     planner = PlanSkill(robot, scene_fn, injector=injector)
     # one stow for navigation and verification (never both at once): the arm comes in over the
-    # base before the base drives and before a placed object is looked at
+    # base before the base drives, and when verify does not find a placed object with it out
     stow = StowSkill(robot, stow_scene, cfg.stow, injector=injector)
 
     class _LiftedPlan(ObservedSkill):
