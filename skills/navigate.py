@@ -57,7 +57,7 @@ class NavigateConfig(BaseModel):
         goal_tol_m: believed position error accepted after re-localisation, m.
         goal_tol_deg: believed heading error accepted, deg.
         max_corrections: corrective segments at most.
-        near_tol_m: a goal chosen for a target point or object (not for the held object's palm
+        near_tol_m: a goal chosen for a target (a point, an object, the held object's palm
             poses) is also reached this near it, when the reach test that chose the goal passes
             from where the base is now: the re-localised base knows where it is, so what the arm
             plans from there is right, and another corrective drive and look-around (about 5 s
@@ -370,11 +370,7 @@ class NavigateSkill(SkillBase):
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
                                            **self.stats)
             pose = found
-            # not for the held object's palm poses: their reach test is IK alone, and the place
-            # also needs a collision-free pose and retreat, which the chosen pose's margin gave
-            # (measured in tidy-small seed 0: a mug's base poses accepted 2.2 and 3.1 cm off, its
-            # plans failed "no collision-free straight retreat" and "every IK solution collides")
-            self._reaches_goal = None if hands else reaches
+            self._reaches_goal = reaches
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"
         return SkillResult.running("goal chosen", goal=se2_matrix(self._goal_pose))
