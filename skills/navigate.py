@@ -57,13 +57,6 @@ class NavigateConfig(BaseModel):
         goal_tol_m: believed position error accepted after re-localisation, m.
         goal_tol_deg: believed heading error accepted, deg.
         max_corrections: corrective segments at most.
-        near_tol_m: a goal chosen for a target (a point, an object, the held object's palm
-            poses) is also reached this near it, when the reach test that chose the goal passes
-            from where the base is now: the re-localised base knows where it is, so what the arm
-            plans from there is right, and another corrective drive and look-around (about 5 s
-            each) buys nothing (measured in tidy-small seed 3: 22.6 cm corrected to 3.8, then 1.2,
-            then 1.0 cm, four look-arounds for one 1.9 m drive).
-        near_tol_deg: likewise for the heading, deg.
         stall_ticks: consecutive stalled ticks that mean a blocked path.
         settle_s: wait after stopping before scanning, s.
         time_factor: time budget = time_factor * path length / max speed + time_slack_s.
@@ -102,8 +95,6 @@ class NavigateConfig(BaseModel):
     goal_tol_m: float = 0.015
     goal_tol_deg: float = 1.0
     max_corrections: int = 4
-    near_tol_m: float = 0.05
-    near_tol_deg: float = 3.0
     stall_ticks: int = 4
     settle_s: float = 0.3
     time_factor: float = 3.0
@@ -222,7 +213,6 @@ class NavigateSkill(SkillBase):
                       "localisations": [], "object_obstacles": 0}
         self.map = self.static_map
         self._unreachable: list[FloatArray] = []   # chosen poses the planner found no path to
-        self._reaches_goal: Callable[[FloatArray], bool] | None = None   # the test that chose the goal
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         if self.obstacles is not None:
             pieces, fmap = self._clear_of_base(list(self.obstacles(goal)))
@@ -370,7 +360,6 @@ class NavigateSkill(SkillBase):
                 return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
                                            **self.stats)
             pose = found
-            self._reaches_goal = reaches
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"
         return SkillResult.running("goal chosen", goal=se2_matrix(self._goal_pose))
@@ -459,11 +448,7 @@ class NavigateSkill(SkillBase):
         err = float(np.hypot(*(now[:2] - self._goal_pose[:2])))
         err_deg = abs(float(np.degrees(wrap(now[2] - self._goal_pose[2]))))
         self.stats.update(corrections=self._corrections, error_m=err, error_deg=err_deg)
-        near = err <= cfg.near_tol_m and err_deg <= cfg.near_tol_deg and self._reaches_goal is not None \
-            and (err > cfg.goal_tol_m or err_deg > cfg.goal_tol_deg) and self._reaches_goal(self.robot.base.odometry())
-        if near:
-            self.stats["accepted_near"] = True
-        if (err <= cfg.goal_tol_m and err_deg <= cfg.goal_tol_deg) or near or not cfg.relocalise \
+        if (err <= cfg.goal_tol_m and err_deg <= cfg.goal_tol_deg) or not cfg.relocalise \
                 or self._corrections >= cfg.max_corrections or self.localiser is None:
             return SkillResult.success(f"at goal ({err * 100:.1f} cm, {err_deg:.1f} deg believed)",
                                        world2base=self.robot.base.odometry(), goal=se2_matrix(self._goal_pose),

@@ -261,22 +261,6 @@ def test_navigate_corrects_after_relocalisation() -> None:
     assert np.linalg.norm(robot.base.true[:2] - [-1.5, 1.4]) < 0.02
 
 
-def test_navigate_to_a_target_stops_correcting_once_the_arm_reaches_it_from_where_it_is() -> None:
-    out = {}
-    for near in (0.0, 0.05):
-        robot = FakeRobot(true_scale=1.01)   # 1 % further than odometry says: 2-3 cm off at the end
-        loc = _Localiser(robot)
-        nav = NavigateSkill(robot, _wall_map(), loc, config=NavigateConfig(near_tol_m=near))  # type: ignore[arg-type]
-        nav.start(NavigateGoal(target=(1.0, 1.0, 0.8)))
-        res = _run(nav)
-        assert res.ok, res.message
-        p = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
-        assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9   # the arm's target is in reach
-        out[near] = (res.data["corrections"], loc.calls, res.data.get("accepted_near", False))
-    assert out[0.0][0] >= 1 and not out[0.0][2]
-    assert out[0.05][2] and out[0.05][1] < out[0.0][1]   # fewer look-arounds
-
-
 @pytest.mark.parametrize(("case", "reason"), [
     ("blocked", FailureReason.BLOCKED_PATH), ("unreachable_pose", FailureReason.UNREACHABLE),
     ("unreachable_point", FailureReason.UNREACHABLE), ("localisation", FailureReason.LOCALISATION_FAILED),
