@@ -84,6 +84,8 @@ class TimedSkill:
 
     def __getattr__(self, attr: str) -> Any:
         # anything else a behaviour or test reads (config, counters, injected faults) is the skill's own
+        if attr == "skill":   # not set yet (a copy being built): no endless lookup
+            raise AttributeError(attr)
         return getattr(self.skill, attr)
 
 

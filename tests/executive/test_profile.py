@@ -57,3 +57,11 @@ def test_profiled_skill_passes_attributes_through() -> None:
     assert prof.skills["grasp"].name == "grasp"
     assert prof.skills["grasp"].starts == skills["grasp"].starts
     assert prof.as_dict() == {}  # nothing started
+
+
+def test_a_profiled_skill_can_be_copied() -> None:
+    import copy  # noqa: PLC0415
+
+    skills = make_fake_skills(("mug-1",))
+    timed = SkillProfile(skills).skills["grasp"]
+    assert copy.copy(timed).skill is skills["grasp"]   # no endless lookup of .skill while copying
