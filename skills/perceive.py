@@ -244,15 +244,15 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     """
     P = check_points(points_world, "points_world")
     c = np.asarray(centre, dtype=np.float64)
-    cyl = np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius
-    Q = P[cyl & (P[:, 2] > c[2] - height) & (P[:, 2] < c[2] + height)]
+    C = P[np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius]   # the vertical cylinder
+    Q = C[(C[:, 2] > c[2] - height) & (C[:, 2] < c[2] + height)]
     if len(Q) < min_points:
         return Q
     # drop a horizontal support plane under the object, fitted to the points below the believed
     # centre only: over all of them, a box's broad top was the best plane and the cut above it
     # took the whole box away (measured: a 33 x 21 x 12 cm box, 6 points left, object_lost);
     # 2 cm deeper than the crop, so a thin object's crop does not truncate the support's noise
-    low = P[cyl & (P[:, 2] > c[2] - height - 0.02) & (P[:, 2] < c[2])]
+    low = C[(C[:, 2] > c[2] - height - 0.02) & (C[:, 2] < c[2])]
     if len(low) > 3 * min_points:
         o3d.utility.random.seed(0)   # RANSAC: the same view gives the same crop (replay from a seed)
         with o3d_threads(1):         # and its threads race for the best plane (see o3d_threads)
@@ -269,7 +269,7 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
             # a pen lying on the floor, 8 mm tall, that one frame's 8 mm cut took away
             # (the noise is read in a 12 mm band either side: RANSAC's 6 mm inliers, or the
             # points below the centre, would truncate it)
-            r = (P[cyl] @ n + off) / n_len
+            r = (C @ n + off) / n_len
             r = r[np.abs(r) < 0.012]
             mid = float(np.median(r))
             sigma = 1.4826 * float(np.median(np.abs(r - mid)))
