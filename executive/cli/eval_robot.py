@@ -43,7 +43,7 @@ def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple
         root = str(r)
 
     def split(s: Any) -> Split:
-        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest)
+        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest, s.stable.astype(bool))
 
     return [PairData(p.object_id, p.area_id, split(data[(p.object_id, p.area_id, "train")]),
                      split(data[(p.object_id, p.area_id, "test")])) for p in pairs], root

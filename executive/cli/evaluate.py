@@ -161,7 +161,7 @@ def single(json_path: Annotated[Path, typer.Option("--json", help="write the res
     typer.echo(f"data: {root} ({len(pairs)} pairs, {time.perf_counter() - t0:.0f} s)")
 
     def split(s: Any) -> Split:
-        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest)
+        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest, s.stable.astype(bool))
 
     pd = [PairData(p.object_id, p.area_id, split(data[(p.object_id, p.area_id, "train")]),
                    split(data[(p.object_id, p.area_id, "test")])) for p in pairs]

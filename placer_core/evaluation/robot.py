@@ -4,9 +4,10 @@ Scorers are trained on the single-object dataset as the offline study trains the
 (:mod:`placer_core.evaluation.single`): SESO = a :class:`PlacementSVM` on the task pair's own
 training split, kernel and C chosen by cross-validation within it (:func:`seso_metrics`);
 NENO = the shared-sparsity SVM (the paper's learner for these experiments) on the training
-splits of the pairs whose object AND area both differ (:func:`allowed`), every positive and at
-most ``max_train_per_task`` samples per pair, hyperparameters chosen by inner
-leave-one-pair-out CV over training splits (:func:`select_params`) unless given.
+splits of the pairs whose object AND area both differ (:func:`allowed`), at most
+``max_train_per_task`` samples per pair in the pair's class ratio, hyperparameters and the
+training target (the labels or stability alone) chosen by inner leave-one-pair-out CV over
+training splits (:func:`select_params`) unless given.
 
 Aggregation: per (task, scenario, models): R0 = mean over trials of the rank of the first
 candidate that passed the simulated stability check (with models; None without: the paper's
@@ -31,6 +32,7 @@ from placer_core.evaluation.single import (
     allowed,
     select_params,
     seso_metrics,
+    split_target,
     stack_training,
 )
 from placer_core.learning import PlacementSVM, SharedSparsitySVM
@@ -73,11 +75,12 @@ def train_neno(test: tuple[str, str], pairs: Sequence[PairData], params: dict[st
     train = [p for p in pairs if allowed("NENO", test, (p.object, p.area))]
     if not train:
         raise ValueError(f"placer_core/evaluation/robot.py: no NENO training pair for {test}")
-    X, y, t = stack_training(train, cfg.max_train_per_task, cfg.seed)
+    target, kw = split_target(params)
+    X, y, t = stack_training(train, cfg.max_train_per_task, cfg.seed, target)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         est = SharedSparsitySVM(class_weight=cfg.class_weight, tol=cfg.shared_tol, max_iter=cfg.shared_max_iter,
-                                random_state=_seed(cfg.seed, *test, "neno"), **params)
+                                random_state=_seed(cfg.seed, *test, "neno"), **kw)
         return est.fit(X, y, t)
 
 

@@ -24,8 +24,14 @@ of the pairs the scenario allows. With ``nested=True`` this runs inside every ou
 outer fold's training pairs only (no data of the test object or area at all); with
 ``nested=False`` (cheaper) it runs once per learner over all pairs' training splits, so a test
 pair's *training* split may serve as one inner validation set (its test split never does).
-Cross-task training sets keep every positive and at most ``max_train_per_task`` samples per
-pair (negatives subsampled, seeded) to bound the solvers' cost. Everything is seeded.
+Cross-task training sets keep at most ``max_train_per_task`` samples per pair, drawn per class
+in the pair's own class ratio (seeded) to bound the solvers' cost. Every method is scored on
+the labels (stable and preferred); the cross-task learners may be *trained* on either those
+labels or on stability alone (``target`` in their grid, chosen by the inner cross-validation,
+which always scores the labels). Why: the preferred orientations are conventions of an area
+type (a mug opening down on a rack, up on a table), and NENO holds out the test area, so what
+a model learns of preference from the other areas can rank the test area's stable
+placements backwards, while stability transfers. Everything is seeded.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,6 +80,8 @@ class Split:
         up_angle: (n,) radians between the object's upright axis and world up.
         flatness: (n,) in [0, 1], flatness of the area under the candidate.
         height: (n,) m, height of the candidate's lowest point (z up).
+        stable: (n,) bool, stable by the rigid-body test (a superset of ``y``), or None when
+            only ``y`` is known (then the ``stable`` training target is unavailable).
     """
 
     X: F64
@@ -81,11 +89,12 @@ class Split:
     up_angle: F64
     flatness: F64
     height: F64
+    stable: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.y)
-        for name in ("X", "up_angle", "flatness", "height"):
-            if len(getattr(self, name)) != n:
+        for name in ("X", "up_angle", "flatness", "height", "stable"):
+            if getattr(self, name) is not None and len(getattr(self, name)) != n:
                 raise ValueError(f"placer_core/evaluation/single.py: Split.{name} has {len(getattr(self, name))} "
                                  f"rows, y has {n}")
 
@@ -117,12 +126,16 @@ class SingleEvalConfig(BaseModel):
     cv_folds: int = 3
     # cross-task learners
     neno_kernels: tuple[str, ...] = ("linear", "poly")
+    neno_c_linear: tuple[float, ...] = (0.001, 0.01, 0.1)
+    neno_c_poly: tuple[float, ...] = (0.1, 1.0, 10.0)
+    #: training labels the cross-task learners may use: "y" (stable and preferred), "stable"
+    targets: tuple[Literal["y", "stable"], ...] = ("y", "stable")
     shared_c: tuple[float, ...] = (0.1,)
     shared_lambda_s: tuple[float, ...] = (0.01, 0.1)
     shared_lambda_b: tuple[float, ...] = (0.5,)
     shared_tol: float = 1e-3
     shared_max_iter: int = 4000
-    inner_pairs: int = 4
+    inner_pairs: int = 8
     nested: bool = False
     max_train_per_task: int | None = 300
     extra_scenarios: bool = True
@@ -166,10 +179,14 @@ def _seed(seed: int, *parts: str) -> int:
     return int.from_bytes(hashlib.sha1("/".join([str(seed), *parts]).encode()).digest()[:4], "little")
 
 
-def _svm_grid(cfg: SingleEvalConfig, kernels: Sequence[str]) -> list[dict[str, Any]]:
+def _svm_grid(cfg: SingleEvalConfig, kernels: Sequence[str], cross_task: bool = False) -> list[dict[str, Any]]:
     grid: list[dict[str, Any]] = []
     for k in kernels:
-        grid += [{"kernel": k, "C": c} for c in (cfg.c_linear if k == "linear" else cfg.c_poly)]
+        if cross_task:
+            cs = cfg.neno_c_linear if k == "linear" else cfg.neno_c_poly
+        else:
+            cs = cfg.c_linear if k == "linear" else cfg.c_poly
+        grid += [{"kernel": k, "C": c} for c in cs]
     return grid
 
 
@@ -225,21 +242,59 @@ def allowed(scenario: str, test: tuple[str, str], other: tuple[str, str]) -> boo
     return {"SESO": so and sa, "NENO": not so and not sa, "SENO": not so and sa, "NESO": so and not sa}[scenario]
 
 
-def stack_training(pairs: Sequence[PairData], cap: int | None,
-                   seed: int) -> tuple[F64, NDArray[np.int64], NDArray[np.int64]]:
-    """Training splits of ``pairs`` stacked: X, labels in {-1, 1}, task index; negatives capped."""
+TARGETS: tuple[str, ...] = ("y", "stable")
+
+
+def _train_labels(split: Split, target: str) -> NDArray[np.bool_]:
+    if target == "y":
+        return split.y
+    if target == "stable":
+        if split.stable is None:
+            raise ValueError("placer_core/evaluation/single.py: target 'stable' needs Split.stable")
+        return split.stable
+    raise ValueError(f"placer_core/evaluation/single.py: target must be one of {TARGETS}, got {target!r}")
+
+
+def capped_indices(y: NDArray[np.bool_], cap: int | None, rng: np.random.Generator) -> NDArray[np.intp]:
+    """At most ``cap`` indices of ``y``, drawn per class in ``y``'s own class ratio (sorted).
+
+    A class that is present keeps at least one sample, so a pair never turns single-class.
+    (Keeping every positive and filling up with negatives, as before, left pairs with more
+    positives than ``cap`` without a single negative.)
+    """
+    n = len(y)
+    if cap is None or n <= cap:
+        return np.arange(n)
+    pos, neg = np.flatnonzero(y), np.flatnonzero(~y)
+    k = int(round(cap * pos.size / n))
+    k = min(max(k, 1 if pos.size else 0), cap - (1 if neg.size else 0))
+    return np.sort(np.concatenate([rng.permutation(pos)[:k], rng.permutation(neg)[: cap - k]]))
+
+
+def stack_training(pairs: Sequence[PairData], cap: int | None, seed: int,
+                   target: str = "y") -> tuple[F64, NDArray[np.int64], NDArray[np.int64]]:
+    """Training splits of ``pairs`` stacked: X, labels in {-1, 1}, task index; each pair capped.
+
+    Args:
+        pairs: the training pairs (their ``train`` splits are used).
+        cap: at most this many samples per pair (:func:`capped_indices`); None = all.
+        seed: seed of the subsampling (per pair).
+        target: ``"y"`` (stable and preferred) or ``"stable"``.
+    """
     Xs, ys, ts = [], [], []
     for i, p in enumerate(pairs):
-        y = p.train.y
-        idx = np.arange(len(y))
-        if cap is not None and len(y) > cap:
-            rng = np.random.default_rng(_seed(seed, p.key, "cap"))
-            neg = rng.permutation(np.flatnonzero(~y))[: max(0, cap - int(y.sum()))]
-            idx = np.sort(np.concatenate([np.flatnonzero(y), neg]))
+        y = _train_labels(p.train, target)
+        idx = capped_indices(y, cap, np.random.default_rng(_seed(seed, p.key, "cap")))
         Xs.append(p.train.X[idx])
         ys.append(_labels(y[idx]))
         ts.append(np.full(len(idx), i))
     return np.vstack(Xs), np.concatenate(ys), np.concatenate(ts)
+
+
+def split_target(params: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """``(target, learner params)`` of a cross-task grid entry (``target`` defaults to ``"y"``)."""
+    rest = dict(params)
+    return str(rest.pop("target", "y")), rest
 
 
 def _make(learner: str, params: dict[str, Any], cfg: SingleEvalConfig, seed: int) -> Any:
@@ -253,23 +308,37 @@ def _make(learner: str, params: dict[str, Any], cfg: SingleEvalConfig, seed: int
     raise ValueError(f"placer_core/evaluation/single.py: unknown learner {learner!r}")
 
 
-def learner_grid(learner: str, cfg: SingleEvalConfig) -> list[dict[str, Any]]:
-    """Hyperparameter candidates of a cross-task learner."""
+def learner_grid(learner: str, cfg: SingleEvalConfig, has_stable: bool = True) -> list[dict[str, Any]]:
+    """Hyperparameter candidates of a cross-task learner, each with its training ``target``.
+
+    ``has_stable=False`` (some pair's data has no stability labels) drops the ``stable`` target.
+    """
     if learner == "shared":
-        return [{"C": c, "lambda_s": s, "lambda_b": b} for c in cfg.shared_c for s in cfg.shared_lambda_s
+        base = [{"C": c, "lambda_s": s, "lambda_b": b} for c in cfg.shared_c for s in cfg.shared_lambda_s
                 for b in cfg.shared_lambda_b]
-    return _svm_grid(cfg, cfg.neno_kernels)
+    else:
+        base = _svm_grid(cfg, cfg.neno_kernels, cross_task=True)
+    targets = [t for t in cfg.targets if has_stable or t != "stable"] or ["y"]
+    return [{**g, "target": t} for t in targets for g in base]
+
+
+def _has_stable(pairs: Sequence[PairData]) -> bool:
+    return all(p.train.stable is not None for p in pairs)
 
 
 def fit_score(learner: str, params: dict[str, Any], train: Sequence[PairData], X_test: F64,
               cfg: SingleEvalConfig, seed: int) -> F64 | None:
-    """Fit on the training splits of ``train`` and score ``X_test``; None if untrainable."""
-    X, y, t = stack_training(train, cfg.max_train_per_task, seed)
+    """Fit on the training splits of ``train`` (labels: ``params["target"]``) and score ``X_test``.
+
+    Returns None if untrainable (a single class in the stacked labels).
+    """
+    target, kw = split_target(params)
+    X, y, t = stack_training(train, cfg.max_train_per_task, seed, target)
     if np.unique(y).size < 2:
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        est = _make(learner, params, cfg, seed).fit(X, y, t)
+        est = _make(learner, kw, cfg, seed).fit(X, y, t)
     return np.asarray(est.decision_function(X_test), dtype=np.float64)
 
 
@@ -286,7 +355,7 @@ def select_params(learner: str, scenario: str, pool: Sequence[PairData], cfg: Si
     Returns:
         (chosen params, mean inner AUC per grid entry).
     """
-    grid = learner_grid(learner, cfg)
+    grid = learner_grid(learner, cfg, _has_stable(pool))
     if len(grid) == 1:
         return grid[0], [float("nan")]
     rng = np.random.default_rng(_seed(cfg.seed, tag, learner, scenario, "inner"))
@@ -325,7 +394,7 @@ def cross_task_metrics(learner: str, scenario: str, pairs: Sequence[PairData], c
     params: dict[str, Any] | None = None
     if not cfg.nested:
         params, inner = select_params(learner, scenario, pairs, cfg, "global", ex)
-        chosen = {"params": params, "inner_auc": inner, "grid": learner_grid(learner, cfg)}
+        chosen = {"params": params, "inner_auc": inner, "grid": learner_grid(learner, cfg, _has_stable(pairs))}
     jobs = []
     for p in pairs:
         train = [q for q in pairs if allowed(scenario, (p.object, p.area), (q.object, q.area))]

@@ -34,8 +34,9 @@ def _pairs(seed: int = 0, n: int = 150) -> list[PairData]:
     return [PairData(o, a, _split(rng, n), _split(rng, n)) for o, a in PAIRS]
 
 
-FAST = SingleEvalConfig(kernels=("linear",), c_linear=(0.1, 1.0), neno_kernels=("linear",), shared_lambda_s=(0.05,),
-                        shared_lambda_b=(0.5,), shared_max_iter=500, inner_pairs=2, max_train_per_task=60,
+FAST = SingleEvalConfig(kernels=("linear",), c_linear=(0.1, 1.0), neno_kernels=("linear",), neno_c_linear=(0.1, 1.0),
+                        shared_lambda_s=(0.05,),
+                        shared_lambda_b=(0.5,), shared_max_iter=500, inner_pairs=2, max_train_per_task=100,
                         kernel_report=False)
 
 
@@ -111,3 +112,46 @@ def test_pair_without_test_positives_is_left_out_of_means() -> None:
 def test_split_rejects_mismatched_rows() -> None:
     with pytest.raises(ValueError, match="Split.flatness"):
         Split(np.zeros((3, 145)), np.zeros(3, bool), np.zeros(3), np.zeros(2), np.zeros(3))
+
+
+def test_capped_indices_keep_the_class_ratio_and_both_classes() -> None:
+    rng = np.random.default_rng(0)
+    y = np.zeros(1000, bool)
+    y[:800] = True   # more positives than the cap: the old rule kept 300 positives and no negative
+    idx = ev.capped_indices(y, 300, rng)
+    assert len(idx) == 300 and len(np.unique(idx)) == 300
+    assert y[idx].sum() == 240 and (~y[idx]).sum() == 60
+    y2 = np.zeros(1000, bool)
+    y2[3] = True     # a rare class keeps a sample
+    assert y2[ev.capped_indices(y2, 50, rng)].sum() == 1
+    np.testing.assert_array_equal(ev.capped_indices(y, None, rng), np.arange(1000))
+    np.testing.assert_array_equal(ev.capped_indices(y[:10], 300, rng), np.arange(10))
+
+
+def _convention_pairs(seed: int = 0, n: int = 200) -> list[PairData]:
+    """Stability from feature 0 everywhere; the preferred side of feature 1 flips with the area."""
+    rng = np.random.default_rng(seed)
+    sign = {"a1": 1.0, "a2": -1.0, "a3": -1.0}
+
+    def split(area: str) -> Split:
+        X = rng.normal(size=(n, 145))
+        stable = X[:, 0] > 0.0
+        y = stable & (sign[area] * X[:, 1] > 0.0)
+        return Split(X, y, rng.uniform(0, np.pi, n), rng.uniform(0, 1, n), rng.uniform(0, 0.3, n), stable)
+
+    return [PairData(o, a, split(a), split(a)) for o, a in PAIRS]
+
+
+def test_cross_task_learners_may_train_on_stability_when_preference_does_not_transfer() -> None:
+    pairs = _convention_pairs()
+    cfg = FAST.model_copy(update={"inner_pairs": 8})
+    both, chosen = ev.cross_task_metrics("joint", "NENO", pairs, cfg)
+    only_y, _ = ev.cross_task_metrics("joint", "NENO", pairs, cfg.model_copy(update={"targets": ("y",)}))
+    auc = {name: np.nanmean([m["AUC"] for m in res.values()]) for name, res in (("both", both), ("y", only_y))}
+    assert chosen["params"]["target"] == "stable"
+    # ranking every stable placement first is worth AUC 0.75 here; learning the flipped preference is worse
+    assert auc["both"] > 0.7 > auc["y"]
+    # without stability labels the grid falls back to the labels alone
+    bare = [PairData(p.object, p.area, Split(p.train.X, p.train.y, p.train.up_angle, p.train.flatness,
+                                             p.train.height), p.test) for p in pairs]
+    assert {g["target"] for g in ev.learner_grid("joint", cfg, ev._has_stable(bare))} == {"y"}
