@@ -135,7 +135,8 @@ class SingleEvalConfig(BaseModel):
     shared_lambda_b: tuple[float, ...] = (0.5,)
     shared_tol: float = 1e-3
     shared_max_iter: int = 4000
-    inner_pairs: int = 8
+    #: held-out pairs of the inner CV (None = every pair: with 8 of 27 the choice followed the draw)
+    inner_pairs: int | None = None
     nested: bool = False
     max_train_per_task: int | None = 300
     extra_scenarios: bool = True
