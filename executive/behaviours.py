@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
@@ -500,19 +501,43 @@ class SelectPlacement(py_trees.behaviour.Behaviour):
 
 
 class RejectPlacement(py_trees.behaviour.Behaviour):
-    """Reject the current placement so the next attempt takes the next-best one."""
+    """Reject the current placement so the next attempt takes the next-best one.
 
-    def __init__(self, name: str = "RejectPlacement") -> None:
+    With ``radius`` > 0 the current object's other candidates on the same area and support
+    whose position lies within ``radius`` (m, horizontal) of the rejected one are rejected
+    too. Why: the next-best candidate is usually the neighbouring spot, and where no base pose
+    reaches a placement (an area's far edge against a wall) none reaches its neighbours either
+    (measured in office-1 at d28f7d8: 9 "no free base pose reaches" on table-small's wall side,
+    y 1.76-2.04 m, each a full base-pose search).
+    """
+
+    def __init__(self, name: str = "RejectPlacement", radius: float = 0.0) -> None:
         super().__init__(name=name)
-        self.bb = _Client(self, writes=[keys.REJECTED, keys.CURRENT_PLACEMENT])
+        if not radius >= 0.0:
+            raise ValueError(f"RejectPlacement: radius must be >= 0 m, got {radius}")
+        self.radius = radius
+        self.bb = _Client(self, reads=[keys.PLACEMENTS], writes=[keys.REJECTED, keys.CURRENT_PLACEMENT])
+
+    def _neighbours(self, cur: Placement) -> set[str]:
+        if self.radius <= 0.0 or cur.world2obj is None:
+            return set()
+        here = np.asarray(cur.world2obj)[:2, 3]
+        out = set()
+        for cand in (self.bb.get(keys.PLACEMENTS, {}) or {}).get(cur.object_id, []):
+            if (cand.area_id == cur.area_id and cand.support_id == cur.support_id and cand.world2obj is not None
+                    and float(np.linalg.norm(np.asarray(cand.world2obj)[:2, 3] - here)) <= self.radius):
+                out.add(cand.id)
+        return out
 
     def update(self) -> Status:  # noqa: D102
         cur: Placement | None = self.bb.get(keys.CURRENT_PLACEMENT)
         if cur is None:
             return Status.FAILURE
-        self.bb.set(keys.REJECTED, set(self.bb.get(keys.REJECTED, set()) or set()) | {cur.id})
+        ids = {cur.id} | self._neighbours(cur)
+        self.bb.set(keys.REJECTED, set(self.bb.get(keys.REJECTED, set()) or set()) | ids)
         self.bb.set(keys.CURRENT_PLACEMENT, None)
-        self.feedback_message = f"rejected {cur.id}"
+        extra = f" and {len(ids) - 1} within {self.radius:.2f} m" if len(ids) > 1 else ""
+        self.feedback_message = f"rejected {cur.id}{extra}"
         return Status.SUCCESS
 
 

@@ -114,6 +114,8 @@ class TreeConfig(BaseModel):
     skill_max_steps: dict[str, int] = Field(default_factory=dict, description="step budget per skill (sim time)")
     orientation_tolerance_deg: float = Field(default=15.0, gt=0)
     perceive_views: int = Field(default=5, ge=1)
+    unreachable_reject_radius: float = Field(default=0.12, ge=0, description="m: when no base pose reaches a "
+                                             "placement, the object's candidates this close on the same area go too")
 
 
 # ==========================================================================================
@@ -402,7 +404,7 @@ def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:
         Sequence("PlacementUnreachableRecovery", memory=True, children=[
             OnFailure("PlacementUnreachable?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
                       behaviours=["NavigateToArea"]),
-            RejectPlacement("RejectUnreachablePlacement"),
+            RejectPlacement("RejectUnreachablePlacement", _cfg(cfg).unreachable_reject_radius),
             CountRecovery("CountUnreachablePlacement", "next_placement")]),
         py_trees.behaviours.Success("NoAttemptRecovery")])
 

@@ -382,3 +382,32 @@ def test_put_back_uses_the_origin_re_framed_by_the_in_hand_recognition():
     assert starts(skills)["put_back"] == 1
     np.testing.assert_allclose(skills["put_back"].goals[0].world2obj_origin, reframed)
     assert rep.status == "SUCCESS" and world.held is None
+
+
+def test_an_unreachable_placement_takes_its_close_neighbours_on_the_same_area_with_it():
+    import py_trees
+    from py_trees.common import Access, Status
+
+    from executive import keys
+    from executive.behaviours import RejectPlacement
+    from skills.goals import Placement
+
+    def at(pid: str, area: str, x: float, y: float, support: str | None = None) -> Placement:
+        T = np.eye(4)
+        T[:2, 3] = (x, y)
+        return Placement(pid, "mug-1", area, world2obj=T, support_id=support)
+
+    cands = [at("p0", "table", 1.0, 2.0), at("p1", "table", 1.08, 2.05), at("p2", "table", 1.3, 2.0),
+             at("p3", "shelf", 1.0, 2.0), at("p4", "table", 1.0, 2.0, support="book-1")]
+    bb = py_trees.blackboard.Client(name="t")
+    for k in (keys.PLACEMENTS, keys.CURRENT_PLACEMENT, keys.REJECTED):
+        bb.register_key(k, access=Access.WRITE)
+    for radius, want in ((0.12, {"p0", "p1"}), (0.0, {"p0"})):
+        bb.set(keys.PLACEMENTS, {"mug-1": cands})
+        bb.set(keys.CURRENT_PLACEMENT, cands[0])
+        bb.set(keys.REJECTED, set())
+        b = RejectPlacement("r", radius)
+        b.tick_once()
+        assert b.status == Status.SUCCESS
+        # 8 cm away on the same table goes too; 30 cm away, another area or on a book stays
+        assert bb.get(keys.REJECTED) == want and bb.get(keys.CURRENT_PLACEMENT) is None
