@@ -15,7 +15,15 @@ import numpy as np
 import open3d as o3d
 from numpy.typing import ArrayLike
 
-from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform, transform_points
+from placer_core.geometry import (
+    FloatArray,
+    check_points,
+    check_transform,
+    invert_transform,
+    rot_x,
+    rot_y,
+    transform_points,
+)
 from skills.perception.clouds import nearest_distances, o3d_threads, to_o3d, with_normals
 from skills.perception.results import AreaObservation, Reason
 from skills.perception.synthetic import hidden_point_removal
@@ -64,6 +72,18 @@ def observe_area(area_id: str, points_world: ArrayLike, world2area: ArrayLike, b
     return AreaObservation(area_id, inside, T, None if len(inside) >= min_points else Reason.EMPTY_AREA)
 
 
+def _icp_starts(centre: FloatArray, tilt_deg: float = 25.0) -> list[FloatArray]:
+    """ICP initial guesses (world corrections): none, then tilts about world x and y at ``centre``."""
+    out = [np.eye(4)]
+    a = np.radians(tilt_deg)
+    for R in (rot_x(a), rot_x(-a), rot_y(a), rot_y(-a)):
+        D = np.eye(4)
+        D[:3, :3] = R
+        D[:3, 3] = centre - R @ centre
+        out.append(D)
+    return out
+
+
 def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2obj_planned: ArrayLike,
                       tolerance: float = 0.01, viewpoint_world: ArrayLike | None = None,
                       min_fraction: float = 0.5, icp_distance: float = 0.03,
@@ -104,12 +124,6 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
     D, fit = np.eye(4), frac  # world correction (observed = D @ planned) and its fitness
     keeps_plan = frac >= plan_fraction
     if not (keeps_plan and frac + icp_gain > 1.0):  # else no ICP fit could gain enough
-        with o3d_threads(1):  # reproducible sums (see o3d_threads)
-            tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
-            res = _reg.registration_icp(to_o3d(E), tgt, icp_distance, np.eye(4),
-                                        _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
-                                        _reg.ICPConvergenceCriteria(max_iteration=30))
-            D_icp = np.asarray(res.transformation, dtype=np.float64)
         # the ICP pose is scored on what the object would show *there* (the plan's visible
         # points moved with it undercount a real tilt: a bowl 35 deg over scored 0.37, 0.44 so),
         # and taken where it explains icp_gain more than a plan that explains plan_fraction,
@@ -117,10 +131,28 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
         # Measured in tidy-small seed 0: a book partly hidden by the retreating hand, ICP slid
         # off it, verify took that pose, found none of the view on the object there and
         # reported the placed book gone.
-        E_icp = shown(D_icp @ T)
-        fit_icp = float(np.mean(nearest_distances(E_icp, obs) <= tolerance)) if len(E_icp) else 0.0
-        if fit_icp >= (frac + icp_gain if keeps_plan else min(frac, min_fraction)):
-            D, fit = D_icp, fit_icp
+        need = frac + icp_gain if keeps_plan else min(frac, min_fraction)
+        with o3d_threads(1):  # reproducible sums (see o3d_threads)
+            tgt = with_normals(to_o3d(obs), 2.5 * tolerance)
+            src = to_o3d(E)
+            best: tuple[float, FloatArray] | None = None
+            # from the plan first; when that pose is not taken, from the plan tilted 25 deg
+            # each way about the object's centre. Why: a 35 deg tilt is outside ICP's basin
+            # from the plan on some machines (measured: one converged 118 deg off on an AMD
+            # EPYC where another machine found the tilt), so a real tilt went unreported
+            for D0 in _icp_starts(T[:3, 3]):
+                res = _reg.registration_icp(src, tgt, icp_distance, D0,
+                                            _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=icp_distance)),
+                                            _reg.ICPConvergenceCriteria(max_iteration=30))
+                D_icp = np.asarray(res.transformation, dtype=np.float64)
+                E_icp = shown(D_icp @ T)
+                fit_icp = float(np.mean(nearest_distances(E_icp, obs) <= tolerance)) if len(E_icp) else 0.0
+                if best is None or fit_icp > best[0]:
+                    best = (fit_icp, D_icp)
+                if fit_icp >= need:
+                    break
+        if best is not None and best[0] >= need:
+            fit, D = best
     W = D @ T
     rot = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
     shift = float(np.linalg.norm(W[:3, 3] - T[:3, 3]))

@@ -611,3 +611,16 @@ def test_verification_keeps_the_plan_when_the_icp_fit_explains_less(monkeypatch:
     monkeypatch.setattr(ver._reg, "registration_icp", slid)
     chk = compare_placement(P, model, planned, viewpoint_world=eye)
     assert chk.ok and chk.shift_m < 1e-9 and chk.icp_fitness == pytest.approx(chk.matched_fraction)
+
+
+def test_icp_starts_tilt_about_the_planned_centre() -> None:
+    from skills.perception.verification import _icp_starts  # noqa: PLC0415
+
+    c = np.array([0.5, -0.2, 0.75])
+    starts = _icp_starts(c, 25.0)
+    np.testing.assert_allclose(starts[0], np.eye(4))
+    assert len(starts) == 5
+    for D in starts[1:]:
+        np.testing.assert_allclose(D[:3, :3] @ c + D[:3, 3], c, atol=1e-12)   # the centre stays put
+        angle = np.degrees(np.arccos((np.trace(D[:3, :3]) - 1) / 2))
+        assert angle == pytest.approx(25.0)
