@@ -20,6 +20,24 @@ from executive.cli.output import emit
 _RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 
 
+def _training_key() -> str:
+    """16 hex digits of the code that trains the robot's scorers and of single.json's NENO choice."""
+    import hashlib  # noqa: PLC0415
+
+    import placer_core.evaluation.robot as robot_mod  # noqa: PLC0415
+    import placer_core.evaluation.single as single_mod  # noqa: PLC0415
+
+    h = hashlib.sha1()
+    for mod in (single_mod, robot_mod):
+        h.update(Path(str(mod.__file__)).read_bytes())
+    try:
+        h.update(json.dumps(json.loads((_RESULTS / "single.json").read_text())["chosen"]["neno_shared"],
+                            sort_keys=True).encode())
+    except (OSError, KeyError, ValueError):
+        h.update(b"no single.json")
+    return h.hexdigest()[:16]
+
+
 def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple[list[Any], str]:
     from placer_core.evaluation.single import PairData, Split  # noqa: PLC0415
     from worlds.datasets.single import _load, generate, single_pairs  # noqa: PLC0415
@@ -108,7 +126,9 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     cfg = SingleEvalConfig(seed=seed)
     scorers: dict[tuple[str, str, str], Any] = {}
     chosen: dict[str, Any] = {}
-    cache = Path(root) / f"robot_scorers_{seed}.pkl"   # trained scorers are reused by a rerun on the same data
+    # trained scorers are reused by a rerun on the same data and the same training code (a
+    # change of how they are trained, such as the NENO training target, must not reuse old ones)
+    cache = Path(root) / f"robot_scorers_{seed}_{_training_key()}.pkl"
     if cache.exists():
         scorers, chosen = pickle.loads(cache.read_bytes())
     scen_todo = [s for s in scen if not all((*t, s) in scorers for t in task_list)]
