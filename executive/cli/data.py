@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 import typer
@@ -39,6 +40,22 @@ def generate_single(n_raw: int, seed: int, jobs: int, quick: bool, echo: bool = 
         data, root = generate(pairs, n_raw=n_raw, seed=seed, executor=ex,
                               progress=lambda k: bar.advance(task, k))
     return data, pairs, root, time.perf_counter() - t0
+
+
+def single_pair_data(data: Any, pairs: Any) -> list[Any]:
+    """The study's :class:`~placer_core.evaluation.single.PairData` of each pair from its cached sets.
+
+    Args:
+        data: {(object, area, "train" | "test"): SingleSet} as :func:`generate_single` returns.
+        pairs: the pairs (``object_id``, ``area_id``), in the order wanted.
+    """
+    from placer_core.evaluation.single import PairData, Split  # noqa: PLC0415
+
+    def split(s: Any) -> Split:
+        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest, s.stable.astype(bool))
+
+    return [PairData(p.object_id, p.area_id, split(data[(p.object_id, p.area_id, "train")]),
+                     split(data[(p.object_id, p.area_id, "test")])) for p in pairs]
 
 
 @app.command("single")

@@ -39,7 +39,7 @@ def _training_key() -> str:
 
 
 def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple[list[Any], str]:
-    from placer_core.evaluation.single import PairData, Split  # noqa: PLC0415
+    from executive.cli.data import single_pair_data  # noqa: PLC0415
     from worlds.datasets.single import _load, generate, single_pairs  # noqa: PLC0415
 
     pairs = single_pairs()
@@ -60,11 +60,7 @@ def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple
         data, r = generate(pairs, n_raw, seed, LocalExecutor(n_jobs=jobs or None, batch_size=1))
         root = str(r)
 
-    def split(s: Any) -> Split:
-        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest, s.stable.astype(bool))
-
-    return [PairData(p.object_id, p.area_id, split(data[(p.object_id, p.area_id, "train")]),
-                     split(data[(p.object_id, p.area_id, "test")])) for p in pairs], root
+    return single_pair_data(data, pairs), root
 
 
 def _neno_job(job: tuple[tuple[str, str], list[Any], dict[str, Any], Any]) -> Any:

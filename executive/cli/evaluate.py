@@ -139,9 +139,9 @@ def single(json_path: Annotated[Path, typer.Option("--json", help="write the res
     """Single-object placing (paper Tables "offline_results" and "features"): baselines, SESO, NENO."""
     import numpy as np  # noqa: PLC0415
 
-    from executive.cli.data import QUICK_PAIRS, generate_single  # noqa: PLC0415
+    from executive.cli.data import QUICK_PAIRS, generate_single, single_pair_data  # noqa: PLC0415
     from placer_core.evaluation import paper_single as paper  # noqa: PLC0415
-    from placer_core.evaluation.single import CONTRACT_METHODS, PairData, SingleEvalConfig, Split, run_single, summarise  # noqa: E501, PLC0415
+    from placer_core.evaluation.single import CONTRACT_METHODS, SingleEvalConfig, run_single, summarise  # noqa: PLC0415
     from worlds.datasets.single import single_pairs  # noqa: PLC0415
 
     t0 = time.perf_counter()
@@ -159,12 +159,7 @@ def single(json_path: Annotated[Path, typer.Option("--json", help="write the res
     else:
         data, pairs, root, _ = generate_single(n_raw, seed, jobs, quick)
     typer.echo(f"data: {root} ({len(pairs)} pairs, {time.perf_counter() - t0:.0f} s)")
-
-    def split(s: Any) -> Split:
-        return Split(s.X, s.y.astype(bool), s.up_angle, s.flatness, s.lowest, s.stable.astype(bool))
-
-    pd = [PairData(p.object_id, p.area_id, split(data[(p.object_id, p.area_id, "train")]),
-                   split(data[(p.object_id, p.area_id, "test")])) for p in pairs]
+    pd = single_pair_data(data, pairs)
     def progress(msg: str) -> None:
         typer.echo(f"  done: {msg}  ({time.perf_counter() - t0:.0f} s)")
 

@@ -39,7 +39,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +60,9 @@ from placer_core.learning import (
 from placer_core.parallel import Executor, SerialExecutor
 
 F64 = NDArray[np.float64]
+#: training labels of the cross-task learners: "y" (stable and preferred) or "stable"
+Target = Literal["y", "stable"]
+TARGETS: tuple[str, ...] = get_args(Target)
 
 #: Feature families of the 145 single-object features (placer_core.features SINGLE_CONFIG).
 FAMILIES: dict[str, slice] = {"contact": slice(0, 12), "caging": slice(12, 49), "histogram": slice(49, 145)}
@@ -128,8 +131,8 @@ class SingleEvalConfig(BaseModel):
     neno_kernels: tuple[str, ...] = ("linear", "poly")
     neno_c_linear: tuple[float, ...] = (0.001, 0.01, 0.1)
     neno_c_poly: tuple[float, ...] = (0.1, 1.0, 10.0)
-    #: training labels the cross-task learners may use: "y" (stable and preferred), "stable"
-    targets: tuple[Literal["y", "stable"], ...] = ("y", "stable")
+    #: training labels the cross-task learners may use (:data:`Target`)
+    targets: tuple[Target, ...] = ("y", "stable")
     shared_c: tuple[float, ...] = (0.1,)
     shared_lambda_s: tuple[float, ...] = (0.01, 0.1)
     shared_lambda_b: tuple[float, ...] = (0.5,)
@@ -241,9 +244,6 @@ def allowed(scenario: str, test: tuple[str, str], other: tuple[str, str]) -> boo
     """Whether pair ``other`` may train a model tested on pair ``test`` in ``scenario``."""
     so, sa = other[0] == test[0], other[1] == test[1]
     return {"SESO": so and sa, "NENO": not so and not sa, "SENO": not so and sa, "NESO": so and not sa}[scenario]
-
-
-TARGETS: tuple[str, ...] = ("y", "stable")
 
 
 def _train_labels(split: Split, target: str) -> NDArray[np.bool_]:
