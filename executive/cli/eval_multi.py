@@ -92,7 +92,7 @@ def save_instance(inst: Any, path: Path) -> None:
     np.savez_compressed(path, n=np.array([inst.n_objects, inst.n_areas]), obj=inst.obj, config=inst.config,
                         on_object=inst.on_object, base=inst.base, base_config=inst.base_config,
                         location=inst.location, score=inst.score, projected_area=inst.projected_area,
-                        conflicts=inst.conflicts)
+                        conflicts=inst.conflicts, **({} if inst.pile_ok is None else {"pile_ok": inst.pile_ok}))
 
 
 def load_instance(path: Path) -> Any:
@@ -102,7 +102,8 @@ def load_instance(path: Path) -> Any:
     with np.load(path) as z:
         n = z["n"]
         return StrategyInstance(int(n[0]), int(n[1]), z["obj"], z["config"], z["on_object"], z["base"],
-                                z["base_config"], z["location"], z["score"], z["projected_area"], z["conflicts"])
+                                z["base_config"], z["location"], z["score"], z["projected_area"], z["conflicts"],
+                                z["pile_ok"] if "pile_ok" in z else None)
 
 
 def _planned(problem: Any, world: dict[int, np.ndarray], base: dict[int, tuple[str, int]]) -> dict[str, Any]:

@@ -22,7 +22,11 @@ Construction (:func:`build_instance`), all from the problem's clouds and geometr
    best area variables).  ``r`` is laid in configuration ``t`` on a plane in a yaw-free local
    frame and ``i`` is sampled on its top (a 3 cm box over ``r``'s centre), lowered; features
    against ``r``'s cloud; the ``stack_keep`` best per (i, r, t).  Variables whose base is not
-   larger in the paper's projected-area order are inadmissible (never chosen).
+   larger in the paper's projected-area order are inadmissible (never chosen).  With
+   ``pile_rule``, the instance's ``pile_ok`` (theta_p positive for the object on the area) lets
+   an object be stacked only in a pile on such an area, and base objects with candidates on
+   one are tried first (a shoe piled on a book on the table was the commonest wrong placement
+   of the scenes: 14 of 29 at 40b82da).
 6. Weights :func:`~placer_core.multi.learn.paper_weight` (soft AND of the two scores).
 7. Pruning :func:`~placer_core.strategy.prune_top_k` (``top_k`` per object, ``min_area`` area
    variables in distinct slots; see its docstring), then conflicts: python-fcl tests between
@@ -222,9 +226,14 @@ def build_instance(problem: MultiProblem, stability: StabilityModel,
     featurizers: dict[int, StabilityFeaturizer] = {}
     slot_ids: list[dict[tuple[int, int, int], int]] = [{} for _ in range(m)]
     n_drawn = 0
+    # the areas each object's candidates were drawn on, and where each may be stacked
+    drawn_on: list[set[int]] = [set() for _ in range(n)]
+    pile_ok = np.zeros((n, m + 1), dtype=bool)
+    pile_ok[:, :m] = sem_area > 0.0
     for i in range(n):
         for a in np.argsort(-sem_area[i], kind="stable")[: cfg.areas_per_object]:
             a = int(a)
+            drawn_on[i].add(a)
             area = problem.areas[a]
             sampler = problem.sampler(i, a)
             cand = sampler.sample(cfg.n_raw, rng)
@@ -270,6 +279,8 @@ def build_instance(problem: MultiProblem, stability: StabilityModel,
         loc_counter = 0
         for i in range(n):
             order = [int(r) for r in np.argsort(-sem_obj[i], kind="stable") if int(r) != i]
+            if cfg.pile_rule:  # bases that can stand where i may be first (stable: by preference)
+                order.sort(key=lambda r: not any(pile_ok[i, a] for a in drawn_on[r]))
             bases = [r for r in order if states[r] and max(parea[r, t] for t in states[r]) > parea[i].min()]
             for r in bases[: cfg.stack_bases]:
                 for t in states[r]:
@@ -333,7 +344,8 @@ def build_instance(problem: MultiProblem, stability: StabilityModel,
     t_prune = time.perf_counter()
     conflicts, n_tested = _conflicts(problem, full.obj[keep], full.on_object[keep], full.base[keep], pose, unplaced)
     inst = StrategyInstance(n, m + 1, full.obj[keep], full.config[keep], full.on_object[keep], full.base[keep],
-                            full.base_config[keep], full.location[keep], full.score[keep], parea, conflicts)
+                            full.base_config[keep], full.location[keep], full.score[keep], parea, conflicts,
+                            pile_ok if cfg.pile_rule else None)
     t_conf = time.perf_counter()
     geom = PlanGeometry(pose, base_local, unplaced, stab[keep], sem[keep])
     stats = {"objects": n, "areas": m, "candidates_drawn": n_drawn, "area_variables_full": n_area_rows,

@@ -110,6 +110,10 @@ class MultiConfig(BaseModel):
         base_configs: configurations per base object that can carry a pile (its best ones).
         stack_raw: candidates drawn per (object, base, base configuration).
         stack_keep: stacking variables kept per (object, base, base configuration).
+        pile_rule: an object may be stacked only in a pile standing on an area theta_p scores
+            positive for it (``StrategyInstance.pile_ok``: the labels' rule for stacking; the
+            paper's ILP scores a stacking by the two objects alone). Base objects whose
+            candidate areas include such an area are tried first.
         top_k: variables kept per object (``prune_top_k``), with ``min_area`` area variables.
         min_area: area variables in distinct slots kept per object.
         weight: "paper" (``log Psi(1) - log Psi(0)`` of the AND factor) or "sum" (a + b).
@@ -128,6 +132,7 @@ class MultiConfig(BaseModel):
     base_configs: int = 2
     stack_raw: int = 60
     stack_keep: int = 3
+    pile_rule: bool = True
     top_k: int = 30
     min_area: int = 6
     weight: str = "paper"

@@ -13,6 +13,7 @@ from placer_core.strategy.instance import (
     Placement,
     StrategyInstance,
     check_assignment,
+    pile_bottoms,
     combine_scores,
     objective_of,
 )
@@ -25,6 +26,7 @@ __all__ = [
     "Assignment",
     "combine_scores",
     "check_assignment",
+    "pile_bottoms",
     "objective_of",
     "solve_ilp",
     "solve_lp_round",

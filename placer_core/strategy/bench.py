@@ -46,6 +46,7 @@ def subset(inst: StrategyInstance, keep: NDArray[np.bool_]) -> StrategyInstance:
         inst.score[keep],
         inst.projected_area,
         c,
+        inst.pile_ok,
     )
 
 

@@ -23,6 +23,13 @@ Inadmissible ``s`` variables are kept in the arrays but never selected.
 ``conflicts`` (P, 2) lists pairs of variables that cannot both be chosen (the objects overlap
 at those poses; computed elsewhere, e.g. with python-fcl). The paper constrains ``t`` pairs;
 any pair is accepted.
+
+``pile_ok`` (n_objects, n_areas), optional (None: no restriction): ``pile_ok[i, a]`` says that
+object i may be *stacked* in a pile whose bottom object stands on area a. The paper scores a
+stacking by the (object, base object) pair alone, so a shoe on a book scores as well on a
+table as on the floor; the labels call a stacked object correct only when its own category
+belongs on the pile's area (``../shared/labels/README.md``). Objects placed directly on an
+area are not restricted by it.
 """
 
 from __future__ import annotations
@@ -32,7 +39,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["StrategyInstance", "Placement", "Assignment", "combine_scores", "check_assignment", "objective_of"]
+__all__ = ["StrategyInstance", "Placement", "Assignment", "combine_scores", "check_assignment", "objective_of",
+           "pile_bottoms"]
 
 
 def combine_scores(stability: ArrayLike, semantic: ArrayLike) -> NDArray[np.float64]:
@@ -76,6 +84,7 @@ class StrategyInstance:
     score: NDArray[np.float64]
     projected_area: NDArray[np.float64]
     conflicts: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    pile_ok: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         """Validate shapes and ranges; raises ValueError naming the field."""
@@ -111,6 +120,12 @@ class StrategyInstance:
                 raise ValueError(f"strategy: base_config of stacking variables must be in [0, {n_cfg})")
         if c.size and (c.min() < 0 or c.max() >= V):
             raise ValueError(f"strategy: conflicts must index variables in [0, {V})")
+        if self.pile_ok is not None:
+            ok = np.asarray(self.pile_ok, dtype=bool)
+            if ok.shape != (self.n_objects, self.n_areas):
+                raise ValueError(f"strategy: pile_ok must have shape ({self.n_objects}, {self.n_areas}), "
+                                 f"got {ok.shape}")
+            set_(self, "pile_ok", ok)
 
     @property
     def n_variables(self) -> int:
@@ -182,6 +197,25 @@ def objective_of(inst: StrategyInstance, chosen: ArrayLike) -> float:
     return float(inst.score[c[c >= 0]].sum())
 
 
+def pile_bottoms(inst: StrategyInstance, chosen: ArrayLike) -> dict[int, int]:
+    """The area at the bottom of each chosen object's pile, ``object -> area``.
+
+    Objects whose chain of bases does not reach an area (a base not chosen, or a cycle) are
+    left out.
+    """
+    c = np.asarray(chosen, dtype=np.int64)
+    var = {int(inst.obj[v]): int(v) for v in c[c >= 0]}
+    out: dict[int, int] = {}
+    for i in var:
+        seen, k = set(), i
+        while k in var and k not in seen and inst.on_object[var[k]]:
+            seen.add(k)
+            k = int(inst.base[var[k]])
+        if k in var and not inst.on_object[var[k]]:
+            out[i] = int(inst.base[var[k]])
+    return out
+
+
 def check_assignment(inst: StrategyInstance, chosen: ArrayLike) -> list[str]:
     """Every violated constraint of a set of chosen variables (empty list = feasible).
 
@@ -191,7 +225,8 @@ def check_assignment(inst: StrategyInstance, chosen: ArrayLike) -> list[str]:
 
     Returns:
         Human-readable violations: coverage, admissibility, stacking consistency and chain,
-        one object per area location, conflicts.
+        one object per area location, conflicts, and (with ``pile_ok``) stacked objects in a
+        pile on an area they may not be on.
     """
     c = np.asarray(chosen, dtype=np.int64)
     out: list[str] = []
@@ -223,4 +258,8 @@ def check_assignment(inst: StrategyInstance, chosen: ArrayLike) -> list[str]:
     if inst.conflicts.size:
         both = chosen_set[inst.conflicts[:, 0]] & chosen_set[inst.conflicts[:, 1]]
         out += [f"overlap: variables {a} and {b}" for a, b in inst.conflicts[both]]
+    if inst.pile_ok is not None:
+        stacked = {int(inst.obj[v]) for v in c if inst.on_object[v]}
+        out += [f"pile: object {i} is stacked in a pile on area {a}, where it may not be"
+                for i, a in sorted(pile_bottoms(inst, c).items()) if i in stacked and not inst.pile_ok[i, a]]
     return out

@@ -10,6 +10,14 @@ Over the admissible variables ``x_v in {0, 1}`` of a :class:`StrategyInstance`::
          sum_{v on area a at location k} x_v <= 1                for every area slot (a, k)
          x_v + x_w <= 1                                          for every conflict pair (non-overlap)
 
+With ``pile_ok`` (the stacked object must belong on its pile's area), binary ``y_ia`` say that
+object i's pile stands on area a, and ``X_ir`` is the sum of the variables stacking i on r::
+
+         sum_a y_ia = 1                                          for every object i
+         sum_{v: obj=i, area a} x_v <= y_ia                      (an object on an area: its pile's area)
+         y_ia >= y_ra + X_ir - 1                                 for every stacked pair (i, r), area a
+         X_ir + y_ra <= 1                                        for every a with pile_ok[i, a] False
+
 Acyclicity is enforced by admissibility (the projected-area order), as in the paper.
 ``solve_ilp`` solves it exactly (CBC or HiGHS); ``solve_lp_round`` solves the LP relaxation,
 rounds greedily by LP value and repairs (see its docstring). HiGHS prints a banner once per
@@ -109,7 +117,38 @@ def build_model(inst: StrategyInstance, relax: bool = False) -> tuple[pulp.LpPro
         if int(a) in x and int(b) in x and inst.obj[a] != inst.obj[b]:
             prob += x[int(a)] + x[int(b)] <= 1, f"conf_{n}"
             n_con += 1
+    if inst.pile_ok is not None and on_state:
+        n_con += _pile_constraints(prob, inst, x, cat)
     return prob, x, n_con
+
+
+def _pile_constraints(prob: pulp.LpProblem, inst: StrategyInstance, x: dict[int, pulp.LpVariable], cat: str) -> int:
+    """The pile-area rows of the module docstring; returns how many were added."""
+    assert inst.pile_ok is not None
+    m = inst.n_areas
+    y = {(i, a): prob.add_variable(f"y{i}_{a}", lowBound=0, upBound=1, cat=cat)
+         for i in range(inst.n_objects) for a in range(m)}
+    on_area: dict[tuple[int, int], list[int]] = {}
+    stacked: dict[tuple[int, int], list[int]] = {}
+    for v in x:
+        key = (int(inst.obj[v]), int(inst.base[v]))
+        (stacked if inst.on_object[v] else on_area).setdefault(key, []).append(v)
+    n = 0
+    for i in range(inst.n_objects):
+        prob += pulp.lpSum(y[i, a] for a in range(m)) == 1, f"pile_{i}"
+        n += 1
+    for (i, a), vs in on_area.items():
+        prob += pulp.lpSum(x[v] for v in vs) <= y[i, a], f"pile_on_{i}_{a}"
+        n += 1
+    for (i, r), vs in stacked.items():
+        X = pulp.lpSum(x[v] for v in vs)
+        for a in range(m):
+            if inst.pile_ok[i, a]:
+                prob += y[i, a] >= y[r, a] + X - 1, f"pile_up_{i}_{r}_{a}"
+            else:
+                prob += X + y[r, a] <= 1, f"pile_no_{i}_{r}_{a}"
+            n += 1
+    return n
 
 
 def _assignment(
@@ -170,6 +209,7 @@ def solve_ilp(inst: StrategyInstance, solver: Solver = "highs", time_limit: floa
 def _greedy_round(inst: StrategyInstance, order: NDArray[np.intp], candidates: NDArray[np.bool_]) -> list[int]:
     """Accept variables in ``order`` while every constraint stays satisfied (see solve_lp_round)."""
     placed_state: dict[int, int] = {}  # object -> config
+    bottom: dict[int, int] = {}  # object -> the area its pile stands on
     has_top: set[int] = set()
     used_slot: set[tuple[int, int]] = set()
     blocked = np.zeros(inst.n_variables, dtype=bool)
@@ -190,6 +230,8 @@ def _greedy_round(inst: StrategyInstance, order: NDArray[np.intp], candidates: N
                 r, t = int(inst.base[v]), int(inst.base_config[v])
                 if placed_state.get(r) != t or r in has_top:
                     continue
+                if inst.pile_ok is not None and not inst.pile_ok[i, bottom[r]]:
+                    continue
             else:
                 if (int(inst.base[v]), int(inst.location[v])) in used_slot:
                     continue
@@ -197,8 +239,10 @@ def _greedy_round(inst: StrategyInstance, order: NDArray[np.intp], candidates: N
             placed_state[i] = int(inst.config[v])
             if inst.on_object[v]:
                 has_top.add(int(inst.base[v]))
+                bottom[i] = bottom[int(inst.base[v])]
             else:
                 used_slot.add((int(inst.base[v]), int(inst.location[v])))
+                bottom[i] = int(inst.base[v])
             for w in nbrs.get(v, []):
                 blocked[w] = True
             changed = True
@@ -212,7 +256,8 @@ def solve_lp_round(inst: StrategyInstance, solver: Solver = "highs", time_limit:
     2. Rounding: visit admissible variables by decreasing LP value (ties: higher score first) and
        accept one when its object is unplaced, its slot is free, it conflicts with no accepted
        variable and, for a stacking, its base is already accepted in the right configuration
-       with nothing on it; repeat passes until nothing changes.
+       with nothing on it (and, with ``pile_ok``, the base's pile stands on an area the object
+       may be on); repeat passes until nothing changes.
     3. Repair: objects left unplaced (their LP mass went to options that rounding excluded) get
        the same greedy over *all* their admissible variables by decreasing score; if one is
        still unplaced, an accepted non-base placement that blocks one of its options is undone

@@ -1,3 +1,4 @@
+import dataclasses
 import itertools
 
 import numpy as np
@@ -12,6 +13,7 @@ from placer_core.strategy import (
     matching_optimum,
     objective_of,
     one_pile_optimum,
+    pile_bottoms,
     prune_top_k,
     pruning_bound,
     random_instance,
@@ -160,3 +162,68 @@ def test_pruning_and_bench_on_an_apartment_sized_scene(capfd):
     assert res["ilp_objective"]["highs"] <= pruning_bound(big) + 1e-9
     assert res["ilp_seconds"]["highs"] < 30 and res["lp_seconds"] < 30
     assert "HiGHS" not in capfd.readouterr().out  # banner silenced
+
+
+def _shoe_and_book(pile_ok):
+    # object 0 a book (large), 1 a shoe (small); area 0 a table, 1 the floor (one slot each).
+    # The shoe on the book scores best, as the paper's object-pair preference has it.
+    rows = [
+        (0, 0, False, 0, -1, 0, 3.0),  # book on the table
+        (0, 0, False, 1, -1, 0, 1.0),  # book on the floor
+        (1, 0, False, 0, -1, 0, -1.0),  # shoe on the table
+        (1, 0, False, 1, -1, 0, 1.0),  # shoe on the floor
+        (1, 0, True, 0, 0, 0, 4.0),  # shoe on the book
+    ]
+    inst = _from_rows(2, 2, rows, [[0.06], [0.02]])
+    return dataclasses.replace(inst, pile_ok=None if pile_ok is None else np.asarray(pile_ok, dtype=bool))
+
+
+def test_pile_rule_keeps_a_stacked_object_off_areas_it_does_not_belong_on():
+    free = _shoe_and_book(None)
+    assert solve_ilp(free, "highs").variables == [0, 4]  # shoe on the book on the table: 7
+    ruled = _shoe_and_book([[True, True], [False, True]])  # a shoe belongs on the floor only
+    assert check_assignment(ruled, [0, 4]) == ["pile: object 1 is stacked in a pile on area 0, where it may not be"]
+    assert pile_bottoms(ruled, [0, 4]) == {0: 0, 1: 0}
+    for s in ("cbc", "highs"):
+        a = solve_ilp(ruled, s)
+        # the pile moves to the floor (1 + 4 = 5 beats book on the table, shoe on the floor: 4)
+        assert a.feasible and a.variables == [1, 4] and a.objective == pytest.approx(5.0)
+    lp = solve_lp_round(ruled, "highs")
+    assert lp.feasible and not check_assignment(ruled, lp.variables) and lp.objective <= 5.0 + 1e-9
+    # directly on an area the rule does not apply: a shoe may stand on the table
+    assert not check_assignment(_shoe_and_book([[True, True], [False, False]]), [1, 2])
+
+
+def test_pile_bottoms_follow_chains():
+    rows = [
+        (0, 0, False, 1, -1, 0, 0.0),
+        (1, 0, True, 0, 0, 0, 0.0),  # 1 on 0
+        (2, 0, True, 1, 0, 0, 0.0),  # 2 on 1
+    ]
+    inst = _from_rows(3, 2, rows, [[0.09], [0.05], [0.01]])
+    assert pile_bottoms(inst, [0, 1, 2]) == {0: 1, 1: 1, 2: 1}
+    assert pile_bottoms(inst, [1, 2]) == {}  # the bottom object not placed: no area below
+    ruled = dataclasses.replace(inst, pile_ok=np.array([[1, 1], [1, 1], [1, 0]], dtype=bool))
+    assert check_assignment(ruled, [0, 1, 2]) == ["pile: object 2 is stacked in a pile on area 1, where it may not be"]
+    with pytest.raises(ValueError, match="pile_ok must have shape"):
+        dataclasses.replace(inst, pile_ok=np.ones((3, 3), dtype=bool))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_instances_with_the_pile_rule_match_brute_force(seed):
+    inst = random_instance(4, 2, n_configs=2, n_locations=2, area_fraction=0.6, stack_fraction=0.6,
+                           conflict_prob=0.3, seed=seed)
+    rng = np.random.default_rng(100 + seed)
+    inst = dataclasses.replace(inst, pile_ok=rng.random((4, 2)) < 0.5)
+    best = _brute_force(inst)  # check_assignment includes the pile rule
+    if best == -np.inf:
+        with pytest.raises(StrategyInfeasible):
+            solve_ilp(inst, "highs")
+        return
+    for s in ("cbc", "highs"):
+        a = solve_ilp(inst, s)
+        assert a.feasible and a.objective == pytest.approx(best, abs=1e-7)
+    lp = solve_lp_round(inst, "highs")
+    assert lp.objective <= best + 1e-7
+    if lp.feasible:
+        assert not check_assignment(inst, lp.variables)
