@@ -13,9 +13,9 @@ from placer_core.strategy.instance import (
     Placement,
     StrategyInstance,
     check_assignment,
-    pile_bottoms,
     combine_scores,
     objective_of,
+    pile_bottoms,
 )
 from placer_core.strategy.solve import StrategyInfeasible, build_model, solve_ilp, solve_lp_round
 from placer_core.strategy.special import matching_optimum, one_pile_optimum
