@@ -182,3 +182,27 @@ def test_a_failing_stacked_object_probes_its_other_stackings_in_the_same_round(t
     assert len(mc.world2obj) == 4
     # more stacking placements were tested (and banned) than solves were made
     assert len(stacked_calls) > c["rounds"] + mp.stats["stacked"]
+
+
+def test_pile_rule_keeps_an_object_out_of_piles_on_an_area_it_does_not_belong_on(tiny: tuple) -> None:
+    _, problem, stab, _, (od, ad) = tiny
+    # theta_p: book-01 does not belong on the table (the others do) but likes a box below it
+    others = [(i, j) for i in range(4) for j in range(4) if i != j]
+    pairs = [(od[i], ad[0], 0.5) for i in range(4)] + [(od[i], od[j], 0.0) for i, j in others]
+    y = np.array([False, True, True, True] + [j in (0, 1, 2) for _, j in others])
+    pref = PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
+    free, _, _ = build_instance(problem, stab, pref, cfg.model_copy(update={"pile_rule": False}), (od, ad))
+    assert free.pile_ok is None
+    a = solve_ilp(free, "highs", 30.0)
+    assert a.placements[0] is not None and a.placements[0].on_object  # without the rule: piled on the box
+    inst, _, stats = build_instance(problem, stab, pref, cfg, (od, ad))
+    sem = stats["semantic_area_scores"]
+    assert inst.pile_ok is not None and inst.pile_ok.shape == (4, 2)
+    np.testing.assert_array_equal(inst.pile_ok[:, 0], sem[:, 0] > 0)
+    assert not inst.pile_ok[:, 1].any()  # nothing is piled over the virtual "unplaced" area
+    assert not inst.pile_ok[0, 0] and inst.pile_ok[1:, 0].all()
+    assert (inst.on_object & (inst.obj == 0)).any()  # its stackings are still candidates
+    a = solve_ilp(inst, "highs", 30.0)
+    assert check_assignment(inst, a.variables) == []
+    assert a.placements[0] is not None and not a.placements[0].on_object  # with it: on the table itself
