@@ -80,6 +80,8 @@ def _next_variables(mp: MultiPlan, i: int, banned: set[int], n: int
         pile, area = _pile_below(mp, j)
         if i in pile:
             continue  # the variable would put i under itself
+        if inst.pile_ok is not None and not inst.pile_ok[i, area]:
+            continue  # the pile rule forbids it: testing it would waste a simulation
         world2obj = mp.world2obj[j] @ invert_transform(geom.base_local[(j, t)]) @ geom.pose[v]
         out.append((v, world2obj, area, [*pile, j]))
     return out

@@ -206,3 +206,27 @@ def test_pile_rule_keeps_an_object_out_of_piles_on_an_area_it_does_not_belong_on
     a = solve_ilp(inst, "highs", 30.0)
     assert check_assignment(inst, a.variables) == []
     assert a.placements[0] is not None and not a.placements[0].on_object  # with it: on the table itself
+
+
+def test_refine_by_check_probes_no_stacking_the_pile_rule_forbids(tiny: tuple) -> None:
+    import dataclasses  # noqa: PLC0415
+
+    from placer_core.multi import plan  # noqa: PLC0415
+    from placer_core.multi.check import _next_variables  # noqa: PLC0415
+
+    _, problem, stab, _, (od, ad) = tiny
+    others = [(i, j) for i in range(4) for j in range(4) if i != j]
+    pairs = [(od[i], ad[0], 0.5) for i in range(4)] + [(od[i], od[j], 0.0) for i, j in others]
+    y = np.array([False, True, True, True] + [j in (0, 1, 2) for _, j in others])
+    pref = PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+    cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4, pile_rule=False)
+    free = plan(problem, stab, pref, cfg, (od, ad))
+    # without the rule object 0 is piled on the box, and its other stackings there are probed
+    assert free.assignment.placements[0] is not None and free.assignment.placements[0].on_object
+    assert any(free.instance.on_object[v] for v, *_ in _next_variables(free, 0, set(), 50))
+    # the same plan with object 0 kept out of piles on the table: none of them is probed
+    ok = np.ones((4, free.instance.n_areas), dtype=bool)
+    ok[0, 0] = False
+    ruled = dataclasses.replace(free, instance=dataclasses.replace(free.instance, pile_ok=ok))
+    probes = _next_variables(ruled, 0, set(), 50)
+    assert probes and not any(ruled.instance.on_object[v] for v, *_ in probes)
