@@ -184,13 +184,17 @@ def test_a_failing_stacked_object_probes_its_other_stackings_in_the_same_round(t
     assert len(stacked_calls) > c["rounds"] + mp.stats["stacked"]
 
 
-def test_pile_rule_keeps_an_object_out_of_piles_on_an_area_it_does_not_belong_on(tiny: tuple) -> None:
-    _, problem, stab, _, (od, ad) = tiny
-    # theta_p: book-01 does not belong on the table (the others do) but likes a box below it
+def _book_off_the_table(od: list, ad: list) -> PreferenceModel:
+    """theta_p for the tiny scene: book-01 does not belong on the table (the others do), but likes a box below it."""
     others = [(i, j) for i in range(4) for j in range(4) if i != j]
     pairs = [(od[i], ad[0], 0.5) for i in range(4)] + [(od[i], od[j], 0.0) for i, j in others]
     y = np.array([False, True, True, True] + [j in (0, 1, 2) for _, j in others])
-    pref = PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+    return PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+
+
+def test_pile_rule_keeps_an_object_out_of_piles_on_an_area_it_does_not_belong_on(tiny: tuple) -> None:
+    _, problem, stab, _, (od, ad) = tiny
+    pref = _book_off_the_table(od, ad)
     cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4)
     free, _, _ = build_instance(problem, stab, pref, cfg.model_copy(update={"pile_rule": False}), (od, ad))
     assert free.pile_ok is None
@@ -215,10 +219,7 @@ def test_refine_by_check_probes_no_stacking_the_pile_rule_forbids(tiny: tuple) -
     from placer_core.multi.check import _next_variables  # noqa: PLC0415
 
     _, problem, stab, _, (od, ad) = tiny
-    others = [(i, j) for i in range(4) for j in range(4) if i != j]
-    pairs = [(od[i], ad[0], 0.5) for i in range(4)] + [(od[i], od[j], 0.0) for i, j in others]
-    y = np.array([False, True, True, True] + [j in (0, 1, 2) for _, j in others])
-    pref = PreferenceModel("linear", 1.0, n_words=8).fit(pairs, y)
+    pref = _book_off_the_table(od, ad)
     cfg = MultiConfig(n_raw=80, max_per_pair=25, stack_raw=30, top_k=20, min_area=4, pile_rule=False)
     free = plan(problem, stab, pref, cfg, (od, ad))
     # without the rule object 0 is piled on the box, and its other stackings there are probed
