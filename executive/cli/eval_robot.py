@@ -20,6 +20,17 @@ from executive.cli.output import emit
 _RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 
 
+def _study(*path: str) -> Any:
+    """The field at ``path`` of the committed single-object study (docs/results/single.json), or None."""
+    try:
+        out: Any = json.loads((_RESULTS / "single.json").read_text())
+        for k in path:
+            out = out[k]
+    except (OSError, KeyError, TypeError, ValueError):
+        return None
+    return out
+
+
 def _training_key() -> str:
     """16 hex digits of the code that trains the robot's scorers and of single.json's NENO choice."""
     import hashlib  # noqa: PLC0415
@@ -30,11 +41,8 @@ def _training_key() -> str:
     h = hashlib.sha1()
     for mod in (single_mod, robot_mod):
         h.update(Path(str(mod.__file__)).read_bytes())
-    try:
-        h.update(json.dumps(json.loads((_RESULTS / "single.json").read_text())["chosen"]["neno_shared"],
-                            sort_keys=True).encode())
-    except (OSError, KeyError, ValueError):
-        h.update(b"no single.json")
+    choice = _study("chosen", "neno_shared")
+    h.update(b"no single.json" if choice is None else json.dumps(choice, sort_keys=True).encode())
     return h.hexdigest()[:16]
 
 
@@ -44,12 +52,10 @@ def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple
 
     pairs = single_pairs()
     if data_dir is None:   # the folder the committed single-object study used, if it is still there
-        try:
-            cand = Path(json.loads((_RESULTS / "single.json").read_text())["config"]["data"])
-            data_dir = cand if all((cand / f"{p.object_id}__{p.area_id}__{s}.npz").exists()
-                                   for p in pairs for s in ("train", "test")) else None
-        except (OSError, KeyError, ValueError):
-            data_dir = None
+        folder = _study("config", "data")
+        cand = None if folder is None else Path(folder)
+        data_dir = cand if cand is not None and all((cand / f"{p.object_id}__{p.area_id}__{s}.npz").exists()
+                                                    for p in pairs for s in ("train", "test")) else None
     if data_dir is not None:
         data = {(p.object_id, p.area_id, s): _load(data_dir / f"{p.object_id}__{p.area_id}__{s}.npz")
                 for p in pairs for s in ("train", "test")}
@@ -132,9 +138,9 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
         for t, est in zip(task_list, ex.map(_seso_job, [(by_key[t], cfg) for t in task_list]), strict=True):
             scorers[(*t, "SESO")] = est
     if "NENO" in scen_todo:
-        try:   # the offline study's choice (inner leave-one-pair-out CV on training splits)
-            params = json.loads((_RESULTS / "single.json").read_text())["chosen"]["neno_shared"]["params"]
-        except (OSError, KeyError, ValueError):
+        # the offline study's choice (inner leave-one-pair-out CV on training splits)
+        params = _study("chosen", "neno_shared", "params")
+        if params is None:
             params = neno_params(pairs, cfg, ex)
         chosen["neno_shared"] = params
         for t, est in zip(task_list, ex.map(_neno_job, [(t, pairs, params, cfg) for t in task_list]), strict=True):

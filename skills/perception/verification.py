@@ -22,6 +22,7 @@ from placer_core.geometry import (
     invert_transform,
     rot_x,
     rot_y,
+    transform_from,
     transform_points,
 )
 from skills.perception.clouds import nearest_distances, o3d_threads, to_o3d, with_normals
@@ -74,14 +75,9 @@ def observe_area(area_id: str, points_world: ArrayLike, world2area: ArrayLike, b
 
 def _icp_starts(centre: FloatArray, tilt_deg: float = 25.0) -> list[FloatArray]:
     """ICP initial guesses (world corrections): none, then tilts about world x and y at ``centre``."""
-    out = [np.eye(4)]
     a = np.radians(tilt_deg)
-    for R in (rot_x(a), rot_x(-a), rot_y(a), rot_y(-a)):
-        D = np.eye(4)
-        D[:3, :3] = R
-        D[:3, 3] = centre - R @ centre
-        out.append(D)
-    return out
+    return [np.eye(4)] + [transform_from(R, centre - R @ centre)
+                          for R in (rot_x(a), rot_x(-a), rot_y(a), rot_y(-a))]
 
 
 def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2obj_planned: ArrayLike,
