@@ -108,7 +108,12 @@ class InferConfig(BaseModel):
     # for their place poses, which the reach filter (the object's centre, the palm 5-20 cm
     # above it) does not see; the mug it was for is now kept safe by the grasp's planned swing
     edge_margin: float = 0.0
-    multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0)
+    # the pile rule off for the robot: its first strategy is inferred from the floor views,
+    # before any object is recognised, where theta_p's scores are unsure; measured in tidy-mini
+    # seed 0 (the test's models) at dd39a51: with the rule the mug, no longer allowed on the
+    # book, was sent to the low bookshelf, where no place pose had IK, 3 attempts each, and
+    # nothing was placed (0 of 2; 2 of 2 without it, the same log as before the rule)
+    multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0, pile_rule=False)
     max_checks: int = 4
     check_rounds: int = 6
     area_points: int = 6000
