@@ -107,6 +107,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     from skills.infer import MapAreaModel  # noqa: PLC0415
     from skills.knowledge import Knowledge, MapArea, ObjectModelInfo  # noqa: PLC0415
     from skills.localise import room_map_from_geometry  # noqa: PLC0415
+    from skills.motion.ompl_adapter import reseed_ompl  # noqa: PLC0415
     from skills.navigation.footprint import FootprintMap  # noqa: PLC0415
     from skills.perception.registration import ModelLibrary, RegistrationConfig  # noqa: PLC0415
     from skills.registry import TidyState, build_skills  # noqa: PLC0415
@@ -121,6 +122,9 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
 
     scene = load_scene(mission.scene)
     seed = mission.seed
+    # the same seed, the same run, whatever this process planned before (the e2e test runs
+    # after other tests in its worker; a Python API user may run several missions)
+    reseed_ompl(seed)
     stab, pref, info = models if models is not None else strategy_models({o.model.id for o in scene.objects}, 0, log,
                                                                             mission.preference)
     client = BulletClient()

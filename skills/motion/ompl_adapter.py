@@ -101,6 +101,27 @@ def seed_ompl_once(seed: int) -> None:
         _SEEDED.append(int(seed))
 
 
+def reseed_ompl(seed: int) -> None:
+    """Restart OMPL's seed sequence from ``seed``, as in a fresh process seeded so.
+
+    OMPL gives each RNG it makes (samplers, planners, the simplifier) the next seed of one
+    global sequence. A run that calls this first, and makes its planners afterwards, draws the
+    same numbers whatever ran before it in the process (measured at 2a98d74: tidy-mini seed 0
+    placed 2 of 2 alone and fewer after other tests in the same pytest worker). OMPL logs an
+    error when the sequence restarts after use ("changing seed now will not lead to
+    deterministic sampling"); for RNGs made afterwards it does (tested), so that message is
+    silenced here.
+    """
+    from ompl import util as ou  # noqa: PLC0415
+
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects seed 0
+    finally:
+        ou.setLogLevel(ou.LOG_WARN)
+    _SEEDED[:] = [int(seed)]
+
+
 def work_bounded(checks: list[int], max_checks: int | None, time_limit: float) -> Any:
     """An OMPL termination condition: ``max_checks`` validity checks made, or ``time_limit`` s passed.
 
@@ -294,5 +315,5 @@ def _length(path: FloatArray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
-__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "seed_ompl_once", "shortcut",
-           "work_bounded"]
+__all__ = ["PLANNERS", "PlanOutcome", "dense_path", "path_is_valid", "plan_joint_path", "reseed_ompl", "seed_ompl_once",
+           "shortcut", "work_bounded"]

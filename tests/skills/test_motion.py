@@ -7,7 +7,7 @@ from placer_core.geometry import transform_from
 from placer_core.shapes import Shape, box
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import solve_ik, straight_line_ik
-from skills.motion.ompl_adapter import dense_path, plan_joint_path
+from skills.motion.ompl_adapter import dense_path, plan_joint_path, reseed_ompl
 from skills.motion.trajectory import WAM_MAX_ACCELERATION, TrajectoryFollower, time_parameterise
 from skills.result import FailureReason
 from worlds.robot import kinematics as kin
@@ -31,6 +31,25 @@ def test_ompl_2d_path_avoids_box_densely():
     assert all(_box_free_2d(q) for q in dense)
     assert np.max(dense[:, 1]) > 0.8          # it had to go over the box
     assert out.length < 6.0
+
+
+def test_reseeding_makes_a_plan_independent_of_what_the_process_planned_before():
+    # a run (a mission, a robot trial) reseeds first; its plans must not depend on how many
+    # random numbers earlier runs in the same process drew
+    lo, hi = np.array([-2.0, -2.0]), np.array([2.0, 2.0])
+
+    def query() -> np.ndarray:
+        out = plan_joint_path(np.array([-1.0, 0.0]), np.array([1.0, 0.0]), lambda q: _box_free_2d(q, 0.02), lo, hi,
+                              time_limit=5.0, seed=1, simplify=False, max_checks=100_000)
+        assert out.ok, out.status
+        return out.path
+
+    reseed_ompl(4)
+    first = query()
+    again = query()   # the process's history differs now, and so does the plan (the check has teeth)
+    assert first.shape != again.shape or not np.allclose(first, again)
+    reseed_ompl(4)
+    assert np.array_equal(query(), first)
 
 
 @pytest.mark.parametrize("planner", ["RRTConnect", "PRM"])

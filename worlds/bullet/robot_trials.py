@@ -189,6 +189,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     global _LIB  # noqa: PLW0603
     from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, RankForGraspGoal, VerifyGoal  # noqa: PLC0415
     from skills.grasp import GraspSkill  # noqa: PLC0415
+    from skills.motion.ompl_adapter import reseed_ompl  # noqa: PLC0415
     from skills.perceive import PerceiveObjectSkill  # noqa: PLC0415
     from skills.place import PlaceConfig, PlaceSkill  # noqa: PLC0415
     from skills.plan import MotionScene, PlanConfig, PlanSkill  # noqa: PLC0415
@@ -209,6 +210,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     t_start = time.perf_counter()
     cfg = job.config
     rng = np.random.default_rng(job.seed)
+    reseed_ompl(job.seed)   # a trial repeats whatever trials its worker process ran before
     obj, area = get_object(job.object_id), get_area(job.area_id)
     if area.single is None:  # checked before anything runs: the scoring needs the labels' area type
         raise ValueError(f"robot_trials: area {job.area_id!r} has no single-object type (labels' area column)")
