@@ -58,10 +58,9 @@ def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preferen
                     ) -> tuple[Any, Any, dict[str, Any]]:
     """theta_s, theta_p (its learner: ``preference``) trained on the library objects not in ``exclude`` (pickled)."""
     from worlds.datasets.cache import cache_root  # noqa: PLC0415
-    from worlds.datasets.multi import DATA_VERSION, train_models  # noqa: PLC0415
+    from worlds.datasets.multi import DATA_VERSION, PREFERENCE_VERSION, train_models  # noqa: PLC0415
 
-    # the poly key is the one before the learner became a choice, so its cached models stay valid
-    parts: list[Any] = [sorted(exclude), seed, DATA_VERSION] + ([] if preference == "poly" else [preference])
+    parts: list[Any] = [sorted(exclude), seed, DATA_VERSION, PREFERENCE_VERSION, preference]
     key = hashlib.sha1(json.dumps(parts).encode()).hexdigest()[:16]
     path = cache_root() / "models" / f"tidy-{key}.pkl"
     if path.exists():

@@ -18,7 +18,8 @@ on disk (npz per object under ``$POLAR_CACHE/data/multi/<version key>``):
   multi-object stability features.
 - preference (theta_p): every (object, library area) pair, labelled by semantic_preferences.csv
   (score >= 2); small areas (footprint < 0.6 m) also appear lifted by 0.8 m (as on a counter or a
-  desk) with the same label, since in scenes holders and racks stand on furniture; plus
+  desk) with the same label, since in scenes holders and racks stand on furniture, and bare
+  boards (:data:`BOARD_HEIGHT`) appear lifted only; plus
   (object, object) stacking pairs labelled by the README's rule (same category below, or a book
   or a box).
 
@@ -60,6 +61,11 @@ CELL_SURFACE = 0.10
 CELL_FINE = 0.02
 LIFT = 0.8
 SMALL_AREA = 0.6
+BOARD_HEIGHT = 0.04
+"""A library area lower than this (m) and not of type floor is a bare board (the single-object
+study's "flat", type table, 3 cm): trained lifted only. At floor level it looked like the floor
+mat and the rug (1 cm) with the table's labels, and theta_p scored shoes and toys on the rug
+like on a table (measured on office-2 at 2a98d74: shoe-01 table -1.2, rug -1.3)."""
 N_RAW = 50
 """Candidates drawn per (object, area) and per (object, base) for the stability data."""
 
@@ -136,6 +142,9 @@ _DEPENDS_EXTRA = ("worlds/labels/semantic_preferences.csv", "worlds/labels/categ
 DATA_VERSION = 1
 """Bump when the generation code in this module changes (it is not hashed, so that editing the
 bridge or the training code does not throw away the simulated labels)."""
+PREFERENCE_VERSION = 2
+"""Bump when :func:`preference_data` changes (it is not simulated, so only trained models that
+cache it go stale, not the stability labels). 2: bare boards lifted (:data:`BOARD_HEIGHT`)."""
 
 
 def multi_version(params: dict[str, object]) -> str:
@@ -316,7 +325,13 @@ def preference_data(object_ids: Iterable[str], seed: int = 0, n_stack_pairs: int
     for aid in sorted(areas):
         a = areas[aid]
         d = library_area_descriptors(a, seed)
-        lifts = [0.0, LIFT] if float(np.max(a.shape.extents()[:2])) < SMALL_AREA else [0.0]
+        ext = a.shape.extents()
+        if float(ext[2]) < BOARD_HEIGHT and a.type != "floor":
+            lifts = [LIFT]   # a bare board of a raised kind is furniture's top, never the floor
+        elif float(np.max(ext[:2])) < SMALL_AREA:
+            lifts = [0.0, LIFT]
+        else:
+            lifts = [0.0]
         for i in ids:
             lab = semantically_correct(str(objs[i].category), a.type)
             for lift in lifts:
