@@ -37,18 +37,23 @@ def _training_key() -> str:
 
     import placer_core.evaluation.robot as robot_mod  # noqa: PLC0415
     import placer_core.evaluation.single as single_mod  # noqa: PLC0415
+    import worlds.datasets.partial as partial_mod  # noqa: PLC0415
+    import worlds.datasets.single_raw as raw_mod  # noqa: PLC0415
 
     h = hashlib.sha1()
-    for mod in (single_mod, robot_mod):
+    for mod in (single_mod, robot_mod, raw_mod, partial_mod):
         h.update(Path(str(mod.__file__)).read_bytes())
     choice = _study("chosen", "neno_shared")
     h.update(b"no single.json" if choice is None else json.dumps(choice, sort_keys=True).encode())
     return h.hexdigest()[:16]
 
 
-def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple[list[Any], str]:
+def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int, raw: bool = False) -> tuple[list[Any], str]:
+    """The study's pairs (:class:`PairData`) and the data folder; ``raw``: with the partial-cloud features."""
     from executive.cli.data import single_pair_data  # noqa: PLC0415
+    from placer_core.parallel import LocalExecutor  # noqa: PLC0415
     from worlds.datasets.single import _load, generate, single_pairs  # noqa: PLC0415
+    from worlds.datasets.single_raw import raw_sets  # noqa: PLC0415
 
     pairs = single_pairs()
     if data_dir is None:   # the folder the committed single-object study used, if it is still there
@@ -61,11 +66,10 @@ def _pair_data(data_dir: Path | None, n_raw: int, seed: int, jobs: int) -> tuple
                 for p in pairs for s in ("train", "test")}
         root = str(data_dir)
     else:
-        from placer_core.parallel import LocalExecutor  # noqa: PLC0415
-
         data, r = generate(pairs, n_raw, seed, LocalExecutor(n_jobs=jobs or None, batch_size=1))
         root = str(r)
-
+    if raw:
+        data = raw_sets(data, Path(root), seed, LocalExecutor(n_jobs=jobs or None, batch_size=1))
     return single_pair_data(data, pairs), root
 
 
@@ -123,30 +127,37 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
         if s not in ("SESO", "NENO"):
             raise typer.BadParameter(f"--scenarios: unknown {s!r}")
     ex = LocalExecutor(n_jobs=jobs or None, batch_size=1)
-    pairs, root = _pair_data(data_dir, n_raw, seed, jobs)
-    by_key = {(p.object, p.area): p for p in pairs}
     cfg = SingleEvalConfig(seed=seed)
-    scorers: dict[tuple[str, str, str], Any] = {}
+    scorers: dict[tuple[str, str, str, str], Any] = {}
     chosen: dict[str, Any] = {}
-    # trained scorers are reused by a rerun on the same data and the same training code (a
-    # change of how they are trained, such as the NENO training target, must not reuse old ones)
-    cache = Path(root) / f"robot_scorers_{seed}_{_training_key()}.pkl"
-    if cache.exists():
-        scorers, chosen = pickle.loads(cache.read_bytes())
-    scen_todo = [s for s in scen if not all((*t, s) in scorers for t in task_list)]
-    if "SESO" in scen_todo:
-        for t, est in zip(task_list, ex.map(_seso_job, [(by_key[t], cfg) for t in task_list]), strict=True):
-            scorers[(*t, "SESO")] = est
-    if "NENO" in scen_todo:
-        # the offline study's choice (inner leave-one-pair-out CV on training splits)
-        params = _study("chosen", "neno_shared", "params")
-        if params is None:
-            params = neno_params(pairs, cfg, ex)
-        chosen["neno_shared"] = params
-        for t, est in zip(task_list, ex.map(_neno_job, [(t, pairs, params, cfg) for t in task_list]), strict=True):
-            scorers[(*t, "NENO")] = est
-    if scen_todo:
-        cache.write_bytes(pickle.dumps((scorers, chosen)))
+    root = ""
+    # "with" models: trained on the models' clouds; "without": on partial in-hand clouds
+    # (worlds.datasets.single_raw), what the robot featurises when it knows no model
+    for m in mods:
+        pairs, root = _pair_data(data_dir, n_raw, seed, jobs, raw=m == "without")
+        by_key = {(p.object, p.area): p for p in pairs}
+        # trained scorers are reused by a rerun on the same data and the same training code (a
+        # change of how they are trained, such as the NENO training target, must not reuse old ones)
+        cache = Path(root) / f"robot_scorers_{seed}_{m}_{_training_key()}.pkl"
+        got: dict[tuple[str, str, str], Any] = {}
+        if cache.exists():
+            got, chosen_m = pickle.loads(cache.read_bytes())
+            chosen.update(chosen_m)
+        scen_todo = [s for s in scen if not all((*t, s) in got for t in task_list)]
+        if "SESO" in scen_todo:
+            for t, est in zip(task_list, ex.map(_seso_job, [(by_key[t], cfg) for t in task_list]), strict=True):
+                got[(*t, "SESO")] = est
+        if "NENO" in scen_todo:
+            # the offline study's choice (inner leave-one-pair-out CV on training splits)
+            params = _study("chosen", "neno_shared", "params")
+            if params is None:
+                params = neno_params(pairs, cfg, ex)
+            chosen["neno_shared"] = params
+            for t, est in zip(task_list, ex.map(_neno_job, [(t, pairs, params, cfg) for t in task_list]), strict=True):
+                got[(*t, "NENO")] = est
+        if scen_todo:
+            cache.write_bytes(pickle.dumps((got, chosen)))
+        scorers.update({(*k, m): v for k, v in got.items()})
     typer.echo(f"trained {len(scorers)} scorers on {root} ({time.perf_counter() - t0:.0f} s)")
     # trial-major order, so a run cut short still covers every task and condition; every outcome is
     # appended to OUT.jsonl as it finishes, and --resume skips the trials already there
@@ -156,7 +167,7 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
     if grasp_candidates >= 0:
         overrides["grasp_candidates"] = grasp_candidates
     trial_cfg = TrialConfig.model_validate(overrides)
-    jobs_list = [TrialJob(o, a, s, m, seed * 1000 + k, scorers[(o, a, s)], trial_cfg)
+    jobs_list = [TrialJob(o, a, s, m, seed * 1000 + k, scorers[(o, a, s, m)], trial_cfg)
                  for k in range(trials) for (o, a) in task_list for m in mods for s in scen]
     log = json_out.with_suffix(".jsonl")
     outcomes: list[dict[str, Any]] = []
