@@ -10,9 +10,11 @@ perceived cloud covered 67 % of the bowl's surface, 44 % of its lowest fifth).
 
 :func:`partial_cloud` renders that, in the object's frame: the points of a dense surface sample
 visible (open3d's hidden point removal) from ``n_views`` viewpoints spread within
-``spread_deg`` of a random viewing direction, the side facing away from it (where the hand
-holds the object) cut off by a plane, Gaussian noise, and a few points displaced along the view
-(mixed pixels). Deterministic from its generator.
+``spread_deg`` of a random viewing direction from above the object (its z component at least
+``min_view_z``: the in-hand views look down at the grasped object, whose underside stays
+unseen: the robot's fused cloud of the plate covered 10 % of its lowest fifth, of the bowl
+44 %), the side facing away from it (where the hand holds the object) cut off by a plane,
+Gaussian noise, and a few points displaced along the view (mixed pixels). Deterministic from its generator.
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ class PartialConfig(BaseModel):
         mixed_fraction: share of points displaced along the view by up to ``mixed_depth``.
         mixed_depth: how far a mixed pixel lands behind its surface point at most, m.
         dense_points: surface sample the views are taken from.
+        min_view_z: the mean viewing direction's z component (object frame) is at least this
+            (-1: any direction; above 0: the object is seen from above its canonical upright, as
+            the in-hand views see a grasped object, its underside hidden).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -49,11 +54,15 @@ class PartialConfig(BaseModel):
     mixed_fraction: float = 0.05
     mixed_depth: float = 0.02
     dense_points: int = 6000
+    min_view_z: float = 0.3
 
 
-def _direction(rng: np.random.Generator) -> FloatArray:
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
+def _direction(rng: np.random.Generator, min_z: float) -> FloatArray:
+    """A uniformly random unit vector with z >= ``min_z``."""
+    z = float(rng.uniform(max(-1.0, min_z), 1.0))
+    phi = float(rng.uniform(0.0, 2 * np.pi))
+    r = np.sqrt(max(0.0, 1.0 - z * z))
+    return np.array([r * np.cos(phi), r * np.sin(phi), z])
 
 
 def partial_cloud(shape: Shape, n_points: int, rng: np.random.Generator, config: PartialConfig | None = None
@@ -74,7 +83,7 @@ def partial_cloud(shape: Shape, n_points: int, rng: np.random.Generator, config:
         raise ValueError(f"partial_cloud: n_points: expected > 0, got {n_points}")
     dense = shape.sample_surface(cfg.dense_points, rng)[0]
     centre = (dense.min(axis=0) + dense.max(axis=0)) / 2
-    d = _direction(rng)
+    d = _direction(rng, cfg.min_view_z)
     # a frame whose z is the mean viewing direction (from the object towards the camera)
     a = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     x = np.cross(a, d)
