@@ -40,13 +40,16 @@ from worlds.robot.interface import CameraFrame, Robot
 _reg = o3d.pipelines.registration
 
 
-def hand_geometry(finger_angles: tuple[float, float, float], spread: float = 0.0, n: int = 8) -> HandGeometry:
+def hand_geometry(finger_angles: tuple[float, float, float], spread: float = 0.0, n: int = 8,
+                  distal_angles: tuple[float, float, float] | None = None) -> HandGeometry:
     """The BarrettHand's palm and fingers in the hand frame (for removing them from views).
 
     Args:
         finger_angles: proximal angles of F1, F2, F3 (rad); distal links follow at 1/3.
         spread: F1/F2 spread angle (rad).
         n: samples along each link.
+        distal_angles: the distal joints' angles relative to the proximal links (None: coupled
+            to them by the hand's ratio; after the breakaway they close further).
     """
     from placer_core.shapes import Shape, cylinder  # noqa: PLC0415
 
@@ -54,9 +57,10 @@ def hand_geometry(finger_angles: tuple[float, float, float], spread: float = 0.0
                            at=(0.0, 0.0, -urdf.PALM_HEIGHT / 2 - 0.02)),))
     pts = []
     bases = [(urdf.FINGER_X, urdf.SPREAD_Y, 1.0), (urdf.FINGER_X, -urdf.SPREAD_Y, 1.0), (-urdf.FINGER_X, 0.0, -1.0)]
-    for (x0, y0, side), a in zip(bases, finger_angles, strict=True):
+    dist = distal_angles if distal_angles is not None else tuple(urdf.DISTAL_RATIO * a for a in finger_angles)
+    for (x0, y0, side), a, ad in zip(bases, finger_angles, dist, strict=True):
         d1 = np.array([-side * np.sin(a), 0.0, np.cos(a)])
-        a2 = a + urdf.DISTAL_RATIO * a
+        a2 = a + ad
         d2 = np.array([-side * np.sin(a2), 0.0, np.cos(a2)])
         o = np.array([x0, y0, 0.0])
         for t in np.linspace(0, urdf.PROXIMAL_LEN, n):
@@ -146,6 +150,7 @@ class PerceiveObjectSkill(SkillBase):
         self._t = 0.0
         self._views: list[CaptureView] = []
         self._angles: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._distal: tuple[float, float, float] | None = None
 
     def _step(self) -> SkillResult:
         r, cfg = self.robot, self.config
@@ -166,9 +171,13 @@ class PerceiveObjectSkill(SkillBase):
         frame = r.camera.capture()
         if len(frame.points):
             # the arm's own geometry from link 3 on (the shoulder stays outside the crop radius)
-            parts = self.arm_model.parts_in_hand(r.arm.joint_positions(), r.hand.state().finger_angles, first_link=3)
+            st = r.hand.state()
+            # with the distal angles the hand reports: after the breakaway they are not a third
+            # of the proximal ones, and the curled fingertips stayed in the plate's cloud
+            parts = self.arm_model.parts_in_hand(r.arm.joint_positions(), st.finger_angles, first_link=3,
+                                                 distal_angles=st.distal_angles)
             self._views.append(CaptureView(frame.points, r.base.odometry() @ r.arm.fk(), frame.colors, parts))
-        self._angles = r.hand.state().finger_angles
+        self._angles, self._distal = r.hand.state().finger_angles, r.hand.state().distal_angles
         self._k += 1
         self._phase = "move"
         return SkillResult.running(f"captured {len(self._views)}")
@@ -185,8 +194,8 @@ class PerceiveObjectSkill(SkillBase):
             pm = self.expected_model(g.object_id) if self.expected_model is not None else None
             ph = self.expected_grasp(g.object_id)
             prior = (pm, ph) if ph is not None else None
-        obs = capture_object(self._views, hand_geometry(self._angles), self.library, self.config.capture,
-                             prior=prior)
+        obs = capture_object(self._views, hand_geometry(self._angles, distal_angles=self._distal), self.library,
+                             self.config.capture, prior=prior)
         if not obs.ok:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"capture failed ({obs.reason})",
                                        views=len(self._views))

@@ -227,3 +227,29 @@ def test_a_glass_held_from_the_side_stays_upright_when_the_hand_opens():
 def _start(skill, goal):
     skill.start(goal)
     return skill
+
+
+def test_the_finger_model_follows_the_distal_angles_the_hand_reports_after_the_breakaway():
+    """Closed on a wide box at the palm, a proximal link stops and its distal one curls on: the model follows."""
+    w = world_in_front("table-small", "table-small")
+    r = w.robot
+    shape = Shape((box((0.10, 0.10, 0.10)),))
+    assert grasp_into_hand(w, shape, 0.2, transform_from(rot_x(np.pi), (0, 0, 0.06)))
+    st = r.hand.state()
+    assert st.distal_angles is not None
+    coupled = [a / 3.0 for a in st.finger_angles]
+    # the breakaway: at least one distal joint far from its coupled angle
+    assert max(abs(d - c) for d, c in zip(st.distal_angles, coupled, strict=True)) > 0.2
+    model = ArmModel()
+    w2h = r.true_world2hand()
+    err_reported, err_coupled = [], []
+    for k, name in enumerate(("bh_f1", "bh_f2", "bh_f3")):
+        ls = w.client.getLinkState(r.body, r.joints.link[f"{name}_distal_link"], computeForwardKinematics=1)
+        R_true = np.asarray(w.client.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+        for dist, errs in ((st.distal_angles, err_reported), (None, err_coupled)):
+            parts = model.parts_in_hand(r.arm.joint_positions(), st.finger_angles, first_link=7, distal_angles=dist)
+            R_model = (w2h @ parts[-3 + k][1])[:3, :3]
+            errs.append(float(np.degrees(np.arccos(np.clip((np.trace(R_model.T @ R_true) - 1) / 2, -1, 1)))))
+    w.client.close()
+    assert max(err_reported) < 5.0, err_reported     # F1/F2 measured 1.9 and 3.7 deg (spread joint under load)
+    assert max(err_coupled) > 10.0, err_coupled

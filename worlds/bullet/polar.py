@@ -407,7 +407,8 @@ class BarrettHand:
         # 'dropped' during place descents while the grasp constraint still held the object).
         stalled = sum(a < urdf.PROXIMAL_MAX - 0.05 for a in ang)
         holding = self._closed and stalled >= 2 and (any(con) or self._constraint is not None)
-        return HandState(self._closed, ang, con, holding)
+        st = self._r.client.getJointStates(self._r.body, self._dist)
+        return HandState(self._closed, ang, con, holding, (float(st[0][0]), float(st[1][0]), float(st[2][0])))
 
     def grasped(self) -> bool:
         """Something is held, by finger sensing."""

@@ -81,7 +81,7 @@ class ArmModel:
         self.base2shoulder = urdf.base2shoulder()
         self.flange2hand = urdf.flange2hand()
         self._dh_fixed = [kin.dh_transform(a, alpha, d, 0.0) for a, alpha, d in kin.WAM_DH]
-        self._finger_cache: dict[tuple[tuple[float, ...], float, float], FloatArray] = {}
+        self._finger_cache: dict[tuple[tuple[float, ...], float, float, tuple[float, ...] | None], FloatArray] = {}
         bx, by, bz = urdf.BASE_SIZE
         mast_len = urdf.PAN_HEIGHT - urdf.BASE_TOP - 0.03
         ped_len = urdf.SHOULDER_ABOVE_MOUNT - 0.09
@@ -147,25 +147,34 @@ class ArmModel:
         return out
 
     def flange2fingers(self, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0), spread: float = 0.0,
-                       distal_ratio: float = urdf.DISTAL_RATIO) -> FloatArray:
+                       distal_ratio: float = urdf.DISTAL_RATIO,
+                       distal_angles: tuple[float, float, float] | None = None) -> FloatArray:
         """(8, 4, 4) finger link frames in the flange frame (cached per hand configuration)."""
         a1, a2, a3 = (float(a) for a in finger_angles)
-        key = ((a1, a2, a3), float(spread), float(distal_ratio))
+        dist = None if distal_angles is None else (float(distal_angles[0]), float(distal_angles[1]),
+                                                   float(distal_angles[2]))
+        key = ((a1, a2, a3), float(spread), float(distal_ratio), dist)
         F = self._finger_cache.get(key)
         if F is None:
-            F = self.finger_frames(np.eye(4), key[0], key[1], key[2])
+            F = self.finger_frames(np.eye(4), (a1, a2, a3), key[1], key[2], dist)
             self._finger_cache[key] = F
         return F
 
     def finger_frames(self, base2flange: FloatArray, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                      spread: float = 0.0, distal_ratio: float = urdf.DISTAL_RATIO) -> FloatArray:
+                      spread: float = 0.0, distal_ratio: float = urdf.DISTAL_RATIO,
+                      distal_angles: tuple[float, float, float] | None = None) -> FloatArray:
         """Frames of the finger links in the base frame.
 
         Args:
             base2flange: (4, 4) flange pose.
             finger_angles: proximal angles of F1, F2, F3, rad (0 open).
             spread: F1/F2 spread angle, rad.
-            distal_ratio: distal angle = ratio * proximal angle (the BarrettHand's coupling).
+            distal_ratio: distal angle = ratio * proximal angle (the BarrettHand's coupling), used
+                when ``distal_angles`` is None.
+            distal_angles: (3,) the distal joints' angles relative to their proximal links, rad,
+                as the hand reports them: once a proximal link is stopped by the object, the
+                breakaway clutch lets the distal one close on (measured in a handover of the
+                plate: proximal 0.09 / -0.31 / 0.27, distal 1.17 / 1.08 / 0.18 rad, not a third).
 
         Returns:
             (8, 4, 4) in the order of :attr:`hand_parts` after the palm: f1/f2 knuckle,
@@ -184,24 +193,26 @@ class ArmModel:
         axes = ((0.0, -1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
         for k in range(3):
             out[2 + k] = prox[k]
-            out[5 + k] = prox[k] @ _tr(0.0, 0.0, PL) @ _rot_axis(axes[k], distal_ratio * finger_angles[k])
+            d = distal_ratio * finger_angles[k] if distal_angles is None else distal_angles[k]
+            out[5 + k] = prox[k] @ _tr(0.0, 0.0, PL) @ _rot_axis(axes[k], d)
         return out
 
     def moving_poses(self, q: FloatArray, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                     spread: float = 0.0) -> FloatArray:
+                     spread: float = 0.0, distal_angles: tuple[float, float, float] | None = None) -> FloatArray:
         """Poses of every moving part in the base frame.
 
         Args:
             q: (7,) joint angles.
             finger_angles: proximal angles of F1, F2, F3, rad.
             spread: F1/F2 spread, rad.
+            distal_angles: the distal joints' angles (None: coupled, see :meth:`finger_frames`).
 
         Returns:
             (16, 4, 4) ``base2part`` in the order of :attr:`moving_parts` (7 links, palm, 8 finger links).
         """
         out = np.empty((16, 4, 4))
         out[:8] = self.link_frames(q)
-        out[8:] = out[7] @ self.flange2fingers(finger_angles, spread)
+        out[8:] = out[7] @ self.flange2fingers(finger_angles, spread, distal_angles=distal_angles)
         return out
 
     def base2hand(self, q: FloatArray) -> FloatArray:
@@ -209,7 +220,8 @@ class ArmModel:
         return kin.fk(np.asarray(q, dtype=np.float64), self.base2shoulder, self.flange2hand)
 
     def parts_in_hand(self, q: FloatArray, finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                      first_link: int = 1, spread: float = 0.0) -> tuple[tuple[Shape, FloatArray], ...]:
+                      first_link: int = 1, spread: float = 0.0,
+                      distal_angles: tuple[float, float, float] | None = None) -> tuple[tuple[Shape, FloatArray], ...]:
         """The moving parts from ``link{first_link}`` on as ``(shape, hand2part)``, HAND frame.
 
         With ``first_link=7`` the result (link 7, palm, fingers) does not depend on ``q``: it
@@ -220,9 +232,10 @@ class ArmModel:
             finger_angles: proximal angles of F1, F2, F3, rad.
             first_link: first arm link (1-7) included; the palm and fingers always are.
             spread: F1/F2 spread, rad.
+            distal_angles: the distal joints' angles (None: coupled, see :meth:`finger_frames`).
         """
         qa = np.asarray(q, dtype=np.float64)
-        poses = self.moving_poses(qa, finger_angles, spread)
+        poses = self.moving_poses(qa, finger_angles, spread, distal_angles)
         hand2base = np.linalg.inv(poses[7] @ self.flange2hand)
         return tuple((part.shape, hand2base @ T) for k, (part, T) in enumerate(zip(self.moving_parts, poses,
                                                                                      strict=True))

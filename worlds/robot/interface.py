@@ -140,12 +140,17 @@ class HandState:
         contacts: per finger (F1, F2, F3), whether any of its links touches something.
         holding: closed, every finger in contact and none fully closed (an object is in the
             hand, from the finger sensing alone).
+        distal_angles: (3,) distal joint angles relative to the proximal links, rad, or None
+            when the hand does not report them (then they are taken as coupled to the proximal
+            ones; after the breakaway they are not, see
+            :meth:`worlds.robot.arm_model.ArmModel.finger_frames`).
     """
 
     closed: bool
     finger_angles: tuple[float, float, float]
     contacts: tuple[bool, bool, bool]
     holding: bool
+    distal_angles: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
