@@ -285,11 +285,19 @@ class PlanSkill(SkillBase):
         if max(far) > cfg.max_reach:
             return SkillResult.failure(FailureReason.UNREACHABLE,
                                        f"target {max(far):.2f} m from the shoulder (reach {cfg.max_reach} m)")
-        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        # the hand as it is (its distal links curl on after the breakaway), unless the scene says
+        distal: tuple[float, float, float] | None = None
+        if scene.finger_angles is not None:
+            fingers = scene.finger_angles
+        else:
+            st = self.robot.hand.state()
+            fingers, distal = st.finger_angles, st.distal_angles
         obstacles = list(scene.obstacles)
         mk = ArmCollisionChecker
-        transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers)
-        descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers)
+        transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers,
+                     distal_angles=distal)
+        descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers,
+                     distal_angles=distal)
         retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
         # the object itself, released at its target: the open hand must end clear of it
         released = mk(self.arm_model, [(scene.held[0], np.asarray(pl.world2obj, dtype=np.float64))], None,

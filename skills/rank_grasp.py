@@ -82,7 +82,9 @@ class RankForGraspSkill(SkillBase):
         def turn(world2obj: FloatArray) -> FloatArray:
             return turn_for_grasp(world2obj, obj2hand, axis, centre) if axis is not None else world2obj
 
-        return turn, HandClearance(scene.obstacles, hand2obj, self.robot.hand.state().finger_angles), axis is not None
+        st = self.robot.hand.state()
+        return turn, HandClearance(scene.obstacles, hand2obj, st.finger_angles, distal_angles=st.distal_angles), \
+            axis is not None
 
     def fitter(self, object_id: str) -> Callable[[FloatArray], FloatArray | None] | None:
         """``world2obj -> world2obj turned for the grasp, or None if the hand is blocked`` for a held object.

@@ -120,6 +120,8 @@ class ArmCollisionChecker:
         world2base: (4, 4) believed base pose the obstacles are relative to.
         finger_angles: proximal angles of F1, F2, F3 (rad) the hand holds during the motion.
         spread: the F1/F2 spread angle, rad.
+        distal_angles: the distal joints' angles the hand reports (None: coupled to the proximal
+            ones); after the breakaway the fingertips curl further in than the coupling says.
         self_collision: also check non-adjacent robot parts against each other.
         check_body: check the arm against the base, pedestal, mast and head.
     """
@@ -127,7 +129,8 @@ class ArmCollisionChecker:
     def __init__(self, arm_model: ArmModel, obstacles: Sequence[Obstacle] = (), held: Obstacle | None = None,
                  margin: float = 0.01, held_margin: float = 0.0, world2base: FloatArray | None = None,
                  finger_angles: tuple[float, float, float] = (0.0, 0.0, 0.0), spread: float = 0.0,
-                 self_collision: bool = True, check_body: bool = True) -> None:
+                 self_collision: bool = True, check_body: bool = True,
+                 distal_angles: tuple[float, float, float] | None = None) -> None:
         self.arm_model = arm_model
         self.margin = float(margin)
         self.held_margin = float(held_margin)
@@ -135,6 +138,7 @@ class ArmCollisionChecker:
         f1, f2, f3 = (float(a) for a in finger_angles)
         self.finger_angles = (f1, f2, f3)
         self.spread = float(spread)
+        self.distal_angles = distal_angles
         self.self_collision = self_collision
         self.check_body = check_body
         self.checks = 0
@@ -244,7 +248,8 @@ class ArmCollisionChecker:
 
     def _place(self, q: FloatArray) -> None:
         """Pose every moving body at ``q`` (the fcl transforms follow lazily)."""
-        P = self.arm_model.moving_poses(np.asarray(q, dtype=np.float64), self.finger_angles, self.spread)
+        P = self.arm_model.moving_poses(np.asarray(q, dtype=np.float64), self.finger_angles, self.spread,
+                                        self.distal_angles)
         n = len(P)
         self._poses[:n] = P
         if self._held is not None:

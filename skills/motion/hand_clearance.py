@@ -41,12 +41,13 @@ class HandClearance:
         preplace: descent length checked, m.
         steps: poses checked along the descent (placement and pre-place included).
         margin: clearance required, m (fcl objects of the hand grown by it).
+        distal_angles: the distal joints' angles the hand reports (None: coupled to the proximal ones).
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], hand2obj: FloatArray,
                  finger_angles: tuple[float, float, float], arm_model: ArmModel | None = None,
                  approach_world: Sequence[float] = (0.0, 0.0, -1.0), preplace: float = 0.10, steps: int = 4,
-                 margin: float = 0.0) -> None:
+                 margin: float = 0.0, distal_angles: tuple[float, float, float] | None = None) -> None:
         model = arm_model if arm_model is not None else ArmModel()
         self.obj2hand = invert_transform(check_transform(hand2obj, "hand2obj"))
         a = np.asarray(approach_world, dtype=np.float64)
@@ -54,7 +55,8 @@ class HandClearance:
         self.offsets = np.linspace(0.0, preplace, max(1, steps))
         # the hand's parts (link 7, palm, fingers) in the hand frame: independent of the arm's q
         self._hand: list[tuple[FloatArray, fcl.CollisionObject]] = []
-        for shape, hand2shape in model.parts_in_hand(np.zeros(7), finger_angles, first_link=7):
+        for shape, hand2shape in model.parts_in_hand(np.zeros(7), finger_angles, first_link=7,
+                                                      distal_angles=distal_angles):
             for p in shape.parts:
                 self._hand.append((hand2shape @ p.shape2part, fcl.CollisionObject(fcl_geometry(p, margin))))
         objs = []

@@ -7,6 +7,7 @@ from placer_core.shapes import Shape, box
 from skills.goals import Placement
 from skills.motion.hand_clearance import HandClearance, turn_for_grasp
 from skills.result import FailureReason
+from worlds.robot.interface import HandState
 
 FLOOR = (Shape((box((1.0, 1.0, 0.02), at=(0.0, 0.0, -0.01)),)), np.eye(4))
 CLOSED = (0.8, 0.8, 0.8)   # closed on a wide object: the fingertips ~9 cm past the palm
@@ -67,7 +68,7 @@ def test_rank_for_grasp_skill_puts_blocked_placements_last() -> None:
 
     hand2obj = np.eye(4)
     hand2obj[2, 3] = 0.08
-    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: SimpleNamespace(finger_angles=CLOSED)))
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)))
     box_cloud = Shape((box((0.05, 0.05, 0.1)),)).sample_surface(500, np.random.default_rng(0))[0]
     sk = RankForGraspSkill(robot, lambda o: MotionScene([FLOOR], (Shape((box((0.05, 0.05, 0.1)),)), hand2obj)),
                            lambda o: box_cloud)  # type: ignore[arg-type]
@@ -89,7 +90,7 @@ def test_rank_for_grasp_fails_when_no_placement_is_clear_and_its_fitter_searches
 
     hand2obj = np.eye(4)
     hand2obj[2, 3] = 0.08
-    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: SimpleNamespace(finger_angles=CLOSED)))
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)))
     shape = Shape((box((0.05, 0.05, 0.1)),))
     cloud = shape.sample_surface(500, np.random.default_rng(0))[0]
     held = {"o": MotionScene([FLOOR], (shape, hand2obj)), "free": MotionScene([FLOOR], None)}

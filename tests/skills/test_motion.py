@@ -227,3 +227,18 @@ def test_start_tolerant_forgives_only_a_margin_the_arm_is_already_inside():
     touch = (Shape((box((0.4, 0.4, 0.02)),)), transform_from(np.eye(3), T[:3, 3] + [0, 0, -0.12]))
     chk2 = ArmCollisionChecker(m, [touch], margin=0.01)
     assert not start_tolerant(chk2, READY, 0.35)(READY)
+
+
+def test_the_collision_model_holds_the_fingers_as_the_hand_reports_them():
+    """Curled distal links (after the breakaway) reach where the coupled model has none."""
+    m = ArmModel()
+    q = np.array([0.0, 0.6, 0.0, 1.6, 0.0, 0.9, 0.0])
+    prox = (0.3, 0.3, 0.3)
+    curled = (1.3, 1.3, 1.3)
+    tip = m.moving_poses(q, prox, 0.0, curled)[-1] @ np.array([0.0, 0.0, 0.045, 1.0])     # F3's distal tip
+    tip_coupled = m.moving_poses(q, prox)[-1] @ np.array([0.0, 0.0, 0.045, 1.0])
+    assert np.linalg.norm(tip[:3] - tip_coupled[:3]) > 0.03
+    obstacle = [(Shape((box((0.012, 0.012, 0.012)),)), transform_from(np.eye(3), tip[:3]))]
+    kw = {"margin": 0.0, "self_collision": False, "check_body": False, "finger_angles": prox}
+    assert ArmCollisionChecker(m, obstacle, **kw).is_valid(q)                        # the coupled hand misses it
+    assert not ArmCollisionChecker(m, obstacle, distal_angles=curled, **kw).is_valid(q)
