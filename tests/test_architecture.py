@@ -66,3 +66,9 @@ def test_importing_every_skill_and_placer_module_loads_no_simulator() -> None:
                          check=True)
     n, bad = res.stdout.strip().splitlines()[-1].split(" ", 1)
     assert int(n) > 30 and bad == "[]"
+
+
+def test_worlds_import_no_skills_and_no_executive() -> None:
+    # the world and the robot interface are below the skills: an experiment that composes
+    # skills with the pybullet world is a composition root (executive/cli/robot_trials.py)
+    assert _offending(_imports("worlds"), ("skills", "executive")) == []

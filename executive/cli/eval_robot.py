@@ -2,7 +2,7 @@
 
 Trains the SESO and NENO (shared-sparsity) scorers of the 10 object-area tasks on the
 single-object dataset, then runs seeded trials through the executor seam, one trial per job
-(:func:`worlds.bullet.robot_trials.run_trial`), and writes the robot.json contract.
+(:func:`executive.cli.robot_trials.run_trial`), and writes the robot.json contract.
 """
 
 from __future__ import annotations
@@ -106,10 +106,10 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
                                             "seconds (0 = no limit)"),
           ) -> None:
     """The paper's robotic experiment: grasp, perceive, score, (simulate), plan, place, verify."""
+    from executive.cli.robot_trials import TASKS, TrialConfig, TrialJob, run_trial  # noqa: PLC0415
     from placer_core.evaluation.robot import PAPER, neno_params, summarise_trials  # noqa: PLC0415
     from placer_core.evaluation.single import SingleEvalConfig  # noqa: PLC0415
     from placer_core.parallel import LocalExecutor, chunks  # noqa: PLC0415
-    from worlds.bullet.robot_trials import TASKS, TrialConfig, TrialJob, run_trial  # noqa: PLC0415
 
     t0 = time.perf_counter()
     task_list: list[tuple[str, str]] = []
@@ -207,8 +207,8 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
 
 def markdown(result: dict[str, Any]) -> str:
     """The table of ours vs the paper's (per task and average)."""
+    from executive.cli.robot_trials import TASKS  # noqa: PLC0415
     from placer_core.evaluation.robot import PAPER  # noqa: PLC0415
-    from worlds.bullet.robot_trials import TASKS  # noqa: PLC0415
 
     def f(v: Any, pct: bool) -> str:
         return "-" if v is None else (f"{v:.0f}" if pct else f"{v:.1f}")

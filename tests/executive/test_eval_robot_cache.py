@@ -29,7 +29,7 @@ def test_each_models_condition_gets_scorers_trained_on_its_own_clouds(tmp_path: 
     """"without" models: the scorer comes from the partial-cloud features (raw=True), "with": the models'."""
     from dataclasses import dataclass  # noqa: PLC0415
 
-    import worlds.bullet.robot_trials as rt  # noqa: PLC0415
+    import executive.cli.robot_trials as rt  # noqa: PLC0415
 
     @dataclass
     class FakePair:

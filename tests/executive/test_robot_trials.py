@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from executive.cli.robot_trials import TASKS
 from placer_core.evaluation.robot import summarise_trials
-from worlds.bullet.robot_trials import TASKS
 
 CONTRACT = {"object", "area", "scenario", "models", "R0", "P_s", "P_p", "failures"}
 
@@ -50,7 +50,7 @@ class _Upright:
 
 @pytest.mark.sim
 def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
-    from worlds.bullet.robot_trials import TrialJob, run_trial  # noqa: PLC0415
+    from executive.cli.robot_trials import TrialJob, run_trial  # noqa: PLC0415
 
     out = run_trial(TrialJob("plate", "flat", "SESO", "without", 3, _Upright()))
     assert {"object", "area", "scenario", "models", "R0", "stable", "preferred", "failure", "seconds"} <= set(out)
@@ -62,8 +62,8 @@ def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
 
 
 def test_further_hand_clear_placements_join_the_clear_ones_by_score_and_the_blocked_stay_last() -> None:
+    from executive.cli.robot_trials import merge_clear  # noqa: PLC0415
     from skills.goals import Placement  # noqa: PLC0415
-    from worlds.bullet.robot_trials import merge_clear  # noqa: PLC0415
 
     first = np.array([3.0, 2.0, 1.0, 0.5])      # the placer's scores: two clear, two blocked
     ranked = [Placement(f"o@a#{k}", "o", "a", world2obj=np.eye(4), score=float(s), extra={"rank": k + 1})
