@@ -20,6 +20,7 @@ Sensing: only the arm's encoders and the hand's finger sensing (``Robot`` interf
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,11 @@ class PlaceConfig(BaseModel):
         dt: physics step, s.
         start_tol: largest joint difference from the plan's start configuration, rad.
         base_tol: largest base displacement since planning (odometry), m.
-        collision_tol: joint tracking error in transit that counts as a collision, rad.
+        collision_tol: joint tracking error in transit that counts as a collision, rad: the
+            distance from the arm to the nearest of the set-points sent in the last
+            ``lag_window_s`` (a position-controlled joint follows a fast segment late: measured,
+            the wrist 0.20 rad behind at 2.4 rad/s, moving at 1.95 rad/s, blocked by nothing).
+        lag_window_s: how late the arm may follow its set-points, s.
         contact_tol: palm lag behind its set-point in the descent that counts as contact, m.
         contact_after: fraction of the descent before which lag is not taken as contact.
         settle_s: at most this long to settle at pre-place and after the descent, s.
@@ -60,6 +65,7 @@ class PlaceConfig(BaseModel):
     start_tol: float = 0.05
     base_tol: float = 0.02
     collision_tol: float = 0.2
+    lag_window_s: float = 0.15
     contact_tol: float = 0.008
     contact_after: float = 0.3
     settle_s: float = 1.5
@@ -212,11 +218,16 @@ class PlaceSkill(SkillBase):
     def _begin(self, phase: str, traj: Trajectory) -> None:
         arm, robot = self.robot.arm, self.robot
 
+        self._recent: deque[FloatArray] = deque()
+
         def set_targets(q: FloatArray) -> None:
             self._cmd = np.asarray(q, dtype=np.float64)
+            self._recent.append(self._cmd)
             arm.set_joint_targets(self._cmd)
 
         self._follower = TrajectoryFollower(traj, set_targets, robot.sim_step, self.config.dt)
+        self._recent = deque(maxlen=max(1, int(round(self.config.lag_window_s / (self.config.dt
+                                                                                  * self._follower.stride)))))
         self.phase, self._phase_steps = phase, 0
 
     def _advance(self, watch_collision: bool, watch_grasp: bool = True) -> SkillResult | None:
@@ -228,7 +239,9 @@ class PlaceSkill(SkillBase):
             if watch_grasp and (bad := self._grasp_lost()) is not None:
                 return bad
             if watch_collision:
-                err = float(np.max(np.abs(self.robot.arm.joint_positions() - self._cmd)))
+                # behind the latest set-point but where one of the last few was: following, late
+                q = self.robot.arm.joint_positions()
+                err = min(float(np.max(np.abs(q - c))) for c in (self._recent or [self._cmd]))
                 if err > cfg.collision_tol:
                     self._hold()
                     return self._fail(FailureReason.COLLISION, f"arm blocked in {self.phase} (lag {err:.2f} rad)",

@@ -6,7 +6,7 @@ from placer_core.geometry import invert_transform, transform_from
 from placer_core.shapes import Shape, box
 from skills.base import Fault, FaultInjector, FaultKind
 from skills.goals import PlaceGoal, Placement, PlanGoal
-from skills.place import PlaceSkill
+from skills.place import PlaceConfig, PlaceSkill
 from skills.plan import MotionScene, PlacePlan, PlanSkill
 from skills.result import FailureReason
 from worlds.robot import kinematics as kin
@@ -24,6 +24,8 @@ class FakeArm:
         self.q = READY.copy()
         self.target = READY.copy()
         self.blocked_after: int | None = None
+        self.delay_steps = 0          # follows the set-point sent this many physics steps before
+        self._sent: list[np.ndarray] = []
         self.steps = 0
         lower, upper, max_velocity = kin.WAM_LOWER, kin.WAM_UPPER, kin.WAM_MAX_VELOCITY
         self.lower, self.upper, self.max_velocity = lower, upper, max_velocity
@@ -34,6 +36,7 @@ class FakeArm:
 
     def set_joint_targets(self, q):
         self.target = np.clip(np.asarray(q, dtype=float), self.lower, self.upper)
+        self._sent.append(self.target.copy())
 
     def at_target(self, tol=0.01):
         return bool(np.all(np.abs(self.q - self.target) < tol))
@@ -44,6 +47,10 @@ class FakeArm:
     def step(self):
         self.steps += 1
         if self.blocked_after is not None and self.steps > self.blocked_after:
+            return
+        if self.delay_steps:   # a late position controller: exactly where the trajectory was
+            k = len(self._sent) - 1 - self.delay_steps // 2   # set-points come every 2 steps
+            self.q = self._sent[max(0, k)].copy() if self._sent else self.q
             return
         d = np.clip(self.target - self.q, -self.max_velocity / 240, self.max_velocity / 240)
         self.q = self.q + d
@@ -250,6 +257,19 @@ def test_place_dropped_collision_lost_and_injected():
     assert res.reason is FailureReason.COLLISION
     assert np.allclose(robot.arm.target, robot.arm.q)        # stopped where it is
     assert robot.hand.closed                                 # the object is still held
+
+    # late (80 ms behind the trajectory, measured: the wrist 0.20 rad behind at 2.4 rad/s) is not blocked
+    robot = FakeRobot()
+    far = _plan(robot, far_w2o, [_table_under(far_w2o)])
+    robot.arm.delay_steps = 20
+    lag = max(float(np.max(np.abs(far.data["trajectory"].transit.sample(t) - far.data["trajectory"].transit.sample(
+        t - 20 / 240)))) for t in np.linspace(20 / 240, far.data["trajectory"].transit.duration, 50))
+    cfg = PlaceConfig(collision_tol=0.08)
+    assert lag > cfg.collision_tol                           # the old test (lag behind the latest) would fail it
+    skill = PlaceSkill(robot, cfg)
+    skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=far_w2o), far.data["trajectory"]))
+    res = _run(skill)
+    assert res.reason is not FailureReason.COLLISION, res.message
 
     robot = FakeRobot()
     robot.hand.holding = False
