@@ -230,11 +230,17 @@ def _start(skill, goal):
 
 
 def test_the_finger_model_follows_the_distal_angles_the_hand_reports_after_the_breakaway():
-    """Closed on a wide box at the palm, a proximal link stops and its distal one curls on: the model follows."""
+    """A proximal link stopped, its distal one curled on (the breakaway): the model follows the hand."""
     w = world_in_front("table-small", "table-small")
     r = w.robot
     shape = Shape((box((0.10, 0.10, 0.10)),))
     assert grasp_into_hand(w, shape, 0.2, transform_from(rot_x(np.pi), (0, 0, 0.06)))
+    # the held box no longer collides with the fingers, so they stay where they stalled; curl the
+    # distal joints on as a breakaway leaves them (measured on a plate: 1.17 / 1.08 / 0.18 rad
+    # against proximal 0.09 / -0.31 / 0.27)
+    for k, curl in enumerate((0.9, 0.6, 0.0)):
+        j = r.joints.joint[f"bh_f{k + 1}_distal"]
+        w.client.resetJointState(r.body, j, w.client.getJointState(r.body, j)[0] + curl)
     st = r.hand.state()
     assert st.distal_angles is not None
     coupled = [a / 3.0 for a in st.finger_angles]

@@ -383,6 +383,7 @@ class BarrettHand:
 
     def _touching(self) -> list[set[int]]:
         c, r = self._r.client, self._r
+        held = self.held_body if self._constraint is not None else None
         out = []
         for links in self._links:
             bodies: set[int] = set()
@@ -390,6 +391,10 @@ class BarrettHand:
                 for cp in c.getContactPoints(bodyA=r.body, linkIndexA=link):
                     if cp[2] != r.body:
                         bodies.add(int(cp[2]))
+                # a held object no longer collides with the fingers (see update), so it makes no
+                # contact points; the finger still presses on it, as its tactile pads would tell
+                if held is not None and c.getClosestPoints(r.body, held, 0.003, linkIndexA=link):
+                    bodies.add(held)
             out.append(bodies)
         return out
 
@@ -422,7 +427,7 @@ class BarrettHand:
             if t >= self._release_at or max(self.finger_angles()) < 0.1:
                 self._release()
             return
-        if self._unfiltered:
+        if self._unfiltered and self._constraint is None:
             self._restore_collisions()
         if self._constraint is not None:
             slip = self._slip_time is not None and t >= self._slip_time
@@ -457,6 +462,15 @@ class BarrettHand:
         # constraint gave way by 1-2 cm between in-hand views, at 5000 N by ~1 mm (no better above)
         c.changeConstraint(self._constraint, maxForce=5000.0)
         self._hold_fingers()
+        # the constraint is the grasp from here: the finger links stop colliding with the held
+        # object (held still, they stayed pressed into it and their contacts pushed it about in
+        # the hand: a martini glass moved 6 mm / 3.5 deg between two in-hand views, and the
+        # fused cloud of the five had a median error of 3.5 mm); they collide again once clear
+        # of it after the constraint is gone (opened, slipped, dropped)
+        for links in self._links:
+            for link in links:
+                c.setCollisionFilterPair(r.body, b, link, -1, 0)
+                self._unfiltered.append((b, link))
         self.held_body = b
         if f.grasp_slip_prob > 0 and r.rng.random() < f.grasp_slip_prob:
             self._slip_time = t + f.slip_delay_s
