@@ -20,7 +20,6 @@ Sensing: only the arm's encoders and the hand's finger sensing (``Robot`` interf
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -29,7 +28,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray
 from skills.base import Fault, FaultInjector, FaultKind, SkillBase
 from skills.goals import PlaceGoal
-from skills.motion.trajectory import Trajectory, TrajectoryFollower, time_parameterise
+from skills.motion.trajectory import LagMonitor, Trajectory, TrajectoryFollower, time_parameterise
 from skills.plan import PlacePlan
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
@@ -102,6 +101,7 @@ class PlaceSkill(SkillBase):
         self._phase_steps = 0
         self._contact = False
         self._cmd: FloatArray = np.zeros(7)
+        self._lag = LagMonitor(self.config.lag_window_s, self.config.dt)
 
     # -- SkillBase ------------------------------------------------------------------------
     def _start(self, goal: PlaceGoal) -> None:
@@ -218,16 +218,13 @@ class PlaceSkill(SkillBase):
     def _begin(self, phase: str, traj: Trajectory) -> None:
         arm, robot = self.robot.arm, self.robot
 
-        self._recent: deque[FloatArray] = deque()
-
         def set_targets(q: FloatArray) -> None:
             self._cmd = np.asarray(q, dtype=np.float64)
-            self._recent.append(self._cmd)
+            self._lag.sent(self._cmd)
             arm.set_joint_targets(self._cmd)
 
         self._follower = TrajectoryFollower(traj, set_targets, robot.sim_step, self.config.dt)
-        self._recent = deque(maxlen=max(1, int(round(self.config.lag_window_s / (self.config.dt
-                                                                                  * self._follower.stride)))))
+        self._lag = LagMonitor(self.config.lag_window_s, self.config.dt, self._follower.stride)
         self.phase, self._phase_steps = phase, 0
 
     def _advance(self, watch_collision: bool, watch_grasp: bool = True) -> SkillResult | None:
@@ -239,9 +236,7 @@ class PlaceSkill(SkillBase):
             if watch_grasp and (bad := self._grasp_lost()) is not None:
                 return bad
             if watch_collision:
-                # behind the latest set-point but where one of the last few was: following, late
-                q = self.robot.arm.joint_positions()
-                err = min(float(np.max(np.abs(q - c))) for c in (self._recent or [self._cmd]))
+                err = self._lag.lag(self.robot.arm.joint_positions())
                 if err > cfg.collision_tol:
                     self._hold()
                     return self._fail(FailureReason.COLLISION, f"arm blocked in {self.phase} (lag {err:.2f} rad)",

@@ -33,7 +33,7 @@ from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import TOP_DOWN, solve_ik
 from skills.motion.ompl_adapter import plan_joint_path
-from skills.motion.trajectory import TrajectoryFollower, time_parameterise
+from skills.motion.trajectory import LagMonitor, TrajectoryFollower, time_parameterise
 from skills.plan import MotionScene
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
@@ -70,7 +70,10 @@ class StowConfig(BaseModel):
         check_resolution: dense re-check step of the final path, rad.
         start_escape_rad: collisions present at the start are forgiven this close to it, rad.
         velocity_scale: fraction of the joint speed limits used.
-        collision_tol: joint lag (rad) behind the set-points that means the arm is blocked.
+        collision_tol: joint lag (rad) behind the set-points that means the arm is blocked: the
+            distance to the nearest set-point of the last ``lag_window_s`` (see
+            :class:`skills.motion.trajectory.LagMonitor`).
+        lag_window_s: how late the arm may follow its set-points, s.
         steps_per_tick: physics steps per :meth:`step`.
         physics_hz: physics steps per second.
         seed: IK restarts and OMPL seed.
@@ -93,6 +96,7 @@ class StowConfig(BaseModel):
     start_escape_rad: float = 0.35
     velocity_scale: float = 0.6
     collision_tol: float = 0.35
+    lag_window_s: float = 0.15
     steps_per_tick: int = 24
     physics_hz: float = 240.0
     seed: int = 0
@@ -156,6 +160,7 @@ class StowSkill(SkillBase):
         self.arm_model = arm_model if arm_model is not None else ArmModel()
         self._follower: TrajectoryFollower | None = None
         self._cmd = np.zeros(7)
+        self._lag = LagMonitor(self.config.lag_window_s, 1.0 / self.config.physics_hz)
 
     def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
         """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
@@ -224,9 +229,11 @@ class StowSkill(SkillBase):
 
         def set_targets(q: FloatArray) -> None:
             self._cmd = np.asarray(q, dtype=np.float64)
+            self._lag.sent(self._cmd)
             arm.set_joint_targets(self._cmd)
 
         self._follower = TrajectoryFollower(traj, set_targets, self.robot.sim_step, 1.0 / cfg.physics_hz)
+        self._lag = LagMonitor(cfg.lag_window_s, 1.0 / cfg.physics_hz, self._follower.stride)
         self._checks = out.checks
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=out.checks)
@@ -236,7 +243,7 @@ class StowSkill(SkillBase):
         f = self._follower
         assert f is not None
         f.step(cfg.steps_per_tick)
-        lag = float(np.max(np.abs(arm.joint_positions() - self._cmd)))
+        lag = self._lag.lag(arm.joint_positions())
         if lag > cfg.collision_tol:
             self._halt_arm()
             return SkillResult.failure(FailureReason.COLLISION, f"arm blocked while stowing (lag {lag:.2f} rad)")

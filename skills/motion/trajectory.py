@@ -6,11 +6,13 @@ acceleration limit (trapezoidal profiles; the speed at a waypoint is zero where 
 turns by more than ``corner_deg``, else the smaller of the two segments' limits), via a
 forward-backward pass over the waypoints.  :class:`Trajectory` samples it at any time;
 :class:`TrajectoryFollower` streams set-points to an arm, a bounded number of physics steps
-per call.
+per call; :class:`LagMonitor` tells an arm that follows its set-points late from one that is
+stopped.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -175,4 +177,34 @@ class TrajectoryFollower:
         return taken
 
 
-__all__ = ["Trajectory", "TrajectoryFollower", "WAM_MAX_ACCELERATION", "time_parameterise"]
+class LagMonitor:
+    """How far a position-controlled arm is from the set-points it was sent lately.
+
+    A joint follows a fast segment late (measured in a robot trial: the wrist 0.20 rad behind
+    its latest set-point at 2.4 rad/s, moving at 1.95 rad/s, with nothing touching the arm), so
+    the distance to the latest set-point alone reads as a collision.  The lag here is the
+    distance to the nearest of the set-points sent in the last ``window_s``: small for an arm
+    that follows late, growing for one that is stopped.
+
+    Args:
+        window_s: how late the arm may follow, s.
+        dt: physics step, s.
+        stride: physics steps between set-points (the follower's).
+    """
+
+    def __init__(self, window_s: float, dt: float, stride: int = 1) -> None:
+        self._recent: deque[FloatArray] = deque(maxlen=max(1, int(round(window_s / (dt * max(1, stride))))))
+
+    def sent(self, q: FloatArray) -> None:
+        """Record a set-point (7,) as it is sent, rad."""
+        self._recent.append(np.asarray(q, dtype=np.float64))
+
+    def lag(self, q: FloatArray) -> float:
+        """L-inf distance (rad) of the measured joints ``q`` (7,) from the nearest recent set-point (0 if none)."""
+        if not self._recent:
+            return 0.0
+        q = np.asarray(q, dtype=np.float64)
+        return min(float(np.max(np.abs(q - c))) for c in self._recent)
+
+
+__all__ = ["LagMonitor", "Trajectory", "TrajectoryFollower", "WAM_MAX_ACCELERATION", "time_parameterise"]

@@ -1,6 +1,7 @@
 """Plan and place skills against a kinematic fake robot: success and every failure reason."""
 
 import numpy as np
+import pytest
 
 from placer_core.geometry import invert_transform, transform_from
 from placer_core.shapes import Shape, box
@@ -338,6 +339,37 @@ def test_stow_brings_the_hand_and_the_held_box_in_over_the_base_without_touching
     n = robot.arm.steps
     _, again = _stow(robot, [table])
     assert again.ok and not again.data["moved"] and robot.arm.steps == n
+
+
+def test_lag_monitor_tells_a_late_arm_from_a_stopped_one():
+    from skills.motion.trajectory import LagMonitor
+    mon = LagMonitor(window_s=0.15, dt=1 / 240, stride=2)     # 18 set-points kept
+    ramp = [np.full(7, 2.4 * k * 2 / 240) for k in range(60)]  # 2.4 rad/s, a set-point every 2 steps
+    for q in ramp:
+        mon.sent(q)
+    assert mon.lag(ramp[-11]) == 0.0                          # 83 ms behind: following late
+    assert mon.lag(ramp[-30]) == pytest.approx(2.4 * 12 * 2 / 240)  # 12 set-points older than the window
+    assert LagMonitor(0.15, 1 / 240).lag(READY) == 0.0        # nothing sent yet
+
+
+def test_stow_tells_an_arm_that_follows_late_from_a_blocked_one():
+    from skills.stow import StowConfig, StowGoal, StowSkill
+    cfg = StowConfig(collision_tol=0.05)
+    robot = FakeRobot()
+    robot.arm.delay_steps = 20                                # 83 ms behind its set-points
+    skill = StowSkill(robot, lambda: MotionScene([], (OBJ, H2O)), cfg)
+    skill.start(StowGoal())
+    res = _run(skill)
+    assert res.ok and res.data["moved"], res.message
+    trail = np.array(robot.arm._sent)
+    assert np.abs(np.diff(trail[::10], axis=0)).max() > cfg.collision_tol   # lag behind the latest would fail it
+    robot = FakeRobot()
+    robot.arm.blocked_after = 20
+    skill = StowSkill(robot, lambda: MotionScene([], (OBJ, H2O)), cfg)
+    skill.start(StowGoal())
+    res = _run(skill)
+    assert res.reason is FailureReason.COLLISION, res.message
+    assert np.allclose(robot.arm.target, robot.arm.q)         # held where it stopped
 
 
 def test_stow_fails_without_moving_when_no_carry_pose_is_free():
