@@ -176,6 +176,12 @@ def _true_pose_ok(client: Any, body: int, com: FloatArray, release: FloatArray, 
     return True, "stable", W
 
 
+def _pose_gap(a: FloatArray, b: FloatArray) -> dict[str, float]:
+    """Distance (mm) and rotation angle (deg) between two (4, 4) world2obj poses."""
+    return {"mm": round(1000.0 * float(np.linalg.norm(a[:3, 3] - b[:3, 3])), 1),
+            "deg": round(float(np.degrees(rotation_angle(a[:3, :3], b[:3, :3]))), 1)}
+
+
 def run_trial(job: TrialJob) -> dict[str, Any]:
     """Run one trial in a fresh physics client; returns the outcome (see the module docstring).
 
@@ -184,7 +190,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         "stable", "preferred" (ground truth), "R0" (rank of the first candidate passing the
         simulated check, with models; None without), "executed_rank", "failure" (reason or
         None), "stage", "message", "model_id", "checks", "plans", "plan_failures" ({reason: n} of
-        the placements the planner could not reach), "seconds", "stability_reason"}.
+        the placements the planner could not reach), "seconds", "stability_reason", and once placed
+        "release_error" (the object at the hand's release against the plan) and "settle" (its
+        pose when scored against the release), each {"mm", "deg"} (ground truth, scoring only)}.
     """
     global _LIB  # noqa: PLW0603
     from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, RankForGraspGoal, VerifyGoal  # noqa: PLC0415
@@ -411,6 +419,10 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         out["stable"] = bool(stable and res.ok)
         out["preferred"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
         out["stability_reason"] = why
+        # how far the hand's release was from the plan, and how far the object went after it
+        if chosen.world2obj is not None:
+            out["release_error"] = _pose_gap(release[0], chosen.world2obj)
+        out["settle"] = _pose_gap(W, release[0])
         out["ok"] = bool(res.ok and verify_fail is None)
         if place_fail is not None:
             return fail(*place_fail)

@@ -57,6 +57,11 @@ def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
     assert out["object"] == "plate" and out["models"] == "without" and out["R0"] is None
     assert out["failure"] is not None or out["verify"] == "ok"
     assert out["preferred"] <= out["stable"]            # preferred counts only stable placements
+    if out["stage"] not in ("grasp", "perceive", "plan", "check"):   # placed: where, against the plan
+        assert set(out["release_error"]) == {"mm", "deg"} and set(out["settle"]) == {"mm", "deg"}
+        assert out["release_error"]["mm"] < 30.0           # released where it was planned to go, roughly
+        if out["stable"]:                               # the labels' limits: 2 cm, 15 deg from the release
+            assert out["settle"]["mm"] <= 20.0 and out["settle"]["deg"] <= 15.0
     row = summarise_trials([out], [("plate", "flat")])["tasks"][0]
     assert CONTRACT <= set(row) and row["P_s"] in (0.0, 100.0)
 
