@@ -16,7 +16,8 @@ arm's shoulder hides low places near the base (``skills.navigation.sight``). Sti
 view are on average more than ``max_change_m`` from the second view's (or most are gone) ->
 ``unstable``; the observed orientation is more than the goal's tolerance (15 deg) off the
 intended one (the tilt of its up axis; the yaw about it is not judged) ->
-``wrong_orientation``.
+``wrong_orientation``; given ``max_offset_m``, found farther than that from the plan ->
+``unstable`` (it slid after the release, before the first view).
 
 :func:`first_passing_placement`: with a known object model, check the top-scored placements
 with an injected rigid-body test ``check_placement(model_id, world2obj, area_id) -> bool`` (in
@@ -61,6 +62,10 @@ class VerifyConfig(BaseModel):
             (horizontally), m; 0: no search.
         search_dz: ... at most this far above or below the planned height, m (an object found
             lower has fallen off its support).
+        max_offset_m: an object found farther than this from the plan (its frame's origin) slid
+            or rolled after the release, before the first view: ``unstable`` (the labels allow
+            2 cm from the release; the in-hand estimate adds its own error); None: not judged
+            (a tidy mission takes an object standing a few cm off as placed).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -73,6 +78,7 @@ class VerifyConfig(BaseModel):
     min_fraction: float = 0.4
     search_radius: float = 0.12
     search_dz: float = 0.03
+    max_offset_m: float | None = None
 
 
 class VerifySkill(SkillBase):
@@ -91,7 +97,8 @@ class VerifySkill(SkillBase):
 
     SUCCESS data: ``world2obj`` (observed), ``stable`` (True), ``angle_deg``, ``shift_m``,
     ``stowed`` (whether the arm was stowed, or tried to, for the views), ``offset_m`` (how far
-    from the plan it was found, horizontally; 0 when found by the ICP from the plan).
+    from the plan it was found, horizontally; 0 when found by the ICP from the plan),
+    ``offset_3d_m`` (the observed pose's distance from the plan).
     """
 
     name = "verify"
@@ -212,6 +219,11 @@ class VerifySkill(SkillBase):
         if change > cfg.max_change_m:
             return SkillResult.failure(FailureReason.UNSTABLE, f"moved: its points {change * 100:.1f} cm from where "
                                        f"they were {g.settle_s:.0f} s before", stable=False, **data)
+        off = float(np.linalg.norm(W[:3, 3] - self._planned[:3, 3]))
+        data["offset_3d_m"] = off
+        if cfg.max_offset_m is not None and off > cfg.max_offset_m:
+            return SkillResult.failure(FailureReason.UNSTABLE, f"found {off * 100:.1f} cm from the plan: it slid after "
+                                       "the release", stable=False, **data)
         if angle > g.orientation_tolerance_deg:
             return SkillResult.failure(FailureReason.WRONG_ORIENTATION, f"{angle:.1f} deg off the intended orientation",
                                        stable=True, **data)

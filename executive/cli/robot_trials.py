@@ -79,6 +79,9 @@ class TrialConfig(BaseModel):
         grasp_candidates: further raw candidates drawn once the grasp is known, of which only
             those the hand clears are featurised, scored and ranked with the clear ones of the
             first ``n_candidates`` (R0 stays the figure of those first ones); 0 for none.
+        verify_max_offset: verify calls an object found farther than this from the plan
+            unstable (the labels' 2 cm from the release, and 1 cm for the in-hand estimate and the
+            view), m.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -99,6 +102,7 @@ class TrialConfig(BaseModel):
     grasp_jitter: float = 0.01
     grasp_jitter_deg: float = 5.0
     grasp_candidates: int = 1500
+    verify_max_offset: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -182,6 +186,17 @@ def _pose_gap(a: FloatArray, b: FloatArray) -> dict[str, float]:
             "deg": round(float(np.degrees(rotation_angle(a[:3, :3], b[:3, :3]))), 1)}
 
 
+def _cloud_offset_mm(believed: FloatArray, true: FloatArray) -> float:
+    """Median distance (mm) of the believed object points (N, 3) from the true ones (M, 3), both world.
+
+    Frame-free: without a model the robot's object frame is its cloud's, and a symmetric
+    object's placement may be turned about its axis for the grasp.
+    """
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    return round(1000.0 * float(np.median(cKDTree(true).query(believed)[0])), 1)
+
+
 def run_trial(job: TrialJob) -> dict[str, Any]:
     """Run one trial in a fresh physics client; returns the outcome (see the module docstring).
 
@@ -191,8 +206,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         simulated check, with models; None without), "executed_rank", "failure" (reason or
         None), "stage", "message", "model_id", "checks", "plans", "plan_failures" ({reason: n} of
         the placements the planner could not reach), "seconds", "stability_reason", and once placed
-        "release_error" (the object at the hand's release against the plan) and "settle" (its
-        pose when scored against the release), each {"mm", "deg"} (ground truth, scoring only)}.
+        "release_offset_mm" (median distance of the object cloud the robot believed it placed
+        from the true object at the hand's release) and "settle" (the object's pose when scored
+        against the release, {"mm", "deg"}) (ground truth, scoring only)}.
     """
     global _LIB  # noqa: PLW0603
     from skills.goals import GraspGoal, PerceiveObjectGoal, PlaceGoal, Placement, PlanGoal, RankForGraspGoal, VerifyGoal  # noqa: PLC0415
@@ -202,7 +218,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     from skills.place import PlaceConfig, PlaceSkill  # noqa: PLC0415
     from skills.plan import MotionScene, PlanConfig, PlanSkill  # noqa: PLC0415
     from skills.rank_grasp import RankForGraspSkill  # noqa: PLC0415
-    from skills.verify import VerifySkill, first_passing_placement  # noqa: PLC0415
+    from skills.verify import VerifyConfig, VerifySkill, first_passing_placement  # noqa: PLC0415
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
@@ -408,7 +424,8 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         verify_fail = None
         if res.ok:
             cloud = o_local if obs.model_id is None else model.shape.sample_surface(3000, np.random.default_rng(0))[0]
-            vres = _run(VerifySkill(robot, lambda o: cloud), VerifyGoal(job.object_id, chosen, settle_s=cfg.settle_s),
+            vres = _run(VerifySkill(robot, lambda o: cloud, VerifyConfig(max_offset_m=cfg.verify_max_offset)),
+                        VerifyGoal(job.object_id, chosen, settle_s=cfg.settle_s),
                         cfg.max_ticks)
             out["verify"] = "ok" if vres.ok else str(vres.reason)
             if not vres.ok:
@@ -419,9 +436,12 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         out["stable"] = bool(stable and res.ok)
         out["preferred"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
         out["stability_reason"] = why
-        # how far the hand's release was from the plan, and how far the object went after it
+        # how far the object was at the release from where the robot believed it put it, and how
+        # far it went after it
         if chosen.world2obj is not None:
-            out["release_error"] = _pose_gap(release[0], chosen.world2obj)
+            out["release_offset_mm"] = _cloud_offset_mm(transform_points(chosen.world2obj, o_local),
+                                                        transform_points(release[0], obj.shape.sample_surface(
+                                                            5000, np.random.default_rng(0))[0]))
         out["settle"] = _pose_gap(W, release[0])
         out["ok"] = bool(res.ok and verify_fail is None)
         if place_fail is not None:

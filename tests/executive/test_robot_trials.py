@@ -58,8 +58,8 @@ def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
     assert out["failure"] is not None or out["verify"] == "ok"
     assert out["preferred"] <= out["stable"]            # preferred counts only stable placements
     if out["stage"] not in ("grasp", "perceive", "plan", "check"):   # placed: where, against the plan
-        assert set(out["release_error"]) == {"mm", "deg"} and set(out["settle"]) == {"mm", "deg"}
-        assert out["release_error"]["mm"] < 30.0           # released where it was planned to go, roughly
+        assert set(out["settle"]) == {"mm", "deg"}
+        assert out["release_offset_mm"] < 20.0              # released where it was believed to go, roughly
         if out["stable"]:                               # the labels' limits: 2 cm, 15 deg from the release
             assert out["settle"]["mm"] <= 20.0 and out["settle"]["deg"] <= 15.0
     row = summarise_trials([out], [("plate", "flat")])["tasks"][0]

@@ -9,7 +9,7 @@ from placer_core.geometry import rot_x, rot_z, transform_points
 from skills.fake import FakeSkill
 from skills.goals import Placement, VerifyGoal
 from skills.result import FailureReason, SkillResult
-from skills.verify import VerifySkill, first_passing_placement
+from skills.verify import VerifyConfig, VerifySkill, first_passing_placement
 from worlds.library.objects import get_object
 from worlds.robot.interface import CameraFrame, CameraIntrinsics
 
@@ -53,8 +53,8 @@ class FakeRobot:
 PLANNED = _pose(np.eye(3), (0.8, 0.0, 0.5))
 
 
-def _verify(pose_at) -> SkillResult:  # type: ignore[no-untyped-def]
-    sk = VerifySkill(FakeRobot(pose_at), lambda o: CLOUD)  # type: ignore[arg-type]
+def _verify(pose_at, config: VerifyConfig | None = None) -> SkillResult:  # type: ignore[no-untyped-def]
+    sk = VerifySkill(FakeRobot(pose_at), lambda o: CLOUD, config)  # type: ignore[arg-type]
     sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
     for _ in range(500):
         r = sk.step()
@@ -114,6 +114,14 @@ def test_verify_finds_an_object_resting_a_few_centimetres_off_its_plan() -> None
     assert res.ok and res.data["offset_m"] == pytest.approx(0.072, abs=0.006)
     # below the planned height it has fallen off its support: lost
     assert _verify(lambda t: _pose(np.eye(3), (0.86, 0.04, 0.42))).reason is FailureReason.OBJECT_LOST
+
+
+def test_verify_with_an_offset_limit_calls_an_object_that_slid_off_its_plan_unstable() -> None:
+    slid = lambda t: _pose(rot_z(0.4), (0.86, 0.04, 0.5))     # noqa: E731  at rest, 7.2 cm off the plan
+    res = _verify(slid, VerifyConfig(max_offset_m=0.03))
+    assert res.reason is FailureReason.UNSTABLE and res.data["offset_3d_m"] == pytest.approx(0.072, abs=0.006)
+    near = _verify(lambda t: _pose(rot_z(0.05), (0.815, 0.0, 0.5)), VerifyConfig(max_offset_m=0.03))
+    assert near.ok and near.data["offset_3d_m"] == pytest.approx(0.015, abs=0.004)
 
 
 def test_verify_success() -> None:
