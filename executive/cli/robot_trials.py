@@ -223,7 +223,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
-    from worlds.bullet.stability import StabilityTester  # noqa: PLC0415
+    from worlds.bullet.stability import StabilityTester, full_test_config  # noqa: PLC0415
     from worlds.catalog import ObjectModel  # noqa: PLC0415
     from worlds.datasets.single import model_clouds  # noqa: PLC0415
     from worlds.labels import orientation_preferences, preferred_mask  # noqa: PLC0415
@@ -356,7 +356,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
         # --- the paper's protocol: simulate the top ones (with models), then plan ------------
         check = None
         if obs.model_id is not None:
-            tester = StabilityTester()
+            tester = StabilityTester(full_test_config())   # the labels' 2 s in full: see there
             test_obj = model
 
             tested: dict[bytes, bool] = {}

@@ -114,7 +114,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
     from worlds.bullet.room import build_room  # noqa: PLC0415
-    from worlds.bullet.stability import StabilityTester  # noqa: PLC0415
+    from worlds.bullet.stability import StabilityTester, full_test_config  # noqa: PLC0415
     from worlds.library.objects import all_objects  # noqa: PLC0415
     from worlds.sampling import sampling_boxes  # noqa: PLC0415
     from worlds.scene import load_scene  # noqa: PLC0415
@@ -145,7 +145,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     # (measured, tidy-small): the default 3 mm bound rejected them all
     library = ModelLibrary.from_shapes({k: v.shape for k, v in lib_objects.items()}, n_points=4000, seed=0,
                                        config=RegistrationConfig(max_rmse=0.0045))
-    tester = StabilityTester() if check else None
+    tester = StabilityTester(full_test_config()) if check else None   # the labels' 2 s in full: see there
 
     def check_placement(model_id: str, world2obj: np.ndarray, area_id: str) -> bool:
         a = areas.get(area_id)

@@ -71,3 +71,24 @@ def test_early_exit_gives_the_full_two_second_verdict():
     fast.close()
     full.close()
     assert agree >= n - 1  # at most one borderline disagreement (Bullet noise)
+
+
+@pytest.mark.parametrize(("obj", "area", "world2obj"), [
+    # from the single-object test sets (bowl__rack3 #303, mug__rack2 #364), labelled stable
+    ("bowl", "rack3", [[-1.0, 0.0, 0.0, -0.04671168023879488], [0.0, 1.0, 0.0, -0.06051227971592791],
+                       [0.0, 0.0, -1.0, 0.13736383625450319], [0.0, 0.0, 0.0, 1.0]]),
+    ("mug", "rack2", [[0.0, 0.0, -1.0, -0.08520492040097641], [0.0, 1.0, 0.0, 0.0007620432220246186],
+                      [1.0, 0.0, 0.0, 0.22080455354698444], [0.0, 0.0, 0.0, 1.0]]),
+])
+def test_the_full_test_catches_a_placement_that_is_calm_early_and_goes_later(obj, area, world2obj):
+    from worlds.bullet.stability import full_test_config
+    from worlds.library.areas import get_area
+    from worlds.library.objects import get_object
+    o, a, W = get_object(obj), get_area(area), np.array(world2obj)
+    fast, full = StabilityTester(), StabilityTester(full_test_config())
+    early, whole = fast.test(o, W, a, np.eye(4)), full.test(o, W, a, np.eye(4))
+    fast.close()
+    full.close()
+    assert early.stable and early.steps <= 48                 # calm after 0.1-0.2 s
+    assert not whole.stable and whole.reason in ("moved", "rotated")
+    assert whole.displacement > 0.015 or whole.rotation_deg > 15.0   # measured 16.8 mm / 62.6, 135 mm / 17.3

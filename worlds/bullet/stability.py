@@ -45,6 +45,19 @@ class StabilityConfig(BaseModel):
     hz: int = 240
 
 
+def full_test_config() -> StabilityConfig:
+    """The labels' definition simulated for the whole 2 s, without the early exit.
+
+    The early exit (the labelling's speed-up) calls a placement stable once it has been calm
+    for ``settle_window_s``; an object creeping slower than the calm limits then slides later
+    (measured: a bowl in rack1 calm after 0.3 s at 4.4 mm / 2.9 deg, moved 26 mm / 11.5 deg by
+    2 s; the robot placed it and it slid 24.6 mm). Rare over the data (2 of 331 stable test
+    placements of six pairs) but the robot's pre-execution check picks among the few top-scored
+    placements, so it runs the test in full.
+    """
+    return StabilityConfig(early_exit=False)
+
+
 @dataclass(frozen=True)
 class StabilityResult:
     """Outcome of one test.
