@@ -158,6 +158,12 @@ def _library() -> Any:
 _LIB: Any = None
 
 
+def _gap(a: FloatArray, b: FloatArray) -> tuple[float, float]:
+    """Distance (m) and rotation angle (deg) between two (4, 4) world2obj poses."""
+    return (float(np.linalg.norm(a[:3, 3] - b[:3, 3])),
+            float(np.degrees(rotation_angle(a[:3, :3], b[:3, :3]))))
+
+
 def _true_pose_ok(client: Any, body: int, com: FloatArray, release: FloatArray, area_body: int,
                   below: tuple[int, ...]) -> tuple[bool, str, FloatArray]:
     """The labels' stability verdict on the executed placement (GROUND TRUTH, scoring only)."""
@@ -165,8 +171,7 @@ def _true_pose_ok(client: Any, body: int, com: FloatArray, release: FloatArray, 
 
     W = body_pose(client, body, com)
     lin, ang = client.getBaseVelocity(body)
-    d = float(np.linalg.norm(W[:3, 3] - release[:3, 3]))
-    r = float(np.degrees(rotation_angle(W[:3, :3], release[:3, :3])))
+    d, r = _gap(W, release)
     if float(np.linalg.norm(lin)) > 0.01 or float(np.degrees(np.linalg.norm(ang))) > 5.0:
         return False, "moving", W
     if d > 0.02:
@@ -181,9 +186,9 @@ def _true_pose_ok(client: Any, body: int, com: FloatArray, release: FloatArray, 
 
 
 def _pose_gap(a: FloatArray, b: FloatArray) -> dict[str, float]:
-    """Distance (mm) and rotation angle (deg) between two (4, 4) world2obj poses."""
-    return {"mm": round(1000.0 * float(np.linalg.norm(a[:3, 3] - b[:3, 3])), 1),
-            "deg": round(float(np.degrees(rotation_angle(a[:3, :3], b[:3, :3]))), 1)}
+    """Distance (mm) and rotation angle (deg) between two (4, 4) world2obj poses, rounded."""
+    d, r = _gap(a, b)
+    return {"mm": round(1000.0 * d, 1), "deg": round(r, 1)}
 
 
 def _cloud_offset_mm(believed: FloatArray, true: FloatArray) -> float:

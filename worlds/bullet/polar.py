@@ -337,20 +337,27 @@ class BarrettHand:
         fingers end up pressed into it (measured on a martini glass at the place: 270-680 N
         contact forces, the opening fingers stuck at their closed angle for 0.4 s, then
         dragging the glass 4-6 cm once free, so it fell over). A real hand opens off the
-        surface it pressed on; here the fingers stop colliding with the held object while they
-        open, the constraint keeps the object where the arm put it until they are open
-        (``release_hold_s`` at most), and collisions come back once each finger is clear of it.
+        surface it pressed on; here the fingers do not collide with the held object while they
+        open (nor since the constraint was made), the constraint keeps the object where the arm
+        put it until they are open (``release_hold_s`` at most), and collisions come back once
+        each finger is clear of it.
         """
         if self._constraint is not None and self._release_at is None and self.held_body is not None:
-            c, r = self._r.client, self._r
+            r = self._r
             self._release_at = r.time() + r.config.release_hold_s
-            for links in self._links:
-                for link in links:
-                    c.setCollisionFilterPair(r.body, self.held_body, link, -1, 0)
-                    self._unfiltered.append((self.held_body, link))
+            self._filter_fingers(self.held_body)   # already, since the constraint was made
         self._closed = False
         self._force_scale = 1.0
         self._command(0.0)
+
+    def _filter_fingers(self, body: int) -> None:
+        """Stop the finger links colliding with ``body`` (:meth:`_restore_collisions` undoes it)."""
+        c, r = self._r.client, self._r
+        for links in self._links:
+            for link in links:
+                if (body, link) not in self._unfiltered:
+                    c.setCollisionFilterPair(r.body, body, link, -1, 0)
+                    self._unfiltered.append((body, link))
 
     def _restore_collisions(self, force: bool = False) -> None:
         """Re-enable finger-object collisions for the fingers clear of the object (all if ``force``)."""
@@ -467,10 +474,7 @@ class BarrettHand:
         # the hand: a martini glass moved 6 mm / 3.5 deg between two in-hand views, and the
         # fused cloud of the five had a median error of 3.5 mm); they collide again once clear
         # of it after the constraint is gone (opened, slipped, dropped)
-        for links in self._links:
-            for link in links:
-                c.setCollisionFilterPair(r.body, b, link, -1, 0)
-                self._unfiltered.append((b, link))
+        self._filter_fingers(b)
         self.held_body = b
         if f.grasp_slip_prob > 0 and r.rng.random() < f.grasp_slip_prob:
             self._slip_time = t + f.slip_delay_s
