@@ -107,7 +107,8 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
           ) -> None:
     """The paper's robotic experiment: grasp, perceive, score, (simulate), plan, place, verify."""
     from executive.cli.robot_trials import TASKS, TrialConfig, TrialJob, run_trial  # noqa: PLC0415
-    from placer_core.evaluation.robot import PAPER, neno_params, summarise_trials  # noqa: PLC0415
+    from placer_core.evaluation.robot import neno_params  # noqa: PLC0415
+    from placer_core.evaluation.robot_summary import PAPER, summarise_trials  # noqa: PLC0415
     from placer_core.evaluation.single import SingleEvalConfig  # noqa: PLC0415
     from placer_core.parallel import LocalExecutor, chunks  # noqa: PLC0415
 
@@ -208,7 +209,7 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
 def markdown(result: dict[str, Any]) -> str:
     """The table of ours vs the paper's (per task and average)."""
     from executive.cli.robot_trials import TASKS  # noqa: PLC0415
-    from placer_core.evaluation.robot import PAPER  # noqa: PLC0415
+    from placer_core.evaluation.robot_summary import PAPER  # noqa: PLC0415
 
     def f(v: Any, pct: bool) -> str:
         return "-" if v is None else (f"{v:.0f}" if pct else f"{v:.1f}")
@@ -218,13 +219,14 @@ def markdown(result: dict[str, Any]) -> str:
     rows = {(r["models"], r["scenario"], r["object"], r["area"]): r for r in result["tasks"]}
     for key, avg in result["average"].items():
         m, s = key.split("/")
-        for metric in ("R0", "P_s", "P_p"):
+        for metric in ("R0", "P_s", "P_p", "P_p_settled"):
             pct = metric != "R0"
-            paper = PAPER[(m, s)][metric]
+            # P_p_settled (the rule on the pose after the 2 s) has no paper figure
+            paper = PAPER[(m, s)].get(metric, [None] * (len(TASKS) + 1))
             cells = []
             for i, (o, a) in enumerate(TASKS):
                 r = rows.get((m, s, o, a))
-                cells.append(f"{f(r[metric], pct) if r else 'n/a'} / {f(paper[i], pct)}")
-            out.append(f"| {m} | {s} | {metric} | " + " | ".join(cells) + f" | {f(avg[metric], pct)} / "
+                cells.append(f"{f(r.get(metric), pct) if r else 'n/a'} / {f(paper[i], pct)}")
+            out.append(f"| {m} | {s} | {metric} | " + " | ".join(cells) + f" | {f(avg.get(metric), pct)} / "
                        f"{f(paper[-1], pct)} |")
     return "\n".join(out) + "\n"

@@ -13,17 +13,21 @@ did, through the skills only (no simulator truth is read by them):
 3. candidate placements on the area (:func:`worlds.sampling.sampler_for`, the perceived shape),
    featurised (the 145 single-object features of the perceived/model cloud against the area's
    model cloud) and scored by the trained model (SESO or NENO, :mod:`placer_core.evaluation.robot`);
-4. *with models*: the top candidates are checked in the rigid-body simulator (a separate
-   physics client, :class:`worlds.bullet.stability.StabilityTester`, the object's model only)
-   and the first passing one is taken (:func:`skills.verify.first_passing_placement`, the
-   paper's protocol); a placement the arm cannot reach (no IK / no path) is skipped for the
-   next;
+4. the top candidates are checked in the rigid-body simulator (a separate physics client,
+   :class:`worlds.bullet.stability.StabilityTester`) and the first passing one is taken
+   (:func:`skills.verify.first_passing_placement`): *with models* on the object's model (the
+   paper's protocol), *without models* on the shape the robot perceived (the fused cloud's
+   convex hull, ``TrialConfig.check_unmodelled``; the paper executed its top placement
+   unchecked); a placement the arm cannot reach (no IK / no path) is skipped for the next;
 5. ``plan`` (IK + OMPL), ``place`` (descend, release, retreat) and ``verify`` (re-perceive).
 
 Scoring uses ground truth, only after the fact: the object's pose when the hand opened and
 after verification (>= 2 s later); *stable* is the labels' definition (at rest, within 2 cm and
 15 degrees of the release pose, touching the area and not the counter or floor); *preferred*
-is the orientation rule of the (object, area type) pair on the final pose.
+is the labels' orientation rule of the (object, area type) pair on the placement, the pose the
+hand released (their README: a positive is a stable placement whose placement pose is
+preferred); ``preferred_settled`` applies it to the pose after the 2 s instead (a martini glass
+hung at 172 degrees that settles 8 degrees is preferred, not preferred_settled).
 
 The physics client is created inside :func:`run_trial` (one trial per executor job).
 """
@@ -82,6 +86,10 @@ class TrialConfig(BaseModel):
         verify_max_offset: verify calls an object found farther than this from the plan
             unstable (the labels' 2 cm from the release, and 1 cm for the in-hand estimate and the
             view), m.
+        check_unmodelled: without a registered model, check the top candidates in the
+            simulator on the perceived shape (the fused cloud's convex hull, ``unmodelled_mass``)
+            as with a model; False executes the top reachable one unchecked (the paper's raw case).
+        unmodelled_mass: mass assumed for the perceived shape in that check, kg.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -103,6 +111,8 @@ class TrialConfig(BaseModel):
     grasp_jitter_deg: float = 5.0
     grasp_candidates: int = 1500
     verify_max_offset: float = 0.03
+    check_unmodelled: bool = True
+    unmodelled_mass: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -310,7 +320,7 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             model = get_object(obs.model_id)
             o_local, a_local = model_clouds(model, area)
         else:   # the raw fused cloud: its convex hull is the shape the robot believes in
-            model = ObjectModel("perceived", None, Shape((convex(pts),)), 0.3)
+            model = ObjectModel("perceived", None, Shape((convex(pts),)), cfg.unmodelled_mass)
             _, a_local = model_clouds(obj, area)    # only the area's cloud is used from here
             o_local = pts[sub.choice(len(pts), min(cfg.object_points, len(pts)), replace=False)]
 
@@ -360,7 +370,11 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
 
         # --- the paper's protocol: simulate the top ones (with models), then plan ------------
         check = None
-        if obs.model_id is not None:
+        if obs.model_id is not None or cfg.check_unmodelled:
+            # without a model the hull stands in for the object: its own candidates were sampled
+            # against it, and the partial cloud's slides (a plate in a rack slot, a bowl tipped
+            # on a tine) are what the learned scorer misses most (without models 71 of 200 trials
+            # ended unstable at 182b121, 13 with models)
             tester = StabilityTester(full_test_config())   # the labels' 2 s in full: see there
             test_obj = model
 
@@ -377,8 +391,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
                 return simulate(W)
 
             # R0 is the placer's figure: the score rank of the first placement passing the
-            # simulated check, whatever the grasp allows (the paper's definition)
-            first = [p for p in placements if not p.extra.get("dense")]
+            # simulated check, whatever the grasp allows (the paper's definition); without a model
+            # the paper has none (a check on the hull is not the object's)
+            first = [p for p in placements if not p.extra.get("dense")] if obs.model_id is not None else []
             for p in sorted(first, key=lambda p: p.score, reverse=True)[: cfg.max_checks]:
                 if p.world2obj is not None and simulate(p.world2obj):
                     out["R0"] = int(p.extra["rank"])
@@ -386,31 +401,46 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
 
         scene = MotionScene(static, (model.shape, hand2obj))
         plan_cfg = PlanConfig(seed=job.seed)
-        remaining = list(placements)
         chosen = None
         plan_res = None
         last_fail = ("plan", "no_placement", "no candidate passed")
-        while remaining and out["plans"] < cfg.max_plans and out["checks"] < cfg.max_checks * 2:
-            budget = max(1, cfg.max_checks * 2 - out["checks"])
-            # in rank_for_grasp's order (the hand-blocked last), not re-sorted by score
-            pick, rejected = first_passing_placement(remaining, obs.model_id, check,
-                                                     max_checks=min(cfg.max_checks, budget), keep_order=True)
-            drop = set(rejected) | ({pick.id} if pick is not None else set())
-            remaining = [p for p in remaining if p.id not in drop]
-            if pick is None:
-                last_fail = ("check", "no_placement", f"none of the top {len(rejected)} passed the simulated check")
-                continue
-            out["plans"] += 1
-            plan_res = _run(PlanSkill(robot, lambda g: scene, plan_cfg),
-                            PlanGoal(job.object_id, pick, time_limit_s=cfg.plan_time_s), 10)
-            if plan_res.ok:
-                chosen = pick
-                break
-            last_fail = ("plan", str(plan_res.reason), plan_res.message)
-            out["plan_failures"][str(plan_res.reason)] = out["plan_failures"].get(str(plan_res.reason), 0) + 1
+        unreachable: set[str] = set()
+
+        def choose(remaining: list[Any], check_fn: Any) -> None:
+            nonlocal chosen, plan_res, last_fail
+            while (remaining and out["plans"] < cfg.max_plans
+                   and (check_fn is None or out["checks"] < cfg.max_checks * 2)):
+                budget = max(1, cfg.max_checks * 2 - out["checks"])
+                # in rank_for_grasp's order (the hand-blocked last), not re-sorted by score
+                pick, rejected = first_passing_placement(remaining, obs.model_id or model.id, check_fn,
+                                                         max_checks=min(cfg.max_checks, budget), keep_order=True)
+                drop = set(rejected) | ({pick.id} if pick is not None else set())
+                remaining = [p for p in remaining if p.id not in drop]
+                if pick is None:
+                    last_fail = ("check", "no_placement",
+                                 f"none of the top {len(rejected)} passed the simulated check")
+                    continue
+                out["plans"] += 1
+                plan_res = _run(PlanSkill(robot, lambda g: scene, plan_cfg),
+                                PlanGoal(job.object_id, pick, time_limit_s=cfg.plan_time_s), 10)
+                if plan_res.ok:
+                    chosen = pick
+                    return
+                unreachable.add(pick.id)
+                last_fail = ("plan", str(plan_res.reason), plan_res.message)
+                out["plan_failures"][str(plan_res.reason)] = out["plan_failures"].get(str(plan_res.reason), 0) + 1
+
+        choose(list(placements), check)
+        if chosen is None and obs.model_id is None and check is not None:
+            # the hull is only the robot's guess of the shape (a partial cloud's hull can tip where
+            # the object would not: a bowl's rim with the fingers' sector missing): when it passes
+            # none, the scorer's order stands unchecked, as without the check
+            out["unchecked_fallback"] = True
+            choose([p for p in placements if p.id not in unreachable], None)
         if chosen is None or plan_res is None:
             return fail(*last_fail)
         out["executed_rank"] = int(chosen.extra["rank"])
+        out["slide"] = bool(plan_res.data.get("slide", False))    # slid in sideways (PlanConfig.slide_tilt_deg)
 
         # --- place (ground truth pose at release recorded for scoring) ---------------------------
         release: list[FloatArray] = []
@@ -439,7 +469,8 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             robot.sim_step(int(cfg.settle_s * 240))
         stable, why, W = _true_pose_ok(client, body, com, release[0], area_body, (floor, counter, table))
         out["stable"] = bool(stable and res.ok)
-        out["preferred"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
+        out["preferred"] = bool(out["stable"] and preferred_mask(rule, release[0][None])[0])
+        out["preferred_settled"] = bool(out["stable"] and preferred_mask(rule, W[None])[0])
         out["stability_reason"] = why
         # how far the object was at the release from where the robot believed it put it, and how
         # far it went after it

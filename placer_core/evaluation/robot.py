@@ -9,11 +9,15 @@ splits of the pairs whose object AND area both differ (:func:`allowed`), at most
 training target (the labels or stability alone) chosen by inner leave-one-pair-out CV over
 training splits (:func:`select_params`) unless given.
 
-Aggregation: per (task, scenario, models): R0 = mean over trials of the rank of the first
-candidate that passed the simulated stability check (with models; None without: the paper's
-"-"), P_s = share of trials whose executed placement was stable (ground truth), P_p = share
-stable AND in the preferred orientation; failures = {reason: count} over the trials.  The
-average is the mean of the task figures per (scenario, models).
+Aggregation (:mod:`placer_core.evaluation.robot_summary`, apart so that the scorers' cache
+key, hashed from this module, changes with the training only): per (task, scenario, models),
+R0 = mean over trials of the rank of the first candidate that passed the simulated stability
+check (with models; None without: the paper's "-"), P_s = share of trials whose executed
+placement was stable (ground truth), P_p = share stable AND placed in the preferred orientation
+(the labels' rule on the pose the hand released), P_p_settled = the same on the pose after the
+2 s (where those differ, the object turned while settling, within the labels' 15 degrees);
+failures = {reason: count} over the trials.  The average is the mean of the task figures per
+(scenario, models).
 """
 
 from __future__ import annotations
@@ -37,19 +41,6 @@ from placer_core.evaluation.single import (
 )
 from placer_core.learning import PlacementSVM, SharedSparsitySVM
 from placer_core.parallel import Executor
-
-#: The paper's Table "online_results": (models, scenario) -> metric -> 10 task values then the average.
-PAPER: dict[tuple[str, str], dict[str, list[float | None]]] = {
-    ("with", "SESO"): {"R0": [1.0] * 11, "P_s": [100, 100, 100, 100, 100, 100, 80, 100, 100, 100, 98],
-                       "P_p": [100, 100, 100, 100, 100, 100, 80, 100, 100, 100, 98]},
-    ("with", "NENO"): {"R0": [1.8, 2.2, 1.0, 2.4, 1.4, 1.0, 1.2, 3.4, 3.0, 1.8, 1.9],
-                       "P_s": [100, 100, 100, 80, 100, 80, 100, 100, 100, 100, 96],
-                       "P_p": [100, 100, 100, 60, 100, 80, 100, 80, 100, 100, 92]},
-    ("without", "SESO"): {"R0": [None] * 11, "P_s": [100, 80, 100, 80, 100, 100, 80, 100, 100, 100, 94],
-                          "P_p": [100, 80, 100, 80, 80, 100, 80, 100, 100, 100, 92]},
-    ("without", "NENO"): {"R0": [None] * 11, "P_s": [80, 60, 100, 80, 80, 100, 70, 70, 100, 80, 82],
-                          "P_p": [80, 60, 100, 60, 70, 80, 60, 50, 80, 80, 72]},
-}
 
 
 def _seed(*parts: object) -> int:
@@ -84,57 +75,4 @@ def train_neno(test: tuple[str, str], pairs: Sequence[PairData], params: dict[st
         return est.fit(X, y, t)
 
 
-def summarise_trials(trials: Sequence[dict[str, Any]], tasks: Sequence[tuple[str, str]]) -> dict[str, Any]:
-    """The robot.json contract from trial outcomes (module docstring).
-
-    Returns:
-        {"tasks": [{"object", "area", "scenario", "models", "trials", "R0", "P_s", "P_p",
-        "failures", "executed_rank"}], "average": {"<models>/<scenario>": {"R0", "P_s", "P_p",
-        "trials", "failures"}}}; percentages in 0..100.
-    """
-    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
-    for t in trials:
-        groups.setdefault((t["object"], t["area"], t["scenario"], t["models"]), []).append(t)
-    conds = sorted({(k[3], k[2]) for k in groups}, key=lambda c: (c[0] != "with", c[1] != "SESO"))
-    rows: list[dict[str, Any]] = []
-    for models, scen in conds:
-        for obj, area in tasks:
-            ts = groups.get((obj, area, scen, models), [])
-            if not ts:
-                continue
-            r0 = [t["R0"] for t in ts if t.get("R0") is not None]
-            ex = [t["executed_rank"] for t in ts if t.get("executed_rank") is not None]
-            fails: dict[str, int] = {}
-            for t in ts:
-                if t.get("failure"):
-                    key = f"{t['stage']}:{t['failure']}"
-                    fails[key] = fails.get(key, 0) + 1
-                elif not t["stable"]:
-                    fails[f"ground_truth:{t.get('stability_reason')}"] = fails.get(
-                        f"ground_truth:{t.get('stability_reason')}", 0) + 1
-                elif not t["preferred"]:
-                    fails["ground_truth:not_preferred"] = fails.get("ground_truth:not_preferred", 0) + 1
-            rows.append({"object": obj, "area": area, "scenario": scen, "models": models, "trials": len(ts),
-                         "R0": float(np.mean(r0)) if (r0 and models == "with") else None,
-                         "P_s": 100.0 * float(np.mean([t["stable"] for t in ts])),
-                         "P_p": 100.0 * float(np.mean([t["preferred"] for t in ts])),
-                         "executed_rank": float(np.mean(ex)) if ex else None,
-                         "failures": dict(sorted(fails.items()))})
-    average: dict[str, Any] = {}
-    for models, scen in conds:
-        sel = [r for r in rows if r["models"] == models and r["scenario"] == scen]
-        r0 = [r["R0"] for r in sel if r["R0"] is not None]
-        fails = {}
-        for r in sel:
-            for k, v in r["failures"].items():
-                fails[k] = fails.get(k, 0) + v
-        average[f"{models}/{scen}"] = {"models": models, "scenario": scen, "tasks": len(sel),
-                                       "trials": int(sum(r["trials"] for r in sel)),
-                                       "R0": float(np.mean(r0)) if r0 else None,
-                                       "P_s": float(np.mean([r["P_s"] for r in sel])),
-                                       "P_p": float(np.mean([r["P_p"] for r in sel])),
-                                       "failures": dict(sorted(fails.items()))}
-    return {"tasks": rows, "average": average}
-
-
-__all__ = ["PAPER", "neno_params", "stack_training", "summarise_trials", "train_neno", "train_seso"]
+__all__ = ["neno_params", "stack_training", "train_neno", "train_seso"]

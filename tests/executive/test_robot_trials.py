@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from executive.cli.robot_trials import TASKS
-from placer_core.evaluation.robot import summarise_trials
+from placer_core.evaluation.robot_summary import summarise_trials
 
 CONTRACT = {"object", "area", "scenario", "models", "R0", "P_s", "P_p", "failures"}
 
@@ -32,9 +32,18 @@ def test_summarise_rates_r0_and_failures() -> None:
     assert with_row["P_s"] == pytest.approx(50.0) and with_row["P_p"] == pytest.approx(25.0)
     assert with_row["R0"] == pytest.approx(2.0)
     assert with_row["failures"] == {"plan:no_ik": 1, "ground_truth:moved": 1, "ground_truth:not_preferred": 1}
+    assert with_row["P_p_settled"] == pytest.approx(25.0)      # no preferred_settled recorded: P_p's
     without = next(r for r in out["tasks"] if r["models"] == "without")
     assert without["R0"] is None and without["P_s"] == 100.0
     assert set(out["average"]) == {"with/SESO", "without/SESO"}
+
+
+def test_p_p_judges_the_released_pose_and_p_p_settled_the_pose_after_the_2_s() -> None:
+    turned = {**_trial(True, True, 1), "preferred_settled": False}   # settled out of the rule's range
+    out = summarise_trials([turned, _trial(True, True, 1)], [("plate", "flat")])
+    row = out["tasks"][0]
+    assert row["P_p"] == pytest.approx(100.0) and row["P_p_settled"] == pytest.approx(50.0)
+    assert out["average"]["with/SESO"]["P_p_settled"] == pytest.approx(50.0)
 
 
 class _Upright:
@@ -64,6 +73,31 @@ def test_one_trial_of_plate_on_flat_returns_the_contract_keys() -> None:
             assert out["settle"]["mm"] <= 20.0 and out["settle"]["deg"] <= 15.0
     row = summarise_trials([out], [("plate", "flat")])["tasks"][0]
     assert CONTRACT <= set(row) and row["P_s"] in (0.0, 100.0)
+
+
+@pytest.mark.sim
+def test_without_models_the_perceived_hull_is_checked_before_the_top_placement_is_executed() -> None:
+    """Plate on the flat board, candidates in the sampler's order: the first ones stand it on edge."""
+    from executive.cli.robot_trials import TrialConfig, TrialJob, run_trial  # noqa: PLC0415
+
+    unchecked = run_trial(TrialJob("plate", "flat", "SESO", "without", 1, _Upright(),
+                                   TrialConfig(check_unmodelled=False, grasp_candidates=0)))
+    assert unchecked["checks"] == 0 and unchecked["executed_rank"] == 1
+    assert not unchecked["stable"]                     # on its edge: it falls over
+    checked = run_trial(TrialJob("plate", "flat", "SESO", "without", 1, _Upright(), TrialConfig(grasp_candidates=0)))
+    assert checked["checks"] >= 2 and checked["executed_rank"] > 1 and checked["R0"] is None
+    assert checked["stable"] and checked["preferred"] and checked["preferred_settled"]
+    assert not checked.get("unchecked_fallback")
+
+
+@pytest.mark.sim
+def test_when_the_hull_passes_no_check_the_scorers_order_is_executed_unchecked() -> None:
+    from executive.cli.robot_trials import TrialConfig, TrialJob, run_trial  # noqa: PLC0415
+
+    cfg = TrialConfig(grasp_candidates=0)
+    out = run_trial(TrialJob("plate", "flat", "SESO", "without", 2, _Upright(), cfg))
+    assert out["checks"] == 2 * cfg.max_checks and out["unchecked_fallback"] is True
+    assert out["stage"] != "check" and out["executed_rank"] is not None     # placed, not given up
 
 
 def test_further_hand_clear_placements_join_the_clear_ones_by_score_and_the_blocked_stay_last() -> None:
