@@ -32,6 +32,7 @@ from placer_core.geometry import FloatArray, invert_transform
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlanGoal
+from skills.motion.approaches import SLIDE_TILT_DEG, slide_approaches
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import solve_ik, straight_line_ik
 from skills.motion.ompl_adapter import PlanOutcome, plan_joint_path
@@ -78,6 +79,22 @@ class PlanConfig(BaseModel):
         margin: clearance of arm and hand from obstacles during transit, m.
         descent_margin: clearance of arm and hand during the descent and retreat, m.
         held_margin: clearance of the held object from obstacles, m.
+        corridor_margin: clearance of the held object from obstacles in the descent more than
+            ``corridor_from`` above the place pose, m (0: none). Why: the descent stops at the
+            first contact and the hand opens there, so an object that brushes a tine on the
+            way down is released above its support and falls (measured: plates in rack1
+            with models, seeds 7 and 9, touched a tine half-way down and were let go 4-5 cm
+            high; both slid 6-9 cm), and the held pose is known to 1-2 mm only.
+        corridor_from: where the corridor's clearance starts above the place pose, m (below
+            it the object meets its support and its neighbours); measured as height, so a
+            slide (``slide_tilt_deg``) is checked only where it has risen that far.
+        slide_tilt_deg: when a placement names no approach and the straight vertical descent
+            is blocked, slides in along the four horizontal axes of the world, tilted this far
+            down, are tried next, the one pushing away from the robot first (None: none). Why:
+            a glass hangs upside down in a stemware holder with its foot on two rails under a
+            ceiling (30 mm of head room), reachable only along the rails: measured, every
+            hanging placement failed the vertical descent, and the stable martini placements
+            there were all glasses laid on their side. See :mod:`skills.motion.approaches`.
         ik_restarts: random IK restarts per pose.
         ik_solutions: distinct collision-free place solutions tried.
         resolution: planner edge-check step, rad.
@@ -99,6 +116,9 @@ class PlanConfig(BaseModel):
     margin: float = 0.01
     descent_margin: float = 0.0
     held_margin: float = 0.0
+    corridor_margin: float = 0.003
+    corridor_from: float = 0.015
+    slide_tilt_deg: float | None = SLIDE_TILT_DEG
     ik_restarts: int = 10
     ik_solutions: int = 3
     resolution: float = 0.05
@@ -152,6 +172,7 @@ class _Poses:
     q_place: FloatArray
     descent: FloatArray      # (N, 7) pre-place -> place
     retreat: FloatArray      # (M, 7) place -> retreat
+    approach: FloatArray     # (3,) unit direction of the descent, base frame
 
 
 def retreat_path(q_place: FloatArray, base2hand_place: FloatArray, retreat_valid: Callable[[FloatArray], bool],
@@ -180,16 +201,25 @@ def retreat_path(q_place: FloatArray, base2hand_place: FloatArray, retreat_valid
     return path
 
 
-def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base: FloatArray, q_ref: FloatArray,
+def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base: FloatArray | Sequence[FloatArray],
+                q_ref: FloatArray,
                 descend_valid: Callable[[FloatArray], bool], transit_valid: Callable[[FloatArray], bool],
                 retreat_valid: Callable[[FloatArray], bool], cfg: PlanConfig,
                 lower: FloatArray, upper: FloatArray,
-                released_clear: Callable[[FloatArray], bool] | None = None
+                released_clear: Callable[[FloatArray], bool] | None = None,
+                corridor_valid: Callable[[FloatArray], bool] | None = None,
+                up_base: FloatArray | None = None
                 ) -> tuple[_Poses | None, FailureReason | None, str]:
     """Place, pre-place and retreat configurations (and the straight paths between them).
 
+    ``approach_base``: (3,) unit descent direction (base frame), or several tried in turn (each
+    on every IK solution before the next); the poses record the one taken.
+    ``up_base``: (3,) the world's up in the base frame (default the base's z), for the corridor.
+
     ``released_clear``: the open hand is clear of the released object at its placed pose
     (see :func:`retreat_path`); None: the retreat is ``cfg.retreat_distance`` long.
+    ``corridor_valid``: the stricter check of the descent's waypoints more than
+    ``cfg.corridor_from`` above the place pose (see :class:`PlanConfig`); None: none.
 
     Returns:
         (poses, None, "") or (None, reason, message): NO_IK when no IK solution exists for the
@@ -203,19 +233,31 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
     if sols.q is None:
         return None, FailureReason.COLLISION, "every IK solution of the place pose collides"
     why = "no collision-free straight descent from pre-place"
-    for q_place in sols.solutions:
-        lift = straight_line_ik(q_place, base2hand_place, -approach_base, cfg.preplace_distance, descend_valid,
-                                lower=lower, upper=upper)
-        if lift is None or not transit_valid(lift[-1]):
-            continue
-        # the open hand backs out of the palm's direction (up for a top-down grasp): lifted
-        # straight up, fingers open around a side-gripped glass catch its widening bowl and
-        # topple it (measured: every martini glass placed that way moved)
-        retreat = retreat_path(q_place, base2hand_place, retreat_valid, released_clear, cfg, lower, upper)
-        if retreat is None:
-            why = "no collision-free straight retreat"
-            continue
-        return _Poses(q_place, lift[::-1].copy(), retreat), None, ""
+    approaches = [np.asarray(approach_base, dtype=np.float64)] if np.ndim(approach_base) == 1 else \
+        [np.asarray(a, dtype=np.float64) for a in approach_base]
+    up = np.array([0.0, 0.0, 1.0]) if up_base is None else np.asarray(up_base, dtype=np.float64)
+    for approach in approaches:
+        for q_place in sols.solutions:
+            lift = straight_line_ik(q_place, base2hand_place, -approach, cfg.preplace_distance, descend_valid,
+                                    lower=lower, upper=upper)
+            if lift is None or not transit_valid(lift[-1]):
+                continue
+            if corridor_valid is not None:
+                # lift[k] is k / (len - 1) of the way back from the place pose; the corridor
+                # starts at a height above it
+                rise = np.linspace(0.0, cfg.preplace_distance, len(lift)) * float(-approach @ up)
+                if not all(corridor_valid(q) for q, h in zip(lift, rise, strict=True)
+                           if h >= cfg.corridor_from - 1e-9):
+                    why = f"the descent passes within {1000 * cfg.corridor_margin:.0f} mm of an obstacle"
+                    continue
+            # the open hand backs out of the palm's direction (up for a top-down grasp): lifted
+            # straight up, fingers open around a side-gripped glass catch its widening bowl and
+            # topple it (measured: every martini glass placed that way moved)
+            retreat = retreat_path(q_place, base2hand_place, retreat_valid, released_clear, cfg, lower, upper)
+            if retreat is None:
+                why = "no collision-free straight retreat"
+                continue
+            return _Poses(q_place, lift[::-1].copy(), retreat, approach), None, ""
     return None, FailureReason.NO_IK, why
 
 
@@ -299,19 +341,28 @@ class PlanSkill(SkillBase):
         descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers,
                      distal_angles=distal)
         retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
+        corridor = (mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.corridor_margin, world2base,
+                       fingers, distal_angles=distal) if cfg.corridor_margin > 0 else None)
         # the object itself, released at its target: the open hand must end clear of it
         released = mk(self.arm_model, [(scene.held[0], np.asarray(pl.world2obj, dtype=np.float64))], None,
                       cfg.retreat_clearance, 0.0, world2base, (0.0, 0.0, 0.0), self_collision=False, check_body=False)
         q0 = arm.joint_positions()
         t0 = time.perf_counter()
-        poses, reason, msg = place_poses(self.arm_model, base2hand, approach, q0, descend.is_valid, transit.is_valid,
-                                         retreat.is_valid, cfg, arm.lower, arm.upper, released.is_valid)
+        approaches = [approach]
+        down = base2world[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        if "approach" not in pl.extra and cfg.slide_tilt_deg is not None:
+            approaches += slide_approaches(down, base2hand[:3, 3] - shoulder, cfg.slide_tilt_deg)
+        poses, reason, msg = place_poses(self.arm_model, base2hand, approaches, q0, descend.is_valid,
+                                         transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
+                                         released.is_valid, corridor.is_valid if corridor is not None else None,
+                                         up_base=-down)
         ik_s = time.perf_counter() - t0
         if poses is None:
             assert reason is not None
             return SkillResult.failure(reason, msg, ik_s=ik_s)
-        self._ctx = dict(world2base=world2base, hand2obj=hand2obj, approach=approach, q0=q0, poses=poses,
-                         transit=transit, ik_s=ik_s, world2obj=np.asarray(pl.world2obj, dtype=np.float64))
+        self._ctx = dict(world2base=world2base, hand2obj=hand2obj, approach=poses.approach, q0=q0, poses=poses,
+                         slide=not bool(np.allclose(poses.approach, approach)), transit=transit, ik_s=ik_s,
+                         world2obj=np.asarray(pl.world2obj, dtype=np.float64))
         self._phase = "ompl"
         return SkillResult.running("IK done", ik_s=ik_s)
 
@@ -342,8 +393,8 @@ class PlanSkill(SkillBase):
             q_start=c["q0"], transit=time_parameterise(out.path, vmax, velocity_scale=cfg.velocity_scale),
             descent=time_parameterise(poses.descent, vmax, velocity_scale=cfg.descent_velocity_scale),
             retreat=time_parameterise(poses.retreat, vmax, velocity_scale=cfg.descent_velocity_scale),
-            stats={"ik_s": c["ik_s"], "plan_s": out.plan_s, "simplify_s": out.simplify_s, "checks": out.checks,
-                   "path_length": out.length, "waypoints": len(out.path), "status": out.status})
+            stats={"ik_s": c["ik_s"], "plan_s": out.plan_s, "slide": c["slide"], "simplify_s": out.simplify_s,
+                   "checks": out.checks, "path_length": out.length, "waypoints": len(out.path), "status": out.status})
         return SkillResult.success("planned", trajectory=plan, **plan.stats)
 
 

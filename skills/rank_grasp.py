@@ -8,9 +8,11 @@ surface (measured in tidy-mini: every plan of a mug held from the top failed as
 
 1. turns placements of an object symmetric about an axis (plates, bowls, glasses, cans) about
    that axis to suit the grasp (:func:`skills.motion.hand_clearance.turn_for_grasp`; same
-   space, same cloud, same score);
+   space, same cloud, same score): the palm highest, and among equally high turns one the
+   hand clears, the palm pushing along its approach and away from the robot;
 2. keeps the order of those the hand clears (:class:`~skills.motion.hand_clearance.HandClearance`
-   against the robot's knowledge of obstacles) and puts the blocked ones last; when none is
+   against the robot's knowledge of obstacles, straight down or along one of the plan skill's
+   slides) and puts the blocked ones last; when none is
    clear it fails with ``no_placement`` (the tree then re-infers the held object, searching
    the strategy's candidates with :meth:`RankForGraspSkill.fitter`).
 
@@ -27,6 +29,7 @@ import numpy as np
 from placer_core.geometry import FloatArray, invert_transform
 from skills.base import FaultInjector, SkillBase
 from skills.goals import RankForGraspGoal
+from skills.motion.approaches import SLIDE_TILT_DEG
 from skills.motion.hand_clearance import HandClearance, turn_for_grasp
 from skills.perception.symmetry import detect_symmetry
 from skills.plan import MotionScene
@@ -42,6 +45,7 @@ class RankForGraspSkill(SkillBase):
         scene_fn: ``object_id -> MotionScene`` (obstacles and the held object at its grasp).
         cloud_fn: ``object_id -> (M, 3)`` the object's cloud, own frame (symmetry detection).
         injector: shared fault script.
+        slide_tilt_deg: the plan skill's slides (:class:`skills.plan.PlanConfig`), None: none.
 
     SUCCESS data: ``placements`` ({object_id: [Placement, ...]}), ``blocked`` (count), ``turned``.
     """
@@ -50,9 +54,10 @@ class RankForGraspSkill(SkillBase):
     goal_type = RankForGraspGoal
 
     def __init__(self, robot: Robot, scene_fn: Callable[[str], MotionScene], cloud_fn: Callable[[str], FloatArray],
-                 injector: FaultInjector | None = None) -> None:
+                 injector: FaultInjector | None = None, slide_tilt_deg: float | None = SLIDE_TILT_DEG) -> None:
         super().__init__(injector)
         self.robot = robot
+        self.slide_tilt_deg = slide_tilt_deg
         self.scene_fn = scene_fn
         self.cloud_fn = cloud_fn
         self._sym: dict[tuple[str, int], tuple[FloatArray | None, FloatArray]] = {}
@@ -79,12 +84,29 @@ class RankForGraspSkill(SkillBase):
         axis, centre = self._symmetry(object_id)
         obj2hand = invert_transform(hand2obj)
 
-        def turn(world2obj: FloatArray) -> FloatArray:
-            return turn_for_grasp(world2obj, obj2hand, axis, centre) if axis is not None else world2obj
-
         st = self.robot.hand.state()
-        return turn, HandClearance(scene.obstacles, hand2obj, st.finger_angles, distal_angles=st.distal_angles), \
-            axis is not None
+        check = HandClearance(scene.obstacles, hand2obj, st.finger_angles, distal_angles=st.distal_angles,
+                              slide_tilt_deg=self.slide_tilt_deg, held=scene.held[0])
+        base_xy = np.asarray(self.robot.base.odometry(), dtype=np.float64)[:2, 3]
+
+        def rate(world2obj: FloatArray) -> float | None:
+            # the palm pushing along an approach the hand clears (the arm trails behind the hand,
+            # out of a stemware holder's open end), then reaching away from the robot
+            dirs = check.clear_approaches(world2obj)
+            if not dirs:
+                return None
+            palm = (world2obj @ obj2hand)[:3, 2]
+            away = np.zeros(3)
+            away[:2] = world2obj[:2, 3] - base_xy
+            away /= max(float(np.linalg.norm(away)), 1e-9)
+            return max(float(palm @ d) for d in dirs) + 0.1 * float(palm @ away)
+
+        def turn(world2obj: FloatArray) -> FloatArray:
+            if axis is None:
+                return world2obj
+            return turn_for_grasp(world2obj, obj2hand, axis, centre, rate=rate)
+
+        return turn, check, axis is not None
 
     def fitter(self, object_id: str) -> Callable[[FloatArray], FloatArray | None] | None:
         """``world2obj -> world2obj turned for the grasp, or None if the hand is blocked`` for a held object.

@@ -18,13 +18,15 @@ object's pose in the palm frame; ``approach_world`` is the descent direction (wo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import fcl
 import numpy as np
 
 from placer_core.geometry import FloatArray, check_transform, invert_transform
+from placer_core.shapes import Shape
 from skills.goals import Placement
+from skills.motion.approaches import slide_approaches
 from skills.motion.collision import Obstacle, fcl_geometry
 from worlds.robot.arm_model import ArmModel
 
@@ -42,16 +44,26 @@ class HandClearance:
         steps: poses checked along the descent (placement and pre-place included).
         margin: clearance required, m (fcl objects of the hand grown by it).
         distal_angles: the distal joints' angles the hand reports (None: coupled to the proximal ones).
+        slide_tilt_deg: also accept a placement the hand makes only along one of the plan skill's
+            slides (:mod:`skills.motion.approaches`: the world's horizontal axes, tilted this far
+            down); None: the approach only.
+        held: the held object's shape, checked along the slides too (the approach's descent is
+            the sampler's: it lowered the object to its placement); None: the hand only.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], hand2obj: FloatArray,
                  finger_angles: tuple[float, float, float], arm_model: ArmModel | None = None,
                  approach_world: Sequence[float] = (0.0, 0.0, -1.0), preplace: float = 0.10, steps: int = 4,
-                 margin: float = 0.0, distal_angles: tuple[float, float, float] | None = None) -> None:
+                 margin: float = 0.0, distal_angles: tuple[float, float, float] | None = None,
+                 slide_tilt_deg: float | None = None, held: Shape | None = None) -> None:
         model = arm_model if arm_model is not None else ArmModel()
         self.obj2hand = invert_transform(check_transform(hand2obj, "hand2obj"))
+        self.hand2obj = np.asarray(hand2obj, dtype=np.float64)
         a = np.asarray(approach_world, dtype=np.float64)
         self.approach = a / np.linalg.norm(a)
+        self.approaches = [self.approach]
+        if slide_tilt_deg is not None:
+            self.approaches += slide_approaches(np.array([0.0, 0.0, -1.0]), np.zeros(3), slide_tilt_deg)
         self.offsets = np.linspace(0.0, preplace, max(1, steps))
         # the hand's parts (link 7, palm, fingers) in the hand frame: independent of the arm's q
         self._hand: list[tuple[FloatArray, fcl.CollisionObject]] = []
@@ -59,6 +71,7 @@ class HandClearance:
                                                       distal_angles=distal_angles):
             for p in shape.parts:
                 self._hand.append((hand2shape @ p.shape2part, fcl.CollisionObject(fcl_geometry(p, margin))))
+        self._held = [(p.shape2part, fcl.CollisionObject(fcl_geometry(p))) for p in held.parts] if held else []
         objs = []
         for shape, w2s in obstacles:
             for p in shape.parts:
@@ -72,22 +85,39 @@ class HandClearance:
         self.checks = 0
 
     def clear(self, world2obj: FloatArray) -> bool:
-        """True when the hand clears every obstacle at the placement and along its descent."""
+        """True when the hand clears every obstacle at the placement and along one of its approaches."""
+        return self._empty or bool(self.clear_approaches(world2obj))
+
+    def clear_approaches(self, world2obj: FloatArray) -> list[FloatArray]:
+        """(3,) the approaches (world) along which the hand (and on a slide the object) is clear."""
         if self._empty:
-            return True
-        world2hand = np.asarray(world2obj, dtype=np.float64) @ self.obj2hand
-        for d in self.offsets:
-            T_hand = world2hand.copy()
-            T_hand[:3, 3] -= d * self.approach
-            for hand2part, obj in self._hand:
-                T = T_hand @ hand2part
-                obj.setRotation(T[:3, :3])
-                obj.setTranslation(T[:3, 3])
-                data = fcl.CollisionData(request=fcl.CollisionRequest())
-                self._manager.collide(obj, data, fcl.defaultCollisionCallback)
-                self.checks += 1
-                if data.result.is_collision:
-                    return False
+            return list(self.approaches)
+        W = np.asarray(world2obj, dtype=np.float64)
+        world2hand = W @ self.obj2hand
+        if not self._free(world2hand):
+            return []
+        out = []
+        for k, a in enumerate(self.approaches):
+            parts = self._hand if k == 0 else self._hand + [(self.hand2obj @ T, o) for T, o in self._held]
+            if all(self._free(world2hand, d * a, parts) for d in self.offsets[1:]):
+                out.append(a)
+        return out
+
+    def _free(self, world2hand: FloatArray, back: FloatArray | None = None,
+              parts: Sequence[tuple[FloatArray, fcl.CollisionObject]] | None = None) -> bool:
+        """The hand's ``parts`` (default: the hand) at ``world2hand`` moved by ``-back`` (world) touch nothing."""
+        T_hand = world2hand.copy()
+        if back is not None:
+            T_hand[:3, 3] -= back
+        for hand2part, obj in (self._hand if parts is None else parts):
+            T = T_hand @ hand2part
+            obj.setRotation(T[:3, :3])
+            obj.setTranslation(T[:3, 3])
+            data = fcl.CollisionData(request=fcl.CollisionRequest())
+            self._manager.collide(obj, data, fcl.defaultCollisionCallback)
+            self.checks += 1
+            if data.result.is_collision:
+                return False
         return True
 
     def split(self, placements: Sequence[Placement]) -> tuple[list[Placement], list[Placement]]:
@@ -103,7 +133,8 @@ class HandClearance:
 
 def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequence[float] | FloatArray,
                    centre_obj: Sequence[float] | FloatArray, up_world: Sequence[float] = (0.0, 0.0, 1.0), n: int = 36,
-                   palm_weight: float = 0.05) -> FloatArray:
+                   palm_weight: float = 0.05, rate: Callable[[FloatArray], float | None] | None = None,
+                   tie: float = 0.005) -> FloatArray:
     """The placement turned about the object's own symmetry axis to suit the grasp.
 
     An object symmetric about an axis (plates, bowls, glasses) occupies the same space, rests
@@ -111,7 +142,10 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
     that axis; only where the hand ends up differs. Of ``n`` turns this takes the one that puts
     the palm highest (a plate standing in a rack is then held at its top rim, not at the
     bottom one inside the rack), with a small preference, ``palm_weight`` m per unit, for the
-    palm facing down along the descent.
+    palm facing down along the descent. Turns within ``tie`` of the best are equally good (all
+    of them when the axis is vertical: a glass hanging in a stemware holder, held at its stem
+    from the side); among those the one ``rate`` rates highest is taken (None: the hand cannot
+    make it; the first of equal ones).
 
     Args:
         world2obj: (4, 4) the placement.
@@ -121,6 +155,9 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
         up_world: (3,) world up.
         n: turns tried (the first is no turn).
         palm_weight: weight of the palm's downward facing against its height, m.
+        rate: ``world2obj -> float | None``, how well the hand makes the turned placement, None
+            when it cannot (None: tied turns are not rated).
+        tie: how far below the best a turn still ties, m.
 
     Returns:
         (4, 4) the turned ``world2obj`` (the same array values when no turn is better).
@@ -131,7 +168,8 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
     K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     up = np.asarray(up_world, dtype=np.float64)
     c = np.asarray(centre_obj, dtype=np.float64)
-    best, best_val = W, -np.inf
+    turned: list[FloatArray] = []
+    vals: list[float] = []
     for k in range(n):
         T = np.eye(4)
         t = 2 * np.pi * k / n
@@ -139,10 +177,15 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
         T[:3, 3] = c - T[:3, :3] @ c
         Wk = W @ T
         H = Wk @ obj2hand
-        val = float(H[:3, 3] @ up) - palm_weight * float(H[:3, 2] @ up)
-        if val > best_val + 1e-9:
-            best, best_val = Wk, val
-    return best
+        turned.append(Wk)
+        vals.append(float(H[:3, 3] @ up) - palm_weight * float(H[:3, 2] @ up))
+    best = int(np.argmax(vals))            # the first of equal ones
+    if rate is not None:
+        rated = [(r, -k) for k in range(n) if vals[k] >= vals[best] - tie
+                 for r in (rate(turned[k]),) if r is not None]
+        if rated:
+            best = -max(rated)[1]
+    return W if best == 0 else turned[best]
 
 
 __all__ = ["HandClearance", "turn_for_grasp"]

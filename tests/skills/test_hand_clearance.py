@@ -68,7 +68,8 @@ def test_rank_for_grasp_skill_puts_blocked_placements_last() -> None:
 
     hand2obj = np.eye(4)
     hand2obj[2, 3] = 0.08
-    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)))
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)),
+                            base=SimpleNamespace(odometry=lambda: np.eye(4)))
     box_cloud = Shape((box((0.05, 0.05, 0.1)),)).sample_surface(500, np.random.default_rng(0))[0]
     sk = RankForGraspSkill(robot, lambda o: MotionScene([FLOOR], (Shape((box((0.05, 0.05, 0.1)),)), hand2obj)),
                            lambda o: box_cloud)  # type: ignore[arg-type]
@@ -90,7 +91,8 @@ def test_rank_for_grasp_fails_when_no_placement_is_clear_and_its_fitter_searches
 
     hand2obj = np.eye(4)
     hand2obj[2, 3] = 0.08
-    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)))
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)),
+                            base=SimpleNamespace(odometry=lambda: np.eye(4)))
     shape = Shape((box((0.05, 0.05, 0.1)),))
     cloud = shape.sample_surface(500, np.random.default_rng(0))[0]
     held = {"o": MotionScene([FLOOR], (shape, hand2obj)), "free": MotionScene([FLOOR], None)}
@@ -104,3 +106,68 @@ def test_rank_for_grasp_fails_when_no_placement_is_clear_and_its_fitter_searches
     assert fit(_palm_down_at(0.03) @ hand2obj) is None
     W = fit(_palm_down_at(0.2) @ hand2obj)
     assert W is not None and np.allclose(W[:3, 3], (_palm_down_at(0.2) @ hand2obj)[:3, 3], atol=1e-6)
+
+
+def _tunnel_scene() -> tuple[list, np.ndarray, np.ndarray, Shape]:
+    """A can held from the side (palm 6 cm from its axis) standing in a tunnel open along world y
+    (walls 12 cm either side of it in x, a ceiling 10 cm up), at (0.5, 0.5): a stemware holder's
+    slot in small. Returns (obstacles, hand2obj, world2obj with the palm facing +x, the can)."""
+    can = Shape((box((0.06, 0.06, 0.10)),))
+    obj2hand = np.eye(4)
+    obj2hand[:3, :3] = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # palm along +x_obj
+    obj2hand[:3, 3] = (-0.06, 0.0, 0.0)
+    c = (0.5, 0.5)
+    obstacles = [(Shape((box((0.6, 0.6, 0.02), at=(c[0], c[1], -0.06)),)), np.eye(4)),       # floor
+                 (Shape((box((0.02, 0.6, 0.3), at=(c[0] - 0.13, c[1], 0.05)),)), np.eye(4)),  # walls
+                 (Shape((box((0.02, 0.6, 0.3), at=(c[0] + 0.13, c[1], 0.05)),)), np.eye(4)),
+                 (Shape((box((0.28, 0.6, 0.01), at=(c[0], c[1], 0.105)),)), np.eye(4))]       # ceiling
+    W = np.eye(4)
+    W[:2, 3] = c
+    return obstacles, np.linalg.inv(obj2hand), W, can
+
+
+def test_a_placement_the_hand_makes_only_by_sliding_along_a_tunnel_is_clear_with_the_slides() -> None:
+    obstacles, hand2obj, W, can = _tunnel_scene()
+    along_y = W.copy()
+    along_y[:3, :3] = rot_z(np.pi / 2)              # the palm faces +y: along the tunnel
+    down_only = HandClearance(obstacles, hand2obj, CLOSED)
+    slides = HandClearance(obstacles, hand2obj, CLOSED, slide_tilt_deg=10.0, held=can)
+    assert not down_only.clear(along_y)             # straight down: the hand comes through the ceiling
+    assert slides.clear(along_y)
+    dirs = slides.clear_approaches(along_y)
+    assert dirs and all(abs(d[0]) < 1e-9 and abs(d[1]) > 0.9 for d in dirs)   # only along the tunnel
+    assert not slides.clear(W)                      # the palm facing +x puts the wrist into the wall
+    # the held object is checked along the slides: one reaching 9 cm up (1 cm under the ceiling)
+    # rises into it on the way in, though the hand would not
+    tall = Shape((box((0.06, 0.06, 0.10)), box((0.01, 0.01, 0.14), at=(0.0, 0.0, 0.02))))
+    assert HandClearance(obstacles, hand2obj, CLOSED, slide_tilt_deg=10.0).clear(along_y)
+    assert not HandClearance(obstacles, hand2obj, CLOSED, slide_tilt_deg=10.0, held=tall).clear(along_y)
+
+
+def test_a_symmetric_object_is_turned_to_slide_in_with_the_palm_pushing_away_from_the_robot() -> None:
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from skills.goals import RankForGraspGoal  # noqa: PLC0415
+    from skills.plan import MotionScene  # noqa: PLC0415
+    from skills.rank_grasp import RankForGraspSkill  # noqa: PLC0415
+
+    obstacles, hand2obj, W, can = _tunnel_scene()
+    robot = SimpleNamespace(hand=SimpleNamespace(state=lambda: HandState(True, CLOSED, (True,) * 3, True)),
+                            base=SimpleNamespace(odometry=lambda: np.eye(4)))     # the robot at the origin
+    # the box is symmetric about z by quarter turns only: a cylinder's cloud stands in for the can
+    theta = np.random.default_rng(1).uniform(0, 2 * np.pi, 3000)
+    zs = np.random.default_rng(2).uniform(-0.05, 0.05, 3000)
+    cyl = np.column_stack([0.03 * np.cos(theta), 0.03 * np.sin(theta), zs])
+    results = {}
+    for tilt in (None, 10.0):
+        sk = RankForGraspSkill(robot, lambda o: MotionScene(obstacles, (can, hand2obj)), lambda o: cyl,
+                               slide_tilt_deg=tilt)  # type: ignore[arg-type]
+        sk.start(RankForGraspGoal("o", (Placement("p", "o", "tunnel", world2obj=W),)))
+        results[tilt] = sk.step()
+    assert results[None].reason is FailureReason.NO_PLACEMENT        # no turn gets the hand in from above
+    res = results[10.0]
+    assert res.ok and res.data["blocked"] == 0
+    T = res.data["placements"]["o"][0].world2obj
+    palm = (T @ np.linalg.inv(hand2obj))[:3, 2]
+    assert palm[1] > 0.99                            # along the tunnel, away from the robot (+y, not -y)
+    np.testing.assert_allclose(T[:3, 3], W[:3, 3], atol=1e-9)
