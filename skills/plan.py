@@ -212,8 +212,9 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
                 ) -> tuple[_Poses | None, FailureReason | None, str]:
     """Place, pre-place and retreat configurations (and the straight paths between them).
 
-    ``approach_base``: (3,) unit descent direction (base frame), or several tried in turn (each
-    on every IK solution before the next); the poses record the one taken.
+    ``approach_base``: (3,) unit descent direction (base frame), or several: the later ones are
+    tried (each on every IK solution before the next) only when the first has no collision-free
+    straight path on any solution; the poses record the one taken.
     ``up_base``: (3,) the world's up in the base frame (default the base's z), for the corridor.
 
     ``released_clear``: the open hand is clear of the released object at its placed pose
@@ -236,12 +237,19 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
     approaches = [np.asarray(approach_base, dtype=np.float64)] if np.ndim(approach_base) == 1 else \
         [np.asarray(a, dtype=np.float64) for a in approach_base]
     up = np.array([0.0, 0.0, 1.0]) if up_base is None else np.asarray(up_base, dtype=np.float64)
-    for approach in approaches:
+    passable = False        # the first approach has a collision-free straight path on some solution
+    for k, approach in enumerate(approaches):
+        if k > 0 and passable:
+            # the others are for a first approach that is blocked, not for one that is only tight
+            # (the corridor) or has no retreat: a plate slid sideways into a rack slot the
+            # corridor had turned down brushed the tines and was let go tilted (rack1 seed 7)
+            break
         for q_place in sols.solutions:
             lift = straight_line_ik(q_place, base2hand_place, -approach, cfg.preplace_distance, descend_valid,
                                     lower=lower, upper=upper)
             if lift is None or not transit_valid(lift[-1]):
                 continue
+            passable = passable or k == 0
             if corridor_valid is not None:
                 # lift[k] is k / (len - 1) of the way back from the place pose; the corridor
                 # starts at a height above it

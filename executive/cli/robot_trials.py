@@ -70,6 +70,8 @@ class TrialConfig(BaseModel):
         object_points: points of the object cloud featurised (the training data's 600).
         max_checks: rigid-body pre-checks at most (with models).
         max_plans: placements handed to the planner at most (the next after an infeasible one).
+            Measured: at 15, martini glasses in rack1 (with models, SESO, at 182b121) ran out of
+            them in 4 of 10 trials (3 no IK, 1 collision); at 40 those four were placed, stable.
         plan_time_s: OMPL time limit per placement.
         settle_s: verification wait (the labels' 2 s window).
         kinect_scale: Kinect resolution scale.
@@ -101,7 +103,7 @@ class TrialConfig(BaseModel):
     n_candidates: int = 300
     object_points: int = 600
     max_checks: int = 25
-    max_plans: int = 15
+    max_plans: int = 40
     plan_time_s: float = 3.0
     settle_s: float = 2.0
     kinect_scale: float = 0.5

@@ -134,7 +134,7 @@ class HandClearance:
 def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequence[float] | FloatArray,
                    centre_obj: Sequence[float] | FloatArray, up_world: Sequence[float] = (0.0, 0.0, 1.0), n: int = 36,
                    palm_weight: float = 0.05, rate: Callable[[FloatArray], float | None] | None = None,
-                   tie: float = 0.005) -> FloatArray:
+                   tie: float = 1e-4) -> FloatArray:
     """The placement turned about the object's own symmetry axis to suit the grasp.
 
     An object symmetric about an axis (plates, bowls, glasses) occupies the same space, rests
@@ -157,7 +157,8 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
         palm_weight: weight of the palm's downward facing against its height, m.
         rate: ``world2obj -> float | None``, how well the hand makes the turned placement, None
             when it cannot (None: tied turns are not rated).
-        tie: how far below the best a turn still ties, m.
+        tie: how far below the best a turn still ties, m (about 2 deg of a plate's 12 cm rim:
+            a plate in a rack keeps its top grip; all turns tie when the axis is vertical).
 
     Returns:
         (4, 4) the turned ``world2obj`` (the same array values when no turn is better).
