@@ -89,22 +89,28 @@ class RankForGraspSkill(SkillBase):
                               slide_tilt_deg=self.slide_tilt_deg, held=scene.held[0])
         base_xy = np.asarray(self.robot.base.odometry(), dtype=np.float64)[:2, 3]
 
-        def rate(world2obj: FloatArray) -> float | None:
-            # the palm pushing along an approach the hand clears (the arm trails behind the hand,
-            # out of a stemware holder's open end), then reaching away from the robot
-            dirs = check.clear_approaches(world2obj)
-            if not dirs:
-                return None
-            palm = (world2obj @ obj2hand)[:3, 2]
+        def pick(ties: list[FloatArray]) -> FloatArray | None:
+            # best first over (turn, approach): the palm pushing along an approach the hand
+            # clears (the arm trails behind the hand, out of a stemware holder's open end), then
+            # reaching away from the robot; each pair's clearance is tested only in that order
             away = np.zeros(3)
-            away[:2] = world2obj[:2, 3] - base_xy
+            away[:2] = ties[0][:2, 3] - base_xy
             away /= max(float(np.linalg.norm(away)), 1e-9)
-            return max(float(palm @ d) for d in dirs) + 0.1 * float(palm @ away)
+            palms = [(W @ obj2hand)[:3, 2] for W in ties]
+            pairs = sorted(((float(pm @ d) + 0.1 * float(pm @ away), -i, j) for i, pm in enumerate(palms)
+                            for j, d in enumerate(check.approaches)), reverse=True)
+            free: dict[int, bool] = {}       # the turn's hand at the placement itself, tested once
+            for _, i, j in pairs:
+                if -i not in free:
+                    free[-i] = check.free_at(ties[-i])
+                if free[-i] and check.clear_path(ties[-i], j):
+                    return ties[-i]
+            return None
 
         def turn(world2obj: FloatArray) -> FloatArray:
             if axis is None:
                 return world2obj
-            return turn_for_grasp(world2obj, obj2hand, axis, centre, rate=rate)
+            return turn_for_grasp(world2obj, obj2hand, axis, centre, pick=pick)
 
         return turn, check, axis is not None
 

@@ -86,22 +86,32 @@ class HandClearance:
 
     def clear(self, world2obj: FloatArray) -> bool:
         """True when the hand clears every obstacle at the placement and along one of its approaches."""
-        return self._empty or bool(self.clear_approaches(world2obj))
+        if self._empty:
+            return True
+        return self.free_at(world2obj) and any(self.clear_path(world2obj, k) for k in range(len(self.approaches)))
 
     def clear_approaches(self, world2obj: FloatArray) -> list[FloatArray]:
         """(3,) the approaches (world) along which the hand (and on a slide the object) is clear."""
         if self._empty:
             return list(self.approaches)
-        W = np.asarray(world2obj, dtype=np.float64)
-        world2hand = W @ self.obj2hand
-        if not self._free(world2hand):
+        if not self.free_at(world2obj):
             return []
-        out = []
-        for k, a in enumerate(self.approaches):
-            parts = self._hand if k == 0 else self._hand + [(self.hand2obj @ T, o) for T, o in self._held]
-            if all(self._free(world2hand, d * a, parts) for d in self.offsets[1:]):
-                out.append(a)
-        return out
+        return [a for k, a in enumerate(self.approaches) if self.clear_path(world2obj, k)]
+
+    def free_at(self, world2obj: FloatArray) -> bool:
+        """True when the hand touches nothing at the placement itself."""
+        return self._empty or self._free(np.asarray(world2obj, dtype=np.float64) @ self.obj2hand)
+
+    def clear_path(self, world2obj: FloatArray, k: int) -> bool:
+        """True when the hand (on a slide, the object too) clears ``self.approaches[k]`` to pre-place.
+
+        The placement itself is not tested here (:meth:`free_at`).
+        """
+        if self._empty:
+            return True
+        world2hand = np.asarray(world2obj, dtype=np.float64) @ self.obj2hand
+        parts = self._hand if k == 0 else self._hand + [(self.hand2obj @ T, o) for T, o in self._held]
+        return all(self._free(world2hand, d * self.approaches[k], parts) for d in self.offsets[1:])
 
     def _free(self, world2hand: FloatArray, back: FloatArray | None = None,
               parts: Sequence[tuple[FloatArray, fcl.CollisionObject]] | None = None) -> bool:
@@ -133,7 +143,7 @@ class HandClearance:
 
 def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequence[float] | FloatArray,
                    centre_obj: Sequence[float] | FloatArray, up_world: Sequence[float] = (0.0, 0.0, 1.0), n: int = 36,
-                   palm_weight: float = 0.05, rate: Callable[[FloatArray], float | None] | None = None,
+                   palm_weight: float = 0.05, pick: Callable[[list[FloatArray]], FloatArray | None] | None = None,
                    tie: float = 1e-4) -> FloatArray:
     """The placement turned about the object's own symmetry axis to suit the grasp.
 
@@ -144,8 +154,8 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
     bottom one inside the rack), with a small preference, ``palm_weight`` m per unit, for the
     palm facing down along the descent. Turns within ``tie`` of the best are equally good (all
     of them when the axis is vertical: a glass hanging in a stemware holder, held at its stem
-    from the side); among those the one ``rate`` rates highest is taken (None: the hand cannot
-    make it; the first of equal ones).
+    from the side); ``pick`` chooses among those (None from it: the hand can make none; the
+    first is taken).
 
     Args:
         world2obj: (4, 4) the placement.
@@ -155,8 +165,8 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
         up_world: (3,) world up.
         n: turns tried (the first is no turn).
         palm_weight: weight of the palm's downward facing against its height, m.
-        rate: ``world2obj -> float | None``, how well the hand makes the turned placement, None
-            when it cannot (None: tied turns are not rated).
+        pick: ``tied turns (the first of the best first) -> one of them, or None`` (None: the
+            first of the best).
         tie: how far below the best a turn still ties, m (about 2 deg of a plate's 12 cm rim:
             a plate in a rack keeps its top grip; all turns tie when the axis is vertical).
 
@@ -181,11 +191,12 @@ def turn_for_grasp(world2obj: FloatArray, obj2hand: FloatArray, axis_obj: Sequen
         turned.append(Wk)
         vals.append(float(H[:3, 3] @ up) - palm_weight * float(H[:3, 2] @ up))
     best = int(np.argmax(vals))            # the first of equal ones
-    if rate is not None:
-        rated = [(r, -k) for k in range(n) if vals[k] >= vals[best] - tie
-                 for r in (rate(turned[k]),) if r is not None]
-        if rated:
-            best = -max(rated)[1]
+    if pick is not None:
+        ties = [best] + [k for k in range(n) if k != best and vals[k] >= vals[best] - tie]
+        if len(ties) > 1:
+            chosen = pick([turned[k] for k in ties])
+            if chosen is not None:
+                return chosen
     return W if best == 0 else turned[best]
 
 
