@@ -91,7 +91,8 @@ def robot(json_out: Annotated[Path, typer.Option("--json", help="write the robot
           seed: int = typer.Option(0, "--seed", help="seed of the trials (and the learners)"),
           jobs: int = typer.Option(0, "--jobs", help="worker processes (0 = all cores)"),
           data_dir: Annotated[Path | None, typer.Option("--data", help="a `polar data single` cache folder")] = None,
-          n_raw: int = typer.Option(600, "--n-raw", help="raw placements per pair of the data if generated"),
+          n_raw: int = typer.Option(1800, "--n-raw", help="raw placements per pair of the data (a `polar data "
+                                    "single` cache under the current key is reused, else generated)"),
           scenarios: str = typer.Option("SESO,NENO", "--scenarios", help="comma-separated: SESO, NENO"),
           models: str = typer.Option("with,without", "--models", help="comma-separated: with, without"),
           tasks: str = typer.Option("", "--tasks", help="comma-separated object/area (default: the paper's 10)"),
