@@ -114,3 +114,26 @@ def test_further_hand_clear_placements_join_the_clear_ones_by_score_and_the_bloc
     assert out[1].extra["dense"] and not out[0].extra.get("dense")
     with pytest.raises(ValueError, match="2 poses but 1 scores"):
         merge_clear(ranked, 2, np.stack([np.eye(4)] * 2), np.array([1.0]), first)
+
+
+class _Inverted:
+    """Scores a candidate by how far its z axis points down (features replaced in the test by that)."""
+
+    def decision_function(self, X: np.ndarray) -> np.ndarray:
+        return np.asarray(X[:, 0], dtype=np.float64)
+
+
+@pytest.mark.sim
+def test_a_martini_glass_is_slid_in_to_hang_upside_down_in_the_stemware_holder(monkeypatch) -> None:
+    """Hanging, its foot rests on two rails under the holder's ceiling: the hand gets it there
+    only along the rails (a plan skill slide), never from above."""
+    from executive.cli.robot_trials import TrialJob, run_trial  # noqa: PLC0415
+    from placer_core.features.stability import StabilityFeaturizer  # noqa: PLC0415
+
+    # a scorer that wants the glass upside down: feature 0 is -z_obj . z_world
+    monkeypatch.setattr(StabilityFeaturizer, "batch",
+                        lambda self, pts, W: -np.asarray(W, dtype=np.float64)[:, 2, 2][:, None])
+    out = run_trial(TrialJob("martini_glass", "stemware-holder", "SESO", "with", 1, _Inverted()))
+    assert out["executed_rank"] is not None and out["slide"] is True
+    assert out["stable"] and out["preferred"]           # by the ground truth: hanging, at rest
+    assert out["settle"]["mm"] <= 20.0 and out["settle"]["deg"] <= 15.0
