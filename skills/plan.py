@@ -359,7 +359,11 @@ class PlanSkill(SkillBase):
         approaches = [approach]
         down = base2world[:3, :3] @ np.array([0.0, 0.0, -1.0])
         if "approach" not in pl.extra and cfg.slide_tilt_deg is not None:
-            approaches += slide_approaches(down, base2hand[:3, 3] - shoulder, cfg.slide_tilt_deg)
+            # along the world's axes (a holder's rails are laid out in the world, and the grasp
+            # filter tests these same ones), whatever the base's heading
+            away_w = world2base[:3, :3] @ (base2hand[:3, 3] - shoulder)
+            approaches += [base2world[:3, :3] @ d for d in
+                           slide_approaches(np.array([0.0, 0.0, -1.0]), away_w, cfg.slide_tilt_deg)]
         poses, reason, msg = place_poses(self.arm_model, base2hand, approaches, q0, descend.is_valid,
                                          transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
                                          released.is_valid, corridor.is_valid if corridor is not None else None,

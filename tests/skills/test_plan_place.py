@@ -198,37 +198,50 @@ def test_the_retreat_goes_on_until_the_open_fingers_are_clear_of_the_released_ob
         assert not _hand_clear_of(ten, wide, w2o, w2b, 0.0)
 
 
+class _YawedBase:
+    def __init__(self, yaw_deg: float) -> None:
+        self.yaw = np.radians(yaw_deg)
+
+    def odometry(self):
+        from placer_core.geometry import rot_z
+        return transform_from(rot_z(self.yaw), (1.0, 2.0, 0.0))
+
+
 def test_a_placement_under_an_overhang_is_slid_in_when_the_vertical_descent_is_blocked():
     # a column with a foot reaching away from the robot, to be set down with the foot under a
     # ledge 2.5 cm above it (a glass's foot on the rails of a stemware holder): straight down,
-    # the foot would pass through the ledge; a slide 10 deg below the horizontal gets it under
+    # the foot would pass through the ledge; a slide 10 deg below the horizontal gets it under.
+    # The slides run along the world's axes (where the ledge is laid out) whatever the base's
+    # heading
     from skills.motion.approaches import slide_approaches
     from skills.motion.collision import ArmCollisionChecker
     from skills.plan import PlanConfig
-    robot = FakeRobot()
-    held = Shape((box((0.06, 0.06, 0.10)), box((0.20, 0.06, 0.01), at=(-0.13, 0.0, -0.045))))
-    t = _target(robot)[:3, 3]
-    w2o = transform_from(np.diag([-1.0, -1.0, 1.0]), t)     # the foot along world +x, away from the base
-    ledge = (Shape((box((0.20, 0.20, 0.01)),)), transform_from(np.eye(3), t + [0.20, 0.0, -0.01]))
-    obstacles = [_table_under(w2o), ledge]
-    for tilt in (None, 10.0):
-        skill = PlanSkill(robot, lambda g: MotionScene(obstacles, (held, H2O)), config=PlanConfig(slide_tilt_deg=tilt))
+    c10, s10 = np.cos(np.radians(10)), np.sin(np.radians(10))
+    for yaw, tilt in ((0.0, None), (0.0, 10.0), (30.0, 10.0)):
+        robot = FakeRobot()
+        robot.base = _YawedBase(yaw)
+        held = Shape((box((0.06, 0.06, 0.10)), box((0.20, 0.06, 0.01), at=(-0.13, 0.0, -0.045))))
+        t = _target(robot)[:3, 3]
+        w2o = transform_from(np.diag([-1.0, -1.0, 1.0]), t)     # the foot along world +x
+        ledge = (Shape((box((0.20, 0.20, 0.01)),)), transform_from(np.eye(3), t + [0.20, 0.0, -0.01]))
+        obstacles = [_table_under(w2o), ledge]
+        scene = MotionScene(obstacles, (held, H2O))
+        skill = PlanSkill(robot, lambda g, scene=scene: scene, config=PlanConfig(slide_tilt_deg=tilt))
         skill.start(PlanGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o)))
         res = next(r for r in iter(skill.step, None) if r.done)
         if tilt is None:
             assert res.reason is FailureReason.NO_IK and "descent" in res.message
             continue
-        assert res.ok, res.message
+        assert res.ok, (yaw, res.message)
         plan = res.data["trajectory"]
         assert res.data["slide"] is True
-        # pre-place 10 cm back along the slide: towards the robot and 1.7 cm up
-        pre = robot.base.odometry() @ MODEL.base2hand(plan.q_preplace) @ H2O
-        assert np.allclose(pre[:3, 3] - t, [-0.10 * np.cos(np.radians(10)), 0.0, 0.10 * np.sin(np.radians(10))],
-                           atol=3e-3)
-        assert np.allclose(plan.approach_base, [np.cos(np.radians(10)), 0.0, -np.sin(np.radians(10))], atol=1e-6)
+        # pre-place 10 cm back along the slide: towards the robot along world x, and 1.7 cm up
+        w2b = robot.base.odometry()
+        pre = w2b @ MODEL.base2hand(plan.q_preplace) @ H2O
+        assert np.allclose(pre[:3, 3] - t, [-0.10 * c10, 0.0, 0.10 * s10], atol=3e-3)
+        assert np.allclose(w2b[:3, :3] @ plan.approach_base, [c10, 0.0, -s10], atol=1e-6)
         # the whole descent is clear of the ledge and the table, the held object included
-        check = ArmCollisionChecker(MODEL, obstacles, (held, H2O), 0.0, 0.0, robot.base.odometry(),
-                                    robot.hand.state().finger_angles)
+        check = ArmCollisionChecker(MODEL, obstacles, (held, H2O), 0.0, 0.0, w2b, robot.hand.state().finger_angles)
         assert all(check.is_valid(q) for q in plan.descent.waypoints)
     # four slides, unit, 10 deg down, the one along the robot-to-target direction first
     dirs = slide_approaches(np.array([0.0, 0.0, -1.0]), np.array([0.3, 0.1, -0.2]), 10.0)
