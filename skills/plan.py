@@ -251,7 +251,7 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
                 continue
             passable = passable or k == 0
             if corridor_valid is not None:
-                # lift[k] is k / (len - 1) of the way back from the place pose; the corridor
+                # lift[i] is i / (len - 1) of the way back from the place pose; the corridor
                 # starts at a height above it
                 rise = np.linspace(0.0, cfg.preplace_distance, len(lift)) * float(-approach @ up)
                 if not all(corridor_valid(q) for q, h in zip(lift, rise, strict=True)
@@ -357,7 +357,6 @@ class PlanSkill(SkillBase):
         q0 = arm.joint_positions()
         t0 = time.perf_counter()
         approaches = [approach]
-        down = base2world[:3, :3] @ np.array([0.0, 0.0, -1.0])
         if "approach" not in pl.extra and cfg.slide_tilt_deg is not None:
             # along the world's axes (a holder's rails are laid out in the world, and the grasp
             # filter tests these same ones), whatever the base's heading
@@ -367,7 +366,7 @@ class PlanSkill(SkillBase):
         poses, reason, msg = place_poses(self.arm_model, base2hand, approaches, q0, descend.is_valid,
                                          transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
                                          released.is_valid, corridor.is_valid if corridor is not None else None,
-                                         up_base=-down)
+                                         up_base=base2world[:3, :3] @ np.array([0.0, 0.0, 1.0]))
         ik_s = time.perf_counter() - t0
         if poses is None:
             assert reason is not None

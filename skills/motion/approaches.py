@@ -7,7 +7,8 @@ stemware holder, under the holder's ceiling, can only go in that way). The plan 
 grasp-aware filtering use the same list, so a placement the hand can make only by sliding is
 not filtered out before the planner sees it.
 
-Frames: every vector is in one frame (the base's for planning, the world's for filtering).
+Frames: every vector is in the frame of the ``vertical`` given (the plan skill and the grasp
+filter both build the slides in the world, where areas are laid out).
 """
 
 from __future__ import annotations
@@ -46,11 +47,4 @@ def slide_approaches(vertical: FloatArray, away: FloatArray, tilt_deg: float) ->
     return sorted(out, key=lambda d: -float(d @ a))
 
 
-def approaches_for(vertical: FloatArray, away: FloatArray, tilt_deg: float | None) -> list[FloatArray]:
-    """Straight down first, then the slides (none when ``tilt_deg`` is None)."""
-    down = np.asarray(vertical, dtype=np.float64)
-    first = [down / np.linalg.norm(down)]
-    return first if tilt_deg is None else first + slide_approaches(down, away, tilt_deg)
-
-
-__all__ = ["SLIDE_TILT_DEG", "approaches_for", "slide_approaches"]
+__all__ = ["SLIDE_TILT_DEG", "slide_approaches"]
