@@ -68,6 +68,7 @@ from skills.goals import (
     NextViewGoal,
     PerceiveObjectGoal,
     PlaceGoal,
+    Placement,
     PlanGoal,
     PutBackGoal,
     RankForGraspGoal,
@@ -132,6 +133,14 @@ def _infer_goal(objects: tuple[str, ...], v: Mapping[str, Any], in_hand: bool = 
 
 
 _INFER_READS = (keys.MISSION_CONSTRAINTS, keys.MISSION_TARGET, keys.FULL_AREAS, keys.REJECTED, keys.PLACEMENTS)
+
+
+def _selectable(v: Mapping[str, Any]) -> tuple[Placement, ...]:
+    """The current object's placements not rejected and not in a full area (SelectPlacement's choice)."""
+    rejected = v.get(keys.REJECTED) or set()
+    full = v.get(keys.FULL_AREAS) or set()
+    return tuple(p for p in (v.get(keys.PLACEMENTS) or {}).get(_obj(v), ())
+                 if p.id not in rejected and p.area_id not in full)
 
 
 def _merge_placements(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
@@ -360,10 +369,15 @@ def create_deliver(cfg: TreeConfig | None = None) -> Behaviour:
     # choice; when the grasp makes none of them (a book held from the top fits no shelf slot),
     # re-infer the held object, searching every allowed area for placements the grasp can make;
     # if that finds none either, carry on with the blocked ones (the planner has the last word)
+    # only the placements SelectPlacement may still choose: once the clear ones are rejected
+    # (the planner found the arm cannot make them), "none clear" re-infers for the grasp rather
+    # than trying the blocked ones, which fail at the place pose (measured in tidy-mini seed 0 at
+    # 1ac84c6: the only clear placement of the mug, in a shelf, had no arm IK; then 2 more
+    # attempts on blocked ones, each a drive and a failed plan, and the mug was given up)
     rank_action = skill_action(
-        cfg, "RankForGrasp", "rank_for_grasp",
-        lambda v: RankForGraspGoal(_obj(v), tuple((v.get(keys.PLACEMENTS) or {}).get(_obj(v), ()))),
-        reads=(keys.CURRENT_OBJECT, keys.PLACEMENTS), writes=(keys.PLACEMENTS,), on_result=_merge_placements)
+        cfg, "RankForGrasp", "rank_for_grasp", lambda v: RankForGraspGoal(_obj(v), _selectable(v)),
+        reads=(keys.CURRENT_OBJECT, keys.PLACEMENTS, keys.REJECTED, keys.FULL_AREAS), writes=(keys.PLACEMENTS,),
+        on_result=_merge_placements)
     reinfer = skill_action(cfg, "ReInferForGrasp", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
                            reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
                            on_result=_merge_placements)

@@ -99,6 +99,33 @@ def test_planning_exhausted_moves_to_next_best_placement_without_regrasp():
     assert rep.metrics["per_object"][0]["attempts"] == 2
 
 
+def test_rank_for_grasp_sees_only_the_placements_still_selectable():
+    # after the plan rejects a placement, the grasp ranking of the next attempt is not shown it:
+    # "none clear" must mean none that SelectPlacement could still choose (else the blocked ones
+    # are driven to and fail at the place pose, one attempt each)
+    rep, skills, world, _ = run_tidy(scripts={"plan": ["no_ik", "no_ik"]})
+    assert rep.status == "SUCCESS"
+    goals = skills["rank_for_grasp"].goals
+    assert len(goals) == 2
+    first, second = ([p.id for p in g.placements] for g in goals)
+    assert first[0] == "mug-1@area-A#0" and len(first) >= 2
+    assert second == first[1:]
+    assert world.placed == {"mug-1": "mug-1@area-B#1"}
+
+
+def test_none_clear_among_the_rest_reinfers_for_the_grasp():
+    # the only clear placement failed in the plan; the rest are blocked for the grasp: the
+    # held object is re-inferred (grasp-aware) instead of driving to a blocked one
+    rep, skills, world, _ = run_tidy(scripts={"plan": ["no_ik", "no_ik"],
+                                              "rank_for_grasp": ["success", FailureReason.NO_PLACEMENT]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    goals = skills["infer_strategy"].goals
+    assert len(goals) == 2 and goals[1].in_hand and goals[1].rejected == frozenset({"mug-1@area-A#0"})
+    assert rep.metrics["recoveries_by_kind"] == {"replan": 1, "next_placement": 1, "reinfer_for_grasp": 1}
+    s = starts(skills)
+    assert (s["grasp"], s["rank_for_grasp"], s["plan"], s["place"]) == (1, 2, 3, 1)
+
+
 def test_unreachable_placement_is_rejected_and_the_next_best_one_taken():
     # navigating to the chosen placement's area finds no base pose: not retried, the placement
     # is rejected, and the next attempt (still holding, no re-grasp) delivers to the next one
