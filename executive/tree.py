@@ -14,8 +14,11 @@ Recovery map:
   the object's attempts
 - planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
   re-plans that happen are counted); when exhausted -> next-best placement
-- place/verify failure, or the placement's area unreachable -> reject the placement, next
-  attempt takes the next-best one
+- place/verify failure -> reject the placement, next attempt takes the next-best one
+- no base pose reaches the chosen placement -> reject it (and its neighbours within
+  ``unreachable_reject_radius``) and drive to the next-best one in the same attempt, up to
+  ``unreachable_placement_tries`` placements (finding that out costs a base-pose search, not
+  a drive); then the next attempt
 - area full -> mark it full, re-infer the remaining objects' placements, reorder the queue
 - no placement left -> re-infer the current object
 - object in hand not what was expected -> re-infer its placement
@@ -117,6 +120,10 @@ class TreeConfig(BaseModel):
     perceive_views: int = Field(default=5, ge=1)
     unreachable_reject_radius: float = Field(default=0.12, ge=0, description="m: when no base pose reaches a "
                                              "placement, the object's candidates this close on the same area go too")
+    unreachable_placement_tries: int = Field(
+        default=5, ge=1, description="placements tried in one attempt while no base pose reaches them (measured "
+        "in office-1 at dd313c6: 6 objects given up after 3 attempts, each an unreachable placement found in a "
+        "few ticks, while other areas were never tried)")
 
 
 # ==========================================================================================
@@ -387,10 +394,22 @@ def create_deliver(cfg: TreeConfig | None = None) -> Behaviour:
             OnFailure("NoneClearForGrasp?", skills=["rank_for_grasp"], reasons=[FailureReason.NO_PLACEMENT]),
             CountRecovery("CountReInferForGrasp", "reinfer_for_grasp"), reinfer]),
         py_trees.behaviours.Success("KeepPlacements")])
-    return Sequence("Deliver", memory=True, children=[
-        rank, SelectPlacement("SelectPlacement"),
-        create_navigate(cfg, "NavigateToArea", _area_goal, pl, guard_holding=True),
-        retry_plan, place, verify])
+    # no base pose reaches the placement: the next-best one at once, without spending an
+    # attempt (the object is held; only a base-pose search was made). Any other failure, or
+    # no placement left, ends the loop at once and the attempt's recovery takes over
+    go = Sequence("ChooseAndGo", memory=True, children=[
+        SelectPlacement("SelectPlacement"),
+        Selector("GoOrNextPlacement", memory=True, children=[
+            create_navigate(cfg, "NavigateToArea", _area_goal, pl, guard_holding=True),
+            Sequence("UnreachableNextPlacement", memory=True, children=[
+                OnFailure("PlacementUnreachableNow?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
+                          behaviours=["NavigateToArea"]),
+                RejectPlacement("RejectUnreachableNow", c.unreachable_reject_radius),
+                CountRecovery("CountUnreachableNow", "next_placement"),
+                py_trees.behaviours.Failure("TryNextPlacementNow")])])])
+    to_area = RetryUnless("ReachablePlacement", go, c.unreachable_placement_tries,
+                          final=tuple(r for r in FailureReason if r is not FailureReason.UNREACHABLE))
+    return Sequence("Deliver", memory=True, children=[rank, to_area, retry_plan, place, verify])
 
 
 def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:

@@ -138,6 +138,31 @@ def test_unreachable_placement_is_rejected_and_the_next_best_one_taken():
     assert rep.metrics["recoveries_by_kind"] == {"next_placement": 1}
 
 
+def test_unreachable_placements_are_passed_over_within_one_attempt():
+    # the first two placements (and #2, beside #0 on area-A) have no base pose: both are
+    # passed over in the first attempt; with none left the object is re-inferred, and the
+    # second attempt places it (before, each unreachable placement spent an attempt: given up)
+    cfg = TreeConfig(max_object_attempts=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={
+        "navigate": ["success", FailureReason.UNREACHABLE, FailureReason.UNREACHABLE]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    s = starts(skills)
+    assert (s["navigate"], s["grasp"], s["infer_strategy"], s["plan"], s["place"]) == (4, 1, 2, 1, 1)
+    assert [g.placement.id for g in skills["place"].goals] == ["mug-1@area-B#3"]
+    assert skills["infer_strategy"].goals[1].rejected == frozenset(f"mug-1@area-{a}#{k}" for a, k in
+                                                                   (("A", 0), ("B", 1), ("A", 2)))
+    assert rep.metrics["recoveries_by_kind"] == {"next_placement": 2, "reinfer": 1}
+    assert rep.metrics["per_object"][0]["attempts"] == 2
+
+
+def test_unreachable_placements_in_one_attempt_are_bounded():
+    cfg = TreeConfig(max_object_attempts=1, unreachable_placement_tries=1)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"navigate": ["success", FailureReason.UNREACHABLE]})
+    assert rep.metrics["placed"] == 0 and rep.metrics["per_object"][0]["status"] == "gave_up"
+    assert starts(skills)["navigate"] >= 2 and starts(skills)["plan"] == 0
+    assert world.held is None   # put back
+
+
 def test_a_navigation_failure_other_than_unreachable_is_retried_after_relocalising():
     rep, skills, _, _ = run_tidy(scripts={"navigate": ["success", FailureReason.BLOCKED_PATH]})
     assert rep.status == "SUCCESS"
