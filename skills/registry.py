@@ -40,7 +40,7 @@ from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
-from skills.navigation.reach_table import PointReachability, ReachTable, load_reach_table
+from skills.navigation.reach_table import ExcludingReachability, PointReachability, ReachTable, load_reach_table
 from skills.perceive import PerceiveObjectSkill, crop_object
 from skills.perception.clouds import nearest_distances, tight_extents, upright_box_pose
 from skills.perception.localisation import RoomMap
@@ -72,6 +72,8 @@ class TidyState:
         rejected: object id -> models a failed grasp disproved.
         first_seen: object id -> (4, 4) where segmentation first saw it (what it is, for reports).
         grasped: the object the last successful grasp took (held while the hand holds anything).
+        unreachable_at: object id -> (3,) world points of its placements that the navigation
+            found no base pose for while it was held (the strategy keeps clear of them).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -82,6 +84,7 @@ class TidyState:
     rejected: dict[str, set[str]] = field(default_factory=dict)
     first_seen: dict[str, FloatArray] = field(default_factory=dict)
     grasped: str | None = None
+    unreachable_at: dict[str, list[FloatArray]] = field(default_factory=dict)
 
 
 class ObservedSkill:
@@ -205,6 +208,13 @@ class SkillSettings:
     # the arm's tabulated reach (skills.navigation.reach_table): the navigation skips base
     # poses it rules out before IK, the strategy keeps only placements a free base pose reaches
     use_reach_table: bool = True
+    # the strategy keeps no placement of an object within this (m, horizontally; 5 cm in height)
+    # of one the navigation found no base pose for while it held that object (0: off). The
+    # reach table tests top-down palms on rings around a point among the objects that stay; the
+    # navigation the held object's own place and pre-place palm poses: measured in office-1 at
+    # a69bd35, 70 placements the strategy kept were unreachable, and a held mug was re-inferred
+    # into the same spots of the desk against the wall three times and given up (no_placement)
+    unreachable_memory_m: float = 0.12
     # navigate to a placement for the held object's place and pre-place palm poses
     # (NavigateSkill.hand_targets). Off at 3abf73b after tidy-mini seed 0 ended holding its mug
     # (make test at beb7fa3, before the put-back's turned floor spots of 82550b9/3abf73b); on
@@ -251,7 +261,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     if cfg.use_reach_table:
         table = reach_table if reach_table is not None else load_reach_table(cfg.navigate.reach_heights)
 
-    def reachable_for(goal: InferStrategyGoal) -> PointReachability:
+    def reachable_for(goal: InferStrategyGoal) -> PointReachability | ExcludingReachability:
         # the room as it is now: the objects this inference places will move, the others stay
         # for now and block base poses (measured in office-1 at 2fdbb6b: on the static map a
         # pose beside the bookshelf reached the drawer top, with the floor objects none did)
@@ -259,7 +269,11 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         stay = [(object_geometry(K, oid).shape, o.world2obj) for oid, o in K.objects.items()
                 if oid not in goal.object_ids]
         fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
-        return PointReachability(fmap, table, cfg.navigate.reach)
+        reach = PointReachability(fmap, table, cfg.navigate.reach)
+        known = [p for oid in goal.object_ids for p in st.unreachable_at.get(oid, ())]
+        if not known or cfg.unreachable_memory_m <= 0:
+            return reach
+        return ExcludingReachability(reach, np.array(known), cfg.unreachable_memory_m)
 
     st = state if state is not None else TidyState()
     K = knowledge
@@ -521,6 +535,14 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         clouds.pop((oid, None), None)
         return True
 
+    def on_navigate(goal: Any, res: SkillResult) -> SkillResult:
+        # the navigation's verdict on a placement (the held object's own hand poses among the
+        # objects) overrides the reach table's for the strategy's next inference of that object
+        if (res.reason == FailureReason.UNREACHABLE and goal.world2obj is not None and goal.target is not None
+                and st.grasped is not None and robot.hand.state().holding):
+            st.unreachable_at.setdefault(st.grasped, []).append(np.asarray(goal.target, dtype=np.float64))
+        return res
+
     put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,
                             injector=injector)
     rank = RankForGraspSkill(robot, scene_for, object_cloud, injector=injector)
@@ -533,9 +555,11 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
                                              injector=injector, grasp_fit=rank.fitter,
                                              reachable=reachable_for if table is not None else None),
-        "navigate": NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate, injector=injector,
-                                  obstacles=nav_obstacles, stow=stow,
-                                  reach_table=table, hand_targets=place_hands if cfg.place_hand_targets else None),
+        "navigate": ObservedSkill(NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate,
+                                                injector=injector, obstacles=nav_obstacles, stow=stow,
+                                                reach_table=table,
+                                                hand_targets=place_hands if cfg.place_hand_targets else None),
+                                  on_navigate),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,
                                           scene=lambda oid: scene_for(oid).obstacles), on_grasp),

@@ -235,5 +235,40 @@ class PointReachability:
         return False
 
 
-__all__ = ["DISTANCES", "HEIGHTS", "SHIPPED", "PointReachability", "ReachTable", "compute_reach_table",
+class ExcludingReachability:
+    """A reachability test less the points near ones found unreachable on the spot.
+
+    Args:
+        inner: ``(N, 3) world points -> (N,) bool`` (a :class:`PointReachability`).
+        unreachable: (K, 3) world points the navigation found no base pose for.
+        radius: a point within this horizontal distance, m ...
+        dz: ... and this height difference (m) of one of ``unreachable`` is not reachable.
+    """
+
+    def __init__(self, inner: Callable[[FloatArray], NDArray[np.bool_]], unreachable: FloatArray, radius: float,
+                 dz: float = 0.05) -> None:
+        U = np.asarray(unreachable, dtype=np.float64).reshape(-1, 3)
+        if not np.all(np.isfinite(U)):
+            raise ValueError("ExcludingReachability: unreachable points must be finite")
+        if radius < 0 or dz < 0:
+            raise ValueError(f"ExcludingReachability: radius and dz must be >= 0, got {radius}, {dz}")
+        self.inner = inner
+        self.unreachable = U
+        self.radius = radius
+        self.dz = dz
+
+    def __call__(self, points: FloatArray) -> NDArray[np.bool_]:
+        """(N,) bool for (N, 3) world points."""
+        P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        near = (np.linalg.norm(P[:, None, :2] - self.unreachable[None, :, :2], axis=2) <= self.radius) & \
+            (np.abs(P[:, None, 2] - self.unreachable[None, :, 2]) <= self.dz)
+        out = np.zeros(len(P), dtype=bool)
+        far = ~near.any(axis=1)
+        if far.any():
+            out[far] = np.asarray(self.inner(P[far]), dtype=bool)
+        return out
+
+
+__all__ = ["DISTANCES", "HEIGHTS", "SHIPPED", "ExcludingReachability", "PointReachability", "ReachTable",
+           "compute_reach_table",
            "kinematics_key", "load_reach_table", "topdown_reaches", "topdown_targets"]

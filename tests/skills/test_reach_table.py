@@ -9,6 +9,7 @@ from placer_core.shapes import Shape, box
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach import ReachConfig, select_base_pose
 from skills.navigation.reach_table import (
+    ExcludingReachability,
     PointReachability,
     ReachTable,
     kinematics_key,
@@ -76,6 +77,28 @@ def test_a_point_is_reachable_when_a_free_base_pose_on_a_ring_the_table_reaches_
     got = reach(np.array([[0.0, 0.0, 0.75], [0.42, 0.0, 0.75], [0.42, 0.0, 1.2]]))
     assert got.tolist() == [False, True, False]   # too high for the table at 1.2 m
     assert PointReachability(block_map, _table(0.50))(np.array([[0.42, 0.0, 0.75]])).tolist() == [False]
+
+
+def test_points_near_where_the_navigation_found_no_base_pose_are_not_reachable(block_map: FootprintMap) -> None:
+    inner = PointReachability(block_map, _table(0.85))
+    asked: list[np.ndarray] = []
+
+    def spy(P: np.ndarray) -> np.ndarray:
+        asked.append(np.asarray(P).copy())
+        return inner(P)
+
+    reach = ExcludingReachability(spy, np.array([[0.42, 0.0, 0.75]]), radius=0.12)
+    P = np.array([[0.42, 0.05, 0.75],    # 5 cm from the unreachable one: out, not asked
+                  [0.42, 0.05, 0.60],    # same spot 15 cm lower (another shelf): asked, reachable
+                  [0.0, 0.42, 0.75],     # elsewhere on the block's edge: asked, reachable
+                  [0.0, 0.0, 0.75]])     # the block's centre: asked, unreachable by the table
+    assert reach(P).tolist() == [False, True, True, False]
+    assert np.vstack(asked).round(2).tolist() == P[1:].round(2).tolist()
+    assert reach(np.zeros((0, 3))).tolist() == []
+    with pytest.raises(ValueError, match="finite"):
+        ExcludingReachability(spy, np.array([[np.nan, 0.0, 0.0]]), 0.1)
+    with pytest.raises(ValueError, match=">= 0"):
+        ExcludingReachability(spy, np.zeros((1, 3)), -0.1)
 
 
 def test_select_base_pose_skips_prefiltered_candidates_without_counting_them(block_map: FootprintMap) -> None:
