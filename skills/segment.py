@@ -155,7 +155,7 @@ class SegmentSkill(SkillBase):
             if K.coverage is None:
                 K.coverage = CoverageGrid(K.room_bounds(), self.config.coverage)
             K.coverage.observe(P, origin, view=tuple(float(v) for v in se2_of(base)))
-        seg = segment_scene(P, self.seg_config, known_areas=known, origin=origin)
+        seg = segment_scene(P, self.seg_config, known_areas=known, origin=origin, colors=C)
         areas = list(self.knowledge.areas.values())
         for s in seg.objects:
             if len(s.points) < self.config.min_object_points or np.max(s.extents) > self.config.max_object_extent:

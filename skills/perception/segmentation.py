@@ -17,7 +17,11 @@ Steps (world frame, +Z up, the floor at z = 0):
    plane's area; a support plane inside a cluster's box (shelf levels between side panels)
    joins that cluster; other clusters are areas when large (``object_max_extent``) or when
    they overlap a caller-given ``known_areas`` box (fixed furniture from the map), else
-   objects, each with the support (plane/floor/area) it rests on.
+   objects, each with the support (plane/floor/area) it rests on;
+5. given the points' colours: clusters of floor-band points not of the floor's colour
+   (:mod:`skills.perception.floor_colour`: a pen lying on the floor is inside the band at
+   the survey's ranges) join the object found by shape whose box they touch, or are objects
+   of their own, unless they are a wall's foot, part of an area or too big.
 
 Objects standing *in* a rack touch it and merge with it: re-observe such areas with
 :mod:`skills.perception.verification` instead.
@@ -37,6 +41,7 @@ from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from placer_core.geometry import FloatArray, check_points
 from skills.perception.clouds import o3d_threads, to_o3d, voxel_down_counts
+from skills.perception.floor_colour import FloorColourConfig, check_colours, floor_colour_clusters
 
 IntArray = NDArray[np.int64]
 WALL = -2
@@ -90,6 +95,10 @@ class SegmentationConfig(BaseModel):
     support_tol: float = 0.04
     merge_margin: float = 0.06
     absorb_overlap: float = 0.7
+    # with colours given: thin objects of the floor band told from the floor by colour
+    floor_colour: FloorColourConfig = FloorColourConfig()
+    # a colour cluster this close (in plan) to an object found by shape is part of it
+    colour_merge_margin: float = 0.02
     seed: int = 0
 
 
@@ -182,7 +191,7 @@ def floor_band(cfg: SegmentationConfig, points: FloatArray, origin: FloatArray |
 
 def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
                    known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = (),
-                   origin: ArrayLike | None = None) -> SceneSegmentation:
+                   origin: ArrayLike | None = None, colors: ArrayLike | None = None) -> SceneSegmentation:
     """Segment a world-frame view cloud into placing areas and loose objects.
 
     Args:
@@ -192,8 +201,12 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
             the map; a cluster overlapping one is an area whatever its size.
         origin: (3,) world position of the sensor (the views of one head sweep share it to a
             few cm); given, the floor band follows the depth noise (see the module docstring).
+        colors: (N, 3) RGB in [0, 1] of the points, or None; given, thin objects lying in the
+            floor band are found by their colour (step 5 of the module docstring).
     """
     cfg = config or SegmentationConfig()
+    C_all = None if colors is None else check_colours(colors, len(np.asarray(points).reshape(-1, 3)),
+                                                      "segment_scene colors")
     o = None if origin is None else check_points(np.asarray(origin, dtype=np.float64)[None, :], "origin")[0]
     P_all = check_points(points, "segment_scene points")
     sub, raw = voxel_down_counts(P_all, cfg.voxel)
@@ -347,6 +360,14 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
     tree = cKDTree(D)
     dist, nn = tree.query(P_all, k=1)
     labels = np.where(dist <= 2 * cfg.voxel, seg_sub[nn], UNASSIGNED).astype(np.int64)
+    if C_all is not None and cfg.floor_colour.tol > 0:
+        low = np.flatnonzero(P_all[:, 2] < cfg.floor_height)   # the band is never higher
+        in_band = np.zeros(len(P_all), dtype=bool)
+        in_band[low] = P_all[low, 2] < floor_band(cfg, P_all[low], o)
+        # boxes and walls from the voxels (a voxel is 2 cm; the tests below allow more)
+        boxes = {i: (D[idx].min(axis=0), D[idx].max(axis=0)) for i, (_, st, idx, _) in enumerate(specs)
+                 if st != "floor" and len(idx)}
+        _add_colour_objects(P_all, C_all, in_band, labels, specs, boxes, D[seg_sub == WALL], kb, cfg)
     segs: list[Segment] = []
     for i, (kind, structure, _, h) in enumerate(specs):
         full = np.flatnonzero(labels == i)
@@ -354,6 +375,51 @@ def _segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
         segs.append(Segment(kind, structure, full, Q, Q.min(axis=0), Q.max(axis=0), Q.mean(axis=0), h))  # type: ignore[arg-type]
     segs = [_with_support(s, segs, cfg) for s in segs]
     return SceneSegmentation(tuple(segs), labels)
+
+
+def _add_colour_objects(P: FloatArray, C: FloatArray, band: NDArray[np.bool_], labels: IntArray,
+                        specs: list[tuple[str, str, IntArray, float]],
+                        boxes: dict[int, tuple[FloatArray, FloatArray]], walls: FloatArray,
+                        known: Sequence[tuple[FloatArray, FloatArray]], cfg: SegmentationConfig) -> None:
+    """Objects of the floor band told from the floor by colour; ``labels``, ``specs`` and ``boxes`` updated in place.
+
+    A cluster of odd-coloured band points (:func:`skills.perception.floor_colour.floor_colour_clusters`)
+    is left alone when it is mostly an object found by shape already, near a wall (the wall's
+    foot), part of an area or a known one (a rug, a table's feet) or too big for an object; it
+    joins an object found by shape whose box it touches (that object's foot), else it is a new
+    object. ``boxes``: segment index -> (min (3,), max (3,)) world box of every segment but the
+    floor; ``walls``: (W, 3) wall points.
+    """
+    clusters = floor_colour_clusters(P, C, band, cfg.floor_colour)
+    if not clusters:
+        return
+    wall_tree = cKDTree(walls) if len(walls) else None
+    objects = [i for i, s in enumerate(specs) if s[0] == "object"]
+    max_extent = cfg.mapped_object_max_extent if known else cfg.object_max_extent
+    for c in clusters:
+        if np.mean(np.isin(labels[c], objects)) >= 0.5:
+            continue
+        Q = P[c]
+        qmin, qmax = Q.min(axis=0), Q.max(axis=0)
+        # the foot of a wall (seen between two objects it can be short)
+        if wall_tree is not None and np.isfinite(wall_tree.query(Q, k=1, distance_upper_bound=cfg.wall_band)[0]).any():
+            continue
+        if _touches_known(qmin, qmax, known) or max(_plan_extents(Q)) > max_extent:
+            continue
+        areas = [i for i in boxes if specs[i][0] == "area"]
+        if any(_boxes_touch(qmin, qmax, *boxes[i], 0.0) and qmin[2] <= boxes[i][1][2] for i in areas):
+            continue
+        near = [i for i in objects if i in boxes and _boxes_touch(qmin, qmax, *boxes[i], cfg.colour_merge_margin)
+                and qmin[2] <= boxes[i][1][2] + cfg.support_tol]
+        if near:
+            k = min(near, key=lambda i: float(np.linalg.norm((boxes[i][0] + boxes[i][1])[:2] / 2 - Q.mean(axis=0)[:2])))
+        else:
+            specs.append(("object", "object", np.zeros(0, dtype=np.int64), float(qmax[2])))
+            k = len(specs) - 1
+            objects.append(k)
+        labels[c] = k
+        lo, hi = boxes.get(k, (qmin, qmax))
+        boxes[k] = (np.minimum(lo, qmin), np.maximum(hi, qmax))
 
 
 def _touches_known(qmin: FloatArray, qmax: FloatArray, known: Sequence[tuple[FloatArray, FloatArray]]) -> bool:
@@ -458,11 +524,11 @@ def object_recall(seg: SceneSegmentation, gt_labels: ArrayLike, gt_kinds: dict[i
 
 def segment_scene(points: ArrayLike, config: SegmentationConfig | None = None,
                   known_areas: Sequence[tuple[ArrayLike, ArrayLike]] = (),
-                  origin: ArrayLike | None = None) -> SceneSegmentation:
+                  origin: ArrayLike | None = None, colors: ArrayLike | None = None) -> SceneSegmentation:
     """Segment a world-frame view cloud into placing areas and loose objects (see :func:`_segment_scene`).
 
     open3d runs on one thread here: its RANSAC plane search races threads for the best plane
     even when seeded, so the same view could segment differently (see ``o3d_threads``).
     """
     with o3d_threads(1):
-        return _segment_scene(points, config, known_areas, origin)
+        return _segment_scene(points, config, known_areas, origin, colors)
