@@ -85,7 +85,8 @@ def _scene_cases(scenes: list[str], seed: int) -> tuple[list, dict]:
             kinds = {room.floor: "floor", **{w: "wall" for w in room.walls},
                      **{b: "area" for b in room.area_bodies.values()},
                      **{b: "object" for b in room.object_bodies.values()}}
-            seg_cases.append(SegmentationCase(f.points, labels, kinds, origin=f.world2camera[:3, 3].copy()))
+            seg_cases.append(SegmentationCase(f.points, labels, kinds, origin=f.world2camera[:3, 3].copy(),
+                                              colors=f.colors))
             sx, sy = scene.room.size
             rmap = room_map_from_geometry([(p.shape, p.world2shape) for p in room.static],
                                           np.array([[-sx / 2, -sy / 2], [sx / 2, sy / 2]]))

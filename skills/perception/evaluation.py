@@ -49,13 +49,15 @@ class SegmentationCase:
     """A world-frame view with per-point truth labels and their kinds (floor/wall/area/object).
 
     ``origin``: (3,) world position of the sensor (what the robot knows of its own head), or
-    None: then the segmentation's floor band is constant.
+    None: then the segmentation's floor band is constant. ``colors``: (N, 3) RGB in [0, 1] of
+    the points, or None: then thin objects in the floor band are not looked for by colour.
     """
 
     points: FloatArray
     labels: np.ndarray
     kinds: dict[int, str]
     origin: FloatArray | None = None
+    colors: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,7 @@ def evaluate_segmentation(cases: Sequence[SegmentationCase], config: Segmentatio
     timer = _Timer()
     for c in cases:
         t0 = time.perf_counter()
-        seg = segment_scene(c.points, config, origin=c.origin)
+        seg = segment_scene(c.points, config, origin=c.origin, colors=c.colors)
         timer.add("segmentation", time.perf_counter() - t0)
         ious += list(area_iou(seg, c.labels, c.kinds).values())
         found += list(object_recall(seg, c.labels, c.kinds).values())
