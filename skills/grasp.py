@@ -81,6 +81,13 @@ class GraspConfig(BaseModel):
             object is not tried on it again; with none left the skill fails ``no_grasp`` before
             moving (measured in office-1 at 6740faa: a keyboard and a phone slipped from their
             grasps 21 times over 6 attempts, 60% of the mission's time, and were given up anyway).
+        hidden_radius, hidden_above, hidden_min_points: too few points of the close view to
+            locate the object, and fewer than ``hidden_min_points`` within ``hidden_radius`` in
+            plan of its believed centre (up to ``hidden_above`` over it): the place is hidden
+            from the head, and the object is grasped at its believed pose; more: it is not
+            there (``object_lost``).
+        centroid_min_points: a close view with this many (and fewer than the 40 the model fit
+            needs) points of the object moves its believed position to their centre.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -101,6 +108,10 @@ class GraspConfig(BaseModel):
     transit_max_checks: int = 6000
     transit_step: float = 0.05
     max_grasp_failures: int = 2
+    hidden_radius: float = 0.03
+    hidden_above: float = 0.1
+    hidden_min_points: int = 10
+    centroid_min_points: int = 15
 
 
 class GraspSkill(SkillBase):
@@ -120,7 +131,7 @@ class GraspSkill(SkillBase):
     def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
                  injector: FaultInjector | None = None,
-                 recognise: Callable[[str, FloatArray], bool | None] | None = None,
+                 recognise: Callable[[str, FloatArray, FloatArray], bool | None] | None = None,
                  scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None) -> None:
         super().__init__(injector)
         # scene(object_id) -> the known obstacles but that object ((Shape, world2shape), world):
@@ -133,7 +144,7 @@ class GraspSkill(SkillBase):
         self.robot = robot
         self.model_of = model_of
         self.belief = belief
-        # recognise(object_id, view_points_world) -> whether it identified the object (True), or
+        # recognise(object_id, view_points_world, view_colors) -> whether it identified the object (True), or
         # not (False), updating the robot's knowledge (model_of/belief may change: identified, or
         # found moved), or None: the view shows the object is not where believed (object_lost);
         # called once from close range
@@ -175,8 +186,8 @@ class GraspSkill(SkillBase):
         if self._phase == "locate":
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
-            view = self._still_view()
-            found = self.recognise(oid, view) if self.recognise is not None else False
+            view, colors = self._still_view()
+            found = self.recognise(oid, view, colors) if self.recognise is not None else False
             if found is None:   # the close view shows it is not where it was believed
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
             if self.recognise is not None:   # the knowledge may have changed (identified, or found moved)
@@ -191,9 +202,24 @@ class GraspSkill(SkillBase):
             if not cfg.refine:
                 self._phase = "choose"
                 return SkillResult.running("using the believed pose")
-            est = estimate_object_pose(view, self._world2obj, self._cloud(self._model))
+            est = estimate_object_pose(view, self._world2obj, self._cloud(self._model), colors=colors)
             self.info["locate_fitness"] = est.fitness
             if est.n_points < 40:
+                if self._hidden(view):
+                    # the spot is out of sight (a pen on the floor just ahead of the base, under
+                    # the head's line over the base's front: measured in office-1, no point within
+                    # 2 cm of it), not seen empty: grasp it where it was seen from afar
+                    self.info["locate"] = "hidden"
+                    self._phase = "choose"
+                    return SkillResult.running(f"{oid} hidden from here: grasping at the believed pose")
+                if est.n_points >= cfg.centroid_min_points and est.centroid is not None:
+                    # a few points of a small object (a pen 1.7 m away: 27): too few to fit the
+                    # model to, enough to say where it lies; its believed pose moves there
+                    self._world2obj = self._world2obj.copy()
+                    self._world2obj[:2, 3] = est.centroid[:2]
+                    self.info["locate"] = "centroid"
+                    self._phase = "choose"
+                    return SkillResult.running(f"located {oid} by its {est.n_points} points' centre")
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} not seen where believed",
                                            points=est.n_points)
             if est.ok:
@@ -244,20 +270,37 @@ class GraspSkill(SkillBase):
             self.robot.hand.open()
 
     # --- helpers -------------------------------------------------------------------------
-    def _still_view(self) -> FloatArray:
-        """(N, 3) world-frame points of ``locate_frames`` averaged frames from the still head."""
+    def _hidden(self, view: FloatArray) -> bool:
+        """Whether the view (N, 3, world) shows nothing at the believed object's place.
+
+        Nothing of the floor, of the object or of anything over it within ``hidden_radius`` in
+        plan (up to ``hidden_above`` over its believed centre): the place is out of sight, not
+        seen empty (an object gone from a place in sight leaves the floor or its support there).
+        """
+        cfg = self.config
+        c = self._world2obj[:3, 3]
+        if not len(view):
+            return True
+        near = ((np.hypot(view[:, 0] - c[0], view[:, 1] - c[1]) <= cfg.hidden_radius)
+                & (view[:, 2] <= c[2] + cfg.hidden_above))
+        return int(near.sum()) < cfg.hidden_min_points
+
+    def _still_view(self) -> tuple[FloatArray, FloatArray]:
+        """(N, 3) world-frame points of ``locate_frames`` averaged frames from the still head, and their (N, 3) RGB."""
         cfg = self.config
         if cfg.locate_frames <= 1:
-            return self.robot.camera.capture().points
+            f = self.robot.camera.capture()
+            return f.points, f.colors
         frames = [self.robot.camera.capture()]
         for _ in range(cfg.locate_frames - 1):
             self.robot.sim_step(max(1, int(round(cfg.physics_hz / cfg.frame_hz))))
             frames.append(self.robot.camera.capture())
         try:
-            return average_frames(frames).points
+            f = average_frames(frames)
         except ValueError:   # the head still moving: the latest frame alone
             self.info["locate_frames"] = 1
-            return frames[-1].points
+            f = frames[-1]
+        return f.points, f.colors
 
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)

@@ -29,6 +29,7 @@ from skills.base import FaultInjector, SkillBase
 from skills.goals import PerceiveObjectGoal
 from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, capture_object
 from skills.perception.clouds import o3d_threads, to_o3d
+from skills.perception.floor_colour import check_colours
 from skills.perception.registration import ModelLibrary
 from skills.perception.results import AreaObservation, ObjectObservation
 from skills.perception.verification import observe_area
@@ -222,12 +223,15 @@ class PoseEstimate:
         fitness: fraction of observed cluster points within 1 cm of the model at the pose.
         n_points: observed cluster size.
         ok: enough points and a good fit.
+        centroid: (3,) world mean of the observed cluster, None when it is empty (a small
+            object's few points, too few to fit, still say where it is).
     """
 
     world2obj: FloatArray
     fitness: float
     n_points: int
     ok: bool
+    centroid: FloatArray | None = None
 
 
 #: clusters of the close view whose centre is this near the believed one may be the object (m) ...
@@ -239,22 +243,36 @@ CUT_MIN, CUT_MAX = 0.004, 0.008
 
 
 def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.2, height: float = 0.2,
-                min_points: int = 40) -> FloatArray:
+                min_points: int = 40, colors: FloatArray | None = None, colour_tol: float = 0.1) -> FloatArray:
     """The points of the object near ``centre`` in a world-frame view.
 
     Crops a vertical cylinder (``radius``, +-``height`` around ``centre``), drops a horizontal
     support plane under the object (fitted below ``centre``; what is within three noise sigmas
-    of it goes, ``CUT_MIN`` to ``CUT_MAX``), and keeps the largest cluster within ``NEAR_XY`` of
-    ``centre`` (else the nearest) with the clusters stacked over it (their centres within
-    ``STACKED_XY``).
+    of it goes, ``CUT_MIN`` to ``CUT_MAX``, unless ``colors`` are given and the point's is more
+    than ``colour_tol`` from the plane's: a pen lying on the floor is inside the cut), and keeps
+    the largest cluster within ``NEAR_XY`` of ``centre`` (else the nearest) with the clusters
+    stacked over it (their centres within ``STACKED_XY``).
+
+    Args:
+        points_world: (N, 3) the view, world frame.
+        centre: (3,) believed object centre, world frame.
+        radius: horizontal crop radius around it, m.
+        height: vertical crop half-height, m.
+        min_points: fewer points left at a step is nothing there.
+        colors: (N, 3) RGB in [0, 1] of ``points_world``, or None.
+        colour_tol: RGB distance from the support's colour beyond which a point in the cut stays.
 
     Returns:
         (K, 3) world-frame points (possibly fewer than ``min_points``: nothing there).
     """
     P = check_points(points_world, "points_world")
+    RGB = None if colors is None else check_colours(colors, len(P), "crop_object colors")
     c = np.asarray(centre, dtype=np.float64)
-    C = P[np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius]   # the vertical cylinder
-    Q = C[(C[:, 2] > c[2] - height) & (C[:, 2] < c[2] + height)]
+    in_cyl = np.hypot(P[:, 0] - c[0], P[:, 1] - c[1]) <= radius   # the vertical cylinder
+    C = P[in_cyl]
+    in_h = (C[:, 2] > c[2] - height) & (C[:, 2] < c[2] + height)
+    Q = C[in_h]
+    QC = None if RGB is None else RGB[in_cyl][in_h]
     if len(Q) < min_points:
         return Q
     # drop a horizontal support plane under the object, fitted to the points below the believed
@@ -279,11 +297,18 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
             # (the noise is read in a 12 mm band either side: RANSAC's 6 mm inliers, or the
             # points below the centre, would truncate it)
             r = (C @ n + off) / n_len
-            r = r[np.abs(r) < 0.012]
+            near = np.abs(r) < 0.012
+            r = r[near]
             mid = float(np.median(r))
             sigma = 1.4826 * float(np.median(np.abs(r - mid)))
             above = (Q @ n + off) / n_len - mid
-            Q = Q[above > float(np.clip(3.0 * sigma, CUT_MIN, CUT_MAX))]
+            keep = above > float(np.clip(3.0 * sigma, CUT_MIN, CUT_MAX))
+            if RGB is not None and QC is not None:
+                # the support's own colour: its points in the band either side (objects are a
+                # small part of the crop); points of another colour in the cut are the object's
+                support = np.median(RGB[in_cyl][near], axis=0)
+                keep |= (np.abs(above) <= CUT_MAX) & (np.linalg.norm(QC - support, axis=1) > colour_tol)
+            Q = Q[keep]
     if len(Q) < min_points:
         return Q
     labels = np.asarray(to_o3d(Q).cluster_dbscan(eps=0.02, min_points=8))
@@ -304,7 +329,7 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
 
 def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
                          radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
-                         yaw_hypotheses: int = 4) -> PoseEstimate:
+                         yaw_hypotheses: int = 4, colors: FloatArray | None = None) -> PoseEstimate:
     """Refine a believed object pose from a world-frame view.
 
     Args:
@@ -315,15 +340,16 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
         min_points: fewer observed points is a failure.
         min_fitness: worse fits are failures.
         yaw_hypotheses: initial yaws about the world z tried around the prior.
+        colors: (N, 3) RGB in [0, 1] of the view's points, or None (see :func:`crop_object`).
     """
     P = check_points(points_world, "points_world")
     prior = np.asarray(prior_world2obj, dtype=np.float64)
     M = check_points(model_points, "model_points")
     h = float(np.ptp(transform_points(prior, M)[:, 2])) if len(M) else 0.2
     c = prior[:3, 3]
-    Q = crop_object(P, c, radius, h, min_points)
+    Q = crop_object(P, c, radius, h, min_points, colors=colors)
     if len(Q) < min_points:
-        return PoseEstimate(prior, 0.0, len(Q), False)
+        return PoseEstimate(prior, 0.0, len(Q), False, Q.mean(axis=0) if len(Q) else None)
     src = to_o3d(Q)
     out: PoseEstimate | None = None
     shift = np.eye(4)
@@ -341,7 +367,7 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
         fit = float(_reg.evaluate_registration(src, dst, 0.01, T).fitness)
         est = invert_transform(T) @ init  # observed = inv(T) @ model-at-init
         if out is None or fit > out.fitness:
-            out = PoseEstimate(est, fit, len(Q), fit >= min_fitness)
+            out = PoseEstimate(est, fit, len(Q), fit >= min_fitness, Q.mean(axis=0))
     assert out is not None
     return out
 

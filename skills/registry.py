@@ -475,20 +475,24 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             for a in K.areas.values()]
         return np.vstack(parts) if parts else np.zeros((0, 3))
 
-    def recognise(oid: str, view: FloatArray) -> bool | None:
+    def recognise(oid: str, view: FloatArray, colors: FloatArray) -> bool | None:
         # From the grasp's close view (the far segmentation views rarely register): the object's
         # points against the model library; a match gives the model and its pose to grasp by.
         o = K.objects.get(oid)
         if o is None or library is None:
             return False
         if len(view):
-            view = view[~robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
-                                           robot.hand.state().finger_angles, margin=cfg.self_margin)]
+            mine = robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
+                                     robot.hand.state().finger_angles, margin=cfg.self_margin)
+            view, colors = view[~mine], colors[~mine]
         # the view less what the robot knows is there besides: the furniture, the other objects
         known = np.vstack([static_cloud(), *(oo.cloud for other, oo in K.objects.items()
                                              if other != oid and len(oo.cloud))])
-        free = view[nearest_distances(view, known) > cfg.relocate_tol] if len(view) and len(known) else view
-        pts = crop_object(free, o.world2obj[:3, 3], radius=0.25, height=0.3)
+        if len(view) and len(known):
+            away = nearest_distances(view, known) > cfg.relocate_tol
+            view, colors = view[away], colors[away]
+        # the colours keep a thin object lying on the floor, which the support's cut would take
+        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3, colors=colors)
         moved = False
         if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
             # What is there now is not the object as believed: knocked over, slid off a failed

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -273,18 +275,19 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
 
     robot = FakeRobot()
     robot.camera = SimpleNamespace(look_at=lambda p: None,  # type: ignore[attr-defined]
-                                   capture=lambda: SimpleNamespace(points=np.zeros((0, 3))))
+                                   capture=lambda: SimpleNamespace(points=np.zeros((0, 3)),
+                                                                   colors=np.zeros((0, 3))))
     mug = get_object("mug-01")
     belief = {"mug-01": np.eye(4)}
     belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
     one = GraspConfig(refine=False, locate_frames=1)   # the fake camera gives points, no depth image
     lost = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
-                      recognise=lambda o, view: None)
+                      recognise=lambda o, view, colors: None)
     lost.start(GraspGoal("mug-01"))
     res = _run(lost)
     assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed
 
-    def moved(oid: str, view: np.ndarray) -> bool:   # the close view found it 8 cm further on
+    def moved(oid: str, view: np.ndarray, colors: np.ndarray) -> bool:   # the close view found it 8 cm further on
         belief[oid] = belief[oid].copy()
         belief[oid][0, 3] += 0.08
         return False
@@ -321,7 +324,7 @@ def test_the_locate_view_is_the_latest_frame_when_the_head_still_moves() -> None
     W = np.eye(4)
     W[:3, 3] = (0.7, 0.0, 0.5)
     sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False),  # type: ignore[arg-type]
-                    recognise=lambda o, view: seen.append(view) or False)
+                    recognise=lambda o, view, colors: seen.append(view) or False)
     sk.start(GraspGoal("mug-01"))
     _run(sk)
     assert len(frames) == 4 and len(seen) == 1
@@ -365,3 +368,39 @@ def test_no_grasp_once_every_grasp_failed_max_times_on_the_object() -> None:
     assert np.allclose(robot.arm.q, 0.3) and not robot.hand.closed   # decided before moving
     sk.start(GraspGoal("mug-02"))   # another object is grasped as before
     assert _run(sk).ok
+
+
+def _table_view(hole: float = 0.0, blob: tuple[float, float] | None = None, n_blob: int = 20) -> SimpleNamespace:
+    """A close view (world) of a table top at z 0.45 around (0.7, 0): no points within ``hole``
+    of it (out of sight), and ``n_blob`` points of a small object centred at ``blob`` (x, y)."""
+    rng = np.random.default_rng(0)
+    xy = rng.uniform((0.45, -0.25), (0.95, 0.25), (6000, 2))
+    xy = xy[np.hypot(xy[:, 0] - 0.7, xy[:, 1]) >= hole]
+    P = np.column_stack([xy, 0.45 + rng.normal(0, 0.001, len(xy))])
+    if blob is not None:
+        P = np.vstack([P, np.column_stack([blob[0] + rng.uniform(-0.01, 0.01, n_blob),
+                                           blob[1] + rng.uniform(-0.01, 0.01, n_blob),
+                                           rng.uniform(0.456, 0.461, n_blob)])])
+    return SimpleNamespace(points=P, colors=np.full((len(P), 3), 0.5))
+
+
+@pytest.mark.parametrize(("view", "expect"), [
+    (_table_view(hole=0.05), "hidden"),                 # nothing at its place: out of sight, grasped there
+    (_table_view(), "lost"),                            # the table seen bare there: it is gone
+    (_table_view(blob=(0.73, 0.02)), "centroid"),        # 20 points of it, 3.6 cm off: moved there
+])
+def test_the_locate_view_tells_a_hidden_place_from_an_empty_one(view: SimpleNamespace, expect: str) -> None:
+    robot = FakeRobot()
+    robot.camera = SimpleNamespace(look_at=lambda p: None, capture=lambda: view)  # type: ignore[attr-defined]
+    eraser = get_object("stationery-07")
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.456)
+    sk = GraspSkill(robot, lambda o: eraser, lambda o: W, GraspConfig(locate_frames=1))  # type: ignore[arg-type]
+    sk.start(GraspGoal("e"))
+    res = _run(sk)
+    if expect == "lost":
+        assert res.reason is FailureReason.OBJECT_LOST and "not seen where believed" in res.message
+        return
+    assert res.ok and sk.info["locate"] == expect
+    want = (0.7, 0.0) if expect == "hidden" else (0.73, 0.02)
+    assert res.data["world2obj"][:2, 3] == pytest.approx(want, abs=0.003)

@@ -244,3 +244,21 @@ def test_the_support_cut_follows_the_view_noise(floor_sigma: float, kept: bool) 
     assert n_bar > 170 if kept else n_bar < 40, n_bar
     if kept:   # and what is kept is the bar, not the floor's noise
         assert len(Q) - n_bar < 10
+
+
+def test_the_support_cut_keeps_a_thin_object_of_another_colour() -> None:
+    # the same bar in one frame's noise (2.6 mm: cut near 8 mm, its top goes), now with colours:
+    # blue on a beige floor it stays, beige like the floor it goes as before; no floor point kept
+    rng = np.random.default_rng(5)
+    bar = np.column_stack([rng.uniform(0.4, 0.56, 200), rng.uniform(0.198, 0.202, 200),
+                           0.006 + rng.normal(0, 0.001, 200)])
+    floor = np.column_stack([rng.uniform(0.3, 0.7, 3000), rng.uniform(0.0, 0.4, 3000),
+                             rng.normal(0, 0.0026, 3000)])
+    P, beige = np.vstack([bar, floor]), np.array([0.73, 0.69, 0.64])
+    for bar_rgb, kept in (((0.1, 0.2, 0.8), True), (tuple(beige), False)):
+        C = np.vstack([np.tile(bar_rgb, (200, 1)), np.tile(beige, (3000, 1))])
+        Q = crop_object(P, np.array([0.48, 0.2, 0.003]), 0.2, 0.0075, colors=C)
+        n_bar = int(np.sum(np.abs(Q[:, 1] - 0.2) < 0.003))
+        assert (n_bar > 170 and len(Q) - n_bar < 10) if kept else n_bar < 40, (bar_rgb, n_bar, len(Q))
+    with pytest.raises(ValueError, match="crop_object colors"):
+        crop_object(P, np.array([0.48, 0.2, 0.003]), 0.2, 0.0075, colors=C[:5])
