@@ -73,7 +73,8 @@ class TidyState:
         first_seen: object id -> (4, 4) where segmentation first saw it (what it is, for reports).
         grasped: the object the last successful grasp took (held while the hand holds anything).
         unreachable_at: object id -> (3,) world points of its placements that the navigation
-            found no base pose for while it was held (the strategy keeps clear of them).
+            found no base pose for while it was held (the strategy keeps every object clear of
+            them: :func:`remembered_unreachable`).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -85,6 +86,18 @@ class TidyState:
     first_seen: dict[str, FloatArray] = field(default_factory=dict)
     grasped: str | None = None
     unreachable_at: dict[str, list[FloatArray]] = field(default_factory=dict)
+
+
+def remembered_unreachable(state: TidyState) -> FloatArray:
+    """(K, 3) world points the navigation found no base pose for, while holding any object.
+
+    Shared by every object: what rules a base pose out there is the room (the furniture around
+    the point, the objects on the floor) and the arm, more than the held object (measured in
+    office-1 seed 0 at 76652a5: a box and then a book were each sent to the same six points of
+    the open drawer, against the wall, and both given up no_placement).
+    """
+    pts = [p for points in state.unreachable_at.values() for p in points]
+    return np.array(pts, dtype=np.float64).reshape(-1, 3)
 
 
 class ObservedSkill:
@@ -208,8 +221,8 @@ class SkillSettings:
     # the arm's tabulated reach (skills.navigation.reach_table): the navigation skips base
     # poses it rules out before IK, the strategy keeps only placements a free base pose reaches
     use_reach_table: bool = True
-    # the strategy keeps no placement of an object within this (m, horizontally; 5 cm in height)
-    # of one the navigation found no base pose for while it held that object (0: off). The
+    # the strategy keeps no placement within this (m, horizontally; 5 cm in height) of one the
+    # navigation found no base pose for while it held an object (remembered_unreachable; 0: off). The
     # reach table tests top-down palms on rings around a point among the objects that stay; the
     # navigation the held object's own place and pre-place palm poses: measured in office-1 at
     # a69bd35, 70 placements the strategy kept were unreachable, and a held mug was re-inferred
@@ -270,10 +283,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                 if oid not in goal.object_ids]
         fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
         reach = PointReachability(fmap, table, cfg.navigate.reach)
-        known = [p for oid in goal.object_ids for p in st.unreachable_at.get(oid, ())]
-        if not known or cfg.unreachable_memory_m <= 0:
+        known = remembered_unreachable(st)
+        if not len(known) or cfg.unreachable_memory_m <= 0:
             return reach
-        return ExcludingReachability(reach, np.array(known), cfg.unreachable_memory_m)
+        return ExcludingReachability(reach, known, cfg.unreachable_memory_m)
 
     st = state if state is not None else TidyState()
     K = knowledge
@@ -581,4 +594,4 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     return skills
 
 
-__all__ = ["ObservedSkill", "SkillSettings", "TidyState", "build_skills", "SkillStatus"]
+__all__ = ["ObservedSkill", "SkillSettings", "SkillStatus", "TidyState", "build_skills", "remembered_unreachable"]

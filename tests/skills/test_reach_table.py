@@ -121,3 +121,19 @@ def test_select_base_pose_skips_prefiltered_candidates_without_counting_them(blo
     assert found is not None and found[0] > 0.5 and checks == 1
     first, _ = select_base_pose((0.42, 0.42), block_map, (0.0, 2.0, -np.pi / 2), lambda T: True, one)
     assert first is not None and first[0] < 0.5   # without the prefilter the first is a north one
+
+
+def test_points_found_unreachable_holding_one_object_are_kept_clear_of_for_all() -> None:
+    from skills.registry import TidyState, remembered_unreachable  # noqa: PLC0415
+
+    st = TidyState()
+    assert remembered_unreachable(st).shape == (0, 3)
+    st.unreachable_at["box"] = [np.array([0.4, 1.82, 0.74]), np.array([0.35, 1.98, 0.8])]
+    st.unreachable_at["book"] = [np.array([-2.47, -1.48, 0.81])]
+    known = remembered_unreachable(st)
+    assert known.shape == (3, 3)
+    # what the strategy asks for a third object: the drawer points ruled out, elsewhere asked
+    asked: list[np.ndarray] = []
+    reach = ExcludingReachability(lambda P: asked.append(P) or np.ones(len(P), bool), known, 0.12)
+    out = reach(np.array([[0.42, 1.85, 0.76], [-2.4, -1.5, 0.8], [1.0, 0.0, 0.75]]))
+    assert out.tolist() == [False, False, True] and len(asked[0]) == 1
