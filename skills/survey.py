@@ -72,6 +72,11 @@ class NextViewSkill(SkillBase):
         self.footprint = footprint
         self.config = config or NextViewConfig()
         self.obstacles = obstacles
+        #: every view offered so far: none is offered twice (reached, it is in the grid's views;
+        #: not reached, the navigation found no path to it: measured in apt-1 seed 0 at 61266e6,
+        #: the same view across the room offered 4 times, each "no base path", and the survey
+        #: ended after its first sweep with 14 of 51 objects seen)
+        self.offered: list[tuple[float, float, float]] = []
 
     def _start(self, goal: NextViewGoal) -> None:
         pass
@@ -91,7 +96,9 @@ class NextViewSkill(SkillBase):
             return fmap.is_free(pose, self.config.extra_margin)
 
         current = tuple(float(v) for v in se2_of(self.robot.base.odometry()))
-        view, gain = next_view(grid, target, is_free, current)
+        view, gain = next_view(grid, target, is_free, current, avoid=self.offered)
+        if view is not None:
+            self.offered.append(view)
         if view is None:
             return SkillResult.success(f"{seen:.0%} of the free floor seen; no view shows more", view=None,
                                        gain=0, seen=seen)

@@ -122,7 +122,8 @@ def view_gain(grid: CoverageGrid, pose: Sequence[float], unseen_xy: FloatArray) 
 
 
 def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[tuple[float, float, float]], bool],
-              current: Sequence[float]) -> tuple[tuple[float, float, float] | None, int]:
+              current: Sequence[float],
+              avoid: Sequence[Sequence[float]] = ()) -> tuple[tuple[float, float, float] | None, int]:
     """The next base pose to look from, and the unseen target cells it would cover.
 
     Args:
@@ -130,6 +131,8 @@ def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[
         target: (NX, NY) cells worth seeing (the free floor: where loose objects lie).
         is_free: ``(x, y, yaw) -> bool``, True where the base may stand.
         current: the base pose now (x, y, yaw): driving far costs ``travel_cost`` per metre.
+        avoid: base poses (x, y, yaw) offered before: like the poses looked from, none within
+            ``visited_radius`` of one is offered (a view the robot could not drive to).
 
     Returns:
         ``(pose, gain)``, pose None when no view covers ``min_gain_cells`` unseen cells.
@@ -146,7 +149,7 @@ def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[
     best: tuple[float, tuple[float, float, float] | None, int] = (-np.inf, None, 0)
     for x in xs:
         for y in ys:
-            if any(np.hypot(x - v[0], y - v[1]) < c.visited_radius for v in grid.views):
+            if any(np.hypot(x - v[0], y - v[1]) < c.visited_radius for v in (*grid.views, *avoid)):
                 continue
             travel = float(np.hypot(x - cur[0], y - cur[1]))
             for yaw in yaws:

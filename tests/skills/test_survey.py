@@ -56,8 +56,27 @@ def test_next_view_faces_the_unseen_floor_and_skips_blocked_and_visited_poses() 
     g.views.append(pose)
     pose3, _ = next_view(g, target, lambda p: True, (-2.0, 0.0, 0.0))
     assert pose3 is not None and np.hypot(pose3[0] - pose[0], pose3[1] - pose[1]) >= cfg.visited_radius
+    # nor one offered before (avoid: the robot could not drive there)
+    pose4, _ = next_view(g, target, lambda p: True, (-2.0, 0.0, 0.0), avoid=[pose3])
+    assert pose4 is not None and all(np.hypot(pose4[0] - v[0], pose4[1] - v[1]) >= cfg.visited_radius
+                                     for v in (pose, pose3))
     g.counts[:] = 100
     assert next_view(g, target, lambda p: True, (0.0, 0.0, 0.0)) == (None, 0)
+
+
+def test_the_next_view_skill_never_offers_a_view_twice() -> None:
+    # a view the navigation could not reach: nothing was seen from it, yet it is not offered again
+    K = Knowledge(areas={}, models={}, room_size=(6.0, 5.0))
+    K.coverage = CoverageGrid(ROOM, CoverageConfig(travel_cost=0.0))
+    K.coverage.counts[K.coverage.centres()[..., 0] < 0.0] = 100
+    robot = _Robot(None)
+    sk = NextViewSkill(robot, K, FootprintMap.from_geometry([], ROOM))   # type: ignore[arg-type]
+    views = [_run(sk, NextViewGoal()).data["view"] for _ in range(3)]
+    assert all(v is not None for v in views)
+    radius = K.coverage.config.visited_radius
+    for i in range(3):
+        for j in range(i):
+            assert np.hypot(views[i][0] - views[j][0], views[i][1] - views[j][1]) >= radius
 
 
 # -- segment sweeps from two poses, and the next_view skill ---------------------------------------
