@@ -367,9 +367,23 @@ class NavigateSkill(SkillBase):
     def _plan(self) -> SkillResult:
         cfg = self.config
         start = se2_of(self.robot.base.odometry())
-        if not self.map.is_free(start, cfg.planner.plan_extra_margin):
+        extra = cfg.planner.plan_extra_margin
+        if not self.map.is_free(start, extra) and self.obstacles is not None and self.static_map.is_free(start, extra):
+            # the base has come to stand against or over a perceived object since the map was
+            # made (a correction leg from where the last one ended; a USB stick 2 cm tall under
+            # the base's corner: measured in office-1 seed 0 at df5c97f, the base ended 16 cm
+            # short of its goal over one, and every navigation after failed "in collision", 19
+            # objects given up): what it stands on is cleared again, from here
+            pieces, fmap = self._clear_of_base(list(self.obstacles(self.goal)))
+            self.map = fmap if fmap is not None else (
+                self.static_map.with_obstacles(pieces, cfg.object_margin) if pieces else self.static_map)
+        if not self.map.is_free(start, extra):
             free = self._free_start(start)
             if free is None:
+                if not self.static_map.is_free(start, 0.0):
+                    # inside the furniture by its own belief: the pose estimate is off, not the map
+                    return SkillResult.failure(FailureReason.LOCALISATION_FAILED,
+                                               "the believed base pose is inside the static map", **self.stats)
                 return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
             start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)

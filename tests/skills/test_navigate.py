@@ -546,3 +546,29 @@ def test_navigate_chooses_the_base_pose_for_the_given_hand_poses_not_the_point()
     assert _run(nav).ok
     q = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
     assert 0.3 < q[0] < 0.9
+
+
+def test_an_object_the_base_came_to_stand_over_since_the_start_does_not_strand_it() -> None:
+    # the map is made where the navigation starts; the base then stands over a small object (it
+    # ended a leg short of its goal over a USB stick): the next plan clears it again from there
+    stick = Shape((box((0.06, 0.02, 0.02), at=(0.0, 0.0, 0.01)),))
+    T = np.eye(4)
+    T[:3, 3] = (-1.2, 1.0, 0.0)
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: [(stick, T)])  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    assert nav.stats["object_obstacles"] == 1            # far from the start: an obstacle
+    robot.base.true[:] = robot.base.odom[:] = (-1.3, 1.05, 0.0)   # now over it
+    res = _run(nav)
+    assert res.ok, res.message
+    assert res.data["objects_under_base"] == 1
+    assert np.linalg.norm(robot.base.true[:2] - [-1.6, 0.2]) < 0.02
+
+
+def test_a_base_believed_inside_the_furniture_asks_for_relocalisation() -> None:
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    robot.base.odom[:] = (0.0, -0.6, 0.0)   # the odometry says: in the middle of the wall
+    res = _run(nav)
+    assert res.reason is FailureReason.LOCALISATION_FAILED and "inside the static map" in res.message
