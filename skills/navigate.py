@@ -380,8 +380,10 @@ class NavigateSkill(SkillBase):
         if not self.map.is_free(start, extra):
             free = self._free_start(start)
             if free is None:
-                if not self.static_map.is_free(start, 0.0):
+                if self.static_map.footprint_clearance(start) <= 0.0:
                     # inside the furniture by its own belief: the pose estimate is off, not the map
+                    # (within the footprint's margin of it is only close: measured in office-1 at
+                    # 5fe0245 less 61266e6, treating that as lost re-localised 132 times, in vain)
                     return SkillResult.failure(FailureReason.LOCALISATION_FAILED,
                                                "the believed base pose is inside the static map", **self.stats)
                 return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
@@ -449,7 +451,9 @@ class NavigateSkill(SkillBase):
         return keep, fmap
 
     def _free_start(self, start: FloatArray) -> FloatArray | None:
-        for r in (0.03, 0.06, 0.1, 0.15):
+        # out to 30 cm: a base pressed against a table among objects (office-1 at 5fe0245 less
+        # 61266e6) had no free pose within 15 cm; the follower drives the short step straight
+        for r in (0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3):
             for a in np.linspace(-np.pi, np.pi, 12, endpoint=False):
                 p = start + [r * np.cos(a), r * np.sin(a), 0.0]
                 if self.map.is_free(p, self.config.planner.plan_extra_margin):
