@@ -451,8 +451,8 @@ class NavigateSkill(SkillBase):
         return keep, fmap
 
     def _free_start(self, start: FloatArray) -> FloatArray | None:
-        # out to 30 cm: a base pressed against a table among objects (office-1 at 5fe0245 less
-        # 61266e6) had no free pose within 15 cm; the follower drives the short step straight
+        # out to 30 cm: a base within the footprint's margin of the furniture (office-1 at 5fe0245
+        # less 61266e6) had no free pose within 15 cm; the follower drives the short step straight
         for r in (0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3):
             for a in np.linspace(-np.pi, np.pi, 12, endpoint=False):
                 p = start + [r * np.cos(a), r * np.sin(a), 0.0]
