@@ -290,6 +290,33 @@ class MoreExpected(_Condition):
         return count is None or len(self.bb.get(keys.SCENE_OBJECTS) or ()) < int(count)
 
 
+class SurveyLooksLeft(_Condition):
+    """SUCCESS while fewer than ``limit`` looks have been taken from survey views."""
+
+    reads = (keys.SURVEY_LOOKS,)
+
+    def __init__(self, name: str, limit: int) -> None:
+        super().__init__(name)
+        self.limit = limit
+
+    def check(self) -> bool:  # noqa: D102
+        return int(self.bb.get(keys.SURVEY_LOOKS, 0) or 0) < self.limit
+
+
+class CountSurveyLook(py_trees.behaviour.Behaviour):
+    """Count one look taken from a survey view; SUCCESS."""
+
+    def __init__(self, name: str = "CountSurveyLook") -> None:
+        super().__init__(name=name)
+        self.bb = _Client(self, reads=[keys.SURVEY_LOOKS], writes=[keys.SURVEY_LOOKS])
+
+    def update(self) -> Status:  # noqa: D102
+        n = int(self.bb.get(keys.SURVEY_LOOKS, 0) or 0) + 1
+        self.bb.set(keys.SURVEY_LOOKS, n)
+        self.feedback_message = f"look #{n}"
+        return Status.SUCCESS
+
+
 class CheckFlag(py_trees.behaviour.Behaviour):
     """SUCCESS iff the boolean at ``key`` is set and true."""
 
@@ -382,6 +409,7 @@ class InitialiseMission(py_trees.behaviour.Behaviour):
         keys.HOLDING: lambda: None, keys.ORIGIN: lambda: None, keys.QUEUE: list, keys.PLACEMENTS: dict,
         keys.FULL_AREAS: set, keys.REJECTED: set, keys.OUTCOMES: dict, keys.RECOVERIES: dict,
         keys.FAILURE_LOG: list, keys.LAST_FAILURE: lambda: None, keys.CURRENT_PLACEMENT: lambda: None,
+        keys.SURVEY_LOOKS: lambda: 0,
     }
 
     def __init__(self, name: str = "InitialiseMission") -> None:

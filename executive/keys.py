@@ -32,6 +32,9 @@ SCENE_SUPPORTS = "/tidy/scene/supports"
 #: tuple[float, float, float] | None: the base pose (x, y, yaw) to survey the room from next,
 #: None when the survey is done. Writer: SkillAction "NextView". Readers: "ViewLeft?", "NavigateToView".
 SURVEY_VIEW = "/tidy/scene/survey_view"
+#: int: looks taken from survey views (a view the robot could not drive to is not one).
+#: Writers: InitialiseMission (reset), CountSurveyLook. Readers: "LooksLeft?".
+SURVEY_LOOKS = "/tidy/scene/survey_looks"
 #: dict[str, list[Placement]]: ranked candidates per object. Writers: SkillActions on
 #: infer_strategy (merge). Readers: BuildQueue, SelectPlacement.
 PLACEMENTS = "/tidy/strategy/placements"

@@ -44,6 +44,7 @@ from executive.behaviours import (
     CheckFlag,
     CountingRetry,
     CountRecovery,
+    CountSurveyLook,
     DeferObject,
     GoalFn,
     InitialiseMission,
@@ -62,6 +63,7 @@ from executive.behaviours import (
     SkillAction,
     SkillTimeout,
     StartAttempt,
+    SurveyLooksLeft,
 )
 from skills.goals import (
     GraspGoal,
@@ -107,6 +109,8 @@ class TreeConfig(BaseModel):
     localise_tries: int = Field(default=2, ge=1)
     segment_tries: int = Field(default=2, ge=1)
     survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
+    survey_skips: int = Field(default=4, ge=0, description="views the robot could not drive to, beyond survey_views, "
+                                                           "before the survey ends")
     infer_tries: int = Field(default=2, ge=1)
     navigate_tries: int = Field(default=3, ge=1, description="navigation tries, each failure re-localises")
     grasp_tries: int = Field(default=3, ge=1, description="grasp tries, each failure re-approaches")
@@ -240,10 +244,13 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
     """Look again from up to ``survey_views`` other base poses (next-best views), then SUCCESS.
 
     Each step asks ``next_view`` where the floor not yet seen closely is best seen from; a view
-    it cannot reach is skipped (``next_view`` never offers it again); the survey ends when
-    ``next_view`` has none left (the floor is seen well enough), the views are spent, or the
+    it cannot reach is skipped (``next_view`` never offers it again) and does not count as a
+    look, up to ``survey_skips`` of them; the survey ends when ``next_view`` has none left (the
+    floor is seen well enough), ``survey_views`` looks are taken, the steps are spent, or the
     mission's expected ``count`` of objects is perceived (each view costs 20-30 s of driving
-    and sensing, measured in tidy-mini: 2 views added 40-60 s to its ~60 s).
+    and sensing, measured in tidy-mini: 2 views added 40-60 s to its ~60 s; a skipped one a
+    few ticks: in apt-1 seed 0 at 5fe0245 four views across the cluttered floor, each "no base
+    path", ended the survey with 14 of 51 objects perceived).
     """
     c = _cfg(cfg)
     view = skill_action(cfg, "NextView", "next_view", lambda v: NextViewGoal(), writes=(keys.SURVEY_VIEW,),
@@ -251,12 +258,13 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
     look = Sequence("LookFromView", memory=True, children=[
         skill_action(cfg, "NavigateToView", "navigate", _view_goal, reads=(keys.SURVEY_VIEW,), hand=True),
         skill_action(cfg, "LocaliseAtView", "localise", lambda v: LocaliseGoal()),
-        _segment_action(cfg, "SegmentFromView")])
+        _segment_action(cfg, "SegmentFromView"), CountSurveyLook("CountSurveyLook")])
     step = Sequence("SurveyStep", memory=True, children=[
-        MoreExpected("MoreExpected?"), view, CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
+        MoreExpected("MoreExpected?"), SurveyLooksLeft("LooksLeft?", c.survey_views), view,
+        CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
         Selector("LookOrSkip", memory=True, children=[look, py_trees.behaviours.Success("SkipView")])])
     return Selector("Survey", memory=True, children=[
-        py_trees.decorators.Repeat("SurveyViews", step, num_success=c.survey_views),
+        py_trees.decorators.Repeat("SurveyViews", step, num_success=c.survey_views + c.survey_skips),
         py_trees.behaviours.Success("SurveyDone")])
 
 

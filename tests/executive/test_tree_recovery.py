@@ -463,3 +463,18 @@ def test_an_unreachable_placement_takes_its_close_neighbours_on_the_same_area_wi
         assert b.status == Status.SUCCESS
         # 8 cm away on the same table goes too; 30 cm away, another area or on a book stays
         assert bb.get(keys.REJECTED) == want and bb.get(keys.CURRENT_PLACEMENT) is None
+
+
+def test_views_it_cannot_reach_do_not_count_as_looks():
+    # 3 views with no path, then one looked from: with survey_views 2 and survey_skips 2 the
+    # survey goes on past the skips (4 steps in all) and takes that look
+    views = [_view(1.0, k) for k in range(9)]
+    blocked = [FailureReason.UNREACHABLE] * 3
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=2),
+                                 scripts={"next_view": views, "navigate": blocked})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
+    assert (skills["next_view"].starts, skills["segment"].starts) == (4, 2)
+    # no skips allowed: the survey ends after survey_views steps, looked from or not
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=0),
+                                 scripts={"next_view": views, "navigate": blocked})
+    assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (2, 1)
