@@ -272,7 +272,8 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     C = P[in_cyl]
     in_h = (C[:, 2] > c[2] - height) & (C[:, 2] < c[2] + height)
     Q = C[in_h]
-    QC = None if RGB is None else RGB[in_cyl][in_h]
+    CC = None if RGB is None else RGB[in_cyl]   # the cylinder's colours, as C
+    QC = None if CC is None else CC[in_h]
     if len(Q) < min_points:
         return Q
     # drop a horizontal support plane under the object, fitted to the points below the believed
@@ -303,10 +304,10 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
             sigma = 1.4826 * float(np.median(np.abs(r - mid)))
             above = (Q @ n + off) / n_len - mid
             keep = above > float(np.clip(3.0 * sigma, CUT_MIN, CUT_MAX))
-            if RGB is not None and QC is not None:
+            if CC is not None and QC is not None:
                 # the support's own colour: its points in the band either side (objects are a
                 # small part of the crop); points of another colour in the cut are the object's
-                support = np.median(RGB[in_cyl][near], axis=0)
+                support = np.median(CC[near], axis=0)
                 keep |= (np.abs(above) <= CUT_MAX) & (np.linalg.norm(QC - support, axis=1) > colour_tol)
             Q = Q[keep]
     if len(Q) < min_points:

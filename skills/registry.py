@@ -554,7 +554,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     def on_navigate(goal: Any, res: SkillResult) -> SkillResult:
         # the navigation's verdict on a placement (the held object's own hand poses among the
-        # objects) overrides the reach table's for the strategy's next inference of that object
+        # objects) overrides the reach table's for the strategy's next inferences (every object's)
         if (res.reason == FailureReason.UNREACHABLE and goal.world2obj is not None and goal.target is not None
                 and st.grasped is not None and robot.hand.state().holding):
             st.unreachable_at.setdefault(st.grasped, []).append(np.asarray(goal.target, dtype=np.float64))
