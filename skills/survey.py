@@ -2,8 +2,9 @@
 
 After each ``segment`` sweep the shared :class:`~skills.knowledge.Knowledge` holds a
 :class:`~skills.perception.coverage.CoverageGrid` of the floor seen closely enough; this skill
-picks the free base pose whose sweep covers the most floor not yet seen (greedy next-best
-view, :func:`skills.perception.coverage.next_view`), or reports that the survey is done.  The
+picks the free base pose, reachable from where the base stands, whose sweep covers the most
+floor not yet seen (greedy next-best view, :func:`skills.perception.coverage.next_view`), or
+reports that the survey is done.  The
 executive then drives there, re-localises and segments again (:func:`executive.tree.create_survey`).
 The floor worth seeing is the static map's free floor (not under furniture: no sweep sees it).
 """
@@ -21,6 +22,7 @@ from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import NextViewGoal
 from skills.knowledge import Knowledge
+from skills.navigation.connectivity import ConnectivityConfig, Reachable
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach import se2_of
 from skills.perception.coverage import CoverageGrid, next_view
@@ -45,6 +47,7 @@ class NextViewConfig(BaseModel):
     floor_clearance: float = Field(default=0.1, ge=0)
     object_margin: float = Field(default=0.05, ge=0)
     extra_margin: float = Field(default=0.015, ge=0)
+    connectivity: ConnectivityConfig = Field(default_factory=ConnectivityConfig)
 
 
 class NextViewSkill(SkillBase):
@@ -72,11 +75,12 @@ class NextViewSkill(SkillBase):
         self.footprint = footprint
         self.config = config or NextViewConfig()
         self.obstacles = obstacles
-        #: every view offered so far: none is offered twice (reached, it is in the grid's views;
-        #: not reached, the navigation found no path to it: measured in apt-1 seed 0 at 61266e6,
-        #: the same view across the room offered 4 times, each "no base path", and the survey
-        #: ended after its first sweep with 14 of 51 objects seen)
-        self.offered: list[tuple[float, float, float]] = []
+        #: every view offered so far, with the obstacles' signature then: none is offered twice
+        #: among the same obstacles (reached, it is in the grid's views; not reached, the
+        #: navigation found no path to it: measured in apt-1 seed 0 at 61266e6, the same view
+        #: across the room offered 4 times, each "no base path", and the survey ended after its
+        #: first sweep with 14 of 51 objects seen)
+        self.offered: list[tuple[tuple[float, float, float], tuple[tuple[float, float], ...]]] = []
 
     def _start(self, goal: NextViewGoal) -> None:
         pass
@@ -91,19 +95,27 @@ class NextViewSkill(SkillBase):
             return SkillResult.success(f"{seen:.0%} of the free floor seen", view=None, gain=0, seen=seen)
         pieces = list(self.obstacles()) if self.obstacles is not None else []
         fmap = self.footprint.with_obstacles(pieces, self.config.object_margin) if pieces else self.footprint
+        current = tuple(float(v) for v in se2_of(self.robot.base.odometry()))
+        # only views the base can drive to from here: measured in apt-1 seed 0 at 142c1ed, the
+        # 14 objects seen first and the dining table closed the start's corner off (15 % of the
+        # free lattice reachable) and all 8 views offered lay beyond them, each a planner timeout
+        reach = Reachable(fmap, current, self.config.extra_margin, self.config.connectivity)
 
         def is_free(pose: tuple[float, float, float]) -> bool:
-            return fmap.is_free(pose, self.config.extra_margin)
+            return fmap.is_free(pose, self.config.extra_margin) and reach.contains(pose)
 
-        current = tuple(float(v) for v in se2_of(self.robot.base.odometry()))
-        view, gain = next_view(grid, target, is_free, current, avoid=self.offered)
-        if view is not None:
-            self.offered.append(view)
+        # a view offered before is not offered again while the objects in the way are where they
+        # were then (tidying them may open a path to it)
+        signature = _signature(pieces)
+        avoid = [v for v, sig in self.offered if sig == signature]
+        view, gain = next_view(grid, target, is_free, current, avoid=avoid)
+        reachable = f"{reach.fraction():.0%} of the free floor reachable"
         if view is None:
-            return SkillResult.success(f"{seen:.0%} of the free floor seen; no view shows more", view=None,
-                                       gain=0, seen=seen)
+            return SkillResult.success(f"{seen:.0%} of the free floor seen; no reachable view shows more "
+                                       f"({reachable})", view=None, gain=0, seen=seen)
+        self.offered.append((view, signature))
         return SkillResult.success(f"look from ({view[0]:.2f}, {view[1]:.2f}): {gain} unseen cells, "
-                                   f"{seen:.0%} seen", view=view, gain=gain, seen=seen)
+                                   f"{seen:.0%} seen, {reachable}", view=view, gain=gain, seen=seen)
 
     def _cancel(self) -> None:
         pass
@@ -113,6 +125,11 @@ class NextViewSkill(SkillBase):
         xy = grid.centres().reshape(-1, 2)
         free = self.footprint.clearance_at(xy) > self.config.floor_clearance
         return np.asarray(free.reshape(grid.shape), dtype=bool)
+
+
+def _signature(pieces: list[tuple[Shape, FloatArray]]) -> tuple[tuple[float, float], ...]:
+    """The obstacles' positions to the cm, sorted: equal when nothing in the way has moved."""
+    return tuple(sorted((round(float(T[0, 3]), 2), round(float(T[1, 3]), 2)) for _, T in pieces))
 
 
 __all__ = ["NextViewConfig", "NextViewSkill"]

@@ -170,6 +170,24 @@ class FootprintMap:
         """Smallest clearance (m) of the footprint's test points at ``pose``."""
         return float(self.clearance_at(self.footprint_points(pose)).min())
 
+    def free_at_heading(self, xy: FloatArray, yaw: float, extra: float = 0.0) -> NDArray[np.bool_]:
+        """(N,) ``is_free`` of the poses ``(x, y, yaw)`` for world positions ``xy`` (N, 2), one heading.
+
+        Vectorised for many positions (a lattice over the room): a position far from every
+        obstacle is decided by its own cell, the rest by their test points' cells.
+        """
+        P = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        need = self._need + extra
+        centre = self.clearance_at(P)
+        free = centre >= need + self._reach_m
+        rest = np.flatnonzero(~free & (centre > 0))   # a centre inside an obstacle is never free
+        if len(rest):
+            c, s = math.cos(yaw), math.sin(yaw)
+            offsets = self._samples @ np.array([[c, s], [-s, c]])   # base-frame test points, world axes
+            pts = (P[rest][:, None, :] + offsets[None, :, :]).reshape(-1, 2)
+            free[rest] = self.clearance_at(pts).reshape(len(rest), len(offsets)).min(axis=1) >= need
+        return np.asarray(free, dtype=bool)
+
     def is_free(self, pose: FloatsLike, extra: float = 0.0) -> bool:
         """True when the base footprint at ``pose`` (x, y, yaw) keeps ``margin + extra`` from every obstacle.
 

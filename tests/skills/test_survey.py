@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from placer_core.geometry import rot_z, transform_from
-from placer_core.shapes import box, cylinder
+from placer_core.shapes import Shape, box, cylinder
 from skills.goals import NextViewGoal, SegmentGoal
 from skills.knowledge import Knowledge
 from skills.navigation.footprint import FootprintMap
@@ -77,6 +77,29 @@ def test_the_next_view_skill_never_offers_a_view_twice() -> None:
     for i in range(3):
         for j in range(i):
             assert np.hypot(views[i][0] - views[j][0], views[i][1] - views[j][1]) >= radius
+
+
+def test_the_next_view_skill_offers_only_views_the_base_can_drive_to() -> None:
+    # a row of perceived boxes across x = 0.5 leaves 0.4 m gaps (the base is 0.55 m wide): the
+    # unseen +x side is worth more, yet no view beyond the row is offered while the boxes stand;
+    # once they are moved away (tidied), a view there is offered, also one offered before
+    K = Knowledge(areas={}, models={}, room_size=(6.0, 5.0))
+    K.coverage = CoverageGrid(ROOM, CoverageConfig(travel_cost=0.0))
+    K.coverage.counts[K.coverage.centres()[..., 0] < 0.5] = 100
+    cube = Shape((box((0.2, 0.2, 0.1), at=(0.0, 0.0, 0.05)),))
+    row = [(cube, _at(0.5, y)) for y in np.arange(-2.4, 2.5, 0.6)]
+    pieces = list(row)
+    robot = _Robot(None)
+    robot.pose = _at(-2.0, 0.0)
+    sk = NextViewSkill(robot, K, FootprintMap.from_geometry([], ROOM), obstacles=lambda: pieces)  # type: ignore[arg-type]
+    first = [_run(sk, NextViewGoal()).data["view"] for _ in range(3)]
+    assert all(v is not None and v[0] < 0.5 for v in first), first
+    pieces = [(cube, _at(-2.5, 2.2))]     # tidied into a corner
+    later = [_run(sk, NextViewGoal()).data["view"] for _ in range(3)]
+    assert any(v is not None and v[0] > 0.5 for v in later), later
+    # without the row, the best view lies beyond it
+    sk2 = NextViewSkill(robot, K, FootprintMap.from_geometry([], ROOM))   # type: ignore[arg-type]
+    assert _run(sk2, NextViewGoal()).data["view"][0] > 0.5
 
 
 # -- segment sweeps from two poses, and the next_view skill ---------------------------------------
