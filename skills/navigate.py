@@ -35,6 +35,7 @@ from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import NavigateGoal
 from skills.localise import LocaliseSkill
 from skills.motion.ik import TOP_DOWN
+from skills.navigation.connectivity import ConnectivityConfig, Reachable
 from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
@@ -86,6 +87,11 @@ class NavigateConfig(BaseModel):
         planner: SE(2) planner settings.
         follower: path follower settings.
         reach: base pose candidate settings.
+        connectivity: base poses around a target connected to the base's pose on this
+            lattice (:mod:`skills.navigation.connectivity`) are tried first, and a given goal
+            pose not connected fails at once, before the planner spends its budget timing out on it
+            (measured in apt-1 seed 0 at 142c1ed: 815 s of the mission's 1318 s navigating,
+            13.4 s a start, 8 survey views each a 20,000-check timeout); None to skip the test.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -111,6 +117,7 @@ class NavigateConfig(BaseModel):
     planner: PlannerConfig = PlannerConfig()
     follower: FollowerConfig = FollowerConfig()
     reach: ReachConfig = ReachConfig()
+    connectivity: ConnectivityConfig | None = ConnectivityConfig(slack=0.035)
 
 
 def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = (0.05, 0.2),
@@ -310,10 +317,21 @@ class NavigateSkill(SkillBase):
         g: NavigateGoal = self.goal
         cfg = self.config
         current = se2_of(self.robot.base.odometry())
+        # the lattice is looser than the planner (``slack``): a passage the planner threads
+        # with millimetres to spare falls between lattice poses (measured: two boxes 0.74 m
+        # apart, free only within 5 mm of the middle), and "not connected" must mean no path
+        reach = None if cfg.connectivity is None else Reachable(
+            self.map, current, cfg.planner.plan_extra_margin - cfg.connectivity.slack, cfg.connectivity)
+        if reach is not None:
+            self.stats["reachable_fraction"] = round(reach.fraction(), 3)
         if g.world2base_target is not None:
             pose = se2_of(np.asarray(g.world2base_target, dtype=np.float64))
             if not self.map.is_free(pose, cfg.planner.plan_extra_margin):
                 return SkillResult.failure(FailureReason.UNREACHABLE, "goal pose is in collision or outside the map")
+            if reach is not None and not reach.contains(pose):
+                return SkillResult.failure(FailureReason.UNREACHABLE, "no base path (the goal pose is not connected "
+                                           f"to the base's: {reach.fraction():.0%} of the free floor reachable)",
+                                           **self.stats)
         else:
             point = np.asarray(g.target, dtype=np.float64) if g.target is not None else (
                 self.resolve_target(g) if self.resolve_target is not None else None)
@@ -329,10 +347,10 @@ class NavigateSkill(SkillBase):
                 # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
                 palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
-                prefilter = _table_reaches(self.reach_table, palm) if self.reach_table is not None and down else None
+                table_ok = _table_reaches(self.reach_table, palm) if self.reach_table is not None and down else None
             else:
                 reaches = arm_reaches(self.robot, point, cfg.reach_heights)
-                prefilter = None if self.reach_table is None else _table_reaches(self.reach_table, point)
+                table_ok = None if self.reach_table is None else _table_reaches(self.reach_table, point)
             avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
 
             pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
@@ -344,21 +362,26 @@ class NavigateSkill(SkillBase):
                 walled = np.hypot(*(pockets[:, :2] - p[:2]).T) < cfg.unreachable_radius
                 return not bool(np.any(near)) and not bool(np.any(walled)) and reaches(world2base)
 
-            prefer = None
+            sight = None
             if cfg.see_target:   # the arm is stowed by now: as it will be while the head looks
                 sight = SelfOcclusion(self.arm_model, self.robot.arm.joint_positions(),
                                       self.robot.hand.state().finger_angles, cfg.sight_clearance)
 
-                def prefer(world2base: FloatArray) -> bool:
-                    return sight.sees_from(world2base, point)
+            def prefer(world2base: FloatArray) -> int:
+                # first the poses the base can drive to (by the lattice: a pose it rules out
+                # is still tried, last, as the planner has the last word), then those the
+                # camera sees the target from
+                connected = reach is None or reach.contains(se2_of(world2base))
+                return 2 * int(connected) + int(sight is not None and sight.sees_from(world2base, point))
 
             found, checks = select_base_pose(ring, self.map, current,
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
-                                             prefilter=prefilter, prefer=prefer)
+                                             prefilter=table_ok, prefer=prefer)
             self.stats["ik_checks"] = checks
             if found is None:
-                return SkillResult.failure(FailureReason.UNREACHABLE, f"no free base pose reaches {point.round(2)}",
-                                           **self.stats)
+                where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
+                return SkillResult.failure(FailureReason.UNREACHABLE,
+                                           f"no free base pose reaches {point.round(2)}{where}", **self.stats)
             pose = found
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"

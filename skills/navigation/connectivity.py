@@ -26,6 +26,11 @@ from scipy.ndimage import label
 from placer_core.geometry import FloatArray
 from skills.navigation.footprint import FootprintMap
 
+#: an (x, y, yaw) pose, world frame
+Pose = Sequence[float] | FloatArray
+#: lattice indices (i, j, k), each (M,)
+_Index = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
+
 
 class ConnectivityConfig(BaseModel):
     """Lattice of the reachability test.
@@ -37,12 +42,16 @@ class ConnectivityConfig(BaseModel):
         snap: a query pose is reachable when a free lattice pose of the start's component lies
             within this many lattice steps of it (in x and y) at its nearest heading bin or
             one beside it (a free query pose between lattice poses).
+        slack: how much less clearance than its caller's the lattice asks of a pose (m; the
+            caller subtracts it from its own ``extra``): a looser lattice errs towards
+            "connected", so that "not connected" means no path.
     """
 
     model_config = ConfigDict(extra="forbid")
     step: float = Field(default=0.05, gt=0)
     yaw_bins: int = Field(default=8, ge=1)
     snap: int = Field(default=1, ge=0)
+    slack: float = Field(default=0.0, ge=0)
 
 
 class Reachable:
@@ -62,7 +71,7 @@ class Reachable:
             the filter must not strand a base the planner may still move).
     """
 
-    def __init__(self, fmap: FootprintMap, start: Sequence[float] | FloatArray, extra: float = 0.0,
+    def __init__(self, fmap: FootprintMap, start: Pose, extra: float = 0.0,
                  config: ConnectivityConfig | None = None) -> None:
         self.config = c = config or ConnectivityConfig()
         lo, hi = np.asarray(fmap.bounds[0], dtype=np.float64), np.asarray(fmap.bounds[1], dtype=np.float64)
@@ -80,7 +89,7 @@ class Reachable:
             self.start_found = True
             self.component = np.isin(labels, ids)
 
-    def _near(self, pose: Sequence[float] | FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None:
+    def _near(self, pose: Pose) -> _Index | None:
         """Indices of the lattice poses within ``snap`` steps and one heading bin of ``pose``."""
         c = self.config
         x, y, yaw = (float(v) for v in pose)
@@ -100,7 +109,7 @@ class Reachable:
             return None
         return np.array(ii), np.array(jj), np.array(kk)
 
-    def contains(self, pose: Sequence[float] | FloatArray) -> bool:
+    def contains(self, pose: Pose) -> bool:
         """True when ``pose`` (x, y, yaw) is near a lattice pose the start connects to."""
         if not self.start_found:
             return True

@@ -67,7 +67,7 @@ def candidate_poses(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLi
 def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsLike,
                      reachable: Callable[[FloatArray], bool], config: ReachConfig | None = None,
                      prefilter: Callable[[FloatArray], bool] | None = None,
-                     prefer: Callable[[FloatArray], bool] | None = None) -> tuple[FloatArray | None, int]:
+                     prefer: Callable[[FloatArray], int] | None = None) -> tuple[FloatArray | None, int]:
     """The best free base pose from which ``reachable`` holds.
 
     Args:
@@ -78,8 +78,9 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
         config: parameters.
         prefilter: ``world2base (4, 4) -> bool``, a cheap necessary condition (e.g. the
             tabulated reach): candidates failing it are skipped and not counted as IK checks.
-        prefer: ``world2base (4, 4) -> bool``, a cheap wish (e.g. the camera sees the target):
-            the candidates meeting it are tried first, in their order, then the others.
+        prefer: ``world2base (4, 4) -> bool | int``, a cheap wish (e.g. the camera sees the
+            target): the candidates meeting it (the higher its value) are tried first, each
+            value's in their order, then the others.
 
     Returns:
         (pose (3,) or None when none passes, number of IK checks made).
@@ -89,9 +90,8 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
     poses = [p for p in candidate_poses(target_xy, fmap, current, cfg)
              if prefilter is None or prefilter(se2_matrix(p))]
     if prefer is not None:
-        wished = [prefer(se2_matrix(p)) for p in poses]
-        poses = [p for p, w in zip(poses, wished, strict=True) if w] + \
-            [p for p, w in zip(poses, wished, strict=True) if not w]
+        wished = [int(prefer(se2_matrix(p))) for p in poses]
+        poses = [poses[i] for i in sorted(range(len(poses)), key=lambda i: -wished[i])]   # stable
     for pose in poses:
         if checks >= cfg.max_ik_checks:
             break

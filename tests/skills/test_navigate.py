@@ -388,15 +388,10 @@ def test_a_base_pose_walled_in_from_the_robot_is_given_up_for_the_next_one() -> 
     # the candidates nearest the robot stand in a closed pocket (walls all round, as in
     # office-1, where one such pose was chosen 13 times for one placement): after the planner
     # spends its budget on one, the next pose away from it is chosen and reached
-    t = 0.05
-    x0, x1, y0, y1 = -1.4, -0.3, 0.1, 1.5   # the pocket's inside
-    walls = Shape((box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y0 - t / 2, 0.5)),
-                   box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y1 + t / 2, 0.5)),
-                   box((t, y1 - y0, 1.0), at=(x0 - t / 2, (y0 + y1) / 2, 0.5)),
-                   box((t, y1 - y0, 1.0), at=(x1 + t / 2, (y0 + y1) / 2, 0.5))))
-    fm = FootprintMap.from_geometry([(walls, np.eye(4))], BOUNDS)
+    fm, (x0, x1, y0, y1) = _pocket_map(), _POCKET
     robot = FakeRobot((-2.0, 0.8, 0.0))
-    cfg = NavigateConfig()
+    # without the connectivity test (it rules the pocket out before any plan: the next test)
+    cfg = NavigateConfig(connectivity=None)
     cfg.planner.max_checks = 4000   # the pocket is closed: any budget is spent; a small one is quick
     nav = NavigateSkill(robot, fm, _Localiser(robot), config=cfg)  # type: ignore[arg-type]
     nav.start(NavigateGoal(target=(0.05, 0.8, 0.8)))
@@ -414,6 +409,51 @@ def test_a_base_pose_walled_in_from_the_robot_is_given_up_for_the_next_one() -> 
     one.start(NavigateGoal(target=(0.05, 0.8, 0.8)))
     res = _run(one)
     assert not res.ok and "no base path (timeout)" in res.message
+
+
+_POCKET = (-1.4, -0.3, 0.1, 1.5)   # a closed pocket's inside: x0, x1, y0, y1
+
+
+def _pocket_map(closed: bool = True) -> FootprintMap:
+    """Walls round :data:`_POCKET`; not ``closed``: its wall at x1 is left out (a way in)."""
+    t = 0.05
+    x0, x1, y0, y1 = _POCKET
+    walls = [box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y0 - t / 2, 0.5)),
+             box((x1 - x0 + 2 * t, t, 1.0), at=((x0 + x1) / 2, y1 + t / 2, 0.5)),
+             box((t, y1 - y0, 1.0), at=(x0 - t / 2, (y0 + y1) / 2, 0.5))]
+    if closed:
+        walls.append(box((t, y1 - y0, 1.0), at=(x1 + t / 2, (y0 + y1) / 2, 0.5)))
+    return FootprintMap.from_geometry([(Shape(tuple(walls)), np.eye(4))], BOUNDS)
+
+
+def test_base_poses_not_connected_to_the_base_are_ruled_out_before_any_plan() -> None:
+    # the same closed pocket: its candidates are not chosen (no planner budget spent on them),
+    # and a goal pose inside it fails at once, with no plan made
+    fm, (x0, x1, y0, y1) = _pocket_map(), _POCKET
+    robot = FakeRobot((-2.0, 0.8, 0.0))
+    cfg = NavigateConfig()
+    cfg.planner.max_checks = 4000
+    nav = NavigateSkill(robot, fm, _Localiser(robot), config=cfg)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(0.05, 0.8, 0.8)))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert "unreachable_goals" not in res.data
+    goal = se2_of(res.data["goal"])
+    assert not (x0 < goal[0] < x1 and y0 < goal[1] < y1)
+    assert res.data["reachable_fraction"] < 1.0     # the pocket is free floor it cannot reach
+    inside = NavigateSkill(robot := FakeRobot((-2.0, 0.8, 0.0)), fm, _Localiser(robot),  # type: ignore[arg-type]
+                           config=cfg)
+    inside.start(NavigateGoal(world2base_target=se2_matrix((-0.85, 0.8, 0.0))))
+    res = _run(inside)
+    assert not res.ok and res.reason == FailureReason.UNREACHABLE and "not connected" in res.message
+    assert res.data["plan_seconds"] == 0.0
+    assert np.linalg.norm(robot.base.true[:2] - [-2.0, 0.8]) < 1e-9
+    # the pocket opened (its wall towards +x gone): the same goal is reached
+    robot = FakeRobot((-2.0, 0.8, 0.0))
+    nav = NavigateSkill(robot, _pocket_map(closed=False), _Localiser(robot), config=cfg)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-0.85, 0.8, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
 
 
 def _ring_of_boxes(centre: tuple[float, float], radius: float) -> list:  # type: ignore[type-arg]
