@@ -317,6 +317,39 @@ class CountSurveyLook(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
+class ResetSurveyLooks(py_trees.behaviour.Behaviour):
+    """Set the survey's look count back to 0 (a new round's survey takes its own looks); SUCCESS."""
+
+    def __init__(self, name: str = "ResetSurveyLooks") -> None:
+        super().__init__(name=name)
+        self.bb = _Client(self, writes=[keys.SURVEY_LOOKS])
+
+    def update(self) -> Status:  # noqa: D102
+        self.bb.set(keys.SURVEY_LOOKS, 0)
+        return Status.SUCCESS
+
+
+def unhandled_objects(perceived: Sequence[str] | None, outcomes: Mapping[str, Any] | None) -> list[str]:
+    """The perceived objects, in their order, with no outcome recorded yet (seen since the queue was built)."""
+    done = outcomes or {}
+    return [o for o in (perceived or ()) if o not in done]
+
+
+class UnhandledObjects(_Condition):
+    """SUCCESS when some perceived object has no outcome yet (placed or given up)."""
+
+    reads = (keys.SCENE_OBJECTS, keys.OUTCOMES)
+
+    def check(self) -> bool:  # noqa: D102
+        new = unhandled_objects(self.bb.get(keys.SCENE_OBJECTS), self.bb.get(keys.OUTCOMES))
+        self.feedback_message = f"{len(new)} objects not handled yet"
+        return bool(new)
+
+    def update(self) -> Status:  # noqa: D102
+        ok = self.check()
+        return Status.SUCCESS if ok else Status.FAILURE
+
+
 class CheckFlag(py_trees.behaviour.Behaviour):
     """SUCCESS iff the boolean at ``key`` is set and true."""
 
@@ -426,16 +459,23 @@ class BuildQueue(py_trees.behaviour.Behaviour):
     """Order the objects to tidy (:func:`feasible_order`) into :data:`keys.QUEUE`.
 
     With ``remaining=True`` it reorders the current queue (after a re-inference) instead of
-    the perceived objects.
+    the perceived objects; with ``unhandled=True`` it queues only the perceived objects with
+    no outcome yet (a later tidy round's).
     """
 
-    def __init__(self, name: str = "BuildQueue", remaining: bool = False) -> None:
+    def __init__(self, name: str = "BuildQueue", remaining: bool = False, unhandled: bool = False) -> None:
         super().__init__(name=name)
+        if remaining and unhandled:
+            raise ValueError("BuildQueue: remaining and unhandled are exclusive")
         self.remaining = remaining
-        self.bb = _Client(self, reads=[keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.PLACEMENTS], writes=[keys.QUEUE])
+        self.unhandled = unhandled
+        self.bb = _Client(self, reads=[keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.PLACEMENTS, keys.OUTCOMES],
+                          writes=[keys.QUEUE])
 
     def update(self) -> Status:  # noqa: D102
         objs = list(self.bb.get(keys.QUEUE if self.remaining else keys.SCENE_OBJECTS, []) or [])
+        if self.unhandled:
+            objs = unhandled_objects(objs, self.bb.get(keys.OUTCOMES))
         placements: Mapping[str, list[Placement]] = self.bb.get(keys.PLACEMENTS, {}) or {}
         place_supports = {o: (c[0].support_id if (c := placements.get(o)) else None) for o in objs}
         order = feasible_order(objs, place_supports, self.bb.get(keys.SCENE_SUPPORTS, {}) or {})

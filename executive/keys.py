@@ -24,8 +24,8 @@ MISSION_SOURCE = "/tidy/mission/source"
 MISSION_COUNT = "/tidy/mission/count"
 
 # -- the scene and the strategy --------------------------------------------------------------
-#: list[str]: perceived objects to tidy. Writer: SkillAction "Segment". Readers: SkillAction
-#: "InferStrategy", BuildQueue.
+#: list[str]: perceived objects to tidy (every sweep's so far). Writer: SkillAction "Segment".
+#: Readers: SkillActions "InferStrategy" and "InferNewObjects", BuildQueue, "NewObjects?".
 SCENE_OBJECTS = "/tidy/scene/objects"
 #: dict[str, str | None]: object -> object it rests on now (piles). Writer: "Segment". Readers: BuildQueue.
 SCENE_SUPPORTS = "/tidy/scene/supports"
@@ -33,7 +33,8 @@ SCENE_SUPPORTS = "/tidy/scene/supports"
 #: None when the survey is done. Writer: SkillAction "NextView". Readers: "ViewLeft?", "NavigateToView".
 SURVEY_VIEW = "/tidy/scene/survey_view"
 #: int: looks taken from survey views (a view the robot could not drive to is not one).
-#: Writers: InitialiseMission (reset), CountSurveyLook. Readers: "LooksLeft?".
+#: Writers: InitialiseMission and ResetSurveyLooks (each tidy round's survey), CountSurveyLook.
+#: Readers: "LooksLeft?".
 SURVEY_LOOKS = "/tidy/scene/survey_looks"
 #: dict[str, list[Placement]]: ranked candidates per object. Writers: SkillActions on
 #: infer_strategy (merge). Readers: BuildQueue, SelectPlacement.
@@ -80,7 +81,8 @@ ORIGIN = "/tidy/robot/origin"
 
 # -- the record ------------------------------------------------------------------------------
 #: dict[str, dict]: per-object outcome {status, reason, attempts, placement, message}.
-#: Writers: RecordOutcome. Readers: Runner (metrics).
+#: Writers: RecordOutcome. Readers: Runner (metrics); "NewObjects?", "InferNewObjects" and
+#: BuildQueue (a tidy round's objects are those without one).
 OUTCOMES = "/tidy/record/outcomes"
 #: dict[str, int]: recoveries by kind. Writer: CountRecovery. Readers: Runner.
 RECOVERIES = "/tidy/record/recoveries"

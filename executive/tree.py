@@ -57,6 +57,7 @@ from executive.behaviours import (
     QueueEmpty,
     RecordOutcome,
     RejectPlacement,
+    ResetSurveyLooks,
     ResultFn,
     RetryUnless,
     SelectPlacement,
@@ -64,6 +65,8 @@ from executive.behaviours import (
     SkillTimeout,
     StartAttempt,
     SurveyLooksLeft,
+    UnhandledObjects,
+    unhandled_objects,
 )
 from skills.goals import (
     GraspGoal,
@@ -111,6 +114,8 @@ class TreeConfig(BaseModel):
     survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
     survey_skips: int = Field(default=4, ge=0, description="views the robot could not drive to, beyond survey_views, "
                                                            "before the survey ends")
+    tidy_rounds: int = Field(default=2, ge=0, description="once the queue is handled: survey again and tidy the "
+                             "objects seen since, up to this many times (0: none; no survey, no rounds)")
     infer_tries: int = Field(default=2, ge=1)
     navigate_tries: int = Field(default=3, ge=1, description="navigation tries, each failure re-localises")
     grasp_tries: int = Field(default=3, ge=1, description="grasp tries, each failure re-approaches")
@@ -278,13 +283,17 @@ def create_look_at_room(cfg: TreeConfig | None = None) -> Behaviour:
     return Sequence("LookAtRoom", memory=True, children=children)
 
 
-def create_infer_strategy(cfg: TreeConfig | None = None) -> Behaviour:
-    """Infer the placements of every perceived object once."""
-    infer = skill_action(cfg, "InferStrategy", "infer_strategy",
-                         lambda v: _infer_goal(tuple(v[keys.SCENE_OBJECTS]), v),
-                         reads=(keys.SCENE_OBJECTS, *_INFER_READS), writes=(keys.PLACEMENTS,),
-                         on_result=_merge_placements)
-    return py_trees.decorators.Retry("RetryInferStrategy", infer, _cfg(cfg).infer_tries)
+def create_infer_strategy(cfg: TreeConfig | None = None, unhandled: bool = False) -> Behaviour:
+    """Infer the placements of every perceived object once (``unhandled``: of those with no outcome yet)."""
+    name = "InferNewObjects" if unhandled else "InferStrategy"
+
+    def goal(v: Mapping[str, Any]) -> InferStrategyGoal:
+        objs = unhandled_objects(v[keys.SCENE_OBJECTS], v.get(keys.OUTCOMES)) if unhandled else v[keys.SCENE_OBJECTS]
+        return _infer_goal(tuple(objs), v)
+
+    infer = skill_action(cfg, name, "infer_strategy", goal, reads=(keys.SCENE_OBJECTS, keys.OUTCOMES, *_INFER_READS),
+                         writes=(keys.PLACEMENTS,), on_result=_merge_placements)
+    return py_trees.decorators.Retry(f"Retry{name}", infer, _cfg(cfg).infer_tries)
 
 
 def create_navigate(cfg: TreeConfig | None, name: str, goal: GoalFn, reads: tuple[str, ...],
@@ -520,11 +529,38 @@ def create_object_loop(cfg: TreeConfig | None = None) -> Behaviour:
         each, Sequence("AllHandled", memory=True, children=[QueueEmpty("QueueEmpty?"), NotHolding("HandEmpty?")])])
 
 
+def create_tidy_rounds(cfg: TreeConfig | None = None) -> Behaviour:
+    """Survey again and tidy what was seen since, up to ``tidy_rounds`` times; always SUCCESS.
+
+    Why: objects seen first can close off the rest of the room, and tidying them opens it
+    (measured in apt-1 seed 0 at 142c1ed: the 14 objects seen first and the dining table left
+    15 % of the free floor reachable from the start's corner, and 37 of 51 objects were never
+    seen). A round's survey starts from where the base stands, among the objects as they are
+    now (``next_view`` offers again a view it could not reach among the old ones); a round
+    that sees nothing new ends the rounds.
+    """
+    c = _cfg(cfg)
+    one = Sequence("TidyRound", memory=True, children=[
+        ResetSurveyLooks("ResetSurveyLooks"), create_survey(cfg), UnhandledObjects("NewObjects?"),
+        create_infer_strategy(cfg, unhandled=True), BuildQueue("BuildRoundQueue", unhandled=True),
+        create_object_loop(cfg)])
+    return Selector("LookAgain", memory=True, children=[
+        py_trees.decorators.Repeat("TidyRounds", one, num_success=c.tidy_rounds),
+        py_trees.behaviours.Success("NoMoreRounds")])
+
+
 def create_root(cfg: TreeConfig | None = None) -> Behaviour:
-    """The tidy-room mission: look, infer the strategy once, tidy every object in a feasible order."""
-    return Sequence("Tidy", memory=True, children=[
-        InitialiseMission("InitialiseMission"), create_look_at_room(cfg), create_infer_strategy(cfg),
-        BuildQueue("BuildQueue"), create_object_loop(cfg)])
+    """The tidy-room mission: look, infer the strategy, tidy every object in a feasible order; then look again.
+
+    It ends with the hand empty (a final check: no round may leave an object held).
+    """
+    c = _cfg(cfg)
+    children: list[Behaviour] = [InitialiseMission("InitialiseMission"), create_look_at_room(cfg),
+                                 create_infer_strategy(cfg), BuildQueue("BuildQueue"), create_object_loop(cfg)]
+    if c.tidy_rounds > 0 and c.survey_views > 0:
+        children.append(create_tidy_rounds(cfg))
+    children.append(NotHolding("EndHandEmpty?"))
+    return Sequence("Tidy", memory=True, children=children)
 
 
 def create_safe_stop(cfg: TreeConfig | None = None) -> Behaviour:

@@ -11,7 +11,8 @@ from skills.result import FailureReason, SkillResult
 
 from .conftest import run_tidy, starts
 
-HAPPY = {"localise": 1, "segment": 1, "next_view": 1, "infer_strategy": 1, "navigate": 2, "grasp": 1,
+# next_view twice: the first survey's, and the tidy round's after the queue (nothing new seen)
+HAPPY = {"localise": 1, "segment": 1, "next_view": 2, "infer_strategy": 1, "navigate": 2, "grasp": 1,
          "perceive_object": 1, "rank_for_grasp": 1, "plan": 1, "place": 1, "verify": 1, "put_back": 0}
 
 
@@ -333,12 +334,16 @@ def test_reapproach_after_a_failed_grasp_avoids_the_base_pose_it_failed_from():
     assert navs[1].avoid == ((0.0, 0.0, 0.0),)              # ... not from the pose the grasp failed from
 
 
+#: the survey tests count the first survey's calls: no tidy round after the queue
+_ONE_SURVEY = TreeConfig(tidy_rounds=0)
+
+
 def _view(x: float, y: float) -> SkillResult:
     return SkillResult.success(view=(x, y, 0.0), gain=20, seen=0.5)
 
 
 def test_survey_looks_from_each_next_view_until_none_is_left():
-    rep, skills, world, _ = run_tidy(scripts={"next_view": [_view(1.0, 0.5), _view(-1.0, 0.5)]})
+    rep, skills, world, _ = run_tidy(cfg=_ONE_SURVEY, scripts={"next_view": [_view(1.0, 0.5), _view(-1.0, 0.5)]})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
     s = starts(skills)
     # 2 views + the one that says the survey is done; each view: drive there, localise, segment
@@ -349,7 +354,7 @@ def test_survey_looks_from_each_next_view_until_none_is_left():
 
 
 def test_survey_skips_a_view_it_cannot_reach():
-    rep, skills, _, _ = run_tidy(scripts={"next_view": [_view(1.0, 0.5), _view(2.0, 0.5)],
+    rep, skills, _, _ = run_tidy(cfg=_ONE_SURVEY, scripts={"next_view": [_view(1.0, 0.5), _view(2.0, 0.5)],
                                           "navigate": [FailureReason.BLOCKED_PATH]})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
     s = starts(skills)
@@ -360,7 +365,7 @@ def test_survey_skips_a_view_it_cannot_reach():
 
 def test_survey_stops_after_survey_views():
     views = [_view(1.0, k) for k in range(9)]
-    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2), scripts={"next_view": views})
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, tidy_rounds=0), scripts={"next_view": views})
     assert rep.status == "SUCCESS"
     assert (skills["next_view"].starts, skills["segment"].starts) == (2, 3)
 
@@ -374,13 +379,13 @@ def test_survey_stops_once_the_missions_count_is_perceived():
     seen = [SkillResult.success(objects=["a"]), SkillResult.success(objects=["a", "b"])]
     skills = make_fake_skills(("a", "b"), scripts={"next_view": [_view(1.0, k) for k in range(4)],
                                                    "segment": seen})
-    runner = Runner(create_root(TreeConfig(survey_views=4)), skills=skills).setup()
+    runner = Runner(create_root(TreeConfig(survey_views=4, tidy_rounds=0)), skills=skills).setup()
     runner.write_mission(count=2)
     rep = runner.run()
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
     assert (skills["next_view"].starts, skills["segment"].starts) == (1, 2)
     # without a count the survey uses every view offered
-    rep, skills, _, _ = run_tidy(["a", "b"], cfg=TreeConfig(survey_views=4),
+    rep, skills, _, _ = run_tidy(["a", "b"], cfg=TreeConfig(survey_views=4, tidy_rounds=0),
                                  scripts={"next_view": [_view(1.0, k) for k in range(4)], "segment": seen})
     assert (skills["next_view"].starts, skills["segment"].starts) == (4, 5)
 
@@ -470,11 +475,51 @@ def test_views_it_cannot_reach_do_not_count_as_looks():
     # survey goes on past the skips (4 steps in all) and takes that look
     views = [_view(1.0, k) for k in range(9)]
     blocked = [FailureReason.UNREACHABLE] * 3
-    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=2),
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=2, tidy_rounds=0),
                                  scripts={"next_view": views, "navigate": blocked})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1
     assert (skills["next_view"].starts, skills["segment"].starts) == (4, 2)
     # no skips allowed: the survey ends after survey_views steps, looked from or not
-    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=0),
+    rep, skills, _, _ = run_tidy(cfg=TreeConfig(survey_views=2, survey_skips=0, tidy_rounds=0),
                                  scripts={"next_view": views, "navigate": blocked})
     assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (2, 1)
+
+
+# -- tidy rounds: survey again once the queue is handled, tidy what was seen since --------------
+_DONE = SkillResult.success(view=None, gain=0, seen=1.0)
+
+
+def test_a_tidy_round_tidies_the_objects_its_survey_sees_and_the_rounds_end_when_none_is_new():
+    # the first look sees "a" only (the first survey has no view); after "a" is placed, the
+    # round's survey looks from one view and sees "b"; the next round's survey has no view left
+    seen = [SkillResult.success(objects=["a"]), SkillResult.success(objects=["a", "b"])]
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"next_view": [_DONE, _view(1.0, 0.5), _DONE],
+                                                          "segment": seen})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2 and world.held is None
+    s = starts(skills)
+    assert (s["next_view"], s["segment"], s["infer_strategy"], s["grasp"], s["place"]) == (4, 2, 2, 2, 2)
+    assert [tuple(g.object_ids) for g in skills["infer_strategy"].goals] == [("a",), ("b",)]
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "b"]
+    assert world.placed.keys() == {"a", "b"}
+
+
+def test_tidy_rounds_are_bounded_and_zero_rounds_is_the_old_tree():
+    # each round's survey looks from one view and sees one more object
+    seen = [SkillResult.success(objects=list("abc"[:k])) for k in (1, 2, 3)]
+    views = [_DONE, _view(1.0, 0.5), _DONE, _view(2.0, 0.5), _DONE]
+    placed, calls = {}, {}
+    for rounds in (0, 1, 2):
+        rep, skills, world, _ = run_tidy(["a", "b", "c"], cfg=TreeConfig(tidy_rounds=rounds),
+                                         scripts={"next_view": list(views), "segment": list(seen)})
+        assert rep.status == "SUCCESS" and world.held is None
+        placed[rounds] = "".join(sorted(world.placed))
+        calls[rounds] = (skills["next_view"].starts, skills["segment"].starts, skills["infer_strategy"].starts)
+    assert placed == {0: "a", 1: "ab", 2: "abc"}
+    assert calls == {0: (1, 1, 1), 1: (3, 2, 2), 2: (5, 3, 3)}
+
+
+def test_a_round_after_a_given_up_object_does_not_try_it_again():
+    # "a" is given up (no grasp); the round's survey sees nothing new: no second inference
+    rep, skills, world, _ = run_tidy(["a"], scripts={"grasp": [FailureReason.NO_GRASP]})
+    assert rep.metrics["gave_up"] == 1 and world.held is None
+    assert (skills["next_view"].starts, skills["grasp"].starts, skills["infer_strategy"].starts) == (2, 1, 1)
