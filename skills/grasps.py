@@ -47,6 +47,14 @@ FLOOR_CLEARANCE = 0.008
 #: the rim (measured on three plates with the rim grasp: 6 of 9 lifted; starting 5 mm above
 #: the support instead, 2 of 9)
 PINCH_PRESS = 0.007
+#: objects lower than this (m; a pen, a spoon, an eraser lying flat; not an unmodelled one, whose
+#: box is at least 2 cm each way, :func:`skills.infer.box_geometry`) are gripped by a top grasp
+#: whose open fingertips start ``FLAT_CLEARANCE`` above the support: from ``FLOOR_CLEARANCE``
+#: above it they closed over them. polar bench grasp --modes model on the 13 stationery and
+#: utensils: 1 lifted at 8 mm (12 "closed on nothing"), 3 at 3 mm, 5 at 1.5 mm and at 0, 1 with
+#: the tips 2 mm and 7 mm into the floor (the descent stops on it; 11-12 slipped on the lift)
+FLAT = 0.02
+FLAT_CLEARANCE = 0.001
 
 #: hand z down (-z_obj), hand x along +y_obj
 _TOP = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -119,6 +127,8 @@ def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp
     # palm 3 cm above the top, but never so low that the open fingertips hit the support
     # (an 8 cm bottle: 3 cm above its top puts them 2 cm into the floor, the arm stalls there)
     z_top = max(hi[2] + 0.03, lo[2] + FINGER_REACH + FLOOR_CLEARANCE)
+    if e[2] < FLAT:   # the fingertips close along the support, under the object's equator
+        z_top = lo[2] + FINGER_REACH + FLAT_CLEARANCE
     at = (float(c[0]), float(c[1]), float(z_top))
     out: list[Grasp] = []
     if max(e[0], e[1]) < NARROW:  # small and round-ish: a tripod, any yaw
@@ -208,6 +218,6 @@ def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: floa
     return out
 
 
-__all__ = ["FINGER_REACH", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS", "TRIPOD_SPREAD",
+__all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS", "TRIPOD_SPREAD",
            "grasps_for",
            "grasps_for_pose"]

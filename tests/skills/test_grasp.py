@@ -270,6 +270,55 @@ def test_grasp_lifts_a_bottle_fallen_on_the_floor() -> None:
         assert body_pose(c, body, com)[2, 3] > 0.1 and robot.hand.state().holding  # lifted
 
 
+def test_flat_objects_are_gripped_with_the_fingertips_along_the_floor() -> None:
+    from skills.grasps import FINGER_REACH, FLAT, FLAT_CLEARANCE, FLOOR_CLEARANCE, grasps_for_pose  # noqa: PLC0415
+
+    for oid, flat in (("stationery-01", True), ("stationery-03", True), ("small_bottle-01", False)):
+        m = get_object(oid)
+        W = _lying(oid, (0.0, 0.0))
+        verts = np.concatenate([p.mesh().vertices for p in m.shape.parts]) @ W[:3, :3].T + W[:3, 3]
+        assert (np.ptp(verts[:, 2]) < FLAT) == flat, oid
+        tops = [W @ g.obj2hand for g in grasps_for_pose(m, W) if g.name == "top"]
+        assert tops, oid
+        for T in tops:
+            clearance = T[2, 3] - FINGER_REACH - verts[:, 2].min()
+            if flat:   # the fingertips close along the floor
+                assert clearance == pytest.approx(FLAT_CLEARANCE), oid
+            else:
+                assert clearance >= FLOOR_CLEARANCE - 1e-9, oid
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("oid", ["stationery-03", "stationery-07"])
+def test_grasp_lifts_a_pen_and_an_eraser_from_the_floor(oid: str) -> None:
+    # with the open fingertips 8 mm above the floor they closed over these (polar bench grasp
+    # --modes model, 13 stationery and utensils: 1 lifted; 5 with them 1 mm above it)
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+
+    m = get_object(oid)
+    with BulletClient() as c:
+        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
+        floor = np.eye(4)
+        floor[2, 3] = -0.05
+        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        W = _lying(oid, (0.62, 0.05)) if m.shape.extents()[2] > 0.05 else np.eye(4)
+        if m.shape.extents()[2] <= 0.05:   # the eraser lies flat as modelled
+            W[:3, 3] = (0.62, 0.05, m.shape.extents()[2] / 2 + 0.001)
+        body, com = create_body(c, m.shape, m.mass, W, m.friction)
+        robot.sim_step(120)
+        belief = body_pose(c, body, com)   # as the executive would have registered it
+        z0 = belief[2, 3]
+        sk = GraspSkill(robot, lambda o: m, lambda o: belief, config=GraspConfig(refine=False))
+        sk.start(GraspGoal(oid))
+        res = _run(sk)
+        assert res.ok, res.message
+        assert body_pose(c, body, com)[2, 3] - z0 > 0.05 and robot.hand.state().holding  # lifted
+
+
 def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_grasped_where_it_is() -> None:
     from types import SimpleNamespace  # noqa: PLC0415
 
