@@ -218,6 +218,5 @@ def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: floa
     return out
 
 
-__all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS", "TRIPOD_SPREAD",
-           "grasps_for",
-           "grasps_for_pose"]
+__all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS",
+           "TRIPOD_SPREAD", "grasps_for", "grasps_for_pose"]
