@@ -21,6 +21,7 @@ from executive import keys
 from executive.behaviours import InitialiseMission, RecordOutcome, SetCurrentObject, StartAttempt
 from executive.runner import Runner, RunReport
 from executive.tree import (
+    SEGMENT_WRITES,
     TreeConfig,
     _infer_goal,
     _merge_placements,
@@ -63,7 +64,7 @@ class Task:
         """Segment the room (fills the perceived objects)."""
         return self._add(skill_action(self.cfg, f"Look{len(self.steps)}", "segment", _segment_goal,
                                       reads=(keys.MISSION_OBJECTS, keys.MISSION_SOURCE, keys.MISSION_COUNT),
-                                      writes=(keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS), on_result=_segment_result))
+                                      writes=SEGMENT_WRITES, on_result=_segment_result))
 
     def pick(self, object_id: str) -> Task:
         """Make ``object_id`` current, navigate to it and grasp it (re-grasping on failure)."""

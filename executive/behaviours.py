@@ -9,7 +9,6 @@ interrupted skill. Behaviours do no work themselves.
 
 from __future__ import annotations
 
-import heapq
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -392,18 +391,22 @@ class OnFailure(py_trees.behaviour.Behaviour):
 # Bookkeeping
 # ==========================================================================================
 def feasible_order(objects: Sequence[str], place_supports: Mapping[str, str | None],
-                   scene_supports: Mapping[str, str | None]) -> list[str]:
+                   scene_supports: Mapping[str, str | None],
+                   travel: TravelPoints | None = None) -> list[str]:
     """An order to tidy ``objects`` in: piles are built bottom first and unpiled top first.
 
     Constraints between objects in ``objects``: if A's placement rests on B
     (``place_supports[A] == B``), B is placed before A; if A rests on B now
     (``scene_supports[A] == B``), A is picked before B. Ties and cycles keep the input order
-    (a cycle's remainder is appended in input order).
+    (a cycle's remainder is appended in input order). With ``travel``, ties go instead to the
+    object nearest to where the robot will be (greedy: the start, then each chosen object's
+    destination), objects without a position last.
 
     Args:
         objects: the objects, in the preferred order (e.g. the placer's).
         place_supports: object -> object its chosen placement rests on.
         scene_supports: object -> object it rests on in the scene.
+        travel: where the robot starts and where each object is and goes, or None.
 
     Returns:
         The objects reordered.
@@ -422,17 +425,37 @@ def feasible_order(objects: Sequence[str], place_supports: Mapping[str, str | No
     for o, firsts in before.items():
         for f in firsts:
             after[f].append(o)
-    heap = [index[o] for o in objects if indeg[o] == 0]
-    heapq.heapify(heap)
+    ready = {o for o in objects if indeg[o] == 0}
+    here = None if travel is None else travel.start
     out: list[str] = []
-    while heap:
-        o = objects[heapq.heappop(heap)]
+    while ready:
+        o = min(ready, key=lambda c: (_travel_cost(travel, here, c), index[c]))
+        ready.discard(o)
         out.append(o)
+        if travel is not None:
+            here = travel.destinations.get(o, travel.positions.get(o, here))
         for nxt in after[o]:
             indeg[nxt] -= 1
             if indeg[nxt] == 0:
-                heapq.heappush(heap, index[nxt])
+                ready.add(nxt)
     return out + [o for o in objects if o not in set(out)]
+
+
+@dataclass(frozen=True)
+class TravelPoints:
+    """World (x, y) points of a tidy's travel: the base's start, each object's place and destination."""
+
+    start: tuple[float, float] | None
+    positions: Mapping[str, tuple[float, float]]
+    destinations: Mapping[str, tuple[float, float]]
+
+
+def _travel_cost(travel: TravelPoints | None, here: tuple[float, float] | None, obj: str) -> float:
+    """Distance from ``here`` to ``obj`` (0 without travel or a start; inf without its position)."""
+    if travel is None or here is None:
+        return 0.0
+    p = travel.positions.get(obj)
+    return float("inf") if p is None else float(np.hypot(p[0] - here[0], p[1] - here[1]))
 
 
 class InitialiseMission(py_trees.behaviour.Behaviour):
@@ -469,8 +492,8 @@ class BuildQueue(py_trees.behaviour.Behaviour):
             raise ValueError("BuildQueue: remaining and unhandled are exclusive")
         self.remaining = remaining
         self.unhandled = unhandled
-        self.bb = _Client(self, reads=[keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.PLACEMENTS, keys.OUTCOMES],
-                          writes=[keys.QUEUE])
+        self.bb = _Client(self, reads=[keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.PLACEMENTS, keys.OUTCOMES,
+                                       keys.SCENE_POSITIONS, keys.SCENE_BASE_XY], writes=[keys.QUEUE])
 
     def update(self) -> Status:  # noqa: D102
         objs = list(self.bb.get(keys.QUEUE if self.remaining else keys.SCENE_OBJECTS, []) or [])
@@ -478,7 +501,16 @@ class BuildQueue(py_trees.behaviour.Behaviour):
             objs = unhandled_objects(objs, self.bb.get(keys.OUTCOMES))
         placements: Mapping[str, list[Placement]] = self.bb.get(keys.PLACEMENTS, {}) or {}
         place_supports = {o: (c[0].support_id if (c := placements.get(o)) else None) for o in objs}
-        order = feasible_order(objs, place_supports, self.bb.get(keys.SCENE_SUPPORTS, {}) or {})
+        # nearest first from where the robot is, then from each object's destination: the driving
+        # is most of a tidy's time (apt-1 seed 0 at 3c1da70: navigation 1286 s of 1822 s, 41 objects
+        # queued in the order they were seen, 27 never attempted within the budget)
+        positions = dict(self.bb.get(keys.SCENE_POSITIONS, {}) or {})
+        travel = None
+        if positions:
+            dest = {o: (float(c[0].world2obj[0, 3]), float(c[0].world2obj[1, 3]))
+                    for o in objs if (c := placements.get(o)) and c[0].world2obj is not None}
+            travel = TravelPoints(self.bb.get(keys.SCENE_BASE_XY), positions, dest)
+        order = feasible_order(objs, place_supports, self.bb.get(keys.SCENE_SUPPORTS, {}) or {}, travel)
         self.bb.set(keys.QUEUE, order)
         self.feedback_message = f"{len(order)} objects: {', '.join(order[:5])}{'...' if len(order) > 5 else ''}"
         return Status.SUCCESS

@@ -29,6 +29,12 @@ MISSION_COUNT = "/tidy/mission/count"
 SCENE_OBJECTS = "/tidy/scene/objects"
 #: dict[str, str | None]: object -> object it rests on now (piles). Writer: "Segment". Readers: BuildQueue.
 SCENE_SUPPORTS = "/tidy/scene/supports"
+#: dict[str, tuple[float, float]]: where each perceived object was believed to be (world x, y)
+#: at the last sweep. Writer: "Segment". Readers: BuildQueue (the order of travel).
+SCENE_POSITIONS = "/tidy/scene/positions"
+#: tuple[float, float] | None: where the base stood (world x, y) at the last sweep. Writer:
+#: "Segment". Readers: BuildQueue (where the travel starts).
+SCENE_BASE_XY = "/tidy/scene/base_xy"
 #: tuple[float, float, float] | None: the base pose (x, y, yaw) to survey the room from next,
 #: None when the survey is done. Writer: SkillAction "NextView". Readers: "ViewLeft?", "NavigateToView".
 SURVEY_VIEW = "/tidy/scene/survey_view"

@@ -170,7 +170,15 @@ def _segment_goal(v: Mapping[str, Any]) -> SegmentGoal:
 
 
 def _segment_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
-    return {keys.SCENE_OBJECTS: list(r.data["objects"]), keys.SCENE_SUPPORTS: dict(r.data.get("supports") or {})}
+    base = r.data.get("base_xy")
+    positions = dict(r.data.get("positions") or {})
+    return {keys.SCENE_OBJECTS: list(r.data["objects"]), keys.SCENE_SUPPORTS: dict(r.data.get("supports") or {}),
+            keys.SCENE_POSITIONS: {o: (float(x), float(y)) for o, (x, y) in positions.items()},
+            keys.SCENE_BASE_XY: None if base is None else (float(base[0]), float(base[1]))}
+
+
+#: what a segment action writes (:func:`_segment_result`)
+SEGMENT_WRITES = (keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.SCENE_POSITIONS, keys.SCENE_BASE_XY)
 
 
 def _grasp_result(r: SkillResult, v: Mapping[str, Any]) -> dict[str, Any]:
@@ -238,7 +246,7 @@ def create_localise(cfg: TreeConfig | None = None, name: str = "Localise") -> Be
 def _segment_action(cfg: TreeConfig | None, name: str = "Segment") -> Behaviour:
     return skill_action(cfg, name, "segment", _segment_goal,
                         reads=(keys.MISSION_OBJECTS, keys.MISSION_SOURCE, keys.MISSION_COUNT),
-                        writes=(keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS), on_result=_segment_result)
+                        writes=SEGMENT_WRITES, on_result=_segment_result)
 
 
 def _view_goal(v: Mapping[str, Any]) -> NavigateGoal:

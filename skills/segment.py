@@ -116,8 +116,11 @@ class SegmentSkill(SkillBase):
         found = [o for o in self._perceived if o in self.knowledge.objects]
         if not found:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "no loose objects seen")
+        positions = {o: tuple(float(v) for v in self.knowledge.objects[o].world2obj[:2, 3]) for o in found}
+        base = tuple(float(v) for v in np.asarray(self.robot.base.odometry())[:2, 3])
         return SkillResult.success(f"{len(self._found)} objects in this sweep, {len(found)} in all",
-                                   objects=found, areas=sorted(self.knowledge.areas), supports={i: None for i in found})
+                                   objects=found, areas=sorted(self.knowledge.areas), supports={i: None for i in found},
+                                   positions=positions, base_xy=base)
 
     def _cancel(self) -> None:
         self._sweep = None

@@ -11,7 +11,7 @@ import pytest
 from py_trees.common import Status
 
 from executive import keys
-from executive.behaviours import SkillAction, feasible_order
+from executive.behaviours import SkillAction, TravelPoints, feasible_order
 from executive.render import RenderError, show_tree, text_tree, write_tree
 from executive.runner import Runner
 from executive.tree import create_root, create_safe_stop
@@ -188,6 +188,20 @@ def test_feasible_order_breaks_cycles_in_input_order():
     assert feasible_order(["a", "b", "c"], {"a": "c"}, {}) == ["b", "c", "a"]
     assert feasible_order(["a", "b"], {"a": "b"}, {"a": "b"}) == ["a", "b"]  # cycle: keep order
     assert feasible_order(["a", "b"], {"a": "zzz"}, {}) == ["a", "b"]
+
+
+def test_feasible_order_travels_to_the_nearest_object_from_where_the_robot_will_be():
+    at = {"a": (5.0, 0.0), "b": (1.0, 0.0), "c": (2.0, 0.0)}
+    # from the start, nearest first; without travel points, the input order
+    assert feasible_order(["a", "b", "c"], {}, {}, TravelPoints((0.0, 0.0), at, {})) == ["b", "c", "a"]
+    assert feasible_order(["a", "b", "c"], {}, {}, None) == ["a", "b", "c"]
+    # b's destination is beside a: a next, then c
+    assert feasible_order(["a", "b", "c"], {}, {}, TravelPoints((0.0, 0.0), at, {"b": (5.2, 0.0)})) == ["b", "a", "c"]
+    # piles still first: c rests on b now, so c is picked before b, however near b is
+    assert feasible_order(["a", "b", "c"], {}, {"c": "b"}, TravelPoints((0.0, 0.0), at, {})) == ["c", "b", "a"]
+    # an object without a position goes last; no start keeps the input order for the first
+    assert feasible_order(["x", "a", "b"], {}, {}, TravelPoints((0.0, 0.0), at, {})) == ["b", "a", "x"]
+    assert feasible_order(["a", "b", "c"], {}, {}, TravelPoints(None, at, {}))[0] == "a"
 
 
 def test_render_dot_text_and_png_message(tmp_path):

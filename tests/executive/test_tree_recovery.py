@@ -307,6 +307,18 @@ def test_feasible_order_piles():
     assert rep.metrics["placed"] == 3
 
 
+def test_the_queue_goes_nearest_first_by_the_perceived_positions():
+    # the base stood at (1, 0); each placement (the fake's) is at the origin: b, then c, then a
+    seen = SkillResult.success(objects=["a", "b", "c"], positions={"a": (3.0, 0.0), "b": (0.5, 0.0), "c": (-2.0, 0.0)},
+                               base_xy=(1.0, 0.0))
+    rep, skills, _, _ = run_tidy(["a", "b", "c"], scripts={"segment": [seen]})
+    assert rep.metrics["placed"] == 3
+    assert [g.object_id for g in skills["grasp"].goals] == ["b", "c", "a"]
+    # without positions (the fake's default), the perceived order
+    rep, skills, _, _ = run_tidy(["a", "b", "c"])
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "b", "c"]
+
+
 def test_no_placement_clear_for_the_grasp_reinfers_the_held_object_once():
     rep, skills, world, _ = run_tidy(scripts={"rank_for_grasp": [FailureReason.NO_PLACEMENT]})
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 1

@@ -190,6 +190,13 @@ def test_second_sweep_adds_what_the_first_missed_and_merges_what_both_saw(survey
     assert set(first) <= set(K.objects)                   # the first sweep's ids are kept
     assert r2.data["objects"] == list(K.objects)          # the result lists everything perceived
     assert len(set(r2.data["objects"])) == len(r2.data["objects"])
+    # where each is believed to be, and where the base stood (the executive's order of travel)
+    for oid in r2.data["objects"]:
+        assert r2.data["positions"][oid] == pytest.approx(tuple(K.objects[oid].world2obj[:2, 3]))
+    assert len(_ids_near(K, (-2.4, 1.0))) == 1
+    new = _ids_near(K, (-2.4, 1.0))[0]
+    assert np.hypot(*(np.subtract(r2.data["positions"][new], (-2.4, 1.0)))) < 0.1
+    assert r2.data["base_xy"] == pytest.approx((-1.3, 0.2))
 
 
 def test_next_view_needs_a_sweep_first() -> None:
