@@ -221,6 +221,7 @@ class NavigateSkill(SkillBase):
         self.map = self.static_map
         self._unreachable: list[FloatArray] = []   # chosen poses the planner found no path to
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
+        self._reach: tuple[FootprintMap, tuple[float, ...], Reachable] | None = None   # map, start, lattice
         if self.obstacles is not None:
             pieces, fmap = self._clear_of_base(list(self.obstacles(goal)))
             if pieces:
@@ -317,11 +318,7 @@ class NavigateSkill(SkillBase):
         g: NavigateGoal = self.goal
         cfg = self.config
         current = se2_of(self.robot.base.odometry())
-        # the lattice is looser than the planner (``slack``): a passage the planner threads
-        # with millimetres to spare falls between lattice poses (measured: two boxes 0.74 m
-        # apart, free only within 5 mm of the middle), and "not connected" must mean no path
-        reach = None if cfg.connectivity is None else Reachable(
-            self.map, current, cfg.planner.plan_extra_margin - cfg.connectivity.slack, cfg.connectivity)
+        reach = self._reachable(current)
         if reach is not None:
             self.stats["reachable_fraction"] = round(reach.fraction(), 3)
         if g.world2base_target is not None:
@@ -386,6 +383,26 @@ class NavigateSkill(SkillBase):
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"
         return SkillResult.running("goal chosen", goal=se2_matrix(self._goal_pose))
+
+    def _reachable(self, current: FloatArray) -> Reachable | None:
+        """The lattice of poses connected to ``current`` on the map now (None when not configured).
+
+        Built once per map and start: a goal chosen again after a planner timeout, on the same
+        map from the same pose, reuses it (about 0.9 s a build in apt-1).
+        """
+        cfg = self.config
+        if cfg.connectivity is None:
+            return None
+        start = tuple(float(v) for v in current)
+        if self._reach is not None and self._reach[0] is self.map and self._reach[1] == start:
+            return self._reach[2]
+        # the lattice is looser than the planner (``slack``): a passage the planner threads
+        # with millimetres to spare falls between lattice poses (measured: two boxes 0.74 m
+        # apart, free only within 5 mm of the middle), and "not connected" must mean no path
+        reach = Reachable(self.map, current, cfg.planner.plan_extra_margin - cfg.connectivity.slack,
+                          cfg.connectivity)
+        self._reach = (self.map, start, reach)
+        return reach
 
     def _plan(self) -> SkillResult:
         cfg = self.config
