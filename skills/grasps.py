@@ -172,7 +172,10 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
     if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
         r = float(max(e[0], e[1]) / 2)
         out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
-    out.extend(_box_grasps(-e / 2, e / 2, edge=not out))
+    # the shape's own bounds: an unmodelled object's box reaches down to the floor under its
+    # cloud's centre (skills.infer.box_geometry), the library's models are centred (same as +-e/2)
+    b = model.shape.bounds()
+    out.extend(_box_grasps(b[0], b[1], edge=not out))
     if model.category in ("martini_glass", "big_bottle", "small_bottle") and not any(g.name == "side" for g in out):
         r = float(max(e[0], e[1]) / 2)
         side = Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True)

@@ -133,26 +133,51 @@ class MapAreaModel:
 def object_geometry(knowledge: Knowledge, object_id: str) -> ObjectModel:
     """The geometry the robot has for a perceived object, as an :class:`ObjectModel`.
 
-    The recognised library model when there is one; else :func:`box_geometry` of its cloud.
+    The recognised library model when there is one; else :func:`box_geometry` of its cloud,
+    down to the floor (z = 0, world) when it rests there.
     """
     o = knowledge.objects[object_id]
     if o.model_id is not None:
         m = knowledge.models[o.model_id]
         return ObjectModel(m.id, m.category, m.shape, m.mass)
-    return box_geometry(f"{object_id}-box", o.world2obj, o.cloud)
+    return box_geometry(f"{object_id}-box", o.world2obj, o.cloud, support_z=0.0 if o.support == "floor" else None)
 
 
-def box_geometry(model_id: str, world2obj: FloatArray, cloud_world: FloatArray) -> ObjectModel:
+#: the least extent of an unmodelled object's box along each axis, m
+MIN_BOX_EXTENT = 0.02
+#: the least height of a box grown down to its known support, m
+MIN_BOX_HEIGHT = 0.003
+
+
+def box_geometry(model_id: str, world2obj: FloatArray, cloud_world: FloatArray,
+                 support_z: float | None = None) -> ObjectModel:
     """An unmodelled object as the box around its cloud (N, 3, world) in its frame ``world2obj``.
 
-    ``world2obj`` is the cloud's resting box frame; the box is the cloud's bounds in it, its
-    stray points trimmed (:func:`skills.perception.clouds.trimmed_bounds`), at least 2 cm each
-    way; mass a guess of 0.3 kg (only the shape is used by sampling and planning).
+    ``world2obj`` is the cloud's resting box frame (z up); the box is the cloud's bounds in
+    it, its stray points trimmed (:func:`skills.perception.clouds.trimmed_bounds`), at least
+    ``MIN_BOX_EXTENT`` each way; mass a guess of 0.3 kg (only the shape is used by sampling
+    and planning).
+
+    ``support_z``: the world height of the surface it rests on, when known (the floor): the
+    box reaches down to it, however thin (at least ``MIN_BOX_HEIGHT``), instead of being
+    padded to 2 cm about the cloud's centre. Why: a camera sees a thin object's top only; a
+    pen 7 mm thick became a box from 3 mm under the floor to 17 mm over it, whose top grasp
+    stopped its fingertips 5 mm over the floor and closed over the pen (polar bench grasp
+    --modes kinect on office-1 at 984491e: 2 of 7 stationery lifted), where a box of the
+    pen's own height gets the flat objects' grasp (:data:`skills.grasps.FLAT`).
     """
     local = (invert_transform(world2obj)[:3, :3] @ np.asarray(cloud_world).T).T + invert_transform(world2obj)[:3, 3]
     lo, hi = trimmed_bounds(local)   # less the stray points around a far cluster
-    ext = np.maximum(hi - lo, 0.02)
-    centre = (lo + hi) / 2
+    if support_z is None:
+        ext = np.maximum(hi - lo, MIN_BOX_EXTENT)
+        centre = (lo + hi) / 2
+    else:
+        # the frame is upright: a world height is a local z less the frame's origin height
+        lo[2] = float(support_z) - float(np.asarray(world2obj)[2, 3])
+        hi[2] = max(float(hi[2]), lo[2] + MIN_BOX_HEIGHT)
+        ext = np.maximum(hi - lo, MIN_BOX_EXTENT)
+        ext[2] = hi[2] - lo[2]
+        centre = (lo + hi) / 2
     size = (float(ext[0]), float(ext[1]), float(ext[2]))
     at = (float(centre[0]), float(centre[1]), float(centre[2]))
     return ObjectModel(model_id, None, Shape((box(size, at=at),)), 0.3)

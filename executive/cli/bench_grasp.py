@@ -18,7 +18,12 @@ Two modes of what the robot knows:
   2 cm sideways (perception refines it from the close view, as in the tidy);
 - ``box``: the object is unmodelled, known only as the box around its cloud. The cloud is the
   model's surface sampled above the floor (not a Kinect capture), so this measures the box
-  grasps, not perception.
+  grasps, not perception;
+- ``kinect``: unmodelled too, but its cloud is what the tidy's survey has of it: one Kinect
+  frame from the robot's start, the head turned to it, segmented as the segment skill does
+  (:func:`skills.perception.segmentation.segment_scene`, the largest object segment); so
+  this measures the box grasps of an unrecognised object as the tidy makes them (office-1 seed
+  0 at fc11de4: all 11 objects given up ``no_grasp`` were unrecognised).
 
 Ground truth places the objects and scores the trials (lifted: still held, its centre 5 cm
 higher than it rested); it is never the robot's input beyond the belief built from it here.
@@ -84,11 +89,14 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             W[:3, 3] = (rng.uniform(0.55, 0.75), rng.uniform(-0.1, 0.1), 0.0)
         else:
             dist, a = rng.uniform(1.2, 1.6), rng.uniform(-np.pi, np.pi)
+            if item["mode"] == "kinect":   # within the start sweep's sight (pans up to 75 deg)
+                a /= 3.0
             W[:3, 3] = (dist * np.cos(a), dist * np.sin(a), 0.0)
         W[2, 3] = 0.002 - float((verts @ W[:3, :3].T)[:, 2].min())
         body, com = create_body(c, model.shape, model.mass, W, model.friction)
         robot.sim_step(240)
         enable_sleeping(c, [body])   # as polar tidy's room does
+        seen = _start_view(robot) if item["mode"] == "kinect" else None
         nav_row: dict[str, Any] = {}
         if item["approach"] == "front" or "at" in item:   # stowed, as the tidy grasps
             stow = StowSkill(robot, MotionScene)
@@ -119,7 +127,17 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
                         "extents_m": [round(float(x), 3) for x in model.shape.extents()], "ticks": 0,
                         "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
         rest = body_pose(c, body, com)   # ground truth: the belief is built from it, then scored
-        if item["mode"] == "model":
+        if item["mode"] == "kinect":
+            if seen is None:
+                return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
+                        "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], "ok": False,
+                        "reason": "not_segmented", "message": "no object segment in the start view",
+                        "grasp": None, "held_after_s": False, "lifted": False, **nav_row,
+                        "extents_m": [round(float(x), 3) for x in model.shape.extents()], "ticks": 0,
+                        "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+            belief = upright_box_pose(seen)
+            known = box_geometry(f"{model.id}-box", belief, seen, support_z=0.0)
+        elif item["mode"] == "model":
             belief = rest.copy()
             a = rng.uniform(-np.pi, np.pi)
             belief[:2, 3] += 0.02 * np.array([np.cos(a), np.sin(a)])
@@ -128,7 +146,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             pts = transform_points(rest, model.shape.sample_surface(3000, rng)[0])
             pts = pts[pts[:, 2] > 0.004]   # what a camera could see of it: not its underside
             belief = upright_box_pose(pts)
-            known = box_geometry(f"{model.id}-box", belief, pts)
+            known = box_geometry(f"{model.id}-box", belief, pts, support_z=0.0)
         sk = GraspSkill(robot, lambda _o: known, lambda _o: belief)
         sk.start(GraspGoal(so.id))
         res, ticks = None, 0
@@ -151,6 +169,37 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
                 "held_after_s": held_after, "lifted": lifted and held_after,
                 "extents_m": [round(float(x), 3) for x in model.shape.extents()],
                 "ticks": ticks, "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+
+
+def _start_view(robot: Any, settle_steps: int = 120) -> Any:
+    """(N, 3) world points of the object segment the robot's start sweep shows, or None.
+
+    The head sweeps the segment skill's views (:class:`skills.segment.SegmentConfig`), the
+    frames are fused and segmented as that skill does (points near the base dropped, the
+    sensor origin given); the largest object segment.
+    """
+    from placer_core.geometry import invert_transform, transform_points  # noqa: PLC0415
+    from skills.perception.segmentation import segment_scene  # noqa: PLC0415
+    from skills.segment import SegmentConfig  # noqa: PLC0415
+
+    cfg = SegmentConfig()
+    clouds, colors, origins = [], [], []
+    for tilt in cfg.tilts_deg:
+        for pan in cfg.pans_deg:
+            robot.camera.set_pan_tilt(float(np.radians(pan)), float(np.radians(tilt)))
+            robot.sim_step(settle_steps)
+            frame = robot.camera.capture()
+            clouds.append(frame.points)
+            colors.append(frame.colors)
+            origins.append(np.asarray(frame.world2camera, dtype=np.float64)[:3, 3])
+    P, C = np.concatenate(clouds), np.concatenate(colors)
+    local = transform_points(invert_transform(robot.base.odometry()), P)
+    keep = np.hypot(local[:, 0], local[:, 1]) > cfg.robot_radius
+    seg = segment_scene(P[keep], origin=np.mean(origins, axis=0), colors=C[keep])
+    objects = [s for s in seg.objects if len(s.points) >= cfg.min_object_points]
+    if not objects:
+        return None
+    return max(objects, key=lambda s: len(s.points)).points
 
 
 def _why(res: Any) -> str:
@@ -206,7 +255,8 @@ def markdown(result: dict[str, Any]) -> str:
 
 
 def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scenes whose objects are grasped"),
-          modes: str = typer.Option("model,box", help="model (library model known) and/or box (unmodelled)"),
+          modes: str = typer.Option("model,box", help="model (library model known), box (unmodelled) and/or kinect "
+                                                       "(unmodelled, its cloud from a Kinect frame)"),
           trials: int = typer.Option(1, help="seeded trials per object and mode"),
           approach: str = typer.Option("navigate", help="navigate (drive to a chosen base pose) or front"),
           see: bool = typer.Option(True, help="navigate prefers base poses whose camera sees the object"),
@@ -231,8 +281,8 @@ def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scene
                 continue   # each model once, where it first appears
             seen.add(o.model.id)
             for mode in [m for m in modes.split(",") if m]:
-                if mode not in ("model", "box"):
-                    raise typer.BadParameter(f"--modes: unknown mode {mode!r} (model, box)")
+                if mode not in ("model", "box", "kinect"):
+                    raise typer.BadParameter(f"--modes: unknown mode {mode!r} (model, box, kinect)")
                 items.extend({"scene": name, "object": o.id, "mode": mode, "approach": approach, "see": see,
                               "seed": seed * 1000 + k} for k in range(trials))
     t0 = time.perf_counter()

@@ -319,6 +319,77 @@ def test_grasp_lifts_a_pen_and_an_eraser_from_the_floor(oid: str) -> None:
         assert body_pose(c, body, com)[2, 3] - z0 > 0.05 and robot.hand.state().holding  # lifted
 
 
+def _top_cloud(oid: str, W: np.ndarray, above: float = 0.004) -> np.ndarray:
+    """(N, 3) world points of ``oid`` at ``W`` a camera above could see: its surface over ``above``."""
+    from placer_core.geometry import transform_points  # noqa: PLC0415
+
+    pts = transform_points(W, get_object(oid).shape.sample_surface(3000, np.random.default_rng(0))[0])
+    return pts[pts[:, 2] > above]
+
+
+def test_an_unmodelled_object_on_the_floor_is_a_box_down_to_the_floor() -> None:
+    # a camera sees a thin object's top only: padded to 2 cm about its cloud, a pen's box reached
+    # under the floor and its grasp closed over the pen (polar bench grasp --modes kinect)
+    from skills.grasps import FINGER_REACH, FLAT, FLAT_CLEARANCE, grasps_for_pose  # noqa: PLC0415
+    from skills.infer import MIN_BOX_EXTENT, box_geometry  # noqa: PLC0415
+    from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
+
+    for oid in ("stationery-07", "stationery-03", "small_bottle-01"):
+        m = get_object(oid)
+        W = _lying(oid, (0.6, 0.0)) if m.shape.extents()[2] > 0.05 else np.eye(4)
+        if m.shape.extents()[2] <= 0.05:
+            W[:3, 3] = (0.6, 0.0, m.shape.extents()[2] / 2)
+        verts = np.concatenate([p.mesh().vertices for p in m.shape.parts]) @ W[:3, :3].T + W[:3, 3]
+        height = float(np.ptp(verts[:, 2]))
+        pts = _top_cloud(oid, W)
+        belief = upright_box_pose(pts)
+        on_floor = box_geometry("b", belief, pts, support_z=0.0)
+        padded = box_geometry("b", belief, pts)
+        lo, hi = (belief @ np.append(c, 1.0) for c in on_floor.shape.parts[0].mesh().bounds)
+        assert lo[2] == pytest.approx(0.0, abs=1e-9), oid          # down to the floor
+        assert hi[2] == pytest.approx(height, abs=0.004), oid      # up to its top
+        assert padded.shape.extents()[2] >= MIN_BOX_EXTENT - 1e-9
+        for model, flat in ((on_floor, height < FLAT), (padded, False)):
+            for g in grasps_for_pose(model, belief):
+                if g.name == "top":
+                    tips = (belief @ g.obj2hand)[2, 3] - FINGER_REACH
+                    assert (tips == pytest.approx(FLAT_CLEARANCE, abs=1e-6)) == flat, (oid, tips)
+
+
+@pytest.mark.sim
+def test_an_eraser_known_only_by_its_box_is_lifted_from_the_floor() -> None:
+    # its box from the top surface a camera sees, down to the floor: the flat grasp (closed over
+    # it from the box padded to 2 cm: polar bench grasp --modes kinect, 0 of 2 lifted, then 2)
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+    from skills.infer import box_geometry  # noqa: PLC0415
+    from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
+    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
+
+    m = get_object("stationery-07")
+    with BulletClient() as c:
+        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
+        floor = np.eye(4)
+        floor[2, 3] = -0.05
+        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        W = np.eye(4)
+        W[:3, :3] = rot_z(0.4)
+        W[:3, 3] = (0.62, 0.05, m.shape.extents()[2] / 2 + 0.001)
+        body, com = create_body(c, m.shape, m.mass, W, m.friction)
+        robot.sim_step(120)
+        rest = body_pose(c, body, com)
+        pts = _top_cloud("stationery-07", rest)
+        belief = upright_box_pose(pts)
+        known = box_geometry("eraser-box", belief, pts, support_z=0.0)
+        sk = GraspSkill(robot, lambda o: known, lambda o: belief, config=GraspConfig(refine=False))
+        sk.start(GraspGoal("eraser"))
+        res = _run(sk)
+        assert res.ok, res.message
+        assert body_pose(c, body, com)[2, 3] - rest[2, 3] > 0.05 and robot.hand.state().holding
+
+
 def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_grasped_where_it_is() -> None:
     from types import SimpleNamespace  # noqa: PLC0415
 
