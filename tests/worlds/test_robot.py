@@ -155,6 +155,26 @@ def test_ik_reports_unreachable_target() -> None:
     assert not res.success and res.pos_err > 0.4
 
 
+def test_ik_fails_at_once_beyond_the_wrist_reach_and_never_rules_out_a_reachable_pose() -> None:
+    rng = np.random.default_rng(7)
+    f2h = urdf.flange2hand()
+    dists = []
+    for _ in range(3000):
+        q = rng.uniform(kinematics.WAM_LOWER, kinematics.WAM_UPPER)
+        T = kinematics.fk(q, flange2tool=f2h)
+        w = kinematics.wrist_centre(T, f2h)
+        assert np.allclose(w, kinematics.fk_frames(q)[5][:3, 3], atol=1e-9)   # joints 5-7 meet there
+        dists.append(float(np.linalg.norm(w)))
+    assert max(dists) <= kinematics.WAM_WRIST_REACH + 1e-9     # sound: no pose of the arm is beyond it
+    assert max(dists) > kinematics.WAM_WRIST_REACH - 0.01      # tight: the arm gets within 1 cm of it
+    # a palm pose whose wrist centre is 2 cm beyond: no iterations spent
+    T = kinematics.fk(np.zeros(7), flange2tool=f2h)
+    w = kinematics.wrist_centre(T, f2h)
+    T[:3, 3] += w / np.linalg.norm(w) * (kinematics.WAM_WRIST_REACH + 0.02 - np.linalg.norm(w))
+    res = kinematics.ik(T, np.zeros(7), flange2tool=f2h)
+    assert not res.success and res.iterations == 0 and res.pos_err == pytest.approx(0.02, abs=1e-6)
+
+
 # --- hand ----------------------------------------------------------------------------------
 
 

@@ -27,6 +27,19 @@ WAM_UPPER: FloatArray = np.array([2.6, 2.0, 2.8, 3.1, 1.24, 1.6, 3.0])
 WAM_MAX_VELOCITY: FloatArray = np.array([1.5, 1.5, 2.0, 2.0, 3.0, 3.0, 3.0])
 
 
+#: the farthest the wrist centre (joints 5-7's common point, DH frame 5's origin) gets from
+#: the shoulder (frame 0's origin, where joints 1-2 meet): upper arm plus forearm, each with
+#: its 4.5 cm elbow offset, m
+WAM_WRIST_REACH: float = float(np.hypot(WAM_DH[2, 2], WAM_DH[2, 0]) + np.hypot(WAM_DH[4, 2], WAM_DH[3, 0]))
+
+
+def wrist_centre(shoulder2tool: FloatArray, flange2tool: FloatArray | None = None) -> FloatArray:
+    """(3,) wrist centre in DH frame 0 of a tool pose (4, 4, frame 0): ``d7`` back along the flange's z."""
+    T = np.asarray(shoulder2tool, dtype=np.float64)
+    F = T if flange2tool is None else T @ np.linalg.inv(np.asarray(flange2tool, dtype=np.float64))
+    return np.asarray(F[:3, 3] - WAM_DH[6, 2] * F[:3, 2], dtype=np.float64)
+
+
 def dh_transform(a: float, alpha: float, d: float, theta: float) -> FloatArray:
     """(4, 4) standard DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``."""
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
@@ -127,6 +140,13 @@ def ik(shoulder2tool: FloatArray, q0: FloatArray | None = None, flange2tool: Flo
     goal = np.asarray(shoulder2tool, dtype=np.float64)
     rng = rng if rng is not None else np.random.default_rng(0)
     seed = np.clip(np.zeros(7) if q0 is None else np.asarray(q0, dtype=np.float64), lower, upper)
+    if not position_only:
+        # a wrist centre beyond the stretched arm has no solution: fail at once, not after
+        # every restart has run out (9 x 200 iterations, about 2 s: the navigation's reach
+        # tests of base poses around a placement were mostly such failures)
+        beyond = float(np.linalg.norm(wrist_centre(goal, flange2tool))) - WAM_WRIST_REACH
+        if beyond > pos_tol:
+            return IKResult(seed, False, beyond, 0.0, 0)
     best: IKResult | None = None
     total = 0
     w_rot = 0.0 if position_only else 0.5  # metres per radian in the weighted error
