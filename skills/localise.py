@@ -210,13 +210,14 @@ class LocaliseSkill(SkillBase):
         cfg = self.config
         guess = self._guess
         merged = np.concatenate([s.points_base for s in self._scans])
-        hyps = []
+        guesses = []
         for dy in cfg.yaw_hypotheses_deg:
             g = guess.copy()
             g[:3, :3] = rot_z(np.radians(dy)) @ guess[:3, :3]
-            loc = self._localiser.localise(merged, g)
-            if loc.reason is None or loc.reason != "too_few_points":
-                hyps.append(loc)
+            guesses.append(g)
+        # guesses that land together after the coarse stage are refined once (they agree)
+        hyps = [loc for loc in self._localiser.localise_many(merged, guesses, cfg.agree_m, cfg.agree_deg)
+                if loc.reason is None or loc.reason != "too_few_points"]
         if not hyps:
             return SkillResult.failure(FailureReason.LOCALISATION_FAILED, "too few scan points")
         hyps.sort(key=lambda h: (h.fitness, -h.rmse), reverse=True)

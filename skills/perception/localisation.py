@@ -50,6 +50,9 @@ class LocalisationConfig(BaseModel):
     backend: Literal["open3d", "kiss"] = "open3d"
     map_voxel: float = 0.03
     scan_voxel: float = 0.04
+    # the voxel of the scan the first (coarsest) ICP stage of localise_many sees, None: scan_voxel
+    # (measured on 8 apt-1 poses 10 cm / 5 deg off: the same errors to 0.1 mm, solves 1.5 -> 1.0 s)
+    coarse_scan_voxel: float | None = 0.1
     min_range: float = 0.4
     max_range: float = 4.0
     decimate: int = 1
@@ -175,17 +178,61 @@ class MapLocaliser:
         S = _prepare_scan(check_points(scan_sensor, "scan_sensor"), cfg)
         if len(S) < cfg.min_points:
             return Localisation(guess, 0.0, float("inf"), None, Reason.TOO_FEW_POINTS)
-        T = guess @ b2s  # world2sensor guess
         src = to_o3d(S)
+        return self._result(src, guess, self._align(S, src, guess @ b2s, cfg.icp_distances), b2s)
+
+    def localise_many(self, scan_sensor: ArrayLike, guesses: Sequence[ArrayLike], agree_m: float,
+                      agree_deg: float, base2sensor: ArrayLike | None = None) -> list[Localisation]:
+        """:meth:`localise` from several guesses (4, 4) of one scan, each distinct outcome once.
+
+        The scan is prepared once; each guess is registered at the first (coarsest) ICP
+        distance, and a guess that lands within ``agree_m`` and ``agree_deg`` of an earlier
+        guess's landing is dropped before the finer stages (it would refine to the same
+        minimum). Why: the look-around's three yaw guesses nearly always land together, and
+        refining and scoring each again was most of a localisation (apt-1 seed 0: 2.3 s a
+        solve, 57 solves in 600 s, 117 s in registration).
+
+        Returns:
+            one :class:`Localisation` per kept guess, in the guesses' order (for too few
+            points, one per guess, each the guess with ``too_few_points``).
+        """
+        with o3d_threads(self.config.threads):
+            cfg = self.config
+            gs = [check_transform(g, f"guesses[{i}]") for i, g in enumerate(guesses)]
+            b2s = self.base2sensor if base2sensor is None else check_transform(base2sensor, "base2sensor")
+            S = _prepare_scan(check_points(scan_sensor, "scan_sensor"), cfg)
+            if len(S) < cfg.min_points:
+                return [Localisation(g, 0.0, float("inf"), None, Reason.TOO_FEW_POINTS) for g in gs]
+            src = to_o3d(S)
+            # the first stage's correspondences reach far (30 cm): a sparser scan serves it
+            coarse = src if cfg.coarse_scan_voxel is None else src.voxel_down_sample(cfg.coarse_scan_voxel)
+            Sc = points_of(coarse)
+            kept: list[tuple[FloatArray, FloatArray]] = []   # (guess, world2sensor after the first stage)
+            for g in gs:
+                T = self._align(Sc, coarse, g @ b2s, cfg.icp_distances[:1])
+                if not any(_within(pose_error(T, K), agree_m, agree_deg) for _, K in kept):
+                    kept.append((g, T))
+            return [self._result(src, g, self._align(S, src, T, cfg.icp_distances[1:]), b2s) for g, T in kept]
+
+    def _align(self, S: FloatArray, src: o3d.geometry.PointCloud, T: FloatArray,
+               distances: Sequence[float]) -> FloatArray:
+        """world2sensor (4, 4) registered from ``T`` through ``distances`` (coarse to fine)."""
+        cfg = self.config
         if cfg.backend == "kiss":
-            for d in cfg.icp_distances:
+            for d in distances:
                 T = np.asarray(self._kiss.align_points_to_map(S, self.map.voxel_map, T, d, d / 3), dtype=np.float64)
-        else:
-            for d in cfg.icp_distances:
-                est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=d))
-                res = _reg.registration_icp(src, self.map.cloud, d, T, est,
-                                            _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
-                T = np.asarray(res.transformation, dtype=np.float64)
+            return T
+        for d in distances:
+            est = _reg.TransformationEstimationPointToPlane(_reg.TukeyLoss(k=d))
+            res = _reg.registration_icp(src, self.map.cloud, d, T, est,
+                                        _reg.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations))
+            T = np.asarray(res.transformation, dtype=np.float64)
+        return T
+
+    def _result(self, src: o3d.geometry.PointCloud, guess: FloatArray, T: FloatArray, b2s: FloatArray
+                ) -> Localisation:
+        """The :class:`Localisation` of a registered world2sensor ``T``: scored, checked, its covariance."""
+        cfg = self.config
         est_pose = T @ invert_transform(b2s)
         if cfg.planar:
             est_pose = planar_correction(guess, est_pose)
@@ -200,6 +247,10 @@ class MapLocaliser:
         if np.linalg.matrix_rank(info) == 6:
             cov = np.asarray(np.linalg.inv(info) * max(rmse, 1e-4) ** 2, dtype=np.float64)
         return Localisation(est_pose, fit, rmse, cov, None)
+
+
+def _within(err: tuple[float, float], m: float, deg: float) -> bool:
+    return err[0] <= m and err[1] <= deg
 
 
 class ScanOdometry:

@@ -244,6 +244,26 @@ def test_localisation_recovers_injected_error(mapped_room: tuple) -> None:
     assert loc.localise(np.zeros((5, 3)) + 1.0, np.eye(4)).reason == Reason.TOO_FEW_POINTS
 
 
+def test_localise_many_refines_guesses_that_land_together_once(mapped_room: tuple) -> None:
+    room, cam, b2s, rmap = mapped_room
+    rng = np.random.default_rng(11)
+    loc = MapLocaliser(rmap, b2s)
+    true = _base(-0.3, -0.2, 0.5)
+    guess = true @ _base(0.06, -0.05, np.radians(4))
+    scan = room.scene.render(true @ b2s, rng, cam).points_camera
+    near = [guess @ _base(0.0, 0.0, np.radians(dy)) for dy in (0.0, 3.0, -3.0)]
+    many = loc.localise_many(scan, near, agree_m=0.03, agree_deg=1.5)
+    assert len(many) == 1 and many[0].ok                        # the three land together: refined once
+    assert pose_error(true, many[0].world2base)[0] < 0.02
+    one = loc.localise(scan, guess)
+    t, r = pose_error(one.world2base, many[0].world2base)
+    assert t < 0.005 and r < 0.3                                # the same answer as a single localise
+    # with no room to agree, every guess is refined and scored on its own
+    assert len(loc.localise_many(scan, near, agree_m=0.0, agree_deg=0.0)) == 3
+    few = loc.localise_many(np.zeros((5, 3)) + 1.0, near, 0.03, 1.5)
+    assert [f.reason for f in few] == [Reason.TOO_FEW_POINTS] * 3
+
+
 def test_kiss_frame_to_frame_tracks_motion(mapped_room: tuple) -> None:
     room, cam, b2s, _ = mapped_room
     rng = np.random.default_rng(9)
