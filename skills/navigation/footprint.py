@@ -181,11 +181,26 @@ class FootprintMap:
         centre = self.clearance_at(P)
         free = centre >= need + self._reach_m
         rest = np.flatnonzero(~free & (centre > 0))   # a centre inside an obstacle is never free
-        if len(rest):
-            c, s = math.cos(yaw), math.sin(yaw)
+        if not len(rest):
+            return np.asarray(free, dtype=bool)
+        res, (ox, oy), (tx, ty) = self.config.resolution, self.origin, self._top
+        c, s = math.cos(yaw), math.sin(yaw)
+        Q = P[rest]
+        on = (Q[:, 0] >= ox) & (Q[:, 0] < tx) & (Q[:, 1] >= oy) & (Q[:, 1] < ty)
+        if np.any(on):
+            # is_free's lookup, for many poses at once: the test points' cells in the padded
+            # clearance (zeros off the grid), indexed flat (the general query's clipping and
+            # bounds tests over every test point were most of a lattice build: 1.4 s in apt-1)
+            gx = (Q[on, 0] - ox) / res + self._pad   # > 0: truncation is floor
+            gy = (Q[on, 1] - oy) / res + self._pad
+            i = (gx[:, None] + (c * self._sx - s * self._sy)[None, :]).astype(np.int64)
+            j = (gy[:, None] + (s * self._sx + c * self._sy)[None, :]).astype(np.int64)
+            free[rest[on]] = self._clear_flat[i * self._ny_padded + j].min(axis=1) >= need
+        if not np.all(on):   # off the grid: the general query
             offsets = self._samples @ np.array([[c, s], [-s, c]])   # base-frame test points, world axes
-            pts = (P[rest][:, None, :] + offsets[None, :, :]).reshape(-1, 2)
-            free[rest] = self.clearance_at(pts).reshape(len(rest), len(offsets)).min(axis=1) >= need
+            off = rest[~on]
+            pts = (P[off][:, None, :] + offsets[None, :, :]).reshape(-1, 2)
+            free[off] = self.clearance_at(pts).reshape(len(off), len(offsets)).min(axis=1) >= need
         return np.asarray(free, dtype=bool)
 
     def is_free(self, pose: FloatsLike, extra: float = 0.0) -> bool:
