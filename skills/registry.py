@@ -68,7 +68,7 @@ class TidyState:
         origin: object id -> (4, 4) where it was picked.
         recognised: object id -> the model recognised in the hand.
         events: one line per knowledge update, for the report.
-        cluster: object id -> (segmented cloud, box pose) before a close-range recognition.
+        cluster: object id -> (segmented cloud, its colours, box pose) before a close-range recognition.
         rejected: object id -> models a failed grasp disproved.
         first_seen: object id -> (4, 4) where segmentation first saw it (what it is, for reports).
         grasped: the object the last successful grasp took (held while the hand holds anything).
@@ -81,7 +81,7 @@ class TidyState:
     origin: dict[str, FloatArray] = field(default_factory=dict)
     recognised: dict[str, str | None] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
-    cluster: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    cluster: dict[str, tuple[FloatArray, FloatArray, FloatArray]] = field(default_factory=dict)
     rejected: dict[str, set[str]] = field(default_factory=dict)
     first_seen: dict[str, FloatArray] = field(default_factory=dict)
     grasped: str | None = None
@@ -355,7 +355,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             o = K.objects[oid]
             st.rejected.setdefault(oid, set()).add(str(o.model_id))
             st.events.append(f"{oid}: {o.model_id} doubted after {res.reason.value if res.reason else 'failure'}")
-            o.cloud, o.world2obj = st.cluster.pop(oid)
+            o.cloud, o.colors, o.world2obj = st.cluster.pop(oid)
             o.model_id, o.fitness = None, 0.0
             clouds.pop((oid, None), None)
         if res.ok:
@@ -513,7 +513,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             # placed, a book fallen flat; every later grasp went to the old pose and closed on
             # nothing): re-detect it from this view.
             st.events.append(f"{oid}: moved since seen: re-detected from close range at {pts.mean(axis=0).round(2)}")
-            o.cloud, o.world2obj = pts, upright_box_pose(pts)
+            # the colours with the points (the segment fuses them pairwise: measured in office-1 at
+            # f8a61ac, a re-detected object's 129 colours against its new cloud's points crashed it)
+            o.cloud, o.colors, o.world2obj = pts, _colours_of(pts, view, colors), upright_box_pose(pts)
             o.model_id, o.fitness = None, 0.0
             st.cluster.pop(oid, None)   # its old cluster is as stale as the pose
             clouds.pop((oid, None), None)
@@ -546,9 +548,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         obs = replace(obs, hand2obj=world2obj, cloud=transform_points(world2obj @ invert_transform(obs.hand2obj),
                                                                       obs.cloud))
         st.events.append(f"{oid}: recognised from close range as {obs.model_id} (fitness {obs.fitness:.2f})")
-        st.cluster[oid] = (o.cloud, o.world2obj.copy())
+        st.cluster[oid] = (o.cloud, o.colors, o.world2obj.copy())
         o.model_id, o.world2obj, o.fitness = obs.model_id, obs.hand2obj, obs.fitness  # "hand" = world here
-        o.cloud = obs.cloud
+        o.cloud, o.colors = obs.cloud, obs.colors
         clouds.pop((oid, None), None)
         return True
 
@@ -592,6 +594,19 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "put_back": ObservedSkill(put_back, on_put_back),
     }
     return skills
+
+
+def _colours_of(points: FloatArray, view: FloatArray, colors: FloatArray) -> FloatArray:
+    """(K, 3) the colours of ``points`` (K, 3), each a point of the ``view`` (N, 3) with ``colors`` (N, 3)."""
+    if not len(points):
+        return np.zeros((0, 3))
+    if len(view) != len(colors) or not len(view):
+        return np.zeros((len(points), 3))
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    _, idx = cKDTree(view).query(points)
+    return np.asarray(colors, dtype=np.float64)[idx]
+
 
 
 __all__ = ["ObservedSkill", "SkillSettings", "SkillStatus", "TidyState", "build_skills", "remembered_unreachable"]

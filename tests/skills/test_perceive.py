@@ -262,3 +262,17 @@ def test_the_support_cut_keeps_a_thin_object_of_another_colour() -> None:
         assert (n_bar > 170 and len(Q) - n_bar < 10) if kept else n_bar < 40, (bar_rgb, n_bar, len(Q))
     with pytest.raises(ValueError, match="crop_object colors"):
         crop_object(P, np.array([0.48, 0.2, 0.003]), 0.2, 0.0075, colors=C[:5])
+
+
+def test_a_re_detected_object_keeps_a_colour_for_each_of_its_points() -> None:
+    # the segment fuses a perceived object's cloud and colours row by row: a re-detection from
+    # close range that replaced the points and kept the old colours crashed office-1 (129 colours)
+    from skills.registry import _colours_of  # noqa: PLC0415
+
+    rng = np.random.default_rng(0)
+    view = rng.uniform(-1, 1, size=(500, 3))
+    colors = rng.uniform(0, 1, size=(500, 3))
+    pick = rng.choice(500, size=37, replace=False)
+    got = _colours_of(view[pick], view, colors)
+    assert got.shape == (37, 3) and np.array_equal(got, colors[pick])
+    assert _colours_of(np.zeros((0, 3)), view, colors).shape == (0, 3)
