@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
 
 from placer_core.candidates import Candidates, Sampler
 from placer_core.geometry import FloatArray, invert_transform
@@ -46,13 +47,38 @@ class FilteredSampler:
         return c.subset(np.flatnonzero(self.keep(c))[:n])
 
 
-def reach_keep(reachable: Callable[[FloatArray], NDArray[np.bool_]]) -> Keep:
-    """Keep candidates whose position (the object frame's origin, world) ``reachable`` passes."""
+def reach_keep(reachable: Callable[[FloatArray], NDArray[np.bool_]], vertices: FloatArray | None = None) -> Keep:
+    """Keep candidates whose reach point (world) ``reachable`` passes.
+
+    The reach point is the object frame's origin; with ``vertices`` (V, 3, object frame) it is
+    raised to the object's top at that pose: the hand placing it from above holds it there,
+    and the reach test's palm heights (5 and 20 cm over the point, the navigation's) then
+    cover the place and pre-place palms (3 cm over the top plus the 10 cm pre-place). Why:
+    measured on apt-1's dining table, top-down palms 5-15 cm over a placement's origin had IK
+    from nearly every free base pose around it, 30 cm over it from 0-7 of 60; the strategy
+    chose placements by their origin and the navigation found no base pose for 7 of them in a
+    row (seed 0 at fc11de4).
+    """
+    top = None if vertices is None else _hull(np.asarray(vertices, dtype=np.float64).reshape(-1, 3))
 
     def keep(c: Candidates) -> NDArray[np.bool_]:
-        return np.asarray(reachable(c.world2obj[:, :3, 3]), dtype=bool)
+        P = np.array(c.world2obj[:, :3, 3], dtype=np.float64)
+        if top is not None and len(P):
+            # the highest vertex: the rotation's z row times the hull's vertices, plus the origin
+            P[:, 2] += np.max(np.einsum("kj,vj->kv", c.world2obj[:, 2, :3], top), axis=1)
+        return np.asarray(reachable(P), dtype=bool)
 
     return keep
+
+
+def _hull(V: FloatArray) -> FloatArray:
+    """(H, 3) the convex hull's vertices of (V, 3) points (all of them when they are degenerate)."""
+    if len(V) < 5:
+        return V
+    try:
+        return V[ConvexHull(V).vertices]
+    except QhullError:   # flat or collinear
+        return V
 
 
 def edge_keep(regions: Sequence[Region], world2area: FloatArray, vertices: FloatArray, margin: float) -> Keep:

@@ -344,7 +344,7 @@ class InferStrategySkill(SkillBase):
             a = self.areas[areas[k]]
             s: Sampler = sampler_for(oin[i][2], a.model, a.world2area, obstacles=obstacles[k],
                                      seed=cfg.seed + 7919 * i + k)
-            keep = both(reach_keep(self._reach) if self._reach is not None else None,
+            keep = both(reach_keep(self._reach, vertices[i]) if self._reach is not None else None,
                         edge_keep(a.model.regions, a.world2area, vertices[i], cfg.edge_margin)
                         if cfg.edge_margin > 0 else None)
             if keep is not None:

@@ -155,6 +155,31 @@ def test_filtered_sampler_keeps_up_to_n_reachable_candidates() -> None:
     assert len(none) == 0
 
 
+def test_the_reach_filter_asks_about_the_object_s_top_where_the_hand_holds_it() -> None:
+    from skills.candidate_filters import reach_keep  # noqa: PLC0415
+
+    lib = all_objects()
+    area = load_scene("tidy-small").areas[0]
+    m = lib["big_bottle-01"]
+    c = sampler_for(m, area.model, area.world2area, seed=0).sample(40, np.random.default_rng(0))
+    assert len(c) > 5
+    V = np.concatenate([np.asarray(p.mesh().vertices) for p in m.shape.parts])
+    asked: list[np.ndarray] = []
+
+    def low(P: FloatArray) -> np.ndarray:
+        asked.append(P.copy())
+        return P[:, 2] < float(area.world2area[2, 3]) + 0.9
+
+    kept_top = reach_keep(low, V)(c)
+    tops = np.array([(W[:3, :3] @ V.T)[2].max() + W[2, 3] for W in c.world2obj])
+    assert np.allclose(asked[-1][:, 2], tops) and np.allclose(asked[-1][:, :2], c.world2obj[:, :2, 3])
+    kept_origin = reach_keep(low)(c)
+    assert np.allclose(asked[-1], c.world2obj[:, :3, 3])
+    # a bottle standing is taller over its origin than one lying: only the top test tells them apart
+    assert kept_top.sum() <= kept_origin.sum()
+    assert np.array_equal(kept_top, tops < float(area.world2area[2, 3]) + 0.9)
+
+
 def test_edge_filter_keeps_whole_objects_over_the_table_top() -> None:
     from skills.candidate_filters import edge_keep  # noqa: PLC0415
 
