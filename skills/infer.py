@@ -164,7 +164,9 @@ def box_geometry(model_id: str, world2obj: FloatArray, cloud_world: FloatArray,
     pen 7 mm thick became a box from 3 mm under the floor to 17 mm over it, whose top grasp
     stopped its fingertips 5 mm over the floor and closed over the pen (polar bench grasp
     --modes kinect on office-1 at 984491e: 2 of 7 stationery lifted), where a box of the
-    pen's own height gets the flat objects' grasp (:data:`skills.grasps.FLAT`).
+    pen's own height gets the flat objects' grasp (:data:`skills.grasps.FLAT`). Measured on
+    the 22 thin objects of the paper scenes, 2 trials each: 16 of 44 lifted before, 15 after
+    (the eraser 0/2 -> 2/2; pens and spoons slip or are missed either way).
     """
     local = (invert_transform(world2obj)[:3, :3] @ np.asarray(cloud_world).T).T + invert_transform(world2obj)[:3, 3]
     lo, hi = trimmed_bounds(local)   # less the stray points around a far cluster

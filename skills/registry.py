@@ -608,5 +608,4 @@ def _colours_of(points: FloatArray, view: FloatArray, colors: FloatArray) -> Flo
     return np.asarray(colors, dtype=np.float64)[idx]
 
 
-
 __all__ = ["ObservedSkill", "SkillSettings", "SkillStatus", "TidyState", "build_skills", "remembered_unreachable"]
