@@ -19,8 +19,9 @@ Two modes of what the robot knows:
 - ``box``: the object is unmodelled, known only as the box around its cloud. The cloud is the
   model's surface sampled above the floor (not a Kinect capture), so this measures the box
   grasps, not perception;
-- ``kinect``: unmodelled too, but its cloud is what the tidy's survey has of it: one Kinect
-  frame from the robot's start, the head turned to it, segmented as the segment skill does
+- ``kinect``: unmodelled too, but its cloud is what the tidy's survey has of it: the segment
+  skill's sweep of Kinect frames from the robot's start (the object within 60 deg of ahead),
+  segmented as that skill does
   (:func:`skills.perception.segmentation.segment_scene`, the largest object segment); so
   this measures the box grasps of an unrecognised object as the tidy makes them (office-1 seed
   0 at fc11de4: all 11 objects given up ``no_grasp`` were unrecognised).
@@ -98,6 +99,13 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
         enable_sleeping(c, [body])   # as polar tidy's room does
         seen = _start_view(robot) if item["mode"] == "kinect" else None
         nav_row: dict[str, Any] = {}
+
+        def row(**outcome: Any) -> dict[str, Any]:
+            """The trial's row of the JSON ``trials``: what was tried, the navigation, ``outcome``."""
+            return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
+                    "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], **nav_row, **outcome,
+                    "extents_m": [round(float(x), 3) for x in model.shape.extents()],
+                    "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
         if item["approach"] == "front" or "at" in item:   # stowed, as the tidy grasps
             stow = StowSkill(robot, MotionScene)
             stow.start(StowGoal())
@@ -120,21 +128,13 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
                        "object_distance_m": round(float(np.hypot(o[0], o[1])), 3),
                        "object_bearing_deg": round(float(np.degrees(np.arctan2(o[1], o[0]))), 1)}
             if not nres.ok:
-                return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
-                        "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], "ok": False,
-                        "reason": "navigate_" + _why(nres), "message": nres.message, "grasp": None,
-                        "held_after_s": False, "lifted": False, **nav_row,
-                        "extents_m": [round(float(x), 3) for x in model.shape.extents()], "ticks": 0,
-                        "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+                return row(ok=False, reason="navigate_" + _why(nres), message=nres.message, grasp=None,
+                           held_after_s=False, lifted=False, ticks=0)
         rest = body_pose(c, body, com)   # ground truth: the belief is built from it, then scored
         if item["mode"] == "kinect":
             if seen is None:
-                return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
-                        "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], "ok": False,
-                        "reason": "not_segmented", "message": "no object segment in the start view",
-                        "grasp": None, "held_after_s": False, "lifted": False, **nav_row,
-                        "extents_m": [round(float(x), 3) for x in model.shape.extents()], "ticks": 0,
-                        "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+                return row(ok=False, reason="not_segmented", message="no object segment in the start view",
+                           grasp=None, held_after_s=False, lifted=False, ticks=0)
             belief = upright_box_pose(seen)
             known = box_geometry(f"{model.id}-box", belief, seen, support_z=0.0)
         elif item["mode"] == "model":
@@ -161,14 +161,10 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             held_after = bool(robot.hand.state().holding)
         end = body_pose(c, body, com)
         lifted = bool(robot.hand.state().holding) and bool(end[2, 3] - rest[2, 3] > 0.05)
-        return {"scene": item["scene"], "object": so.id, "model": model.id, "category": model.category,
-                "mode": item["mode"], "approach": item["approach"], "seed": item["seed"], **nav_row,
-                "ok": bool(res is not None and res.ok), "reason": "timeout" if res is None else _why(res),
-                "message": "" if res is None else res.message,
-                "grasp": None if res is None else (res.data.get("grasp") if res.ok else None),
-                "held_after_s": held_after, "lifted": lifted and held_after,
-                "extents_m": [round(float(x), 3) for x in model.shape.extents()],
-                "ticks": ticks, "sim_s": round(robot.time(), 2), "wall_s": round(time.perf_counter() - t0, 2)}
+        return row(ok=bool(res is not None and res.ok), reason="timeout" if res is None else _why(res),
+                   message="" if res is None else res.message,
+                   grasp=None if res is None else (res.data.get("grasp") if res.ok else None),
+                   held_after_s=held_after, lifted=lifted and held_after, ticks=ticks)
 
 
 def _start_view(robot: Any, settle_steps: int = 120) -> Any:
@@ -256,7 +252,7 @@ def markdown(result: dict[str, Any]) -> str:
 
 def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scenes whose objects are grasped"),
           modes: str = typer.Option("model,box", help="model (library model known), box (unmodelled) and/or kinect "
-                                                       "(unmodelled, its cloud from a Kinect frame)"),
+                                                       "(unmodelled, its cloud from the start's Kinect sweep)"),
           trials: int = typer.Option(1, help="seeded trials per object and mode"),
           approach: str = typer.Option("navigate", help="navigate (drive to a chosen base pose) or front"),
           see: bool = typer.Option(True, help="navigate prefers base poses whose camera sees the object"),

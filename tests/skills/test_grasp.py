@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -244,21 +245,29 @@ def test_grasps_of_a_fallen_object_come_from_above_and_clear_the_floor() -> None
     assert abs((_lying("small_bottle-01", (0.0, 0.0)) @ g.obj2hand)[0, 0]) == pytest.approx(1.0)
 
 
-@pytest.mark.sim
-def test_grasp_lifts_a_bottle_fallen_on_the_floor() -> None:
-    # measured in tidy-small before: the upright grasps of a fallen bottle, all 16 without IK
+def _robot_on_floor(c: Any) -> Any:
+    """A POLAR robot at the origin of client ``c``, on a 4 x 4 m floor whose top is z = 0."""
     from placer_core.shapes import Shape, box  # noqa: PLC0415
-    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
-    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+    from worlds.bullet.bodies import create_body  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
 
+    robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
+    floor = np.eye(4)
+    floor[2, 3] = -0.05
+    create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+    return robot
+
+
+@pytest.mark.sim
+def test_grasp_lifts_a_bottle_fallen_on_the_floor() -> None:
+    # measured in tidy-small before: the upright grasps of a fallen bottle, all 16 without IK
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+
     bottle = get_object("small_bottle-01")
     with BulletClient() as c:
-        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
-        floor = np.eye(4)
-        floor[2, 3] = -0.05
-        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        robot = _robot_on_floor(c)
         W = _lying("small_bottle-01", (0.62, 0.05))
         body, com = create_body(c, bottle.shape, bottle.mass, W, bottle.friction)
         robot.sim_step(120)
@@ -293,18 +302,12 @@ def test_flat_objects_are_gripped_with_the_fingertips_along_the_floor() -> None:
 def test_grasp_lifts_a_pen_and_an_eraser_from_the_floor(oid: str) -> None:
     # with the open fingertips 8 mm above the floor they closed over these (polar bench grasp
     # --modes model, 13 stationery and utensils: 1 lifted; 5 with them 1 mm above it)
-    from placer_core.shapes import Shape, box  # noqa: PLC0415
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
-    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
-    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
 
     m = get_object(oid)
     with BulletClient() as c:
-        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
-        floor = np.eye(4)
-        floor[2, 3] = -0.05
-        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        robot = _robot_on_floor(c)
         W = _lying(oid, (0.62, 0.05)) if m.shape.extents()[2] > 0.05 else np.eye(4)
         if m.shape.extents()[2] <= 0.05:   # the eraser lies flat as modelled
             W[:3, 3] = (0.62, 0.05, m.shape.extents()[2] / 2 + 0.001)
@@ -360,20 +363,14 @@ def test_an_unmodelled_object_on_the_floor_is_a_box_down_to_the_floor() -> None:
 def test_an_eraser_known_only_by_its_box_is_lifted_from_the_floor() -> None:
     # its box from the top surface a camera sees, down to the floor: the flat grasp (closed over
     # it from the box padded to 2 cm: polar bench grasp --modes kinect, 0 of 2 lifted, then 2)
-    from placer_core.shapes import Shape, box  # noqa: PLC0415
     from skills.infer import box_geometry  # noqa: PLC0415
     from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
     from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
-    from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
-    from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
 
     m = get_object("stationery-07")
     with BulletClient() as c:
-        robot = PolarRobot(c, config=PolarConfig(kinect=KinectConfig(resolution_scale=0.5)))
-        floor = np.eye(4)
-        floor[2, 3] = -0.05
-        create_body(c, Shape((box((4.0, 4.0, 0.1)),)), 0.0, floor)
+        robot = _robot_on_floor(c)
         W = np.eye(4)
         W[:3, :3] = rot_z(0.4)
         W[:3, 3] = (0.62, 0.05, m.shape.extents()[2] / 2 + 0.001)
