@@ -221,6 +221,10 @@ def _put_back_goal(v: Mapping[str, Any]) -> PutBackGoal:
     return PutBackGoal(object_id=str(v[keys.HOLDING]), world2obj_origin=v.get(keys.ORIGIN))
 
 
+def _set_down_goal(v: Mapping[str, Any]) -> PutBackGoal:
+    return PutBackGoal(object_id=str(v[keys.HOLDING]), allow_floor=False, set_down=True)
+
+
 # ==========================================================================================
 # Building blocks
 # ==========================================================================================
@@ -490,7 +494,8 @@ def create_attempt(cfg: TreeConfig | None = None) -> Behaviour:
 def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack") -> Behaviour:
     """Never end holding an object: put the held one back (origin, else floor), retried.
 
-    Then the same from a base pose that reaches the origin, then from the grasp's base pose.
+    Then the same from a base pose that reaches the origin, then from the grasp's base pose;
+    last, set it down straight below the hand (:class:`skills.put_back.PutBackSkill`).
     """
 
     def put_back_action(action: str) -> Behaviour:
@@ -510,11 +515,17 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
     back_to_grasp = skill_action(cfg, f"{name}ReturnToGraspPose", "navigate", _grasp_base_goal,
                                  reads=(keys.HOLDING, keys.APPROACHED_FROM), hand=True)
     put_back_from_grasp = put_back_action(f"{name}FromGraspPose")
+    # the last resort, when no put-back plans and the base cannot drive (the arm has no carry
+    # configuration: measured in apt-1 seed 0 at f8a61ac, the mission ended holding a shoe out
+    # over a kitchen cabinet): lower it straight down until it touches something and let go
+    set_down = skill_action(cfg, f"{name}SetDownHere", "put_back", _set_down_goal, reads=(keys.HOLDING,), hand=True,
+                            on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
     return Selector(name, memory=True, children=[
         NotHolding(f"{name}HandEmpty?"),
         py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries),
         Sequence(f"{name}FromOrigin", memory=True, children=[back, put_back_there]),
-        Sequence(f"{name}FromGrasp", memory=True, children=[back_to_grasp, put_back_from_grasp])])
+        Sequence(f"{name}FromGrasp", memory=True, children=[back_to_grasp, put_back_from_grasp]),
+        set_down])
 
 
 def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:

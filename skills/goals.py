@@ -225,11 +225,14 @@ class PutBackGoal:
         object_id: the held object.
         world2obj_origin: (4, 4) where it was picked from (tried first), None if unknown.
         allow_floor: may fall back to a free spot on the floor.
+        set_down: the last resort only: lower the object straight down from where the hand
+            holds it until it touches something, and let go there (no planned target).
     """
 
     object_id: str
     world2obj_origin: FloatArray | None = field(default=None, compare=False, repr=False)
     allow_floor: bool = True
+    set_down: bool = False
 
 
 #: The skills the executive drives, by registry name.

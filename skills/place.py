@@ -56,6 +56,9 @@ class PlaceConfig(BaseModel):
         check_grasp: watch the finger sensing for a drop.
         timeout_s: simulated-time budget of the whole skill, s.
         retreat_velocity_scale: fraction of the joint speed limits used in the retreat.
+        retreat_from_nearest: start the retreat at its waypoint nearest to where the descent
+            stopped (a retreat that goes back up the descent's own line, stopped on contact far
+            above its end: the put-back's set-down), rather than at its first.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -73,6 +76,7 @@ class PlaceConfig(BaseModel):
     check_grasp: bool = True
     timeout_s: float = 60.0
     retreat_velocity_scale: float = 0.25
+    retreat_from_nearest: bool = False
 
 
 class PlaceSkill(SkillBase):
@@ -199,8 +203,10 @@ class PlaceSkill(SkillBase):
         if self._phase_steps * self.config.dt >= self.config.release_s:
             # retreat from where the descent stopped: shift the planned retreat to start here
             q_now = self.robot.arm.joint_positions()
-            R = self._plan.retreat
-            W = R.waypoints + (q_now - R.waypoints[0]) * np.linspace(1.0, 0.0, len(R.waypoints))[:, None]
+            W = self._plan.retreat.waypoints
+            if self.config.retreat_from_nearest:
+                W = W[int(np.argmin(np.max(np.abs(W - q_now), axis=1))):]
+            W = W + (q_now - W[0]) * np.linspace(1.0, 0.0, len(W))[:, None]
             self._begin("retreat", time_parameterise(W, self.robot.arm.max_velocity,
                                                      velocity_scale=self.config.retreat_velocity_scale))
         return SkillResult.running("release")

@@ -10,8 +10,19 @@ planned with the injected :class:`skills.plan.PlanSkill` and executed with
 still held. Nothing here reads simulator truth: the object's geometry comes from ``geometry``
 (the robot's model of it) and the base pose from odometry.
 
-SUCCESS data: ``holding`` None, ``world2obj`` (the target it was put at), ``where``
-("origin" or "floor").
+The last resort (``PutBackGoal.set_down``, which the tree asks for only once every planned
+put-back failed) plans nothing: the palm goes straight down from where it holds the object,
+slowly, until the object touches something (the place skill's contact test on the palm's lag)
+or its believed bottom is 1 cm above the floor, the hand opens there and the arm goes back up
+the same line. It is refused over the robot's own base (the object would ride on it). Why:
+an arm left where a failed skill stopped it can have no collision-free path anywhere
+(measured in apt-1 seed 0 at f8a61ac: a shoe held at a kitchen cabinet, 25 spots without a
+plan three times over, no carry configuration for the stow, so no drive back either; the
+mission ended holding it and the runner opened the hand in the air).
+
+SUCCESS data: ``holding`` None, ``world2obj`` (the target it was put at; for the set-down
+the believed pose at the bottom of the planned descent), ``where`` ("origin", "floor" or
+"here").
 """
 
 from __future__ import annotations
@@ -25,8 +36,10 @@ from placer_core.geometry import FloatArray, rot_z, transform_points
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlaceGoal, Placement, PlanGoal, PutBackGoal
+from skills.motion.ik import straight_line_ik
+from skills.motion.trajectory import time_parameterise
 from skills.place import PlaceSkill
-from skills.plan import PlanSkill
+from skills.plan import PlacePlan, PlanSkill
 from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
 from worlds.robot.interface import Robot
 
@@ -38,6 +51,13 @@ FLOOR_SPOTS: tuple[tuple[float, float], ...] = (
 
 ORIGIN_AREA = "origin"
 """``Placement.area_id`` of the put-back's target at the pick pose (the motion scene then keeps it clear)."""
+
+SET_DOWN_AREA = "set_down"
+"""``Placement.area_id`` of the last resort: straight down from where the hand holds the object."""
+
+#: (length, width) of the rectangle about the base origin a set-down must not lower the object
+#: into (the base, 0.65 x 0.55, and 5 cm around it), m
+BASE_KEEP_OUT: tuple[float, float] = (0.75, 0.65)
 
 
 def resting_on_floor(shape: Shape, world2obj_like: FloatArray, xy: tuple[float, float],
@@ -99,6 +119,8 @@ class PutBackSkill(SkillBase):
             the floor orientation when the origin is unknown.
         spots: floor spots in the base frame.
         injector: shared fault script.
+        floor_gap: the set-down's descent ends with the object's believed bottom this high, m.
+        descent_speed: fraction of the joint speed limits the set-down descends at.
     """
 
     name = "put_back"
@@ -106,11 +128,18 @@ class PutBackSkill(SkillBase):
 
     def __init__(self, robot: Robot, planner: PlanSkill, placer: PlaceSkill, geometry: Callable[[str], Shape | None],
                  held_pose: Callable[[str], FloatArray | None], spots: tuple[tuple[float, float], ...] = FLOOR_SPOTS,
-                 injector: FaultInjector | None = None) -> None:
+                 injector: FaultInjector | None = None, floor_gap: float = 0.01, descent_speed: float = 0.1) -> None:
         super().__init__(injector)
         self.robot = robot
         self.planner = planner
         self.placer = placer
+        self.floor_gap = floor_gap
+        self.descent_speed = descent_speed
+        # the set-down's descent starts next to whatever the object may touch: contact counts
+        # from its first centimetre (the place skill's default ignores the first 30 %)
+        self.setter = PlaceSkill(robot, placer.config.model_copy(update={"contact_after": 0.0,
+                                                                         "retreat_from_nearest": True}),
+                                 arm_model=placer.arm_model) if placer is not None else None
         self.geometry = geometry
         self.held_pose = held_pose
         self.spots = spots
@@ -126,6 +155,8 @@ class PutBackSkill(SkillBase):
     def _make_targets(self, goal: PutBackGoal) -> list[tuple[str, Placement]]:
         oid = goal.object_id
         out: list[tuple[str, Placement]] = []
+        if goal.set_down:
+            return [("here", Placement(f"{oid}@{SET_DOWN_AREA}", oid, SET_DOWN_AREA))]
         if goal.world2obj_origin is not None:
             out.append(("origin", Placement(f"{oid}@{ORIGIN_AREA}", oid, ORIGIN_AREA,
                                             world2obj=np.asarray(goal.world2obj_origin, dtype=np.float64))))
@@ -169,6 +200,8 @@ class PutBackSkill(SkillBase):
                 return SkillResult.failure(self._last_reason, f"no safe spot planned ({len(self.tried)} tried)",
                                            holding=oid, tried=list(self.tried))
             self._current = self._targets.pop(0)
+            if self._current[0] == "here":
+                return self._start_set_down()
             # half the usual budget: several spots are tried in turn, and a near one is quick
             self.planner.start(PlanGoal(oid, self._current[1], max_checks=10_000))
             self._phase = "plan"
@@ -188,11 +221,13 @@ class PutBackSkill(SkillBase):
             self.placer.start(PlaceGoal(oid, pl, res.data["trajectory"]))
             self._phase = "place"
             return SkillResult.running(f"putting it down at {where}")
-        res = self.placer.step()
+        res = (self.setter if where == "here" else self.placer).step()   # type: ignore[union-attr]
         if not res.done:
             return SkillResult.running(res.message)
         if res.ok:
-            return SkillResult.success(f"put back at {where}", holding=None, world2obj=pl.world2obj, where=where)
+            msg = f"put back at {where}" if where != "here" else \
+                f"set down where it was held ({'on contact' if res.data.get('contact') else 'at the floor'})"
+            return SkillResult.success(msg, holding=None, world2obj=pl.world2obj, where=where)
         assert res.reason is not None
         self.tried.append((pl.id, res.reason.value))
         self._last_reason = res.reason
@@ -201,9 +236,62 @@ class PutBackSkill(SkillBase):
         self._phase = "next"
         return SkillResult.running(f"place at {where} failed ({res.reason.value})")
 
+    def _start_set_down(self) -> SkillResult:
+        """Plan the straight descent from here and start it (the set-down; see the module docstring)."""
+        oid = self.goal.object_id
+        plan = self._set_down_plan(oid)
+        if isinstance(plan, str):
+            return SkillResult.failure(FailureReason.NO_IK, f"cannot set it down here: {plan}", holding=oid)
+        assert self.setter is not None and self._current is not None
+        self._current = ("here", Placement(f"{oid}@{SET_DOWN_AREA}", oid, SET_DOWN_AREA, world2obj=plan.world2obj))
+        self.setter.start(PlaceGoal(oid, self._current[1], plan))
+        self._phase = "place"
+        return SkillResult.running(f"setting it down: {plan.stats['descent_m']:.2f} m straight down at most")
+
+    def _set_down_plan(self, oid: str) -> PlacePlan | str:
+        """The set-down's :class:`PlacePlan` (no transit; descent straight down; retreat back up it), else why not."""
+        arm = self.robot.arm
+        shape, world2obj = self.geometry(oid), self.held_pose(oid)
+        if shape is None or world2obj is None:
+            return "the held object's shape or pose is unknown"
+        world2base = np.asarray(self.robot.base.odometry(), dtype=np.float64)
+        verts = transform_points(np.asarray(world2obj, dtype=np.float64),
+                                 np.concatenate([p.mesh().vertices for p in shape.parts]))
+        in_base = transform_points(np.linalg.inv(world2base), verts)
+        if np.any((np.abs(in_base[:, 0]) < BASE_KEEP_OUT[0] / 2) & (np.abs(in_base[:, 1]) < BASE_KEEP_OUT[1] / 2)):
+            return "it is over the robot's base"
+        drop = float(verts[:, 2].min()) - self.floor_gap
+        q0 = np.asarray(arm.joint_positions(), dtype=np.float64)
+        if drop < 0.005:   # on (or below) the floor already: let go where it is
+            path = np.vstack([q0, q0])
+        else:
+            # no collision test: the descent is guarded (it stops on contact), and whatever the
+            # object meets on the way down is what it will rest on
+            down = np.linalg.inv(world2base)[:3, :3] @ np.array([0.0, 0.0, -1.0])
+            found = straight_line_ik(q0, arm.fk(), down, drop, None, lower=np.asarray(arm.lower),
+                                     upper=np.asarray(arm.upper), partial=True)
+            if found is None:
+                return "no straight descent from the arm's configuration"
+            path = found
+        lowered = self.robot.arm.fk(path[-1])[2, 3] - self.robot.arm.fk(q0)[2, 3]
+        target = np.array(world2obj, dtype=np.float64)
+        target[2, 3] += lowered
+        vmax = np.asarray(arm.max_velocity, dtype=np.float64)
+        hand2obj = np.asarray(np.linalg.inv(world2base @ arm.fk()) @ world2obj, dtype=np.float64)
+        return PlacePlan(world2base=world2base, world2obj=target, hand2obj=hand2obj,
+                         approach_base=np.array([0.0, 0.0, -1.0]), q_start=q0,
+                         transit=time_parameterise(q0[None, :], vmax),
+                         descent=time_parameterise(path, vmax, velocity_scale=self.descent_speed),
+                         retreat=time_parameterise(path[::-1], vmax, velocity_scale=self.descent_speed),
+                         stats={"descent_m": -float(lowered)})
+
     def _cancel(self) -> None:
-        self.planner.cancel()
+        if self.planner is not None:
+            self.planner.cancel()
         self.placer.cancel()
+        if self.setter is not None:
+            self.setter.cancel()
 
 
-__all__ = ["FLOOR_SPOTS", "ORIGIN_AREA", "PutBackSkill", "clear_of_origin", "resting_on_floor"]
+__all__ = ["BASE_KEEP_OUT", "FLOOR_SPOTS", "ORIGIN_AREA", "SET_DOWN_AREA", "PutBackSkill", "clear_of_origin",
+           "resting_on_floor"]

@@ -12,7 +12,8 @@ the base drove to the next object). :class:`StowSkill`:
 2. **ik**: a carry configuration: the palm at the first of ``carry_points`` (base frame;
    ``carry_points_held`` while holding) that has a collision-free IK solution (arm, hand and
    held object against the known obstacles and the robot's body), keeping the hand's current
-   orientation (the held object does not turn in the hand), else palm down;
+   orientation (the held object does not turn in the hand), else palm down, else (holding) the
+   current orientation turned a quarter or half turn about the vertical;
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
    forgiving near the start whatever the arm touches there (:func:`escape_valid`);
 4. **move**: follow it; an arm that lags its set-points is blocked (``collision``).
@@ -28,7 +29,7 @@ from collections.abc import Callable
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, transform_points
+from placer_core.geometry import FloatArray, rot_z, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import TOP_DOWN, solve_ik
@@ -203,9 +204,15 @@ class StowSkill(SkillBase):
         checker = ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.margin, 0.0,
                                       np.asarray(self.robot.base.odometry(), dtype=np.float64), self._fingers(scene))
         R_now = self.arm_model.base2hand(q0)[:3, :3]
+        # the hand's orientation now, then palm down; holding, also the hand's orientation turned
+        # about the vertical (the held object keeps its way up): a shoe held over a kitchen
+        # cabinet had no carry configuration in either (measured in apt-1 seed 0 at f8a61ac)
+        rotations = [R_now, TOP_DOWN]
+        if scene.held is not None:
+            rotations += [rot_z(a) @ R_now for a in (np.pi / 2, -np.pi / 2, np.pi)]
         goal_q = None
         for point in (cfg.carry_points_held if scene.held is not None else cfg.carry_points):
-            for R in (R_now, TOP_DOWN):
+            for R in rotations:
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = R, point
                 sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,

@@ -104,7 +104,7 @@ def solve_ik(base2hand: FloatArray, q_ref: FloatArray, is_valid: Callable[[Float
 def straight_line_ik(q_start: FloatArray, base2hand_start: FloatArray, direction: FloatArray, distance: float,
                      is_valid: Callable[[FloatArray], bool] | None = None, step: float = 0.01,
                      max_joint_step: float = 0.25, lower: FloatArray = kin.WAM_LOWER,
-                     upper: FloatArray = kin.WAM_UPPER) -> FloatArray | None:
+                     upper: FloatArray = kin.WAM_UPPER, partial: bool = False) -> FloatArray | None:
     """Joint waypoints that move the palm in a straight line, orientation fixed.
 
     Args:
@@ -117,10 +117,12 @@ def straight_line_ik(q_start: FloatArray, base2hand_start: FloatArray, direction
         max_joint_step: largest joint change allowed between waypoints, rad (else: a flip).
         lower: (7,) joint lower limits.
         upper: (7,) joint upper limits.
+        partial: return the waypoints up to the first that fails instead of None (None still
+            when not even the first step succeeds).
 
     Returns:
         (N + 1, 7) waypoints from ``q_start`` (included) to the end pose, or None when a
-        waypoint has no IK, jumps, or collides.
+        waypoint has no IK, jumps, or collides (see ``partial``).
     """
     d = np.asarray(direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
@@ -133,10 +135,9 @@ def straight_line_ik(q_start: FloatArray, base2hand_start: FloatArray, direction
         T[:3, 3] += d * distance * k / n
         r = kin.ik(s2b @ T, out[-1], flange2tool=f2h, lower=lower, upper=upper, pos_tol=1e-3, rot_tol=1e-2,
                    max_iter=100, restarts=0)
-        if not r.success or np.max(np.abs(r.q - out[-1])) > max_joint_step:
-            return None
-        if is_valid is not None and not is_valid(r.q):
-            return None
+        if not r.success or np.max(np.abs(r.q - out[-1])) > max_joint_step or \
+                (is_valid is not None and not is_valid(r.q)):
+            return np.asarray(out) if partial and len(out) > 1 else None
         out.append(r.q)
     return np.asarray(out)
 

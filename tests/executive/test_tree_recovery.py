@@ -257,11 +257,22 @@ def test_put_back_failing_at_the_origin_too_goes_to_where_the_grasp_was_made():
     assert rep.status == "SUCCESS" and world.held is None
 
 
+def test_when_no_put_back_plans_and_the_base_cannot_drive_it_is_set_down_below_the_hand():
+    cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
+    rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"], "put_back": ["collision"] * 2,
+                                                       "navigate": [("success", 1)] * 2 + ["no_ik"] * 2})
+    s = starts(skills)
+    assert (s["put_back"], s["navigate"]) == (3, 4)   # 2 here, none after the failed drives, the set-down
+    goals = skills["put_back"].goals
+    assert [g.set_down for g in goals] == [False, False, True] and not goals[-1].allow_floor
+    assert rep.status == "SUCCESS" and rep.metrics["holding_at_end"] is None and world.held is None
+
+
 def test_failed_put_back_fails_the_mission_rather_than_hide_it():
     cfg = TreeConfig(max_object_attempts=1, plan_tries=1, put_back_tries=2)
     rep, skills, world, _ = run_tidy(cfg=cfg, scripts={"plan": ["no_ik"],
-                                                       "put_back": ["collision"] * 4})
-    assert starts(skills)["put_back"] == 4
+                                                       "put_back": ["collision"] * 5})
+    assert starts(skills)["put_back"] == 5
     assert rep.status == "FAILURE"
     assert rep.metrics["holding_at_end"] == "mug-1"
 

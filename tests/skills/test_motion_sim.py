@@ -259,3 +259,34 @@ def test_the_finger_model_follows_the_distal_angles_the_hand_reports_after_the_b
     w.client.close()
     assert max(err_reported) < 5.0, err_reported     # F1/F2 measured 1.9 and 3.7 deg (spread joint under load)
     assert max(err_coupled) > 10.0, err_coupled
+
+
+def test_the_set_down_rests_the_held_box_on_the_table_below_the_hand():
+    # the put-back's last resort, for real: the box is lowered until it presses on the table,
+    # released there, and stays (no fall from the air, as the runner's open hand did)
+    from skills.goals import PutBackGoal  # noqa: PLC0415
+    from skills.put_back import PutBackSkill  # noqa: PLC0415
+
+    w = world_in_front("table-small", "table-small")
+    r = w.robot
+    r.arm.reset(ready_q())
+    r.sim_step(10)
+    shape = Shape((box((0.06, 0.06, 0.10)),))
+    h2o = transform_from(rot_x(np.pi), (0, 0, 0.10))
+    assert grasp_into_hand(w, shape, 0.2, h2o)
+    start = w.object_pose()
+    assert start[2, 3] - 0.05 > 0.722 + 0.15                      # held well above the table top
+    skill = PutBackSkill(r, None, PlaceSkill(r), lambda o: shape,  # type: ignore[arg-type]
+                         lambda o: r.base.odometry() @ r.arm.fk() @ h2o)
+    res = _run(_start(skill, PutBackGoal("box", set_down=True)))
+    assert res.ok and res.data["where"] == "here", res.message
+    assert res.message.endswith("(on contact)")
+    assert r.hand.held_body is None and not r.hand.is_closed()
+    r.sim_step(480)
+    P = w.object_pose()
+    assert P[2, 3] == pytest.approx(0.722 + 0.05, abs=0.01)        # resting on the table
+    assert P[2, 2] > 0.99 and np.linalg.norm(P[:2, 3] - start[:2, 3]) < 0.03
+    lin, _ = w.client.getBaseVelocity(w.body)
+    assert np.linalg.norm(lin) < 0.01
+    assert r.arm.fk()[2, 3] > (np.linalg.inv(r.base.odometry()) @ P)[2, 3] + 0.15   # the hand went back up
+    w.client.close()

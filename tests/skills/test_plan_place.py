@@ -547,3 +547,39 @@ def test_the_grasp_plans_its_transit_around_what_the_straight_joint_move_would_h
     blocked = (Shape((box((0.5, 0.5, 0.5)),)), robot.base.odometry() @ MODEL.base2hand(q1))   # around the goal
     skill.scene = lambda oid: [blocked]
     assert skill._transit(q0, q1) is None
+
+
+def test_the_set_down_lowers_the_object_straight_down_lets_go_and_goes_back_up():
+    # the last resort of the put-back: nothing plannable, so straight down from where it is held
+    from skills.goals import PutBackGoal
+    from skills.put_back import PutBackSkill
+    robot = FakeRobot()
+    start = MODEL.base2hand(READY)
+    held = robot.base.odometry() @ start @ H2O
+    bottom = held[2, 3] - 0.05                                     # the 10 cm box's underside, world z
+    skill = PutBackSkill(robot, None, PlaceSkill(robot), lambda o: OBJ, lambda o: held)  # type: ignore[arg-type]
+    lowest = []
+    step = robot.arm.step
+    robot.arm.step = lambda: (step(), lowest.append(MODEL.base2hand(robot.arm.q)[2, 3]))
+    skill.start(PutBackGoal("box-1", set_down=True))
+    res = _run(skill)
+    assert res.ok and res.data["where"] == "here", res.message
+    assert robot.hand.opened == 1 and res.data["holding"] is None
+    # lowered until its underside was 1 cm above the floor (the fake has no contact), palm kept level
+    assert min(lowest) == pytest.approx(start[2, 3] - (bottom - 0.01), abs=0.01)
+    assert res.data["world2obj"][2, 3] - 0.05 == pytest.approx(0.01, abs=0.01)
+    np.testing.assert_allclose(robot.arm.q, READY, atol=0.02)     # back up the same line
+
+
+def test_the_set_down_refuses_over_the_robots_base_and_does_not_move():
+    from skills.goals import PutBackGoal
+    from skills.put_back import PutBackSkill
+    from worlds.bullet.polar import HOME_Q
+    robot = FakeRobot()
+    robot.arm.q = robot.arm.target = HOME_Q.copy()
+    held = robot.base.odometry() @ MODEL.base2hand(HOME_Q) @ H2O
+    skill = PutBackSkill(robot, None, PlaceSkill(robot), lambda o: OBJ, lambda o: held)  # type: ignore[arg-type]
+    skill.start(PutBackGoal("box-1", set_down=True))
+    res = _run(skill)
+    assert res.reason is FailureReason.NO_IK and "over the robot's base" in res.message
+    assert robot.arm.steps == 0 and robot.hand.opened == 0 and res.data["holding"] == "box-1"
