@@ -583,3 +583,22 @@ def test_the_set_down_refuses_over_the_robots_base_and_does_not_move():
     res = _run(skill)
     assert res.reason is FailureReason.NO_IK and "over the robot's base" in res.message
     assert robot.arm.steps == 0 and robot.hand.opened == 0 and res.data["holding"] == "box-1"
+
+
+def test_stow_turns_a_long_held_object_about_the_vertical_when_it_fits_no_other_way():
+    # a 70 cm stick held across the hand, posts either side of every carry point: neither the
+    # hand's orientation now nor palm-down (both with the stick along the base's y) is free;
+    # a quarter turn about the vertical is, and the stick keeps its way up
+    from skills.stow import StowSkill
+    stick = Shape((box((0.03, 0.7, 0.03)),))
+    h2o = transform_from(np.eye(3), (0, 0, 0.06))
+    robot = FakeRobot()
+    w2b = robot.base.odometry()
+    posts = [(Shape((box((0.35, 0.04, 0.5)),)), w2b @ transform_from(np.eye(3), (0.175, s * 0.3, 1.0)))
+             for s in (1, -1)]
+    skill, res = _stow(robot, posts, (stick, h2o))
+    assert res.ok and res.data["moved"], res.message
+    hand = MODEL.base2hand(robot.arm.q)
+    assert abs(hand[0, 1]) > 0.99                                   # the stick (hand y) along the base's x
+    assert hand[2, 2] < -0.99                                       # the palm still down
+    assert isinstance(skill, StowSkill) and skill.stowed(robot.arm.q, MotionScene([], (stick, h2o)))
