@@ -14,7 +14,8 @@ The last resort (``PutBackGoal.set_down``, which the tree asks for only once eve
 put-back failed) plans nothing: the palm goes straight down from where it holds the object,
 slowly, until the object touches something (the place skill's contact test on the palm's lag)
 or its believed bottom is 1 cm above the floor, the hand opens there and the arm goes back up
-the same line. It is refused over the robot's own base (the object would ride on it). Why:
+the same line. Over the robot's own base (stowed: the object would ride on it) it first moves
+the object out ahead or beside the base (:data:`SET_DOWN_OUT`, a planned path). Why:
 an arm left where a failed skill stopped it can have no collision-free path anywhere
 (measured in apt-1 seed 0 at f8a61ac: a shoe held at a kitchen cabinet, 25 spots without a
 plan three times over, no carry configuration for the stow, so no drive back either; the
@@ -36,11 +37,14 @@ from placer_core.geometry import FloatArray, rot_z, transform_points
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlaceGoal, Placement, PlanGoal, PutBackGoal
-from skills.motion.ik import straight_line_ik
+from skills.motion.collision import ArmCollisionChecker
+from skills.motion.ik import solve_ik, straight_line_ik
+from skills.motion.ompl_adapter import plan_joint_path
 from skills.motion.trajectory import time_parameterise
 from skills.place import PlaceSkill
 from skills.plan import PlacePlan, PlanSkill
 from skills.result import HAND_EMPTY_REASONS, FailureReason, SkillResult
+from skills.stow import escape_valid
 from worlds.robot.interface import Robot
 
 #: floor spots in the base frame (x ahead, y left), m, tried in order
@@ -58,6 +62,10 @@ SET_DOWN_AREA = "set_down"
 #: (length, width) of the rectangle about the base origin a set-down must not lower the object
 #: into (the base, 0.65 x 0.55, and 5 cm around it), m
 BASE_KEEP_OUT: tuple[float, float] = (0.75, 0.65)
+
+#: palm positions (base frame x, y, m) a set-down over the base first moves the object out to,
+#: in order: ahead, then ahead to either side (the palm at its height now, else 0.9 m)
+SET_DOWN_OUT: tuple[tuple[float, float], ...] = ((0.7, 0.0), (0.65, 0.3), (0.65, -0.3), (0.55, 0.45), (0.55, -0.45))
 
 
 def resting_on_floor(shape: Shape, world2obj_like: FloatArray, xy: tuple[float, float],
@@ -89,6 +97,12 @@ def clear_of_origin(obstacles: Sequence[tuple[Shape, FloatArray]], held: Shape, 
         world2obj_origin: (4, 4) its pick pose.
     """
     return [(sh, T) for sh, T in obstacles if not shapes_collide(held, world2obj_origin, sh, T)]
+
+
+def _over_base(points_base: FloatArray) -> bool:
+    """True when any (N, 3) base-frame point lies over :data:`BASE_KEEP_OUT`."""
+    p = np.asarray(points_base, dtype=np.float64).reshape(-1, 3)
+    return bool(np.any((np.abs(p[:, 0]) < BASE_KEEP_OUT[0] / 2) & (np.abs(p[:, 1]) < BASE_KEEP_OUT[1] / 2)))
 
 
 def _facing(like: FloatArray, obj2hand: FloatArray | None, world2base: FloatArray, xy: FloatArray,
@@ -258,32 +272,100 @@ class PutBackSkill(SkillBase):
         verts = transform_points(np.asarray(world2obj, dtype=np.float64),
                                  np.concatenate([p.mesh().vertices for p in shape.parts]))
         in_base = transform_points(np.linalg.inv(world2base), verts)
-        if np.any((np.abs(in_base[:, 0]) < BASE_KEEP_OUT[0] / 2) & (np.abs(in_base[:, 1]) < BASE_KEEP_OUT[1] / 2)):
-            return "it is over the robot's base"
-        drop = float(verts[:, 2].min()) - self.floor_gap
         q0 = np.asarray(arm.joint_positions(), dtype=np.float64)
-        if drop < 0.005:   # on (or below) the floor already: let go where it is
-            path = np.vstack([q0, q0])
+        hand2obj = np.asarray(np.linalg.inv(world2base @ arm.fk()) @ world2obj, dtype=np.float64)
+        vmax = np.asarray(arm.max_velocity, dtype=np.float64)
+        transit = time_parameterise(q0[None, :], vmax)
+        q_down, obj_now = q0, np.asarray(world2obj, dtype=np.float64)
+        if _over_base(in_base):
+            # stowed over the base (measured in office-1 seed 0 at 5e5139e with theta_p trees: a
+            # small bottle no floor spot had IK for, from three base poses): out ahead first
+            out = self._move_out(oid, q0, hand2obj, verts, world2obj)
+            if isinstance(out, str):
+                return out
+            path_out, path = out
+            q_down = path[0]
+            transit = time_parameterise(path_out, vmax, velocity_scale=0.5)
+            obj_now = world2base @ arm.fk(q_down) @ hand2obj
         else:
-            # no collision test: the descent is guarded (it stops on contact), and whatever the
-            # object meets on the way down is what it will rest on
-            down = np.linalg.inv(world2base)[:3, :3] @ np.array([0.0, 0.0, -1.0])
-            found = straight_line_ik(q0, arm.fk(), down, drop, None, lower=np.asarray(arm.lower),
-                                     upper=np.asarray(arm.upper), partial=True)
+            found = self._descent(q0, float(verts[:, 2].min()))
             if found is None:
                 return "no straight descent from the arm's configuration"
             path = found
-        lowered = self.robot.arm.fk(path[-1])[2, 3] - self.robot.arm.fk(q0)[2, 3]
-        target = np.array(world2obj, dtype=np.float64)
+        lowered = arm.fk(path[-1])[2, 3] - arm.fk(q_down)[2, 3]
+        target = np.array(obj_now, dtype=np.float64)
         target[2, 3] += lowered
-        vmax = np.asarray(arm.max_velocity, dtype=np.float64)
-        hand2obj = np.asarray(np.linalg.inv(world2base @ arm.fk()) @ world2obj, dtype=np.float64)
         return PlacePlan(world2base=world2base, world2obj=target, hand2obj=hand2obj,
-                         approach_base=np.array([0.0, 0.0, -1.0]), q_start=q0,
-                         transit=time_parameterise(q0[None, :], vmax),
+                         approach_base=np.array([0.0, 0.0, -1.0]), q_start=q0, transit=transit,
                          descent=time_parameterise(path, vmax, velocity_scale=self.descent_speed),
                          retreat=time_parameterise(path[::-1], vmax, velocity_scale=self.descent_speed),
-                         stats={"descent_m": -float(lowered)})
+                         stats={"descent_m": -float(lowered), "moved_out": q_down is not q0})
+
+    def _move_out(self, oid: str, q0: FloatArray, hand2obj: FloatArray, verts: FloatArray, world2obj: FloatArray
+                  ) -> tuple[FloatArray, FloatArray] | str:
+        """A collision-free joint path taking the held object from over the base to beside it, else why not.
+
+        The palm keeps its orientation (the object its way up), or is turned about the vertical,
+        and goes to the first of :data:`SET_DOWN_OUT` with a collision-free IK solution that
+        leaves the object clear of :data:`BASE_KEEP_OUT`; an OMPL path leads there.
+        """
+        if self.planner is None:
+            return "it is over the robot's base"
+        arm = self.robot.arm
+        world2base = np.asarray(self.robot.base.odometry(), dtype=np.float64)
+        scene = self.planner.scene_fn(PlanGoal(oid, Placement(f"{oid}@{SET_DOWN_AREA}", oid, SET_DOWN_AREA,
+                                                              world2obj=np.asarray(world2obj, dtype=np.float64))))
+        held = (scene.held[0], hand2obj) if scene.held is not None else None
+        fingers = scene.finger_angles if scene.finger_angles is not None else self.robot.hand.state().finger_angles
+        checker = ArmCollisionChecker(self.planner.arm_model, list(scene.obstacles), held, 0.01, 0.0, world2base,
+                                      fingers)
+        lower, upper = np.asarray(arm.lower), np.asarray(arm.upper)
+        T0 = arm.fk(q0)
+        local = transform_points(np.linalg.inv(world2base @ T0), verts)   # the object's vertices, hand frame
+        # the out pose whose straight descent gets lowest (within 2 cm of the floor gap: the first)
+        best: tuple[float, FloatArray, FloatArray] | None = None
+        for x, y in SET_DOWN_OUT:
+            for z in (float(T0[2, 3]), 0.9):
+                for a in (0.0, np.pi / 2, -np.pi / 2, np.pi):
+                    T = np.eye(4)
+                    T[:3, :3], T[:3, 3] = rot_z(a) @ T0[:3, :3], (x, y, z)
+                    P = transform_points(T, local)
+                    if _over_base(P):
+                        continue
+                    bottom = float((world2base @ np.append(P[np.argmin(P[:, 2])], 1.0))[2])
+                    sols = solve_ik(T, q0, checker.is_valid, lower + 0.05, upper - 0.05, restarts=4, seed=0,
+                                    max_solutions=2)
+                    for q in sols.solutions:
+                        down = self._descent(np.asarray(q, dtype=np.float64), bottom)
+                        if down is None:
+                            continue
+                        left = bottom - self.floor_gap - (T[2, 3] - arm.fk(down[-1])[2, 3])
+                        if best is not None and left >= best[0]:
+                            continue
+                        out = plan_joint_path(q0, q, escape_valid(checker, q0, 0.35), lower, upper, "RRTConnect",
+                                              10.0, 0.05, 0.01, 0, max_checks=10_000)
+                        if out.ok and out.path is not None:
+                            best = (left, np.asarray(out.path, dtype=np.float64), down)
+                            if left < 0.02:
+                                return best[1], best[2]
+        if best is not None:
+            return best[1], best[2]
+        return "it is over the robot's base, and no collision-free move takes it out beside it"
+
+    def _descent(self, q: FloatArray, bottom_z: float) -> FloatArray | None:
+        """(K, 7) the palm straight down from ``q`` until the bottom (world z ``bottom_z``) is at the floor gap.
+
+        As far as the arm goes straight down (``partial``); None when it cannot go at all. No
+        collision test: the descent is guarded (it stops on contact), and whatever the object
+        meets on the way down is what it will rest on.
+        """
+        arm = self.robot.arm
+        drop = bottom_z - self.floor_gap
+        if drop < 0.005:   # on (or below) the floor already: let go where it is
+            return np.vstack([q, q])
+        down = np.linalg.inv(np.asarray(self.robot.base.odometry(), dtype=np.float64))[:3, :3] @ (0.0, 0.0, -1.0)
+        return straight_line_ik(q, arm.fk(q), down, drop, None, lower=np.asarray(arm.lower),
+                                upper=np.asarray(arm.upper), partial=True)
 
     def _cancel(self) -> None:
         if self.planner is not None:

@@ -602,3 +602,24 @@ def test_stow_turns_a_long_held_object_about_the_vertical_when_it_fits_no_other_
     assert abs(hand[0, 1]) > 0.99                                   # the stick (hand y) along the base's x
     assert hand[2, 2] < -0.99                                       # the palm still down
     assert isinstance(skill, StowSkill) and skill.stowed(robot.arm.q, MotionScene([], (stick, h2o)))
+
+
+def test_the_set_down_over_the_base_first_takes_the_object_out_beside_it():
+    from skills.goals import PutBackGoal
+    from skills.put_back import BASE_KEEP_OUT, PutBackSkill
+    from worlds.bullet.polar import HOME_Q
+    robot = FakeRobot()
+    robot.arm.q = robot.arm.target = HOME_Q.copy()
+    held0 = robot.base.odometry() @ MODEL.base2hand(HOME_Q) @ H2O
+    planner = PlanSkill(robot, lambda g: MotionScene([], (OBJ, H2O)))
+    skill = PutBackSkill(robot, planner, PlaceSkill(robot), lambda o: OBJ,
+                         lambda o: robot.base.odometry() @ MODEL.base2hand(robot.arm.q) @ H2O)
+    skill.start(PutBackGoal("box-1", set_down=True))
+    res = _run(skill, 4000)
+    assert res.ok and res.data["where"] == "here", res.message
+    assert robot.hand.opened == 1
+    W = np.linalg.inv(robot.base.odometry()) @ res.data["world2obj"]   # where it was let go, base frame
+    assert abs(W[0, 3]) > BASE_KEEP_OUT[0] / 2 or abs(W[1, 3]) > BASE_KEEP_OUT[1] / 2
+    assert 0.0 < W[2, 3] - 0.05 < 0.04        # let go at most 4 cm above the floor (from HOME_Q's palm)
+    # turned about the vertical at most: the object keeps its way up
+    np.testing.assert_allclose(W[2, :3], (np.linalg.inv(robot.base.odometry()) @ held0)[2, :3], atol=1e-3)
