@@ -89,7 +89,9 @@ class NavigateConfig(BaseModel):
         reach: base pose candidate settings.
         connectivity: base poses around a target connected to the base's pose on this
             lattice (:mod:`skills.navigation.connectivity`) are tried first, and a given goal
-            pose not connected fails at once, before the planner spends its budget timing out on it
+            pose not connected, or a target whose best pose left stands where no heading of
+            the base's component comes near, fails at once, before the planner spends its
+            budget timing out on it
             (measured in apt-1 seed 0 at 142c1ed: 815 s of the mission's 1318 s navigating,
             13.4 s a start, 8 survey views each a 20,000-check timeout); None to skip the test.
     """
@@ -366,8 +368,8 @@ class NavigateSkill(SkillBase):
 
             def prefer(world2base: FloatArray) -> int:
                 # first the poses the base can drive to (by the lattice: a pose it rules out
-                # is still tried, last, as the planner has the last word), then those the
-                # camera sees the target from
+                # is still tried, last, as the planner has the last word, unless no heading
+                # reaches its place: below), then those the camera sees the target from
                 connected = reach is None or reach.contains(se2_of(world2base))
                 return 2 * int(connected) + int(sight is not None and sight.sees_from(world2base, point))
 
@@ -379,6 +381,15 @@ class NavigateSkill(SkillBase):
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 return SkillResult.failure(FailureReason.UNREACHABLE,
                                            f"no free base pose reaches {point.round(2)}{where}", **self.stats)
+            if reach is not None and not reach.place_reachable(np.asarray(found, dtype=np.float64)):
+                # the best pose left stands where no heading of the base's component comes near
+                # (connected poses come first): the planner would spend its budget, and the next
+                # ``goal_tries`` poses theirs, to say so (apt-1 seed 0 at aef71dc: 100 of 195
+                # failed navigations were "no base path (timeout)"). Only the place is tested:
+                # the pose's own heading can fall between the lattice's next to furniture
+                return SkillResult.failure(FailureReason.UNREACHABLE,
+                                           f"no base pose that reaches {point.round(2)} stands where the base can "
+                                           f"get to ({reach.fraction():.0%} of the free floor reachable)", **self.stats)
             pose = found
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"

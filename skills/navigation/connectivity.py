@@ -116,6 +116,25 @@ class Reachable:
         near = self._near(pose)
         return bool(near is not None and self.component[near].any())
 
+    def place_reachable(self, pose: Pose, steps: int | None = None) -> bool:
+        """True when the start connects to a lattice pose of any heading within ``steps`` of ``pose``.
+
+        ``steps`` defaults to ``snap + 1``. Looser than :meth:`contains`: the place, not the
+        pose. Next to furniture a pose the planner reaches can fall between the lattice's
+        headings (measured in office-1 seed 0
+        at 5e5139e: every base pose reaching the drawer desk's top "not connected" while 88 %
+        of the floor was, poses the planner had driven to at aef71dc); a place no heading of
+        the start's component comes near is walled off.
+        """
+        if not self.start_found:
+            return True
+        c = self.config
+        n = c.snap + 1 if steps is None else steps
+        i0 = int(math.floor((float(pose[0]) - self.origin[0]) / c.step + 0.5))
+        j0 = int(math.floor((float(pose[1]) - self.origin[1]) / c.step + 0.5))
+        i_lo, j_lo = max(i0 - n, 0), max(j0 - n, 0)
+        return bool(self.component[i_lo:max(i0 + n + 1, 0), j_lo:max(j0 + n + 1, 0), :].any())
+
     def fraction(self) -> float:
         """Share of the free lattice poses that are reachable (1.0 when the start was not found)."""
         n = int(self.free.sum())

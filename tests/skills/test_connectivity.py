@@ -60,6 +60,9 @@ def test_a_corridor_admits_the_base_lengthwise_only() -> None:
     assert r.contains((1.8, 0.0, 0.0)) and r.contains((1.8, 0.0, np.pi)) and r.contains((1.8, 0.0, -np.pi))
     assert not r.contains((1.8, 0.0, np.pi / 2))     # crosswise it does not fit
     assert not r.contains((1.5, 1.3, 0.0)) and not r.contains((1.5, -1.3, 0.0))   # walled off
+    # the place, any heading: the corridor crosswise is a reachable place, the walled-off rooms not
+    assert r.place_reachable((1.8, 0.0, np.pi / 2))
+    assert not r.place_reachable((1.5, 1.3, 0.0)) and not r.place_reachable((1.5, -1.3, 0.0))
 
 
 def test_labels_join_across_the_heading_wrap() -> None:

@@ -448,6 +448,14 @@ def test_base_poses_not_connected_to_the_base_are_ruled_out_before_any_plan() ->
     assert not res.ok and res.reason == FailureReason.UNREACHABLE and "not connected" in res.message
     assert res.data["plan_seconds"] == 0.0
     assert np.linalg.norm(robot.base.true[:2] - [-2.0, 0.8]) < 1e-9
+    # shut in the pocket, a point outside it: every pose that reaches it stands where the base
+    # cannot get to, and the navigation fails at once too, no plan made
+    deep = NavigateSkill(robot := FakeRobot((-0.85, 0.8, np.pi / 2)), fm, _Localiser(robot),  # type: ignore[arg-type]
+                         config=cfg)
+    deep.start(NavigateGoal(target=(1.0, 0.8, 0.05)))
+    res = _run(deep)
+    assert not res.ok and res.reason == FailureReason.UNREACHABLE and "can get to" in res.message, res.message
+    assert res.data["plan_seconds"] == 0.0 and "unreachable_goals" not in res.data
     # the pocket opened (its wall towards +x gone): the same goal is reached
     robot = FakeRobot((-2.0, 0.8, 0.0))
     nav = NavigateSkill(robot, _pocket_map(closed=False), _Localiser(robot), config=cfg)  # type: ignore[arg-type]
