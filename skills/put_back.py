@@ -263,7 +263,11 @@ class PutBackSkill(SkillBase):
         return SkillResult.running(f"setting it down: {plan.stats['descent_m']:.2f} m straight down at most")
 
     def _set_down_plan(self, oid: str) -> PlacePlan | str:
-        """The set-down's :class:`PlacePlan` (no transit; descent straight down; retreat back up it), else why not."""
+        """The set-down's :class:`PlacePlan`, else why not.
+
+        No transit (or, over the base, the move out beside it), the descent straight down, the
+        retreat back up it.
+        """
         arm = self.robot.arm
         shape, world2obj = self.geometry(oid), self.held_pose(oid)
         if shape is None or world2obj is None:
