@@ -12,8 +12,9 @@ the base drove to the next object). :class:`StowSkill`:
 2. **ik**: a carry configuration: the palm at the first of ``carry_points`` (base frame;
    ``carry_points_held`` while holding) that has a collision-free IK solution (arm, hand and
    held object against the known obstacles and the robot's body), keeping the hand's current
-   orientation (the held object does not turn in the hand), else palm down, else (holding) the
-   current orientation turned a quarter or half turn about the vertical;
+   orientation (the held object does not turn in the hand), else palm down, and only when no
+   carry point has either, (holding) the current orientation turned a quarter or half turn
+   about the vertical;
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
    forgiving near the start whatever the arm touches there (:func:`escape_valid`);
 4. **move**: follow it; an arm that lags its set-points is blocked (``collision``).
@@ -207,20 +208,21 @@ class StowSkill(SkillBase):
         # the hand's orientation now, then palm down; holding, also the hand's orientation turned
         # about the vertical (the held object keeps its way up): a shoe held over a kitchen
         # cabinet had no carry configuration in either (measured in apt-1 seed 0 at f8a61ac)
-        rotations = [R_now, TOP_DOWN]
+        # The turned ones come only after every carry point failed in the other two: they are a
+        # fallback, and trying them at the first point before the second changed office-1's
+        # course from its first carry on (seed 0 at 5e5139e: 13 on an area instead of 17)
+        points = cfg.carry_points_held if scene.held is not None else cfg.carry_points
+        tries = [(p, R) for p in points for R in (R_now, TOP_DOWN)]
         if scene.held is not None:
-            rotations += [rot_z(a) @ R_now for a in (np.pi / 2, -np.pi / 2, np.pi)]
+            tries += [(p, rot_z(a) @ R_now) for p in points for a in (np.pi / 2, -np.pi / 2, np.pi)]
         goal_q = None
-        for point in (cfg.carry_points_held if scene.held is not None else cfg.carry_points):
-            for R in rotations:
-                T = np.eye(4)
-                T[:3, :3], T[:3, 3] = R, point
-                sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,
-                                np.asarray(arm.upper) - cfg.limit_margin, restarts=cfg.ik_restarts,
-                                seed=cfg.seed, max_solutions=cfg.ik_solutions)
-                goal_q = next((q for q in sols.solutions if self.stowed(q, scene)), None)
-                if goal_q is not None:
-                    break
+        for point, R in tries:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, point
+            sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,
+                            np.asarray(arm.upper) - cfg.limit_margin, restarts=cfg.ik_restarts,
+                            seed=cfg.seed, max_solutions=cfg.ik_solutions)
+            goal_q = next((q for q in sols.solutions if self.stowed(q, scene)), None)
             if goal_q is not None:
                 break
         if goal_q is None:
