@@ -30,7 +30,7 @@ Recovery map:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -498,8 +498,9 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
     last, set it down straight below the hand (:class:`skills.put_back.PutBackSkill`).
     """
 
-    def put_back_action(action: str) -> Behaviour:
-        return skill_action(cfg, action, "put_back", _put_back_goal, reads=(keys.HOLDING, keys.ORIGIN), hand=True,
+    def put_back_action(action: str, goal: Callable[[Mapping[str, Any]], PutBackGoal] = _put_back_goal,
+                        reads: tuple[str, ...] = (keys.HOLDING, keys.ORIGIN)) -> Behaviour:
+        return skill_action(cfg, action, "put_back", goal, reads=reads, hand=True,
                             on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
 
     put_back = put_back_action(f"{name}Skill")
@@ -518,8 +519,7 @@ def create_safe_put_back(cfg: TreeConfig | None = None, name: str = "SafePutBack
     # the last resort, when no put-back plans and the base cannot drive (the arm has no carry
     # configuration: measured in apt-1 seed 0 at f8a61ac, the mission ended holding a shoe out
     # over a kitchen cabinet): lower it straight down until it touches something and let go
-    set_down = skill_action(cfg, f"{name}SetDownHere", "put_back", _set_down_goal, reads=(keys.HOLDING,), hand=True,
-                            on_result=lambda r, v: {keys.HOLDING: r.data.get("holding")})
+    set_down = put_back_action(f"{name}SetDownHere", _set_down_goal, (keys.HOLDING,))
     return Selector(name, memory=True, children=[
         NotHolding(f"{name}HandEmpty?"),
         py_trees.decorators.Retry(f"Retry{name}", put_back, _cfg(cfg).put_back_tries),

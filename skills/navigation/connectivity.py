@@ -89,13 +89,17 @@ class Reachable:
             self.start_found = True
             self.component = np.isin(labels, ids)
 
+    def _cell(self, pose: Pose) -> tuple[int, int]:
+        """The lattice's (i, j) position index nearest to ``pose``'s x, y (may lie outside the lattice)."""
+        step = self.config.step
+        return (int(math.floor((float(pose[0]) - self.origin[0]) / step + 0.5)),
+                int(math.floor((float(pose[1]) - self.origin[1]) / step + 0.5)))
+
     def _near(self, pose: Pose) -> _Index | None:
         """Indices of the lattice poses within ``snap`` steps and one heading bin of ``pose``."""
         c = self.config
-        x, y, yaw = (float(v) for v in pose)
-        i0 = int(math.floor((x - self.origin[0]) / c.step + 0.5))
-        j0 = int(math.floor((y - self.origin[1]) / c.step + 0.5))
-        k0 = int(round((yaw % np.pi) / (np.pi / c.yaw_bins))) % c.yaw_bins
+        i0, j0 = self._cell(pose)
+        k0 = int(round((float(pose[2]) % np.pi) / (np.pi / c.yaw_bins))) % c.yaw_bins
         ii, jj, kk = [], [], []
         for i in range(i0 - c.snap, i0 + c.snap + 1):
             for j in range(j0 - c.snap, j0 + c.snap + 1):
@@ -121,17 +125,14 @@ class Reachable:
 
         ``steps`` defaults to ``snap + 1``. Looser than :meth:`contains`: the place, not the
         pose. Next to furniture a pose the planner reaches can fall between the lattice's
-        headings (measured in office-1 seed 0
-        at 5e5139e: every base pose reaching the drawer desk's top "not connected" while 88 %
-        of the floor was, poses the planner had driven to at aef71dc); a place no heading of
-        the start's component comes near is walled off.
+        headings (measured in office-1 seed 0 at 5e5139e: every base pose reaching the drawer
+        desk's top "not connected" while 88 % of the floor was, poses the planner had driven
+        to at aef71dc); a place no heading of the start's component comes near is walled off.
         """
         if not self.start_found:
             return True
-        c = self.config
-        n = c.snap + 1 if steps is None else steps
-        i0 = int(math.floor((float(pose[0]) - self.origin[0]) / c.step + 0.5))
-        j0 = int(math.floor((float(pose[1]) - self.origin[1]) / c.step + 0.5))
+        n = self.config.snap + 1 if steps is None else steps
+        i0, j0 = self._cell(pose)
         i_lo, j_lo = max(i0 - n, 0), max(j0 - n, 0)
         return bool(self.component[i_lo:max(i0 + n + 1, 0), j_lo:max(j0 + n + 1, 0), :].any())
 

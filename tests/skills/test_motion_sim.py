@@ -165,14 +165,20 @@ def test_planned_path_is_collision_free_in_pybullet():
     w.client.close()
 
 
-def test_plan_and_place_box_on_table():
+def _box_held_over_table() -> tuple[World, Shape, FloatArray]:
+    """table-small's world, the arm at :func:`ready_q` holding a 10 cm box upside down below the palm."""
     w = world_in_front("table-small", "table-small")
-    r = w.robot
-    r.arm.reset(ready_q())
-    r.sim_step(10)
+    w.robot.arm.reset(ready_q())
+    w.robot.sim_step(10)
     shape = Shape((box((0.06, 0.06, 0.10)),))
     h2o = transform_from(rot_x(np.pi), (0, 0, 0.10))
     assert grasp_into_hand(w, shape, 0.2, h2o)
+    return w, shape, h2o
+
+
+def test_plan_and_place_box_on_table():
+    w, _, _ = _box_held_over_table()
+    r = w.robot
     table = w.room.scene.area("table-small")
     target = transform_from(np.eye(3), (table.world2area[0, 3] + 0.1, table.world2area[1, 3] - 0.05, 0.772))
     pl = Placement("box@table", "box", "table-small", world2obj=target)
@@ -267,13 +273,8 @@ def test_the_set_down_rests_the_held_box_on_the_table_below_the_hand():
     from skills.goals import PutBackGoal  # noqa: PLC0415
     from skills.put_back import PutBackSkill  # noqa: PLC0415
 
-    w = world_in_front("table-small", "table-small")
+    w, shape, h2o = _box_held_over_table()
     r = w.robot
-    r.arm.reset(ready_q())
-    r.sim_step(10)
-    shape = Shape((box((0.06, 0.06, 0.10)),))
-    h2o = transform_from(rot_x(np.pi), (0, 0, 0.10))
-    assert grasp_into_hand(w, shape, 0.2, h2o)
     start = w.object_pose()
     assert start[2, 3] - 0.05 > 0.722 + 0.15                      # held well above the table top
     skill = PutBackSkill(r, None, PlaceSkill(r), lambda o: shape,  # type: ignore[arg-type]
