@@ -49,7 +49,7 @@ from skills.result import FailureReason, SkillResult
 from skills.stow import escape_valid
 from worlds.catalog import ObjectModel
 from worlds.robot.arm_model import ArmModel
-from worlds.robot.interface import Robot
+from worlds.robot.interface import CameraFrame, Robot
 
 ARM_REACH = 1.0  # m from the shoulder to the palm, fully stretched (0.55 + 0.3 + 0.06 + palm)
 
@@ -131,7 +131,7 @@ class GraspSkill(SkillBase):
     def __init__(self, robot: Robot, model_of: Callable[[str], ObjectModel | None],
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
                  injector: FaultInjector | None = None,
-                 recognise: Callable[[str, FloatArray, FloatArray], bool | None] | None = None,
+                 recognise: Callable[[str, FloatArray, FloatArray, CameraFrame | None], bool | None] | None = None,
                  scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None) -> None:
         super().__init__(injector)
         # scene(object_id) -> the known obstacles but that object ((Shape, world2shape), world):
@@ -144,7 +144,7 @@ class GraspSkill(SkillBase):
         self.robot = robot
         self.model_of = model_of
         self.belief = belief
-        # recognise(object_id, view_points_world, view_colors) -> whether it identified the object (True), or
+        # recognise(object_id, view_points_world, view_colors, frame) -> whether it identified the object (True), or
         # not (False), updating the robot's knowledge (model_of/belief may change: identified, or
         # found moved), or None: the view shows the object is not where believed (object_lost);
         # called once from close range
@@ -186,8 +186,9 @@ class GraspSkill(SkillBase):
         if self._phase == "locate":
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
-            view, colors = self._still_view()
-            found = self.recognise(oid, view, colors) if self.recognise is not None else False
+            frame = self._still_view()
+            view, colors = frame.points, frame.colors
+            found = self.recognise(oid, view, colors, frame) if self.recognise is not None else False
             if found is None:   # the close view shows it is not where it was believed
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
             if self.recognise is not None:   # the knowledge may have changed (identified, or found moved)
@@ -285,12 +286,11 @@ class GraspSkill(SkillBase):
                 & (view[:, 2] <= c[2] + cfg.hidden_above))
         return int(near.sum()) < cfg.hidden_min_points
 
-    def _still_view(self) -> tuple[FloatArray, FloatArray]:
-        """(N, 3) world-frame points of ``locate_frames`` averaged frames from the still head, and their (N, 3) RGB."""
+    def _still_view(self) -> CameraFrame:
+        """The still head's view: ``locate_frames`` frames averaged (``temporal.average_frames``)."""
         cfg = self.config
         if cfg.locate_frames <= 1:
-            f = self.robot.camera.capture()
-            return f.points, f.colors
+            return self.robot.camera.capture()
         frames = [self.robot.camera.capture()]
         for _ in range(cfg.locate_frames - 1):
             self.robot.sim_step(max(1, int(round(cfg.physics_hz / cfg.frame_hz))))
@@ -300,7 +300,7 @@ class GraspSkill(SkillBase):
         except ValueError:   # the head still moving: the latest frame alone
             self.info["locate_frames"] = 1
             f = frames[-1]
-        return f.points, f.colors
+        return f
 
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)

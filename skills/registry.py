@@ -33,6 +33,7 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from placer_core.multi import PreferenceModel, StabilityModel
 from placer_core.shapes import Shape
 from skills.base import FaultInjector
+from skills.close_recognition import CloseRecognitionConfig, recognise_close
 from skills.goals import InferStrategyGoal, NavigateGoal, PlanGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
@@ -42,10 +43,9 @@ from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach_table import ExcludingReachability, PointReachability, ReachTable, load_reach_table
 from skills.perceive import PerceiveObjectSkill, crop_object
-from skills.perception.clouds import nearest_distances, tight_extents, upright_box_pose
+from skills.perception.clouds import nearest_distances, upright_box_pose
 from skills.perception.localisation import RoomMap
-from skills.perception.registration import ModelLibrary, complete_object, register_candidates, unmodelled_pose
-from skills.perception.results import ObjectObservation, Reason
+from skills.perception.registration import ModelLibrary
 from skills.perception.self_filter import robot_points_mask
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
@@ -56,7 +56,7 @@ from skills.segment import SegmentConfig, SegmentSkill
 from skills.stow import StowConfig, StowSkill
 from skills.survey import NextViewConfig, NextViewSkill
 from skills.verify import CheckPlacement, VerifySkill
-from worlds.robot.interface import Robot
+from worlds.robot.interface import CameraFrame, Robot
 
 
 @dataclass
@@ -149,23 +149,6 @@ def _move_object(o: PerceivedObject, world2obj: FloatArray) -> None:
     o.world2obj = W.copy()
 
 
-def _recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set[str]) -> ObjectObservation:
-    """:func:`complete_object` (world frame as the "hand") over the library less ``rejected``."""
-    if not rejected:
-        return complete_object(points, None, library)
-    ids = [m for m in library.candidates(tight_extents(points)) if m not in rejected]
-    cands = register_candidates(points, library, ids) if ids else []
-    C = np.zeros_like(points)
-    if not cands or not cands[0].accepted(library.config):
-        return ObjectObservation(points, C, unmodelled_pose(points), None, cands[0].fitness if cands else 0.0,
-                                 float("inf"), Reason.NO_MODEL_FITS)
-    best = cands[0]
-    m = library.prepared(best.model_id)
-    w2o = invert_transform(best.obj2hand)
-    return ObjectObservation(transform_points(w2o, m.points), m.colors.copy(), w2o, best.model_id, best.fitness,
-                             best.rmse, None)
-
-
 def _upright(world2obj: FloatArray, observed: FloatArray, model_cloud: FloatArray, slack: float = 1.5) -> FloatArray:
     """The registered pose, or the same turned upright when that explains the view about as well.
 
@@ -210,6 +193,7 @@ class SkillSettings:
     # the segmentation pose is used as is (GraspConfig.refine=False); see report
     grasp: GraspConfig = field(default_factory=lambda: GraspConfig(refine=False))
     recognise_on_approach: bool = True
+    close_recognition: CloseRecognitionConfig = field(default_factory=CloseRecognitionConfig)
     # the close view's points farther than this from the believed object cloud are not on it, m
     relocate_tol: float = 0.02
     # forget a close-range recognition after a grasp that failed for one of these reasons. Only
@@ -488,7 +472,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             for a in K.areas.values()]
         return np.vstack(parts) if parts else np.zeros((0, 3))
 
-    def recognise(oid: str, view: FloatArray, colors: FloatArray) -> bool | None:
+    def recognise(oid: str, view: FloatArray, colors: FloatArray, frame: CameraFrame | None = None) -> bool | None:
         # From the grasp's close view (the far segmentation views rarely register): the object's
         # points against the model library; a match gives the model and its pose to grasp by.
         o = K.objects.get(oid)
@@ -522,21 +506,14 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             moved = True
         if o.model_id is not None:
             return True
-        # The close view is often a sliver (the head looks steeply down past the arm: measured
-        # 19-176 points against 200-1800 of the segmentation cluster): fuse it with the cluster.
-        # (the fused cloud first, then the cluster alone: measured, the small bottle registers
-        # from its cluster at fitness 0.96, fused with a 19-point sliver at 0.65)
-        tries = [pts]
-        if o.cloud is not None and len(o.cloud) and not moved:
-            tries = [np.vstack([pts, o.cloud]), np.asarray(o.cloud)] if len(pts) else [np.asarray(o.cloud)]
-        obs = None
-        for cand in tries:
-            if len(cand) < 40:
-                continue
-            pts = cand
-            obs = _recognise_excluding(pts, library, st.rejected.get(oid, set()))
-            if obs.model_id is not None:
-                break
+        # The close view alone when it has enough points (a far cluster of a small object is
+        # bloated by noise); else it is often a sliver (the head looks steeply down past the arm:
+        # measured 19-176 points against 200-1800 of the segmentation cluster): fused with the
+        # cluster, then the cluster alone (the small bottle registers from its cluster at fitness
+        # 0.96, fused with a 19-point sliver at 0.65). No fit the close frame sees through is
+        # believed (skills.close_recognition).
+        obs, pts = recognise_close(pts, o.cloud, moved, library, st.rejected.get(oid, set()), frame,
+                                   cfg.close_recognition)
         if obs is None:
             st.events.append(f"{oid}: not recognised from close range (too few points)")
             return False

@@ -24,7 +24,12 @@ Two modes of what the robot knows:
   segmented as that skill does
   (:func:`skills.perception.segmentation.segment_scene`, the largest object segment); so
   this measures the box grasps of an unrecognised object as the tidy makes them (office-1 seed
-  0 at fc11de4: all 11 objects given up ``no_grasp`` were unrecognised).
+  0 at fc11de4: all 11 objects given up ``no_grasp`` were unrecognised);
+- ``recognise``: as ``kinect``, and the grasp's close view is registered against the library
+  of every categorised model as the tidy does it (:func:`skills.close_recognition.recognise_close`:
+  the close view alone when big enough, fused with the start's segment, the free-space test):
+  a model it believes is grasped at its registered pose, otherwise the box. The row says which
+  model (``recognised_as``); ``recognised_right`` whether it is the object's own (scoring only).
 
 Ground truth places the objects and scores the trials (lifted: still held, its centre 5 cm
 higher than it rested); it is never the robot's input beyond the belief built from it here.
@@ -33,6 +38,7 @@ A trial is an item of the executor seam (``placer_core.parallel``): one pybullet
 
 from __future__ import annotations
 
+import functools
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -90,14 +96,14 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             W[:3, 3] = (rng.uniform(0.55, 0.75), rng.uniform(-0.1, 0.1), 0.0)
         else:
             dist, a = rng.uniform(1.2, 1.6), rng.uniform(-np.pi, np.pi)
-            if item["mode"] == "kinect":   # within the start sweep's sight (pans up to 75 deg)
+            if item["mode"] in ("kinect", "recognise"):   # within the start sweep's sight (pans up to 75 deg)
                 a /= 3.0
             W[:3, 3] = (dist * np.cos(a), dist * np.sin(a), 0.0)
         W[2, 3] = 0.002 - float((verts @ W[:3, :3].T)[:, 2].min())
         body, com = create_body(c, model.shape, model.mass, W, model.friction)
         robot.sim_step(240)
         enable_sleeping(c, [body])   # as polar tidy's room does
-        seen = _start_view(robot) if item["mode"] == "kinect" else None
+        seen = _start_view(robot) if item["mode"] in ("kinect", "recognise") else None
         nav_row: dict[str, Any] = {}
 
         def row(**outcome: Any) -> dict[str, Any]:
@@ -147,7 +153,18 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             pts = pts[pts[:, 2] > 0.004]   # what a camera could see of it: not its underside
             belief = upright_box_pose(pts)
             known = box_geometry(f"{model.id}-box", belief, pts, support_z=0.0)
-        sk = GraspSkill(robot, lambda _o: known, lambda _o: belief)
+        recognised: dict[str, Any] = {}
+        if item["mode"] == "recognise":
+            if seen is None:
+                return row(ok=False, reason="not_segmented", message="no object segment in the start view",
+                           grasp=None, held_after_s=False, lifted=False, ticks=0)
+            belief = upright_box_pose(seen)
+            known = box_geometry(f"{model.id}-box", belief, seen, support_z=0.0)
+            recognise = _close_recogniser(robot, seen, belief, recognised)
+            sk = GraspSkill(robot, lambda _o: recognised.get("model", known),
+                            lambda _o: recognised.get("world2obj", belief), recognise=recognise)
+        else:
+            sk = GraspSkill(robot, lambda _o: known, lambda _o: belief)
         sk.start(GraspGoal(so.id))
         res, ticks = None, 0
         for ticks in range(1, MAX_TICKS + 1):   # noqa: B007 - the count is reported
@@ -161,10 +178,51 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             held_after = bool(robot.hand.state().holding)
         end = body_pose(c, body, com)
         lifted = bool(robot.hand.state().holding) and bool(end[2, 3] - rest[2, 3] > 0.05)
+        if item["mode"] == "recognise":
+            nav_row["recognised_as"] = recognised.get("id")
+            nav_row["recognised_right"] = recognised.get("id") == model.id
+            nav_row["close_points"] = recognised.get("points", 0)
         return row(ok=bool(res is not None and res.ok), reason="timeout" if res is None else _why(res),
                    message="" if res is None else res.message,
                    grasp=None if res is None else (res.data.get("grasp") if res.ok else None),
                    held_after_s=held_after, lifted=lifted and held_after, ticks=ticks)
+
+
+def _close_recogniser(robot: Any, seen: Any, belief: Any, out: dict[str, Any]) -> Any:
+    """The grasp skill's ``recognise`` callback for the ``recognise`` mode; a believed model goes into ``out``.
+
+    As the tidy's (:func:`skills.registry.build_skills`) in a bare room: the robot's own points
+    dropped, the object cropped around its believed centre, the close view alone / fused with the
+    start's segment / the segment alone registered, the free-space test in the close frame.
+    """
+    from skills.close_recognition import recognise_close  # noqa: PLC0415
+    from skills.perceive import crop_object  # noqa: PLC0415
+    from skills.perception.self_filter import robot_points_mask  # noqa: PLC0415
+    from worlds.library.objects import all_objects  # noqa: PLC0415
+
+    library = _library()
+    models = {k: v for k, v in all_objects().items() if v.category is not None}
+
+    def recognise(_oid: str, view: Any, colors: Any, frame: Any) -> bool:
+        mine = robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
+                                 robot.hand.state().finger_angles, margin=0.03)
+        pts = crop_object(view[~mine], belief[:3, 3], radius=0.25, height=0.3, colors=colors[~mine])
+        obs, _ = recognise_close(pts, seen, False, library, set(), frame)
+        out["points"] = len(pts)
+        if obs is None or obs.model_id is None:
+            return False
+        out.update(id=obs.model_id, model=models[obs.model_id], world2obj=obs.hand2obj)   # "hand" = world here
+        return True
+    return recognise
+
+
+@functools.cache
+def _library() -> Any:
+    """The tidy's model library (every categorised model), built once per process."""
+    from executive.cli.tidy import model_library  # noqa: PLC0415
+    from worlds.library.objects import all_objects  # noqa: PLC0415
+
+    return model_library({k: v for k, v in all_objects().items() if v.category is not None})
 
 
 def _start_view(robot: Any, settle_steps: int = 120) -> Any:
@@ -218,6 +276,10 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
                      "reasons": dict(Counter(r["reason"] if not r["ok"] or r["lifted"] else "dropped_after"
                                              for r in rs if not r["lifted"])),
                      "median_sim_s": float(np.median([r["sim_s"] for r in rs])) if rs else 0.0}
+        if mode == "recognise":   # how often the close view named a model, and the object's own
+            named = [r for r in rs if r.get("recognised_as")]
+            out[mode]["recognised"] = len(named)
+            out[mode]["recognised_right"] = sum(bool(r.get("recognised_right")) for r in rs)
     return out
 
 
@@ -251,8 +313,9 @@ def markdown(result: dict[str, Any]) -> str:
 
 
 def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scenes whose objects are grasped"),
-          modes: str = typer.Option("model,box", help="model (library model known), box (unmodelled) and/or kinect "
-                                                       "(unmodelled, its cloud from the start's Kinect sweep)"),
+          modes: str = typer.Option("model,box", help="model (library model known), box (unmodelled), kinect "
+                                                       "(unmodelled, its cloud from the start's Kinect sweep) and/or "
+                                                       "recognise (kinect, then recognised from the close view)"),
           trials: int = typer.Option(1, help="seeded trials per object and mode"),
           approach: str = typer.Option("navigate", help="navigate (drive to a chosen base pose) or front"),
           see: bool = typer.Option(True, help="navigate prefers base poses whose camera sees the object"),
@@ -277,8 +340,8 @@ def grasp(scenes: str = typer.Option(DEFAULT_SCENES, help="comma-separated scene
                 continue   # each model once, where it first appears
             seen.add(o.model.id)
             for mode in [m for m in modes.split(",") if m]:
-                if mode not in ("model", "box", "kinect"):
-                    raise typer.BadParameter(f"--modes: unknown mode {mode!r} (model, box, kinect)")
+                if mode not in ("model", "box", "kinect", "recognise"):
+                    raise typer.BadParameter(f"--modes: unknown mode {mode!r} (model, box, kinect, recognise)")
                 items.extend({"scene": name, "object": o.id, "mode": mode, "approach": approach, "see": see,
                               "seed": seed * 1000 + k} for k in range(trials))
     t0 = time.perf_counter()

@@ -54,6 +54,16 @@ def resolve_mission(target: str, seed: int | None) -> Any:
     return m
 
 
+def model_library(models: dict[str, Any]) -> Any:
+    """The robot's model library of ``models`` (id -> ObjectModel): what the tidy recognises objects against."""
+    from skills.perception.registration import ModelLibrary, RegistrationConfig  # noqa: PLC0415
+
+    # the Kinect (half resolution) leaves registrations of the right model at 3.3-3.8 mm rmse
+    # (measured, tidy-small): the default 3 mm bound rejected them all
+    return ModelLibrary.from_shapes({k: v.shape for k, v in models.items()}, n_points=4000, seed=0,
+                                    config=RegistrationConfig(max_rmse=0.0045))
+
+
 def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preference: str = "poly"
                     ) -> tuple[Any, Any, dict[str, Any]]:
     """theta_s, theta_p (its learner: ``preference``) trained on the library objects not in ``exclude`` (pickled)."""
@@ -108,7 +118,6 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     from skills.localise import room_map_from_geometry  # noqa: PLC0415
     from skills.motion.ompl_adapter import reseed_ompl  # noqa: PLC0415
     from skills.navigation.footprint import FootprintMap  # noqa: PLC0415
-    from skills.perception.registration import ModelLibrary, RegistrationConfig  # noqa: PLC0415
     from skills.registry import TidyState, build_skills  # noqa: PLC0415
     from worlds.bullet.client import BulletClient  # noqa: PLC0415
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
@@ -141,10 +150,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     knowledge = Knowledge(map_areas, infos,
                           room_size=(sx, sy),
                           walls=tuple((p.shape, p.world2shape) for p in room.static if p.kind in ("wall", "floor")))
-    # the Kinect (half resolution) leaves registrations of the right model at 3.3-3.8 mm rmse
-    # (measured, tidy-small): the default 3 mm bound rejected them all
-    library = ModelLibrary.from_shapes({k: v.shape for k, v in lib_objects.items()}, n_points=4000, seed=0,
-                                       config=RegistrationConfig(max_rmse=0.0045))
+    library = model_library(lib_objects)
     tester = StabilityTester(full_test_config()) if check else None   # the labels' 2 s in full: see there
 
     def check_placement(model_id: str, world2obj: np.ndarray, area_id: str) -> bool:

@@ -399,12 +399,12 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
     one = GraspConfig(refine=False, locate_frames=1)   # the fake camera gives points, no depth image
     lost = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
-                      recognise=lambda o, view, colors: None)
+                      recognise=lambda o, view, colors, frame: None)
     lost.start(GraspGoal("mug-01"))
     res = _run(lost)
     assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed
 
-    def moved(oid: str, view: np.ndarray, colors: np.ndarray) -> bool:   # the close view found it 8 cm further on
+    def moved(oid: str, view: np.ndarray, colors: np.ndarray, frame: object) -> bool:   # found 8 cm further on
         belief[oid] = belief[oid].copy()
         belief[oid][0, 3] += 0.08
         return False
@@ -441,7 +441,7 @@ def test_the_locate_view_is_the_latest_frame_when_the_head_still_moves() -> None
     W = np.eye(4)
     W[:3, 3] = (0.7, 0.0, 0.5)
     sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False),  # type: ignore[arg-type]
-                    recognise=lambda o, view, colors: seen.append(view) or False)
+                    recognise=lambda o, view, colors, frame: seen.append(view) or False)
     sk.start(GraspGoal("mug-01"))
     _run(sk)
     assert len(frames) == 4 and len(seen) == 1

@@ -1,0 +1,102 @@
+"""Free-space test of a model hypothesis: whether the camera sees through where the model would be.
+
+A registration (:mod:`skills.perception.registration`) scores how well the model explains the
+observed points (fitness, rmse, coverage). On a view from above it cannot tell a 13 x 9 cm
+drive from an 18 x 11 cm book: the book covers every observed point and its extra part lies
+where nothing was observed. But the camera did observe there: it saw the floor *behind* the
+book's surface. That is the free-space (visibility) test of model-based recognition: project
+the model's surface at the hypothesised pose into the depth image and count the pixels where
+the measured depth lies beyond the model's nearest surface (the ray passed through the model).
+
+Measured on office-1's floor objects from the grasp's close view (the bench's navigate
+approach, seed 0): the right model's pixels seen through were 1-9 %, wrong accepted models'
+28-50 % (a mouse taken for toy-01: 30 %; a webcam for dishware-08: 50 %), the exception a
+14 x 12.5 x 1 cm pad against book-02 (5 %, the pad 1 %).
+
+Pure numpy; the frame's depth image and intrinsics come through the robot interface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform
+from worlds.robot.interface import CameraIntrinsics
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """The free-space test of one hypothesis.
+
+    Attributes:
+        pixels: pixels inside the model's silhouette (its outline left out) where the depth
+            image has a return.
+        seen_through: of those, pixels whose measured depth lies more than the tolerance
+            beyond the model's nearest surface.
+    """
+
+    pixels: int
+    seen_through: int
+
+    @property
+    def fraction(self) -> float:
+        """``seen_through / pixels`` (0 when the model covers no measured pixel)."""
+        return self.seen_through / self.pixels if self.pixels else 0.0
+
+
+def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: FloatArray, surface_world: FloatArray,
+               tol: float = 0.01) -> FreeSpace:
+    """Project model surface points into a depth image and count the pixels seen through.
+
+    Args:
+        depth: (H, W) metres along the optical axis, 0 where no return.
+        intrinsics: the camera model of ``depth``.
+        world2camera: (4, 4) camera pose the depth image was taken from.
+        surface_world: (N, 3) model surface samples at the hypothesised pose, world frame.
+        tol: depth beyond the model's surface that still counts as on it, m (noise,
+            mixed pixels at its silhouette, the pose's error).
+
+    Returns:
+        :class:`FreeSpace` over the pixels the model covers (per pixel, its nearest point),
+        less its outline.
+    """
+    D = np.asarray(depth, dtype=np.float64)
+    if D.shape != (intrinsics.height, intrinsics.width):
+        raise ValueError(f"free_space: depth is {D.shape}, the intrinsics say "
+                         f"({intrinsics.height}, {intrinsics.width})")
+    check_transform(world2camera, "world2camera")
+    P = check_points(surface_world, "surface_world")
+    T = invert_transform(np.asarray(world2camera, dtype=np.float64))
+    cam = P @ T[:3, :3].T + T[:3, 3]
+    z = cam[:, 2]
+    front = z > 1e-3
+    cam, z = cam[front], z[front]
+    u = np.round(intrinsics.fx * cam[:, 0] / z + intrinsics.cx).astype(np.int64)
+    v = np.round(intrinsics.fy * cam[:, 1] / z + intrinsics.cy).astype(np.int64)
+    inside = (u >= 0) & (u < intrinsics.width) & (v >= 0) & (v < intrinsics.height)
+    if not np.any(inside):
+        return FreeSpace(0, 0)
+    idx = v[inside] * intrinsics.width + u[inside]
+    # a z-buffer: per pixel the model's nearest surface (its far side is behind what is seen)
+    nearest = np.full(intrinsics.width * intrinsics.height, np.inf)
+    np.minimum.at(nearest, idx, z[inside])
+    covered = np.isfinite(nearest).reshape(intrinsics.height, intrinsics.width)
+    # its silhouette's pixels do not count: a surface point there rounds to a pixel whose ray
+    # may pass beside the object (the right box's own outline was 6 % of its pixels)
+    inner = covered.copy()
+    inner[1:, :] &= covered[:-1, :]
+    inner[:-1, :] &= covered[1:, :]
+    inner[:, 1:] &= covered[:, :-1]
+    inner[:, :-1] &= covered[:, 1:]
+    inner[[0, -1], :] = False
+    inner[:, [0, -1]] = False
+    px = np.flatnonzero(inner.ravel())
+    measured = D.ravel()[px]
+    valid = measured > 0
+    through = valid & (measured > nearest[px] + tol)
+    return FreeSpace(int(valid.sum()), int(through.sum()))
+
+
+__all__ = ["FreeSpace", "free_space"]

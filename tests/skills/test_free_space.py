@@ -1,0 +1,142 @@
+"""The free-space test and the close-range recognition that uses it, on ray-cast depth images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from placer_core.geometry import FloatArray
+from placer_core.shapes import Shape, box
+from skills.close_recognition import clouds_to_try, recognise_excluding, seen_through
+from skills.perception.free_space import free_space
+from skills.perception.registration import ModelLibrary, RegistrationConfig
+from worlds.robot.interface import CameraFrame, CameraIntrinsics
+
+INTR = CameraIntrinsics().scaled(0.5)   # the tidy's Kinect: 320 x 240
+
+
+def _camera(height: float = 0.9, back: float = 0.45) -> FloatArray:
+    """(4, 4) world2camera: ``back`` behind the origin (-x), ``height`` up, looking at the origin."""
+    eye = np.array([-back, 0.0, height])
+    z = -eye / np.linalg.norm(eye)                 # optical axis towards the origin
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = np.column_stack([x, np.cross(z, x), z]), eye
+    return T
+
+
+def _render(world2camera: FloatArray, boxes: list[tuple[FloatArray, FloatArray]]) -> FloatArray:
+    """(H, W) depth along the optical axis of the floor (z = 0) and axis-aligned boxes (lo, hi)."""
+    v, u = np.mgrid[0:INTR.height, 0:INTR.width].astype(np.float64)
+    d_cam = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones_like(u)], axis=-1).reshape(-1, 3)
+    R, o = world2camera[:3, :3], world2camera[:3, 3]
+    d = d_cam @ R.T                                   # world ray per pixel, scaled so camera z = 1
+    t = np.where(d[:, 2] < -1e-9, -o[2] / np.minimum(d[:, 2], -1e-9), np.inf)   # the floor
+    for lo, hi in boxes:                              # slab intersection
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = (lo - o) / d, (hi - o) / d
+        near = np.nanmax(np.minimum(t1, t2), axis=1)
+        far = np.nanmin(np.maximum(t1, t2), axis=1)
+        hit = (near <= far) & (near > 0)
+        t = np.where(hit & (near < t), near, t)
+    return np.where(np.isfinite(t), t, 0.0).reshape(INTR.height, INTR.width)   # t is the camera-z depth
+
+
+def _frame(world2camera: FloatArray, depth: FloatArray) -> CameraFrame:
+    idx, cam = INTR.unproject(depth, depth > 0)
+    pts = cam @ world2camera[:3, :3].T + world2camera[:3, 3]
+    z = np.zeros(depth.shape, np.int64)
+    return CameraFrame(depth, np.zeros((*depth.shape, 3), np.uint8), pts, np.zeros_like(pts), idx, world2camera,
+                       np.eye(4), INTR, 0.0, z, z, world2camera)
+
+
+DRIVE = (np.array([-0.065, -0.045, 0.0]), np.array([0.065, 0.045, 0.02]))    # 13 x 9 x 2 cm on the floor
+BOOK = (np.array([-0.09, -0.055, 0.0]), np.array([0.09, 0.055, 0.022]))     # 18 x 11 x 2.2 cm
+#: 15 x 10 x 2 cm: from above it explains the drive's points (fitness 1, coverage 0.41 of its
+#: surface: accepted), and 19 % of its pixels are seen through
+LOOKALIKE = (np.array([-0.075, -0.05, 0.0]), np.array([0.075, 0.05, 0.02]))
+
+
+def _surface(lo: FloatArray, hi: FloatArray, shift: tuple[float, float] = (0.0, 0.0)) -> FloatArray:
+    pts = Shape((box(tuple(hi - lo), at=tuple((lo + hi) / 2)),)).sample_surface(6000, np.random.default_rng(0))[0]
+    return pts + np.array([*shift, 0.0])
+
+
+def test_the_right_box_is_not_seen_through_a_bigger_or_shifted_one_is() -> None:
+    T = _camera()
+    depth = _render(T, [DRIVE])
+    right = free_space(depth, INTR, T, _surface(*DRIVE))
+    assert right.pixels > 300 and right.fraction < 0.02
+    bigger = free_space(depth, INTR, T, _surface(*BOOK))
+    assert bigger.fraction > 0.25          # its extra part stands where the floor is seen
+    shifted = free_space(depth, INTR, T, _surface(*DRIVE, shift=(0.06, 0.0)))
+    assert shifted.fraction > 0.3
+    # pixels without a return say nothing: with the floor giving none, only the book's near edge,
+    # standing in front of the drive's near side (which is seen), is seen through
+    floor = _render(T, [])
+    blind = np.where(np.isclose(depth, floor), 0.0, depth)
+    dark = free_space(blind, INTR, T, _surface(*BOOK))
+    assert dark.pixels < bigger.pixels and dark.seen_through < bigger.seen_through / 4 and dark.fraction < 0.08
+
+
+def test_a_model_behind_what_is_seen_is_occluded_not_seen_through() -> None:
+    T = _camera()
+    wall = (np.array([-0.3, -0.3, 0.0]), np.array([-0.2, 0.3, 0.6]))      # between the camera and the drive
+    depth = _render(T, [DRIVE, wall])
+    assert free_space(depth, INTR, T, _surface(*BOOK)).fraction < 0.02
+
+
+def test_free_space_checks_its_input() -> None:
+    with pytest.raises(ValueError, match="depth is"):
+        free_space(np.zeros((10, 10)), INTR, np.eye(4), np.zeros((3, 3)))
+    with pytest.raises(ValueError):
+        free_space(np.zeros((INTR.height, INTR.width)), INTR, np.eye(4), np.array([[np.nan, 0.0, 0.0]]))
+    assert free_space(np.zeros((INTR.height, INTR.width)), INTR, _camera(), _surface(*DRIVE)).pixels == 0
+
+
+def test_clouds_to_try_prefers_a_big_enough_close_view() -> None:
+    close, cluster = np.zeros((100, 3)), np.ones((300, 3))
+    tries = clouds_to_try(close, cluster, moved=False, close_min_points=80)
+    assert [len(t) for t in tries] == [100, 400, 300]
+    assert [len(t) for t in clouds_to_try(close[:30], cluster, False, 80)] == [330, 300]
+    assert [len(t) for t in clouds_to_try(close, cluster, True, 80)] == [100]    # re-detected: the cluster is stale
+    assert [len(t) for t in clouds_to_try(close, None, False, 80)] == [100]
+
+
+def _library(models: dict[str, tuple[FloatArray, FloatArray]]) -> ModelLibrary:
+    # the model frames are centred boxes (as the library's are); the tidy's rmse bound
+    shapes = {k: Shape((box(tuple(hi - lo)),)) for k, (lo, hi) in models.items()}
+    return ModelLibrary.from_shapes(shapes, n_points=4000, seed=0, config=RegistrationConfig(max_rmse=0.0045))
+
+
+def test_a_look_alike_the_camera_sees_through_is_not_believed() -> None:
+    T = _camera()
+    frame = _frame(T, _render(T, [DRIVE]))
+    drive = frame.points[frame.points[:, 2] > 0.004]           # the drive's points, less the floor
+    only_lookalike = _library({"lookalike": LOOKALIKE})
+    fooled = recognise_excluding(drive, only_lookalike, set())
+    assert fooled.model_id == "lookalike"                          # the top view fits it too
+    admit = lambda c: seen_through(frame, only_lookalike, c, 0.01).fraction   # noqa: E731
+    assert recognise_excluding(drive, only_lookalike, set(), admit, max_seen_through=0.15).model_id is None
+    both = _library({"lookalike": LOOKALIKE, "drive": DRIVE})
+    obs = recognise_excluding(drive, both, set(), lambda c: seen_through(frame, both, c, 0.01).fraction,
+                              max_seen_through=0.15)
+    assert obs.model_id == "drive"
+    assert np.allclose(obs.hand2obj[:3, 3], [0.0, 0.0, 0.01], atol=0.01)
+    assert recognise_excluding(drive, both, {"drive"}, lambda c: 0.0).model_id == "lookalike"   # rejected: left out
+
+
+
+@pytest.mark.sim
+def test_the_close_view_names_a_drive_on_the_floor_not_the_book_it_looks_like() -> None:
+    # polar bench grasp --modes recognise: office-1's drive (13 x 9 x 2 cm) was book-01 from the
+    # close view fused with its far cluster (and grasped as the book: it slipped); from the close
+    # view alone, with the free-space test, it is itself, and its own grasp lifts it
+    from executive.cli.bench_grasp import grasp_trial  # noqa: PLC0415
+
+    row = grasp_trial({"scene": "office-1", "object": "computer_accessory-03", "mode": "recognise",
+                       "approach": "navigate", "see": True, "seed": 0})
+    assert row["close_points"] >= 80
+    assert row["recognised_as"] == "computer_accessory-03" and row["recognised_right"]
+    assert row["lifted"], row["message"]
