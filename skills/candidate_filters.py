@@ -5,6 +5,11 @@ some are stable by the rigid-body test yet no good for this robot:
 
 - **out of reach**: no free base pose lets the arm get to the position
   (:func:`reach_keep`, over :class:`skills.navigation.reach_table.PointReachability`);
+- **on top of a container**: an "inside" region (an open drawer) is sampled from above its top,
+  so an object can drop into it; where the drawer is still under the chest's top, the drop
+  ends on that top instead: on the chest, not in the drawer (:func:`inside_keep`; office-1
+  seed 0 at 4b6f062: two books stood on the drawer desk's top, which the labels score as the
+  drawer, not correct for a book);
 - **at a surface's edge**: an object overhanging a table's edge is stable, but exposed to
   the arm working in front of the table (tidy-small seed 0: the mug, placed with 2.7 cm of it
   over the table's front edge, was knocked off by the arm in two runs, by two causes since
@@ -112,6 +117,33 @@ def edge_keep(regions: Sequence[Region], world2area: FloatArray, vertices: Float
     return keep
 
 
+def inside_keep(regions: Sequence[Region], world2area: FloatArray, vertices: FloatArray, tol: float = 0.005) -> Keep:
+    """Keep candidates of ``inside`` regions whose lowest point is in the region (not over its top).
+
+    Args:
+        regions: the area's regions, indexed by the candidates' ``box`` (see :func:`edge_keep`).
+        world2area: (4, 4) area pose.
+        vertices: (V, 3) the object's vertices, object frame.
+        tol: m above the region's top the lowest point may still be.
+
+    Candidates of other kinds of region are kept.
+    """
+    V = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    region2world = [invert_transform(world2area @ r.area2region) for r in regions]
+
+    def keep(c: Candidates) -> NDArray[np.bool_]:
+        out = np.ones(len(c), dtype=bool)
+        for k in range(len(c)):
+            reg = regions[int(c.box[k])]
+            if reg.kind != "inside":
+                continue
+            T = region2world[int(c.box[k])] @ c.world2obj[k]
+            out[k] = bool((V @ T[2, :3] + T[2, 3]).min() <= reg.size[2] / 2 + tol)
+        return out
+
+    return keep
+
+
 def both(a: Keep | None, b: Keep | None) -> Keep | None:
     """The filter passing what both pass (None: no filter)."""
     if a is None or b is None:
@@ -123,4 +155,4 @@ def both(a: Keep | None, b: Keep | None) -> Keep | None:
     return keep
 
 
-__all__ = ["FilteredSampler", "Keep", "both", "edge_keep", "reach_keep"]
+__all__ = ["FilteredSampler", "Keep", "both", "edge_keep", "inside_keep", "reach_keep"]

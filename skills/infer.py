@@ -57,7 +57,7 @@ from placer_core.multi import (
 from placer_core.multi import plan as multi_plan
 from placer_core.shapes import Shape, box
 from skills.base import FaultInjector, SkillBase
-from skills.candidate_filters import FilteredSampler, both, edge_keep, reach_keep
+from skills.candidate_filters import FilteredSampler, both, edge_keep, inside_keep, reach_keep
 from skills.goals import InferStrategyGoal, Placement
 from skills.knowledge import Knowledge
 from skills.perception.clouds import trimmed_bounds
@@ -86,10 +86,12 @@ class InferConfig(BaseModel):
         alternatives: ranked candidates kept per object (the ILP's choice included).
         grasp_draw_factor: a held object's candidates are drawn this many times over and
             filtered by its grasp (:class:`GraspFilteredSampler`).
-        filter_draw_factor: with a ``reachable`` test or an ``edge_margin``, candidates are
+        filter_draw_factor: with a ``reachable`` test, an ``edge_margin`` or ``inside_only``, candidates are
             drawn this many times over and filtered (:class:`skills.candidate_filters.FilteredSampler`).
         edge_margin: placements on a surface keep the whole object this far inside its region
             (itself 2 cm inside the surface's edges), m; 0: only the object's centre is inside.
+        inside_only: placements of an ``inside`` region (a drawer) rest in it, not on the
+            furniture over it (:func:`skills.candidate_filters.inside_keep`).
         multi: instance construction and solver settings.
         max_checks: placements simulated per object by ``check_placement`` (0: none).
         check_rounds: re-solves of the strategy without the chosen placements that failed
@@ -108,6 +110,7 @@ class InferConfig(BaseModel):
     # for their place poses, which the reach filter (the object's centre, the palm 5-20 cm
     # above it) does not see; the mug it was for is now kept safe by the grasp's planned swing
     edge_margin: float = 0.0
+    inside_only: bool = True
     # the pile rule off for the robot: its first strategy is inferred from the floor views,
     # before any object is recognised, where theta_p's scores are unsure; measured in tidy-mini
     # seed 0 (the test's models) at dd39a51: with the rule the mug, no longer allowed on the
@@ -349,6 +352,8 @@ class InferStrategySkill(SkillBase):
             keep = both(reach_keep(self._reach, vertices[i]) if self._reach is not None else None,
                         edge_keep(a.model.regions, a.world2area, vertices[i], cfg.edge_margin)
                         if cfg.edge_margin > 0 else None)
+            if cfg.inside_only and any(r.kind == "inside" for r in a.model.regions):
+                keep = both(keep, inside_keep(a.model.regions, a.world2area, vertices[i]))
             if keep is not None:
                 s = FilteredSampler(s, keep, cfg.filter_draw_factor)
             fit = fits[i]

@@ -180,6 +180,31 @@ def test_the_reach_filter_asks_about_the_object_s_top_where_the_hand_holds_it() 
     assert np.array_equal(kept_top, tops < float(area.world2area[2, 3]) + 0.9)
 
 
+def test_inside_filter_keeps_a_drawer_s_placements_in_the_drawer_not_on_the_chest() -> None:
+    # the open drawer is sampled from above its top; where it is still under the chest's top the
+    # drop ends on the chest (office-1 seed 0 at 4b6f062: two books stood there, "drawer" to the labels)
+    from skills.candidate_filters import FilteredSampler, inside_keep  # noqa: PLC0415
+    from worlds.library.areas import get_area  # noqa: PLC0415
+
+    area, book = get_area("drawer-desk"), all_objects()["book-01"]
+    V = np.concatenate([np.asarray(p.mesh().vertices) for p in book.shape.parts])
+    W = np.eye(4)
+    W[:3, 3] = (0.4, 1.9, 0.0)
+    sampler = sampler_for(book, area, W, seed=0)
+    chest_top = float(area.shape.bounds()[1][2]) + W[2, 3]
+
+    def lowest(c: object) -> np.ndarray:
+        return np.array([(V @ T[:3, :3].T + T[:3, 3])[:, 2].min() for T in c.world2obj])  # type: ignore[attr-defined]
+
+    raw = sampler.sample(400, np.random.default_rng(0))
+    assert np.sum(lowest(raw) > chest_top - 0.01) >= 5          # the sampler alone puts books on the chest
+    keep = inside_keep(area.regions, W, V)
+    kept = FilteredSampler(sampler, keep, factor=3).sample(40, np.random.default_rng(1))
+    region_top = max((W @ r.area2region)[2, 3] + r.size[2] / 2 for r in area.regions)
+    assert len(kept) >= 10 and np.all(lowest(kept) <= region_top + 0.005)
+    assert np.all(keep(raw) == (lowest(raw) <= region_top + 0.005))
+
+
 def test_edge_filter_keeps_whole_objects_over_the_table_top() -> None:
     from skills.candidate_filters import edge_keep  # noqa: PLC0415
 
