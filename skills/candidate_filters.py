@@ -100,21 +100,13 @@ def edge_keep(regions: Sequence[Region], world2area: FloatArray, vertices: Float
     stand out of their region by design) are kept.
     """
     V = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    region2world = [invert_transform(world2area @ r.area2region) for r in regions]
 
-    def keep(c: Candidates) -> NDArray[np.bool_]:
-        out = np.ones(len(c), dtype=bool)
-        for k in range(len(c)):
-            reg = regions[int(c.box[k])]
-            if reg.kind != "surface":
-                continue
-            T = region2world[int(c.box[k])] @ c.world2obj[k]
-            P = V @ T[:3, :3].T + T[:3, 3]
-            hx, hy = reg.size[0] / 2 - margin, reg.size[1] / 2 - margin
-            out[k] = bool(np.all(np.abs(P[:, 0]) <= hx) and np.all(np.abs(P[:, 1]) <= hy))
-        return out
+    def inside_margins(reg: Region, T: FloatArray) -> bool:
+        P = V @ T[:3, :3].T + T[:3, 3]
+        hx, hy = reg.size[0] / 2 - margin, reg.size[1] / 2 - margin
+        return bool(np.all(np.abs(P[:, 0]) <= hx) and np.all(np.abs(P[:, 1]) <= hy))
 
-    return keep
+    return _per_region(regions, world2area, "surface", inside_margins)
 
 
 def inside_keep(regions: Sequence[Region], world2area: FloatArray, vertices: FloatArray, tol: float = 0.005) -> Keep:
@@ -129,16 +121,29 @@ def inside_keep(regions: Sequence[Region], world2area: FloatArray, vertices: Flo
     Candidates of other kinds of region are kept.
     """
     V = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+
+    def in_it(reg: Region, T: FloatArray) -> bool:
+        return bool((V @ T[2, :3] + T[2, 3]).min() <= reg.size[2] / 2 + tol)
+
+    return _per_region(regions, world2area, "inside", in_it)
+
+
+def _per_region(regions: Sequence[Region], world2area: FloatArray, kind: str,
+                test: Callable[[Region, FloatArray], bool]) -> Keep:
+    """Keep candidates of ``kind`` regions that ``test(region, region2obj)`` passes, and all of other kinds.
+
+    ``regions`` are indexed by the candidates' ``box`` (the sampler's boxes are the regions in
+    order, :func:`worlds.sampling.sampling_boxes`); ``region2obj`` is the (4, 4) candidate pose
+    in its region's frame.
+    """
     region2world = [invert_transform(world2area @ r.area2region) for r in regions]
 
     def keep(c: Candidates) -> NDArray[np.bool_]:
         out = np.ones(len(c), dtype=bool)
         for k in range(len(c)):
             reg = regions[int(c.box[k])]
-            if reg.kind != "inside":
-                continue
-            T = region2world[int(c.box[k])] @ c.world2obj[k]
-            out[k] = bool((V @ T[2, :3] + T[2, 3]).min() <= reg.size[2] / 2 + tol)
+            if reg.kind == kind:
+                out[k] = test(reg, region2world[int(c.box[k])] @ c.world2obj[k])
         return out
 
     return keep

@@ -137,7 +137,7 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
                 return row(ok=False, reason="navigate_" + _why(nres), message=nres.message, grasp=None,
                            held_after_s=False, lifted=False, ticks=0)
         rest = body_pose(c, body, com)   # ground truth: the belief is built from it, then scored
-        if item["mode"] == "kinect":
+        if item["mode"] in ("kinect", "recognise"):
             if seen is None:
                 return row(ok=False, reason="not_segmented", message="no object segment in the start view",
                            grasp=None, held_after_s=False, lifted=False, ticks=0)
@@ -155,11 +155,6 @@ def grasp_trial(item: dict[str, Any]) -> dict[str, Any]:
             known = box_geometry(f"{model.id}-box", belief, pts, support_z=0.0)
         recognised: dict[str, Any] = {}
         if item["mode"] == "recognise":
-            if seen is None:
-                return row(ok=False, reason="not_segmented", message="no object segment in the start view",
-                           grasp=None, held_after_s=False, lifted=False, ticks=0)
-            belief = upright_box_pose(seen)
-            known = box_geometry(f"{model.id}-box", belief, seen, support_z=0.0)
             recognise = _close_recogniser(robot, seen, belief, recognised)
             sk = GraspSkill(robot, lambda _o: recognised.get("model", known),
                             lambda _o: recognised.get("world2obj", belief), recognise=recognise)
