@@ -30,11 +30,17 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, invert_transform, transform_points
-from skills.perception.clouds import tight_extents
+from skills.perceive import crop_object
+from skills.perception.clouds import nearest_distances, tight_extents
 from skills.perception.free_space import FreeSpace, free_space
 from skills.perception.registration import Candidate, ModelLibrary, register_candidates, unmodelled_pose
 from skills.perception.results import ObjectObservation, Reason
-from worlds.robot.interface import CameraFrame
+from skills.perception.self_filter import robot_points_mask
+from worlds.robot.interface import CameraFrame, Robot
+
+#: the object's crop in the close view: a vertical cylinder this wide (m) and +- this high (m)
+#: around its believed centre (:func:`skills.perceive.crop_object`)
+CROP_RADIUS, CROP_HEIGHT = 0.25, 0.3
 
 
 class CloseRecognitionConfig(BaseModel):
@@ -49,6 +55,29 @@ class CloseRecognitionConfig(BaseModel):
     max_seen_through: float = 0.15
     #: believed fits within this fitness of the best are told apart by how little is seen through
     fitness_tie: float = 0.02
+
+
+def close_view_points(robot: Robot, view: FloatArray, colors: FloatArray, centre: FloatArray, self_margin: float,
+                      known: FloatArray | None = None, known_tol: float = 0.02
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The object's points in a close view (N, 3, world, with (N, 3) colours) around ``centre`` (3,).
+
+    The robot's own arm and hand (``self_margin``) go first, then what lies within ``known_tol``
+    of the ``known`` (M, 3) points (the furniture, the other objects), then the crop; the
+    colours keep a thin object lying on the floor, which the support's cut would take.
+
+    Returns:
+        ``(points, view, colors)``: the object's points, and the view and its colours less the
+        robot and the known points.
+    """
+    if len(view):
+        mine = robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
+                                 robot.hand.state().finger_angles, margin=self_margin)
+        view, colors = view[~mine], colors[~mine]
+    if known is not None and len(view) and len(known):
+        away = nearest_distances(view, known) > known_tol
+        view, colors = view[away], colors[away]
+    return crop_object(view, centre, radius=CROP_RADIUS, height=CROP_HEIGHT, colors=colors), view, colors
 
 
 def seen_through(frame: CameraFrame, library: ModelLibrary, c: Candidate, tol: float) -> FreeSpace:
@@ -146,4 +175,5 @@ def recognise_close(close: FloatArray, cluster: FloatArray | None, moved: bool, 
     return obs, pts
 
 
-__all__ = ["CloseRecognitionConfig", "clouds_to_try", "recognise_close", "recognise_excluding", "seen_through"]
+__all__ = ["CROP_HEIGHT", "CROP_RADIUS", "CloseRecognitionConfig", "close_view_points", "clouds_to_try",
+           "recognise_close", "recognise_excluding", "seen_through"]

@@ -326,6 +326,7 @@ class PutBackSkill(SkillBase):
         lower, upper = np.asarray(arm.lower), np.asarray(arm.upper)
         T0 = arm.fk(q0)
         local = transform_points(np.linalg.inv(world2base @ T0), verts)   # the object's vertices, hand frame
+        leave = escape_valid(checker, q0, 0.35)   # one collision report at the start for every plan below
         # the out pose whose straight descent gets lowest (within 2 cm of the floor gap: the first)
         best: tuple[float, FloatArray, FloatArray] | None = None
         for x, y in SET_DOWN_OUT:
@@ -346,8 +347,8 @@ class PutBackSkill(SkillBase):
                         left = bottom - self.floor_gap - (T[2, 3] - arm.fk(down[-1])[2, 3])
                         if best is not None and left >= best[0]:
                             continue
-                        out = plan_joint_path(q0, q, escape_valid(checker, q0, 0.35), lower, upper, "RRTConnect",
-                                              10.0, 0.05, 0.01, 0, max_checks=10_000)
+                        out = plan_joint_path(q0, q, leave, lower, upper, "RRTConnect", 10.0, 0.05, 0.01, 0,
+                                              max_checks=10_000)
                         if out.ok and out.path is not None:
                             best = (left, np.asarray(out.path, dtype=np.float64), down)
                             if left < 0.02:

@@ -33,7 +33,7 @@ from placer_core.geometry import FloatArray, invert_transform, transform_points
 from placer_core.multi import PreferenceModel, StabilityModel
 from placer_core.shapes import Shape
 from skills.base import FaultInjector
-from skills.close_recognition import CloseRecognitionConfig, recognise_close
+from skills.close_recognition import CloseRecognitionConfig, close_view_points, recognise_close
 from skills.goals import InferStrategyGoal, NavigateGoal, PlanGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
@@ -42,11 +42,10 @@ from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach_table import ExcludingReachability, PointReachability, ReachTable, load_reach_table
-from skills.perceive import PerceiveObjectSkill, crop_object
+from skills.perceive import PerceiveObjectSkill
 from skills.perception.clouds import nearest_distances, upright_box_pose
 from skills.perception.localisation import RoomMap
 from skills.perception.registration import ModelLibrary
-from skills.perception.self_filter import robot_points_mask
 from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
 from skills.put_back import ORIGIN_AREA, PutBackSkill, clear_of_origin
@@ -478,18 +477,11 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         o = K.objects.get(oid)
         if o is None or library is None:
             return False
-        if len(view):
-            mine = robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
-                                     robot.hand.state().finger_angles, margin=cfg.self_margin)
-            view, colors = view[~mine], colors[~mine]
-        # the view less what the robot knows is there besides: the furniture, the other objects
+        # the view less the robot and what it knows is there besides: the furniture, the other objects
         known = np.vstack([static_cloud(), *(oo.cloud for other, oo in K.objects.items()
                                              if other != oid and len(oo.cloud))])
-        if len(view) and len(known):
-            away = nearest_distances(view, known) > cfg.relocate_tol
-            view, colors = view[away], colors[away]
-        # the colours keep a thin object lying on the floor, which the support's cut would take
-        pts = crop_object(view, o.world2obj[:3, 3], radius=0.25, height=0.3, colors=colors)
+        pts, view, colors = close_view_points(robot, view, colors, o.world2obj[:3, 3], cfg.self_margin, known,
+                                              cfg.relocate_tol)
         moved = False
         if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
             # What is there now is not the object as believed: knocked over, slid off a failed

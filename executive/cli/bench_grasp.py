@@ -190,18 +190,15 @@ def _close_recogniser(robot: Any, seen: Any, belief: Any, out: dict[str, Any]) -
     dropped, the object cropped around its believed centre, the close view alone / fused with the
     start's segment / the segment alone registered, the free-space test in the close frame.
     """
-    from skills.close_recognition import recognise_close  # noqa: PLC0415
-    from skills.perceive import crop_object  # noqa: PLC0415
-    from skills.perception.self_filter import robot_points_mask  # noqa: PLC0415
+    from skills.close_recognition import close_view_points, recognise_close  # noqa: PLC0415
+    from skills.registry import SkillSettings  # noqa: PLC0415
     from worlds.library.objects import all_objects  # noqa: PLC0415
 
     library = _library()
     models = {k: v for k, v in all_objects().items() if v.category is not None}
 
     def recognise(_oid: str, view: Any, colors: Any, frame: Any) -> bool:
-        mine = robot_points_mask(view, robot.base.odometry(), robot.arm.joint_positions(),
-                                 robot.hand.state().finger_angles, margin=0.03)
-        pts = crop_object(view[~mine], belief[:3, 3], radius=0.25, height=0.3, colors=colors[~mine])
+        pts, _, _ = close_view_points(robot, view, colors, belief[:3, 3], SkillSettings().self_margin)
         obs, _ = recognise_close(pts, seen, False, library, set(), frame)
         out["points"] = len(pts)
         if obs is None or obs.model_id is None:
