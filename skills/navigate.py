@@ -37,7 +37,7 @@ from skills.localise import LocaliseSkill
 from skills.motion.ik import TOP_DOWN
 from skills.navigation.connectivity import ConnectivityConfig, Reachable
 from skills.navigation.follower import FollowerConfig, PathFollower
-from skills.navigation.footprint import FootprintMap
+from skills.navigation.footprint import FootprintMap, clear_of_base
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
 from skills.navigation.reach_table import ReachTable, topdown_targets
@@ -467,36 +467,9 @@ class NavigateSkill(SkillBase):
 
     def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]
                        ) -> tuple[list[tuple[Shape, FloatArray]], FootprintMap | None]:
-        """The pieces less those the base stands against now (it can only drive away from them).
-
-        Also returns the map with the kept pieces (object margin) when it had to be built to
-        test the start pose, else None.
-
-        First those whose centre is under the footprint (grown by 10 cm); then, while the start
-        pose is still not free of the rest (margins included: measured in office-1, a base that
-        had approached one object stood within the margin of its neighbours and every later
-        plan failed "in collision" 115 times), the nearest of the rest.
-        """
-        fc = self.static_map.config
-        base = self.robot.base.odometry()
-        start = se2_of(base)
-        hx, hy = fc.base_length / 2 + 0.1, fc.base_width / 2 + 0.1
-        keep = []
-        for shape, T in pieces:
-            p = invert_transform(base) @ np.append(np.asarray(T, dtype=np.float64)[:3, 3], 1.0)
-            if abs(p[0]) > hx or abs(p[1]) > hy:
-                keep.append((shape, T))
-        fmap = None
-        # only when the static map lets it stand here: else the pieces are not what blocks it
-        extra = self.config.planner.plan_extra_margin
-        if keep and self.static_map.is_free(start, extra):
-            keep.sort(key=lambda st: float(np.hypot(*(np.asarray(st[1])[:2, 3] - start[:2]))))
-            while keep:
-                fmap = self.static_map.with_obstacles(keep, self.config.object_margin)
-                if fmap.is_free(start, extra):
-                    break
-                keep.pop(0)
-                fmap = None
+        """:func:`~skills.navigation.footprint.clear_of_base` at the base's pose now (object margin)."""
+        keep, fmap = clear_of_base(self.static_map, pieces, self.robot.base.odometry(), self.config.object_margin,
+                                   self.config.planner.plan_extra_margin)
         if len(keep) < len(pieces):
             self.stats["objects_under_base"] = len(pieces) - len(keep)
         return keep, fmap

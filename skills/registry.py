@@ -40,7 +40,9 @@ from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_g
 from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
-from skills.navigation.footprint import FootprintMap
+from skills.navigation.connectivity import Reachable
+from skills.navigation.footprint import FootprintMap, clear_of_base
+from skills.navigation.reach import se2_of
 from skills.navigation.reach_table import ExcludingReachability, PointReachability, ReachTable, load_reach_table
 from skills.perceive import PerceiveObjectSkill
 from skills.perception.clouds import nearest_distances, upright_box_pose
@@ -264,8 +266,19 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         assert table is not None
         stay = [(object_geometry(K, oid).shape, o.world2obj) for oid, o in K.objects.items()
                 if oid not in goal.object_ids]
-        fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
-        reach = PointReachability(fmap, table, cfg.navigate.reach)
+        nav = cfg.navigate
+        world2base = robot.base.odometry()
+        # the objects' own footprints (no margin): the navigation's last map before the static one
+        stay, fmap = clear_of_base(footprint, stay, world2base, 0.0, nav.planner.plan_extra_margin)
+        if fmap is None:
+            fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
+        connected = None
+        if nav.connectivity is not None:
+            # from where the base stands now, the navigation's next start (about 0.3-0.9 s a build)
+            lattice = Reachable(fmap, se2_of(world2base), nav.planner.plan_extra_margin - nav.connectivity.slack,
+                                nav.connectivity)
+            connected = lattice.place_reachable
+        reach = PointReachability(fmap, table, nav.reach, connected=connected)
         known = remembered_unreachable(st)
         if not len(known) or cfg.unreachable_memory_m <= 0:
             return reach

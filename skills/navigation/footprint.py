@@ -227,6 +227,49 @@ class FootprintMap:
         return bool(self._clear_flat[i * self._ny_padded + j].min() >= need)
 
 
+def clear_of_base(static_map: FootprintMap, pieces: list[tuple[Shape, FloatArray]], world2base: FloatArray,
+                  margin: float, extra: float) -> tuple[list[tuple[Shape, FloatArray]], FootprintMap | None]:
+    """The obstacle pieces less those a base at ``world2base`` stands against (it can only drive away).
+
+    First those whose centre is under the footprint (grown by 10 cm); then, while the base's
+    pose is still not free of the rest (margins included: measured in office-1, a base that
+    had approached one object stood within the margin of its neighbours and every later plan
+    failed "in collision" 115 times), the nearest of the rest.
+
+    Args:
+        static_map: the map the pieces are added to.
+        pieces: (shape, world2shape (4, 4)) perceived objects.
+        world2base: (4, 4) the base pose, world frame.
+        margin: clearance grown around the pieces, m (as :meth:`FootprintMap.with_obstacles`).
+        extra: clearance the pose must keep on top of the map's margin, m.
+
+    Returns:
+        The kept pieces, and the map with them (``margin``) when it had to be built to test
+        the pose, else None.
+    """
+    fc = static_map.config
+    base = np.asarray(world2base, dtype=np.float64)
+    start = (float(base[0, 3]), float(base[1, 3]), math.atan2(float(base[1, 0]), float(base[0, 0])))
+    hx, hy = fc.base_length / 2 + 0.1, fc.base_width / 2 + 0.1
+    R, t = base[:3, :3], base[:3, 3]
+    keep = []
+    for shape, T in pieces:
+        p = R.T @ (np.asarray(T, dtype=np.float64)[:3, 3] - t)
+        if abs(p[0]) > hx or abs(p[1]) > hy:
+            keep.append((shape, T))
+    fmap = None
+    # only when the static map lets it stand here: else the pieces are not what blocks it
+    if keep and static_map.is_free(start, extra):
+        keep.sort(key=lambda st: float(np.hypot(*(np.asarray(st[1])[:2, 3] - start[:2]))))
+        while keep:
+            fmap = static_map.with_obstacles(keep, margin)
+            if fmap.is_free(start, extra):
+                break
+            keep.pop(0)
+            fmap = None
+    return keep, fmap
+
+
 def _rasterise(occ: NDArray[np.bool_], origin: FloatArray, pieces: Iterable[tuple[Shape, FloatArray]],
                cfg: FootprintConfig, min_height: float) -> None:
     """Mark (in place) the cells of ``occ`` under the XY hull of every part between the heights."""
@@ -254,4 +297,4 @@ def _rasterise(occ: NDArray[np.bool_], origin: FloatArray, pieces: Iterable[tupl
             flat[np.flatnonzero(sel)[inside]] = True
 
 
-__all__ = ["FloatsLike", "FootprintConfig", "FootprintMap", "footprint_samples"]
+__all__ = ["FloatsLike", "FootprintConfig", "FootprintMap", "clear_of_base", "footprint_samples"]

@@ -200,14 +200,21 @@ class PointReachability:
         table: the reach table.
         config: the navigate skill's candidate settings.
         cell: points are answered per XY cell of this size and Z cell of this size, m.
+        connected: ``(x, y, yaw) -> bool``, whether the base can drive to a pose (the
+            navigation's lattice, :meth:`skills.navigation.connectivity.Reachable.place_reachable`,
+            from where it stands), None for any free pose. Why: a free pose walled off by the
+            objects on the floor is no better than none (measured in apt-1 seed 0 at 926cb99: 34
+            navigations failed "no base pose that reaches ... stands where the base can get to",
+            one held glass tried 11 places on the dining table, each free but none connected).
     """
 
     def __init__(self, fmap: FootprintMap, table: ReachTable, config: ReachConfig | None = None,
-                 cell: float = 0.05) -> None:
+                 cell: float = 0.05, connected: Callable[[tuple[float, float, float]], bool] | None = None) -> None:
         self.fmap = fmap
         self.table = table
         self.config = config or ReachConfig()
         self.cell = cell
+        self.connected = connected
         self._memo: dict[tuple[int, int, int], bool] = {}
 
     def __call__(self, points: FloatArray) -> NDArray[np.bool_]:
@@ -230,7 +237,8 @@ class PointReachability:
                 continue
             for a in angles:
                 bx, by = x + r * math.cos(a), y + r * math.sin(a)
-                if self.fmap.is_free((bx, by, math.atan2(y - by, x - bx)), cfg.extra_margin):
+                pose = (bx, by, math.atan2(y - by, x - bx))
+                if self.fmap.is_free(pose, cfg.extra_margin) and (self.connected is None or self.connected(pose)):
                     return True
         return False
 

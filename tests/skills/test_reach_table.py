@@ -137,3 +137,50 @@ def test_points_found_unreachable_holding_one_object_are_kept_clear_of_for_all()
     reach = ExcludingReachability(lambda P: asked.append(P) or np.ones(len(P), bool), known, 0.12)
     out = reach(np.array([[0.42, 1.85, 0.76], [-2.4, -1.5, 0.8], [1.0, 0.0, 0.75]]))
     assert out.tolist() == [False, False, True] and len(asked[0]) == 1
+
+
+def test_a_point_reachable_only_from_a_walled_off_part_of_the_room_is_not_reachable() -> None:
+    from skills.navigate import NavigateConfig  # noqa: PLC0415
+    from skills.navigation.connectivity import Reachable  # noqa: PLC0415
+
+    # a full-height wall across the room at x = 1 (no gap) and a 1 m table east of it
+    pieces = [(Shape((box((0.1, 6.0, 1.0), at=(1.0, 0.0, 0.5)),)), np.eye(4)),
+              (Shape((box((1.0, 1.0, 0.7), at=(2.0, 0.0, 0.35)),)), np.eye(4))]
+    fmap = FootprintMap.from_geometry(pieces, np.array([[-3.0, -3.0], [3.0, 3.0]]))
+    nav = NavigateConfig()
+    assert nav.connectivity is not None
+    extra = nav.planner.plan_extra_margin - nav.connectivity.slack
+    point = np.array([[2.0, 0.45, 0.75]])   # the table's north edge: free base poses north of it
+    assert PointReachability(fmap, _table(0.85), nav.reach)(point).tolist() == [True]
+    west = Reachable(fmap, (-2.0, 0.0, 0.0), extra, nav.connectivity)
+    east = Reachable(fmap, (2.0, 2.0, 0.0), extra, nav.connectivity)
+    assert west.start_found and east.start_found and 0.5 < west.fraction() < 0.9   # the west 4 m of 6
+    assert PointReachability(fmap, _table(0.85), nav.reach, connected=west.place_reachable)(point).tolist() == [False]
+    assert PointReachability(fmap, _table(0.85), nav.reach, connected=east.place_reachable)(point).tolist() == [True]
+
+
+def test_clear_of_base_drops_the_objects_under_the_base_and_keeps_the_rest(block_map: FootprintMap) -> None:
+    from skills.navigation.footprint import clear_of_base  # noqa: PLC0415
+    from skills.navigation.reach import se2_matrix  # noqa: PLC0415
+
+    cube = Shape((box((0.1, 0.1, 0.1), at=(0.0, 0.0, 0.05)),))
+
+    def at(x: float, y: float) -> np.ndarray:
+        T = np.eye(4)
+        T[:2, 3] = (x, y)
+        return T
+
+    base = se2_matrix(np.array([-2.0, 0.0, np.pi / 2]))   # facing +y: the base's length along y
+    under, near, far = (cube, at(-2.0, 0.3)), (cube, at(-1.45, 0.0)), (cube, at(0.0, -2.0))
+    keep, fmap = clear_of_base(block_map, [under, near, far], base, 0.05, 0.015)
+    # the one under the footprint goes; the one 17 cm beside its edge stays (the pose is free of it)
+    assert [id(p[1]) for p in keep] == [id(near[1]), id(far[1])]   # nearest first
+    assert fmap is not None and fmap.is_free((-2.0, 0.0, np.pi / 2), 0.015)
+    # 3 cm from the edge: within the margins, so it goes too
+    touching = (cube, at(-1.65, 0.0))
+    keep, fmap = clear_of_base(block_map, [touching, far], base, 0.05, 0.015)
+    assert [id(p[1]) for p in keep] == [id(far[1])] and fmap is not None
+    # a base the static map itself does not let stand there (inside the block): the pieces
+    # are not what blocks it, and only those under it go
+    keep, fmap = clear_of_base(block_map, [(cube, at(0.1, 0.0)), far], se2_matrix(np.zeros(3)), 0.05, 0.015)
+    assert fmap is None and [id(p[1]) for p in keep] == [id(far[1])]
