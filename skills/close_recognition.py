@@ -84,7 +84,12 @@ def seen_through(frame: CameraFrame, library: ModelLibrary, c: Candidate, tol: f
     """The free-space test of candidate ``c`` (its ``obj2hand`` maps the world into its model frame) in ``frame``."""
     world2obj = invert_transform(c.obj2hand)
     surface = transform_points(world2obj, library.prepared(c.model_id).points)
-    return free_space(frame.depth, frame.intrinsics, frame.world2camera, surface, tol)
+    camera2obj = invert_transform(np.asarray(frame.world2camera, dtype=np.float64)) @ world2obj
+    centre_depth = None
+    if library.has_shape(c.model_id):   # the model's own surface along each pixel's centre ray
+        def centre_depth(rays: FloatArray) -> FloatArray:
+            return library.ray_depth(c.model_id, camera2obj, rays)
+    return free_space(frame.depth, frame.intrinsics, frame.world2camera, surface, tol, centre_depth)
 
 
 def recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set[str],

@@ -18,6 +18,7 @@ Pure numpy; the frame's depth image and intrinsics come through the robot interf
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,7 @@ class FreeSpace:
 
 
 def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: FloatArray, surface_world: FloatArray,
-               tol: float = 0.01) -> FreeSpace:
+               tol: float = 0.01, centre_depth: Callable[[FloatArray], FloatArray] | None = None) -> FreeSpace:
     """Project model surface points into a depth image and count the pixels seen through.
 
     Args:
@@ -57,6 +58,13 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
         surface_world: (N, 3) model surface samples at the hypothesised pose, world frame.
         tol: depth beyond the model's surface that still counts as on it, m (noise,
             mixed pixels at its silhouette, the pose's error).
+        centre_depth: ``(K, 3) camera-frame ray directions (z = 1) -> (K,)`` the depth of the
+            model's first surface along each pixel's centre ray (inf where it misses), e.g. a
+            ray cast of its mesh; None: the nearest of the surface points in the pixel. The
+            nearest point is nearer than the centre ray's surface where the surface is seen at
+            a slant, by up to a pixel's width over the slant's tangent: a book standing on its
+            edge seen from 1.6 m (6 mm a pixel) measured 1.5 cm beyond its right fit at the
+            median, 61 % of its pixels "seen through" (office-3 at 22c5e2e).
 
     Returns:
         :class:`FreeSpace` over the pixels the model covers (per pixel, its nearest point),
@@ -93,9 +101,16 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
     inner[[0, -1], :] = False
     inner[:, [0, -1]] = False
     px = np.flatnonzero(inner.ravel())
+    model_depth = nearest[px]
+    if centre_depth is not None and len(px):
+        rays = np.column_stack([(px % intrinsics.width - intrinsics.cx) / intrinsics.fx,
+                                (px // intrinsics.width - intrinsics.cy) / intrinsics.fy, np.ones(len(px))])
+        model_depth = np.asarray(centre_depth(rays), dtype=np.float64).reshape(-1)
+        hit = np.isfinite(model_depth)   # a centre ray past the model's edge says nothing of it
+        px, model_depth = px[hit], model_depth[hit]
     measured = D.ravel()[px]
     valid = measured > 0
-    through = valid & (measured > nearest[px] + tol)
+    through = valid & (measured > model_depth + tol)
     return FreeSpace(int(valid.sum()), int(through.sum()))
 
 

@@ -177,10 +177,15 @@ class ModelLibrary:
         models: id -> (M, 3) points, or (points, normals) / (points, normals, colors) with
             (M, 3) arrays (normals may be None), all in the model's canonical object frame.
         config: registration parameters (the voxel used for the cache).
+        shapes: id -> the model's :class:`Shape` (same frame), where known: the free-space
+            test ray-casts it (:meth:`ray_depth`).
     """
 
-    def __init__(self, models: Mapping[str, ArrayLike | tuple], config: RegistrationConfig | None = None) -> None:
+    def __init__(self, models: Mapping[str, ArrayLike | tuple], config: RegistrationConfig | None = None,
+                 shapes: Mapping[str, Shape] | None = None) -> None:
         self.config = config or RegistrationConfig()
+        self._shapes = dict(shapes or {})
+        self._scenes: dict[str, o3d.t.geometry.RaycastingScene] = {}
         self._raw: dict[str, tuple[FloatArray, FloatArray | None, FloatArray]] = {}
         for mid, m in models.items():
             if isinstance(m, tuple):
@@ -213,7 +218,39 @@ class ModelLibrary:
             n = int(min(max_points, max(n_points, np.ceil(area / spacing**2))))
             P, C = s.sample_surface(n, rng)
             models[mid] = (P, None, C)
-        return cls(models, config)
+        return cls(models, config, shapes)
+
+    def has_shape(self, model_id: str) -> bool:
+        """Whether the model's shape is known (:meth:`ray_depth` works)."""
+        return model_id in self._shapes
+
+    def ray_depth(self, model_id: str, camera2obj: FloatArray, rays: FloatArray) -> FloatArray:
+        """Depth (camera z) of the model's first surface along camera rays (its shape must be known).
+
+        Args:
+            model_id: the model.
+            camera2obj: (4, 4) the model frame seen from the camera (the model at its
+                hypothesised pose, in the camera's optical frame).
+            rays: (K, 3) ray directions in the camera frame, scaled to z = 1.
+
+        Returns:
+            (K,) depth along each ray's z (inf where it misses the model).
+        """
+        if model_id not in self._scenes:   # one scene per model, in its own frame: rays go into it
+            mesh = self._shapes[model_id].mesh()
+            scene = o3d.t.geometry.RaycastingScene()
+            cpu = o3d.core.Device("CPU:0")
+            scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32), o3d.core.float32, cpu),
+                                o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32), o3d.core.uint32, cpu))
+            self._scenes[model_id] = scene
+        T = np.asarray(camera2obj, dtype=np.float64)
+        obj2camera = np.linalg.inv(T)
+        d = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
+        origin = obj2camera[:3, 3]
+        dirs = d @ obj2camera[:3, :3].T   # a rigid map keeps the ray parameter: t stays the camera z
+        R = np.hstack([np.broadcast_to(origin, dirs.shape), dirs]).astype(np.float32)
+        ans = self._scenes[model_id].cast_rays(o3d.core.Tensor(R, o3d.core.float32, o3d.core.Device("CPU:0")))
+        return np.asarray(ans["t_hit"].numpy(), dtype=np.float64)
 
     @property
     def ids(self) -> tuple[str, ...]:

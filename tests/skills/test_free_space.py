@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -85,6 +87,43 @@ def test_a_model_behind_what_is_seen_is_occluded_not_seen_through() -> None:
     wall = (np.array([-0.3, -0.3, 0.0]), np.array([-0.2, 0.3, 0.6]))      # between the camera and the drive
     depth = _render(T, [DRIVE, wall])
     assert free_space(depth, INTR, T, _surface(*BOOK)).fraction < 0.02
+
+
+def _camera_at(eye: tuple[float, float, float], target: tuple[float, float, float]) -> FloatArray:
+    """(4, 4) world2camera at ``eye`` looking at ``target``."""
+    e = np.asarray(eye, dtype=np.float64)
+    z = np.asarray(target, dtype=np.float64) - e
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = np.column_stack([x, np.cross(z, x), z]), e
+    return T
+
+
+def test_a_surface_seen_at_a_slant_is_not_seen_through_by_its_centre_rays() -> None:
+    # a book standing on its edge (2.2 x 11 x 18 cm), its big faces seen nearly edge-on from 1.4 m
+    # to the side and 1.46 m up, as the head sees one on the floor
+    slab = (np.array([-0.011, -0.055, 0.0]), np.array([0.011, 0.055, 0.18]))
+    wider = (np.array([-0.011, -0.075, 0.0]), np.array([0.011, 0.075, 0.2]))
+    lib = _library({"slab": slab, "wider": wider})
+    T = _camera_at((-0.3, 1.4, 1.46), (0.0, 0.0, 0.09))
+    depth = _render(T, [slab])
+
+    def rays_of(model: str, lo_hi: tuple[FloatArray, FloatArray]) -> Callable[[FloatArray], FloatArray]:
+        world2obj = np.eye(4)
+        world2obj[:3, 3] = (lo_hi[0] + lo_hi[1]) / 2   # the library's boxes are centred
+        return lambda r: lib.ray_depth(model, np.linalg.inv(T) @ world2obj, r)
+
+    assert lib.has_shape("slab") and not ModelLibrary({"pts": np.ones((20, 3))}).has_shape("pts")
+    # the nearest surface point of each pixel: the slant puts it a centimetre before the centre
+    # ray's, and the right model is "seen through" on about a third of its pixels
+    nearest = free_space(depth, INTR, T, _surface(*slab))
+    assert nearest.fraction > 0.2
+    right = free_space(depth, INTR, T, _surface(*slab), centre_depth=rays_of("slab", slab))
+    assert right.pixels > 50 and right.fraction < 0.02
+    too_big = free_space(depth, INTR, T, _surface(*wider), centre_depth=rays_of("wider", wider))
+    assert too_big.fraction > 0.3
 
 
 def test_free_space_checks_its_input() -> None:
