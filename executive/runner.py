@@ -30,6 +30,11 @@ Behaviour = py_trees.behaviour.Behaviour
 class EventLog(py_trees.visitors.VisitorBase):
     """Visits the whole tree after each tick and logs every status change.
 
+    Also a behaviour that finished again with another outcome message since it was last seen
+    (SUCCESS again, within the ticks between two visits): a placement selected again after one
+    was rejected was otherwise missing from the log (the next one's id appeared only when the
+    node was reset, measured in office-2 at 22c5e2e).
+
     Attributes:
         events: ``[{"tick", "behaviour", "type", "from", "to", "feedback"}]``, in order.
     """
@@ -39,6 +44,7 @@ class EventLog(py_trees.visitors.VisitorBase):
         self.tick = 0
         self.events: list[dict[str, Any]] = []
         self._last: dict[Any, str] = {}
+        self._said: dict[Any, str] = {}   # the last finished outcome's message
 
     def initialise(self) -> None:
         """A new tick begins."""
@@ -48,10 +54,14 @@ class EventLog(py_trees.visitors.VisitorBase):
         """Log ``behaviour`` if its status changed since it was last seen."""
         before = self._last.get(behaviour.id, Status.INVALID.value)
         now = behaviour.status.value
-        if now != before:
+        said = str(behaviour.feedback_message)
+        finished = behaviour.status in (Status.SUCCESS, Status.FAILURE)
+        if now != before or (finished and said != self._said.get(behaviour.id)):
             self.events.append({"tick": self.tick, "behaviour": behaviour.name, "type": type(behaviour).__name__,
-                                "from": before, "to": now, "feedback": str(behaviour.feedback_message)})
+                                "from": before, "to": now, "feedback": said})
             self._last[behaviour.id] = now
+        if finished:
+            self._said[behaviour.id] = said
 
     def sweep(self, root: Behaviour) -> None:
         """Visit every node now (after a stop outside a tick)."""

@@ -13,6 +13,12 @@ approach, seed 0): the right model's pixels seen through were 1-9 %, wrong accep
 28-50 % (a mouse taken for toy-01: 30 %; a webcam for dishware-08: 50 %), the exception a
 14 x 12.5 x 1 cm pad against book-02 (5 %, the pad 1 %).
 
+The model's depth at a pixel is that of its surface along the pixel's centre ray (the caller
+ray-casts its shape: :meth:`skills.perception.model_library.ModelLibrary.ray_depth`) or, with
+no shape, the nearest of its surface points in the pixel; the latter lies nearer than the
+centre ray's surface where the surface is seen at a slant, which made a book standing on its
+edge 61 % "seen through" at its right fit (office-3 at 22c5e2e; 0.5 % by its centre rays).
+
 Pure numpy; the frame's depth image and intrinsics come through the robot interface.
 """
 

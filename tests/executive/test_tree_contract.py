@@ -183,6 +183,22 @@ def test_event_log_records_status_changes_and_is_json():
     assert max(e["tick"] for e in rep.events) == rep.ticks
 
 
+def test_event_log_records_a_behaviour_that_finished_again_with_another_outcome():
+    from executive.runner import EventLog
+
+    log = EventLog()
+    leaf = py_trees.behaviours.Success(name="SelectPlacement")
+    for status, said in [(Status.SUCCESS, "obj-1@table"), (Status.SUCCESS, "obj-1@table"),   # unchanged: once
+                         (Status.SUCCESS, "obj-1@rug"),                                       # the next one: logged
+                         (Status.RUNNING, "working"), (Status.RUNNING, "still working"),      # RUNNING: by status
+                         (Status.SUCCESS, "obj-1@rug")]:
+        log.initialise()
+        leaf.status, leaf.feedback_message = status, said
+        log.run(leaf)
+    assert [(e["tick"], e["to"], e["feedback"]) for e in log.events] == [
+        (1, "SUCCESS", "obj-1@table"), (3, "SUCCESS", "obj-1@rug"), (4, "RUNNING", "working"), (6, "SUCCESS", "obj-1@rug")]
+
+
 def test_feasible_order_breaks_cycles_in_input_order():
     assert feasible_order(["a", "b", "c"], {}, {}) == ["a", "b", "c"]
     assert feasible_order(["a", "b", "c"], {"a": "c"}, {}) == ["b", "c", "a"]
