@@ -196,7 +196,8 @@ def test_event_log_records_a_behaviour_that_finished_again_with_another_outcome(
         leaf.status, leaf.feedback_message = status, said
         log.run(leaf)
     assert [(e["tick"], e["to"], e["feedback"]) for e in log.events] == [
-        (1, "SUCCESS", "obj-1@table"), (3, "SUCCESS", "obj-1@rug"), (4, "RUNNING", "working"), (6, "SUCCESS", "obj-1@rug")]
+        (1, "SUCCESS", "obj-1@table"), (3, "SUCCESS", "obj-1@rug"), (4, "RUNNING", "working"),
+        (6, "SUCCESS", "obj-1@rug")]
 
 
 def test_feasible_order_breaks_cycles_in_input_order():
