@@ -220,6 +220,10 @@ class ModelLibrary:
             models[mid] = (P, None, C)
         return cls(models, config, shapes)
 
+    def __getstate__(self) -> dict[str, object]:
+        # open3d's ray-casting scenes do not pickle; they are rebuilt on first use
+        return {**self.__dict__, "_scenes": {}}
+
     def has_shape(self, model_id: str) -> bool:
         """Whether the model's shape is known (:meth:`ray_depth` works)."""
         return model_id in self._shapes

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 from collections.abc import Callable
 
 import numpy as np
@@ -124,6 +125,12 @@ def test_a_surface_seen_at_a_slant_is_not_seen_through_by_its_centre_rays() -> N
     assert right.pixels > 50 and right.fraction < 0.02
     too_big = free_space(depth, INTR, T, _surface(*wider), centre_depth=rays_of("wider", wider))
     assert too_big.fraction > 0.3
+    # the library still pickles once it has ray-cast (its open3d scenes are rebuilt on use)
+    ray, at_centre = np.array([[0.0, 0.0, 1.0]]), np.eye(4)   # the optical axis meets the slab's centre
+    at_centre[2, 3] = 0.09
+    hit = lib.ray_depth("slab", np.linalg.inv(T) @ at_centre, ray)
+    assert np.isfinite(hit).all()
+    assert np.allclose(pickle.loads(pickle.dumps(lib)).ray_depth("slab", np.linalg.inv(T) @ at_centre, ray), hit)
 
 
 def test_free_space_checks_its_input() -> None:
