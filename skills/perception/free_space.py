@@ -93,10 +93,9 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
     if not np.any(inside):
         return FreeSpace(0, 0)
     idx = v[inside] * intrinsics.width + u[inside]
-    # a z-buffer: per pixel the model's nearest surface (its far side is behind what is seen)
-    nearest = np.full(intrinsics.width * intrinsics.height, np.inf)
-    np.minimum.at(nearest, idx, z[inside])
-    covered = np.isfinite(nearest).reshape(intrinsics.height, intrinsics.width)
+    silhouette = np.zeros(intrinsics.width * intrinsics.height, dtype=bool)   # every pixel a point falls in
+    silhouette[idx] = True
+    covered = silhouette.reshape(intrinsics.height, intrinsics.width)
     # its silhouette's pixels do not count: a surface point there rounds to a pixel whose ray
     # may pass beside the object (the right box's own outline was 6 % of its pixels)
     inner = covered.copy()
@@ -107,8 +106,12 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
     inner[[0, -1], :] = False
     inner[:, [0, -1]] = False
     px = np.flatnonzero(inner.ravel())
-    model_depth = nearest[px]
-    if centre_depth is not None and len(px):
+    if centre_depth is None:
+        # a z-buffer: per pixel the model's nearest surface (its far side is behind what is seen)
+        nearest = np.full(intrinsics.width * intrinsics.height, np.inf)
+        np.minimum.at(nearest, idx, z[inside])
+        model_depth = nearest[px]
+    else:
         rays = np.column_stack([(px % intrinsics.width - intrinsics.cx) / intrinsics.fx,
                                 (px // intrinsics.width - intrinsics.cy) / intrinsics.fy, np.ones(len(px))])
         model_depth = np.asarray(centre_depth(rays), dtype=np.float64).reshape(-1)

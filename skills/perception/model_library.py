@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 from scipy.spatial import cKDTree
 
-from placer_core.geometry import FloatArray, check_points
+from placer_core.geometry import FloatArray, check_points, invert_transform
 from placer_core.shapes import Shape
 from skills.perception.clouds import tight_extents, to_o3d, with_normals
 
@@ -240,20 +240,18 @@ class ModelLibrary:
         Returns:
             (K,) depth along each ray's z (inf where it misses the model).
         """
+        cpu = o3d.core.Device("CPU:0")
         if model_id not in self._scenes:   # one scene per model, in its own frame: rays go into it
             mesh = self._shapes[model_id].mesh()
             scene = o3d.t.geometry.RaycastingScene()
-            cpu = o3d.core.Device("CPU:0")
             scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32), o3d.core.float32, cpu),
                                 o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32), o3d.core.uint32, cpu))
             self._scenes[model_id] = scene
-        T = np.asarray(camera2obj, dtype=np.float64)
-        obj2camera = np.linalg.inv(T)
+        obj2camera = invert_transform(np.asarray(camera2obj, dtype=np.float64))
         d = np.asarray(rays, dtype=np.float64).reshape(-1, 3)
-        origin = obj2camera[:3, 3]
         dirs = d @ obj2camera[:3, :3].T   # a rigid map keeps the ray parameter: t stays the camera z
-        R = np.hstack([np.broadcast_to(origin, dirs.shape), dirs]).astype(np.float32)
-        ans = self._scenes[model_id].cast_rays(o3d.core.Tensor(R, o3d.core.float32, o3d.core.Device("CPU:0")))
+        R = np.hstack([np.broadcast_to(obj2camera[:3, 3], dirs.shape), dirs]).astype(np.float32)
+        ans = self._scenes[model_id].cast_rays(o3d.core.Tensor(R, o3d.core.float32, cpu))
         return np.asarray(ans["t_hit"].numpy(), dtype=np.float64)
 
     @property
