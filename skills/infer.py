@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict
 
 from placer_core.candidates import Candidates, Sampler
 from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
-from placer_core.geometry import FloatArray, invert_transform
+from placer_core.geometry import FloatArray, invert_transform, transform_points
 from placer_core.multi import (
     AreaInput,
     MultiConfig,
@@ -96,7 +96,6 @@ class InferConfig(BaseModel):
         max_checks: placements simulated per object by ``check_placement`` (0: none).
         check_rounds: re-solves of the strategy without the chosen placements that failed
             ``check_placement`` (0: the ILP's choice is only re-ordered after the fact).
-        area_points: points sampled per area cloud.
         near_margin: other areas within this of an area's footprint are its obstacles, m.
         seed: sampling seed.
     """
@@ -119,7 +118,6 @@ class InferConfig(BaseModel):
     multi: MultiConfig = MultiConfig(n_raw=80, max_per_pair=40, stack_raw=30, time_limit=20.0, pile_rule=False)
     max_checks: int = 4
     check_rounds: int = 6
-    area_points: int = 6000
     near_margin: float = 0.3
     seed: int = 0
 
@@ -288,14 +286,23 @@ class InferStrategySkill(SkillBase):
     # -- inputs ---------------------------------------------------------------------------
     def _area_input(self, aid: str) -> tuple[AreaInput, CloudDescriptors]:
         if aid not in self._area_desc:
-            from worlds.datasets.multi import is_flat, region_cells  # noqa: PLC0415
+            from worlds.datasets.multi import area_cloud, is_flat, region_cells  # noqa: PLC0415
 
             a = self.areas[aid]
-            rng = np.random.default_rng(self.config.seed)
-            P, C = a.model.shape.sample_surface(self.config.area_points, rng)
-            P = (a.world2area[:3, :3] @ P.T).T + a.world2area[:3, 3]
+            # sampled as theta_s and theta_p's training areas were (their point density): the
+            # curvature histogram depends on it. With 6000 points where training had up to
+            # 30000, theta_p scored book-05 (office-3) +0.95 on the rug and -1.02 on the
+            # office table, against -0.74 and +1.40 on the training sampling, and the
+            # strategy sent three of the six books to the rug (labels: a book on the floor 0).
+            # Described in the area's own frame as they were, its top then raised to the world
+            # height (the base-height feature): the FPFH normals point to the origin and its
+            # voxel grid and the Zernike grid are axis-aligned, so a moved and yawed copy of
+            # the same cloud moved bookshelf-low's score for a book by 0.4 (tidy-small)
+            local, C = area_cloud(a.model, np.eye(4), self.config.seed)
+            P = transform_points(a.world2area, local)
             inp = AreaInput(aid, a.world2area, P, C, region_cells(a.model), is_flat(a.model))
-            self._area_desc[aid] = (inp, describe_cloud(P, C))
+            d = describe_cloud(local, C)
+            self._area_desc[aid] = (inp, replace(d, top=float(np.percentile(P[:, 2], 99))))
         return self._area_desc[aid]
 
     def _object_input(self, oid: str) -> tuple[ObjectInput, CloudDescriptors, ObjectModel]:

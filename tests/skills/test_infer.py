@@ -240,3 +240,19 @@ def test_the_strategy_leaves_out_placements_no_base_pose_reaches(world) -> None:
     assert res.ok and got
     assert all(float(np.hypot(*(p.world2obj[:2, 3] - lo))) > 0.8 for p in got)
     assert got[0].area_id != chosen
+
+
+def test_areas_are_described_as_the_preference_model_was_trained(world) -> None:  # type: ignore[no-untyped-def]
+    # the curvature histogram depends on the cloud's density: an area sampled sparser than
+    # theta_p's training areas got other scores (office-3's rug rose above its tables for books)
+    from worlds.datasets.multi import library_area_descriptors, object_descriptors  # noqa: PLC0415
+
+    K, areas, stab, pref = world
+    sk = InferStrategySkill(K, areas, stab, pref)
+    book = object_descriptors(all_objects()["book-01"])
+    for aid, a in areas.items():
+        _, d = sk._area_input(aid)
+        lib = library_area_descriptors(a.model)
+        assert float(np.abs(d.curv - lib.curv).sum()) < 0.1, aid
+        got, want = pref.decision([(book, d, d.top), (book, lib, lib.top)])
+        assert got == pytest.approx(want, abs=1e-9), aid
