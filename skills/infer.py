@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict
 
 from placer_core.candidates import Candidates, Sampler
 from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
-from placer_core.geometry import FloatArray, invert_transform, transform_points
+from placer_core.geometry import FloatArray, invert_transform
 from placer_core.multi import (
     AreaInput,
     MultiConfig,
@@ -52,6 +52,7 @@ from placer_core.multi import (
     ObjectInput,
     PreferenceModel,
     StabilityModel,
+    describe_area,
     refine_by_check,
 )
 from placer_core.multi import plan as multi_plan
@@ -289,20 +290,16 @@ class InferStrategySkill(SkillBase):
             from worlds.datasets.multi import area_cloud, is_flat, region_cells  # noqa: PLC0415
 
             a = self.areas[aid]
-            # sampled as theta_s and theta_p's training areas were (their point density): the
-            # curvature histogram depends on it. With 6000 points where training had up to
-            # 30000, theta_p scored book-05 (office-3) +0.95 on the rug and -1.02 on the
-            # office table, against -0.74 and +1.40 on the training sampling, and the
-            # strategy sent three of the six books to the rug (labels: a book on the floor 0).
-            # Described in the area's own frame as they were, its top then raised to the world
-            # height (the base-height feature): the FPFH normals point to the origin and its
-            # voxel grid and the Zernike grid are axis-aligned, so a moved and yawed copy of
-            # the same cloud moved bookshelf-low's score for a book by 0.4 (tidy-small)
-            local, C = area_cloud(a.model, np.eye(4), self.config.seed)
-            P = transform_points(a.world2area, local)
+            # sampled (at the training's point density) and described (placer_core's
+            # describe_area, in the area's frame) as theta_s and theta_p's training areas were:
+            # the curvature histogram depends on the density, the FPFH and Zernike descriptors
+            # on the frame. Sampled with 6000 points (training: up to 30000) and described in
+            # the world, theta_p scored book-05 (office-3) +0.95 on the rug and -1.02 on the
+            # office table, against -0.74 and +1.40 as trained, and the strategy sent three
+            # of the six books to the rug (labels: a book on the floor 0)
+            P, C = area_cloud(a.model, a.world2area, self.config.seed)
             inp = AreaInput(aid, a.world2area, P, C, region_cells(a.model), is_flat(a.model))
-            d = describe_cloud(local, C)
-            self._area_desc[aid] = (inp, replace(d, top=float(np.percentile(P[:, 2], 99))))
+            self._area_desc[aid] = (inp, describe_area(inp))
         return self._area_desc[aid]
 
     def _object_input(self, oid: str) -> tuple[ObjectInput, CloudDescriptors, ObjectModel]:

@@ -8,7 +8,15 @@
   re-solved without the failures (:func:`refine_by_check`).
 """
 
-from placer_core.multi.build import MultiPlan, PlanGeometry, build_instance, decode, plan, solve_instance
+from placer_core.multi.build import (
+    MultiPlan,
+    PlanGeometry,
+    build_instance,
+    decode,
+    describe_area,
+    plan,
+    solve_instance,
+)
 from placer_core.multi.check import JointCheck, PlacementCheck, refine_by_check
 from placer_core.multi.learn import PreferenceModel, StabilityModel, paper_weight
 from placer_core.multi.problem import AreaInput, MultiConfig, MultiProblem, ObjectInput, config_index
@@ -25,6 +33,7 @@ __all__ = [
     "PlanGeometry",
     "MultiPlan",
     "build_instance",
+    "describe_area",
     "decode",
     "plan",
     "solve_instance",

@@ -55,7 +55,7 @@ from placer_core.features.config import MULTI_CONFIG
 from placer_core.features.stability import StabilityFeaturizer
 from placer_core.geometry import FloatArray, invert_transform, transform_from, transform_points
 from placer_core.multi.learn import Pair, PreferenceModel, StabilityModel, paper_weight
-from placer_core.multi.problem import ROTATIONS, MultiConfig, MultiProblem, config_index
+from placer_core.multi.problem import ROTATIONS, AreaInput, MultiConfig, MultiProblem, config_index
 from placer_core.strategy import (
     Assignment,
     StrategyInfeasible,
@@ -66,7 +66,7 @@ from placer_core.strategy import (
 )
 
 __all__ = ["PlanGeometry", "MultiPlan", "build_instance", "decode", "plan", "solve_instance", "assemble",
-           "describe_problem", "semantic_scores", "UNPLACED_WEIGHT"]
+           "describe_area", "describe_problem", "semantic_scores", "UNPLACED_WEIGHT"]
 
 UNPLACED_WEIGHT = -50.0
 
@@ -114,22 +114,24 @@ class MultiPlan:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-def describe_problem(problem: MultiProblem) -> tuple[list[CloudDescriptors], list[CloudDescriptors]]:
-    """Semantic descriptors of every object cloud (object frame) and area cloud.
+def describe_area(area: AreaInput) -> CloudDescriptors:
+    """Semantic descriptors of an area's cloud, as the training areas are described.
 
-    An area's cloud is described in a footprint frame (its XY bounding-box centre over the
-    origin, its lowest point at z = 0, world axes), as the training areas are, because the FPFH
-    normals are oriented towards the origin and so are not translation invariant; ``top`` is
-    then set back to the cloud's 99th-percentile height in the world (the base-height feature).
+    The cloud is described in the area's own frame (``world2area``; the training areas were
+    described standing at the origin, unrotated): the FPFH normals are oriented towards the
+    origin, and its voxel grid and the Zernike grid are axis-aligned, so neither a moved nor a
+    yawed copy of a cloud describes the same. ``top`` is then set to the cloud's 99th-percentile
+    height in the world (the base-height feature).
     """
+    pts = np.asarray(area.cloud, dtype=np.float64)
+    d = describe_cloud(transform_points(invert_transform(area.world2area), pts), area.colors)
+    return dataclasses.replace(d, top=float(np.percentile(pts[:, 2], 99)))
+
+
+def describe_problem(problem: MultiProblem) -> tuple[list[CloudDescriptors], list[CloudDescriptors]]:
+    """Semantic descriptors of every object cloud (object frame) and area cloud (:func:`describe_area`)."""
     od = [describe_cloud(o.cloud, o.colors) for o in problem.objects]
-    ad = []
-    for a in problem.areas:
-        pts = np.asarray(a.cloud, dtype=np.float64)
-        shift = np.array([*(0.5 * (pts[:, :2].min(0) + pts[:, :2].max(0))), pts[:, 2].min()])
-        d = describe_cloud(pts - shift, a.colors)
-        ad.append(dataclasses.replace(d, top=float(np.percentile(pts[:, 2], 99))))
-    return od, ad
+    return od, [describe_area(a) for a in problem.areas]
 
 
 def projected_areas(clouds: list[FloatArray]) -> FloatArray:

@@ -8,10 +8,21 @@ import numpy as np
 import pytest
 
 from placer_core.collision import shapes_collide
-from placer_core.multi import MultiConfig, PreferenceModel, StabilityModel, build_instance, decode, paper_weight
-from placer_core.multi.build import describe_problem
+from placer_core.evaluation.semantic import describe_cloud
+from placer_core.geometry import transform_from, transform_points
+from placer_core.multi import (
+    AreaInput,
+    MultiConfig,
+    PreferenceModel,
+    StabilityModel,
+    build_instance,
+    decode,
+    paper_weight,
+)
+from placer_core.multi.build import describe_area, describe_problem
 from placer_core.strategy import check_assignment, solve_ilp
-from worlds.datasets.multi import problem_from_scene
+from worlds.datasets.multi import area_cloud, library_area_descriptors, problem_from_scene
+from worlds.library.areas import all_areas
 from worlds.scene import load_scene
 
 
@@ -23,6 +34,24 @@ def test_paper_weight_is_a_soft_and() -> None:
     # exact value: a + b - log(1 + e^a + e^b)
     assert w[0] == pytest.approx(6.0 - np.log(1 + 2 * np.exp(3.0)))
     np.testing.assert_allclose(paper_weight([1.0], [2.0], "sum"), [3.0])
+
+
+def test_an_area_is_described_in_its_own_frame_as_in_training() -> None:
+    # the training describes a library area standing unrotated at the origin; a scene's copy,
+    # moved and turned 90 degrees, is the same cloud in the world and must describe the same
+    area = all_areas()["bookshelf-low"]
+    local, colors = area_cloud(area, np.eye(4), seed=0)
+    world2area = transform_from([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], (1.3, -0.7, 0.0))
+    d = describe_area(AreaInput("a", world2area, transform_points(world2area, local), colors, (0.1,)))
+    trained = library_area_descriptors(area, seed=0)
+    for f in ("zernike", "color", "curv", "eigen"):
+        np.testing.assert_allclose(getattr(d, f), getattr(trained, f), atol=1e-9, err_msg=f)
+    assert d.top == pytest.approx(trained.top)
+    # FPFH to rounding (a few of its 640k bins move by 0.01 after the round trip to the world);
+    # described in the world, its normals point to another origin: 11 per bin on average
+    assert float(np.abs(d.fpfh - trained.fpfh).mean()) < 0.01
+    moved = describe_cloud(transform_points(world2area, local), colors)
+    assert float(np.abs(moved.fpfh - trained.fpfh).mean()) > 1.0
 
 
 @pytest.fixture(scope="module")
