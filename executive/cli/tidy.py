@@ -64,12 +64,15 @@ def model_library(models: dict[str, Any]) -> Any:
                                     config=RegistrationConfig(max_rmse=0.0045))
 
 
-def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preference: str = "poly"
+def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preference: str | None = None
                     ) -> tuple[Any, Any, dict[str, Any]]:
-    """theta_s, theta_p (its learner: ``preference``) trained on the library objects not in ``exclude`` (pickled)."""
+    """theta_s, theta_p (its learner: ``preference``, by default the missions') trained on the library objects
+    not in ``exclude`` (pickled)."""
+    from executive.mission import DEFAULT_PREFERENCE  # noqa: PLC0415
     from worlds.datasets.cache import cache_root  # noqa: PLC0415
     from worlds.datasets.multi import DATA_VERSION, PREFERENCE_VERSION, train_models  # noqa: PLC0415
 
+    preference = preference or DEFAULT_PREFERENCE
     parts: list[Any] = [sorted(exclude), seed, DATA_VERSION, PREFERENCE_VERSION, preference]
     key = hashlib.sha1(json.dumps(parts).encode()).hexdigest()[:16]
     path = cache_root() / "models" / f"tidy-{key}.pkl"
@@ -524,7 +527,7 @@ def tidy(target: str = typer.Argument(DEFAULT_TARGET, help="scene name/path or m
          quiet: bool = typer.Option(False, "--quiet", help="no progress bar or live tree"),
          preference: str | None = typer.Option(None, "--preference",
                                                help="theta_p's learner: poly or linear (the paper's SVM) or trees "
-                                                    "(default: the mission's, else poly)")) -> None:
+                                                    "(default: the mission's, else trees)")) -> None:
     """Tidy a room (or run a task mission) with the simulated POLAR robot and score the result."""
     from executive.mission import MissionError  # noqa: PLC0415
     from worlds.scene import SceneError  # noqa: PLC0415

@@ -41,12 +41,12 @@ def test_tidy_room_fields_and_request():
     assert (m.scene, m.constraints, m.time_budget_s, m.seed) == ("apt-1", {"book": "bookshelf"}, 1800.0, 0)
     req = mission_request(m)
     assert req.objects is None and req.constraints == {"book": "bookshelf"} and req.target is None
-    assert m.preference == "poly"   # the paper's SVM unless the mission asks for another learner
+    assert m.preference == "trees"   # the boosted trees unless the mission asks for another learner
 
 
 def test_a_mission_chooses_the_preference_learner(tmp_path):
-    m = load_mission(_write(tmp_path, "kind: tidy_room\nscene: a\npreference: trees\n"))
-    assert m.preference == "trees"
+    m = load_mission(_write(tmp_path, "kind: tidy_room\nscene: a\npreference: poly\n"))
+    assert m.preference == "poly"
 
 
 def test_dish_rack_task_and_defaults(tmp_path):
