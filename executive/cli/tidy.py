@@ -66,8 +66,10 @@ def model_library(models: dict[str, Any]) -> Any:
 
 def strategy_models(exclude: set[str], seed: int = 0, log: Any = print, preference: str | None = None
                     ) -> tuple[Any, Any, dict[str, Any]]:
-    """theta_s, theta_p (its learner: ``preference``, by default the missions') trained on the library objects
-    not in ``exclude`` (pickled)."""
+    """theta_s, theta_p trained on the library objects not in ``exclude`` (pickled).
+
+    ``preference``: theta_p's learner, by default the missions' (:data:`executive.mission.DEFAULT_PREFERENCE`).
+    """
     from executive.mission import DEFAULT_PREFERENCE  # noqa: PLC0415
     from worlds.datasets.cache import cache_root  # noqa: PLC0415
     from worlds.datasets.multi import DATA_VERSION, PREFERENCE_VERSION, train_models  # noqa: PLC0415
