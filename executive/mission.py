@@ -40,7 +40,8 @@ from skills.result import FailureReason
 from worlds.catalog import AREA_TYPES, CATEGORIES
 
 MISSIONS_DIR = Path(__file__).parent / "missions"
-DEFAULT_PREFERENCE = "trees"
+Preference = Literal["poly", "linear", "trees"]
+DEFAULT_PREFERENCE: Preference = "trees"
 """theta_p's learner when a mission names none (:class:`TidyRoomMission`)."""
 
 
@@ -86,7 +87,7 @@ class _MissionBase(BaseModel):
     # trees by default (not the paper's learner): with the scenes' objects at their true poses
     # and models, the strategy's first area was correct for 117 of the 138 objects of office-1..3
     # and apt-1 with trees, 94 with the poly SVM (apt-1: 41 against 26 of 51; 394f995)
-    preference: Literal["poly", "linear", "trees"] = Field(
+    preference: Preference = Field(
         default=DEFAULT_PREFERENCE,
         description="theta_p's learner: gradient-boosted trees (default) or the paper's SVM (poly, linear)")
 
