@@ -41,6 +41,7 @@ from worlds.catalog import AREA_TYPES, CATEGORIES
 
 MISSIONS_DIR = Path(__file__).parent / "missions"
 Preference = Literal["poly", "linear", "trees"]
+"""theta_p's learners (:class:`placer_core.multi.PreferenceModel`'s kernels); ``typing.get_args`` lists them."""
 DEFAULT_PREFERENCE: Preference = "trees"
 """theta_p's learner when a mission names none (:class:`TidyRoomMission`)."""
 

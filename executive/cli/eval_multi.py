@@ -12,7 +12,7 @@ from __future__ import annotations
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 import typer
@@ -270,8 +270,11 @@ def scenes(json_path: Path = typer.Option(..., "--json", help="write the results
     """End-to-end test (paper Table "scenes"): St, Co, Sc of ours and the vert / hori / prior baselines."""
     if holdout not in ("scene", "object"):
         raise typer.BadParameter(f"unknown {holdout!r}: expected 'scene' or 'object'", param_hint="--holdout")
-    if preference not in ("poly", "linear", "trees"):
-        raise typer.BadParameter(f"unknown {preference!r}: expected poly, linear or trees", param_hint="--preference")
+    from executive.mission import Preference  # noqa: PLC0415
+
+    learners = get_args(Preference)
+    if preference not in learners:
+        raise typer.BadParameter(f"unknown {preference!r}: expected {', '.join(learners)}", param_hint="--preference")
     if holdout == "object" and folds < 2:
         raise typer.BadParameter(f"needs at least 2 folds, got {folds}", param_hint="--folds")
     from worlds.scene import load_scene  # noqa: PLC0415

@@ -22,7 +22,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 import typer
@@ -531,11 +531,12 @@ def tidy(target: str = typer.Argument(DEFAULT_TARGET, help="scene name/path or m
                                                help="theta_p's learner: poly or linear (the paper's SVM) or trees "
                                                     "(default: the mission's, else trees)")) -> None:
     """Tidy a room (or run a task mission) with the simulated POLAR robot and score the result."""
-    from executive.mission import MissionError  # noqa: PLC0415
+    from executive.mission import MissionError, Preference  # noqa: PLC0415
     from worlds.scene import SceneError  # noqa: PLC0415
 
-    if preference is not None and preference not in ("poly", "linear", "trees"):
-        raise typer.BadParameter(f"unknown {preference!r}: expected poly, linear or trees", param_hint="--preference")
+    learners = get_args(Preference)
+    if preference is not None and preference not in learners:
+        raise typer.BadParameter(f"unknown {preference!r}: expected {', '.join(learners)}", param_hint="--preference")
     try:
         res = run_tidy(target, seed, out, quiet, preference=preference)
     except (MissionError, SceneError) as err:
