@@ -40,7 +40,7 @@ from placer_core.geometry import FloatArray, invert_transform
 from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import GraspGoal
-from skills.grasps import Grasp, grasps_for_pose
+from skills.grasps import Grasp, fingertip_rise, grasps_for_pose
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.perceive import estimate_object_pose
@@ -86,6 +86,9 @@ class GraspConfig(BaseModel):
             plan of its believed centre (up to ``hidden_above`` over it): the place is hidden
             from the head, and the object is grasped at its believed pose; more: it is not
             there (``object_lost``).
+        sweep_substeps, sweep_max_angle: a sweeping close (flat objects, :meth:`GraspSkill._sweep`)
+            re-aims the palm this many times per tick, until the least closed finger is at this
+            proximal angle (rad; the open fingertips meet under the palm's centre at about 0.45).
         centroid_min_points: a close view with this many (and fewer than the 40 the model fit
             needs) points of the object moves its believed position to their centre.
     """
@@ -112,6 +115,8 @@ class GraspConfig(BaseModel):
     hidden_above: float = 0.1
     hidden_min_points: int = 10
     centroid_min_points: int = 15
+    sweep_substeps: int = 4
+    sweep_max_angle: float = 0.6
 
 
 class GraspSkill(SkillBase):
@@ -167,6 +172,8 @@ class GraspSkill(SkillBase):
         self._world2obj = np.eye(4)
         self._was_holding = False
         self._hand2obj = np.eye(4)
+        self._sweeping = False
+        self._sweep_q = np.zeros(7)
         self.info = {}
 
     def _step(self) -> SkillResult:
@@ -237,6 +244,9 @@ class GraspSkill(SkillBase):
         if self._phase == "move":
             return self._move()
         if self._phase == "close":
+            if self._grasp is not None and self._grasp.sweep and self._sweeping:
+                self._sweep()
+                return SkillResult.running("closing along the support")
             if self._tick() < cfg.close_s:
                 return SkillResult.running("closing")
             st = r.hand.state()
@@ -393,6 +403,34 @@ class GraspSkill(SkillBase):
             pts.extend(a + (b - a) * (j / k) for j in range(1, k + 1))
         return [(q, cfg.transit_step) for q in pts[:-1]]   # passed within a step: corners cut little
 
+    def _sweep(self) -> None:
+        """One tick of a sweeping close (:attr:`skills.grasps.Grasp.sweep`): the palm follows the fingers down.
+
+        In ``sweep_substeps`` slices of the tick, the palm's target goes down the approach axis
+        by :func:`skills.grasps.fingertip_rise` of the least closed finger (so no fingertip is
+        driven into the support), by IK from the last target. It ends once that finger passes
+        ``sweep_max_angle`` or every finger touches something; the close then goes on as any
+        other (``close_s`` from the start of the sweep).
+        """
+        r, cfg = self.robot, self.config
+        n = max(1, cfg.max_steps_per_tick // cfg.sweep_substeps)
+        for _ in range(cfg.sweep_substeps):
+            st = r.hand.state()
+            theta = min(st.finger_angles)
+            if theta >= cfg.sweep_max_angle or all(st.contacts):
+                self._sweeping = False
+                break
+            T = self._base2grasp.copy()
+            T[:3, 3] += max(0.0, fingertip_rise(theta)) * T[:3, 2]   # hand z: the approach, into the support
+            res = r.arm.ik(T, self._sweep_q)
+            if res.success:
+                self._sweep_q = res.q
+                r.arm.set_joint_targets(res.q)
+            r.sim_step(n)
+            self._t += n / cfg.physics_hz
+        if self._t >= cfg.close_s:
+            self._sweeping = False
+
     def _lift_queue(self) -> list[tuple[FloatArray, float]]:
         return list(self._lift)
 
@@ -402,6 +440,7 @@ class GraspSkill(SkillBase):
             self._phase, self._t = self._next, 0.0
             if self._next == "close":
                 r.hand.close()
+                self._sweeping, self._sweep_q = True, r.arm.joint_positions()
             return SkillResult.running(f"-> {self._next}")
         q, tol = self._queue[0]
         r.arm.set_joint_targets(q)

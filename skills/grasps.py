@@ -24,12 +24,13 @@ several).  Only geometry of the model is used (no simulator).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from placer_core.geometry import FloatArray, invert_transform, rot_z
 from worlds.catalog import ObjectModel
+from worlds.robot import urdf
 
 #: palm surface to the open fingertips, m: the finger hinges sit 12 mm beyond the palm, then the
 #: proximal (7 cm) and distal (5 cm) links (worlds.robot.urdf; until 2026-12 this read 0.12,
@@ -56,6 +57,26 @@ PINCH_PRESS = 0.007
 FLAT = 0.02
 FLAT_CLEARANCE = 0.001
 
+
+
+def fingertip_rise(theta: float) -> float:
+    """How far a finger's lowest point has risen along the approach axis at proximal angle ``theta``, m.
+
+    The finger as :mod:`worlds.robot.urdf` builds it: the proximal link (``PROXIMAL_LEN``) turns
+    by ``theta`` about its hinge, the distal (``DISTAL_LEN``, ``0.9 * FINGER_THICK`` thick) by
+    ``theta * (1 + DISTAL_RATIO)`` in all; the lowest point is the distal's outer bottom corner.
+    Slightly negative for small angles (the corner swings out and down first), 0 open. At 0.33
+    rad, where the fingers' inner faces reach an 8 mm pen under the palm's centre, 5.0 mm, and
+    the inner bottom corners are 7.0 mm above it: from 1 mm above the floor the fingers close
+    over the pen.
+    """
+    th = float(np.clip(theta, 0.0, np.pi / 2))
+    phi = th * (1.0 + urdf.DISTAL_RATIO)
+    half = 0.45 * urdf.FINGER_THICK
+    deepest = urdf.PROXIMAL_LEN * np.cos(th) + urdf.DISTAL_LEN * np.cos(phi) + half * np.sin(phi)
+    return float(urdf.PROXIMAL_LEN + urdf.DISTAL_LEN - deepest)
+
+
 #: hand z down (-z_obj), hand x along +y_obj
 _TOP = np.column_stack([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 #: hand z along +x_obj (approach from -x), hand x along +y_obj
@@ -74,6 +95,9 @@ class Grasp:
         lift: lift height after closing, m.
         spread: F1/F2 spread, rad (0: both opposite F3; pi/3: a tripod around small round
             objects, which slip through between F1 and F2 otherwise).
+        sweep: while the fingers close, the palm follows them down along the approach by
+            :func:`fingertip_rise` of the least closed finger, so the fingertips sweep along the
+            support instead of rising off it (the flat grasps of objects lower than ``FLAT``).
     """
 
     name: str
@@ -82,6 +106,7 @@ class Grasp:
     approach: float = 0.12
     lift: float = 0.15
     spread: float = 0.0
+    sweep: bool = False
 
     @property
     def hand2obj(self) -> FloatArray:
@@ -92,7 +117,7 @@ class Grasp:
         """The grasp turned by ``yaw`` about the object's z axis."""
         T = np.eye(4)
         T[:3, :3] = rot_z(yaw)
-        return Grasp(self.name, T @ self.obj2hand, self.yaw_free, self.approach, self.lift, self.spread)
+        return replace(self, obj2hand=T @ self.obj2hand)
 
     def variants(self, n_yaw: int = 8) -> list[Grasp]:
         """The grasp and, when ``yaw_free``, its turns about z (``n_yaw`` in all)."""
@@ -140,6 +165,8 @@ def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp
         R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
         out.append(Grasp("top", _pose(R, at)))
         out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), at)))
+    if e[2] < FLAT:
+        out = [replace(g, sweep=True) for g in out]
     if not out and edge:  # wider than the hand both ways: pinch an end
         R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
         z = max(hi[2] + 0.02, lo[2] + FINGER_REACH - PINCH_PRESS)
@@ -217,9 +244,9 @@ def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: floa
             T[:3, :3] = rot_z(a)
             c = np.array([*((P.min(axis=0) + P.max(axis=0)) / 2)[:2], 0.0])
             T[:3, 3] = c - T[:3, :3] @ c  # about the box's vertical axis
-            out.append(Grasp(g.name, obj2rest @ T @ g.obj2hand, False, g.approach, g.lift, g.spread))
+            out.append(replace(g, obj2hand=obj2rest @ T @ g.obj2hand, yaw_free=False))
     return out
 
 
 __all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS",
-           "TRIPOD_SPREAD", "grasps_for", "grasps_for_pose"]
+           "TRIPOD_SPREAD", "fingertip_rise", "grasps_for", "grasps_for_pose"]

@@ -44,7 +44,10 @@ def test_a_gap_narrower_than_the_base_cuts_the_room_in_two() -> None:
     assert not plan_se2(_split_room(0.5), np.array(start), np.array(far), budget).ok
     wide = Reachable(_split_room(1.0), start)
     assert wide.contains(far) and wide.fraction() > 0.99
-    assert plan_se2(_split_room(1.0), np.array(start), np.array(far), budget).ok
+    # OMPL's random stream is process-wide, so the draw depends on the tests run before this one
+    # in the worker: with 3000 checks 14 of 20 draws found the path through the wide gap, with
+    # 10000 and 30000 all 20
+    assert plan_se2(_split_room(1.0), np.array(start), np.array(far), PlannerConfig(max_checks=30000)).ok
 
 
 def test_a_corridor_admits_the_base_lengthwise_only() -> None:

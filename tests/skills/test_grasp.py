@@ -289,6 +289,7 @@ def test_flat_objects_are_gripped_with_the_fingertips_along_the_floor() -> None:
         assert (np.ptp(verts[:, 2]) < FLAT) == flat, oid
         tops = [W @ g.obj2hand for g in grasps_for_pose(m, W) if g.name == "top"]
         assert tops, oid
+        assert all(g.sweep == flat for g in grasps_for_pose(m, W)), oid   # the palm follows the fingers down
         for T in tops:
             clearance = T[2, 3] - FINGER_REACH - verts[:, 2].min()
             if flat:   # the fingertips close along the floor
@@ -320,6 +321,55 @@ def test_grasp_lifts_a_pen_and_an_eraser_from_the_floor(oid: str) -> None:
         res = _run(sk)
         assert res.ok, res.message
         assert body_pose(c, body, com)[2, 3] - z0 > 0.05 and robot.hand.state().holding  # lifted
+
+
+
+def test_fingertip_rise_is_the_lowest_point_of_the_modelled_finger() -> None:
+    # the palm of a sweeping close follows the fingers down by this: it must be the finger's own
+    # lowest point (the distal box's outer corner), else the fingertips dig into the support
+    from placer_core.geometry import transform_points  # noqa: PLC0415
+    from skills.grasps import fingertip_rise  # noqa: PLC0415
+    from worlds.robot.arm_model import ArmModel  # noqa: PLC0415
+
+    arm = ArmModel()
+    parts = arm.hand_parts
+
+    def deepest(theta: float) -> float:   # along the flange's z (the approach), F1..F3 alike at spread 0
+        frames = arm.finger_frames(np.eye(4), (theta, theta, theta))
+        out = []
+        for part, T in zip(parts[1:], frames, strict=True):
+            out.append(transform_points(T, np.asarray(part.shape.parts[0].mesh().vertices))[:, 2].max())
+        return float(max(out))
+
+    open_depth = deepest(0.0)
+    for theta in (0.05, 0.2, 0.3, 0.45, 0.6):
+        assert open_depth - deepest(theta) == pytest.approx(fingertip_rise(theta), abs=1e-6), theta
+    assert fingertip_rise(0.0) == 0.0
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("sweep", [True, False])
+def test_a_pen_is_lifted_from_the_floor_only_when_the_palm_follows_the_closing_fingers(sweep: bool) -> None:
+    # an 8 mm pen lying on the floor: from 1 mm above it the fingertips rose over it while closing
+    # (polar bench grasp: "closed on nothing" with the model known, in office-1 and office-2)
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+
+    m = get_object("stationery-01")
+    with BulletClient() as c:
+        robot = _robot_on_floor(c)
+        body, com = create_body(c, m.shape, m.mass, _lying("stationery-01", (0.62, 0.05)), m.friction)
+        robot.sim_step(120)
+        belief = body_pose(c, body, com)
+        z0 = belief[2, 3]
+        cfg = GraspConfig(refine=False, sweep_max_angle=0.6 if sweep else 0.0)
+        sk = GraspSkill(robot, lambda o: m, lambda o: belief, config=cfg)
+        sk.start(GraspGoal("stationery-01"))
+        res = _run(sk)
+        lifted = bool(body_pose(c, body, com)[2, 3] - z0 > 0.05 and robot.hand.state().holding)
+        assert res.ok == lifted == sweep, res.message
+        if not sweep:
+            assert res.reason == FailureReason.GRASP_FAILED
 
 
 def _top_cloud(oid: str, W: np.ndarray, above: float = 0.004) -> np.ndarray:
