@@ -40,7 +40,7 @@ from placer_core.geometry import FloatArray, invert_transform
 from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import GraspGoal
-from skills.grasps import Grasp, fingertip_rise, grasps_for_pose
+from skills.grasps import FLAT, Grasp, fingertip_rise, grasps_for_pose
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.perceive import estimate_object_pose
@@ -86,6 +86,12 @@ class GraspConfig(BaseModel):
             plan of its believed centre (up to ``hidden_above`` over it): the place is hidden
             from the head, and the object is grasped at its believed pose; more: it is not
             there (``object_lost``).
+        planar_below: an object lower than this (m) as believed is refined by the close view in
+            its x, y and yaw only (it rests on its support, :func:`skills.perceive.estimate_object_pose`
+            ``planar``): its flat grasp is set from its bottom. polar bench grasp on the 19
+            stationery, utensils and computer accessories: lifted 14 / 13 / 9 with the model /
+            box / recognition (12 / 9 / 10 with the free 6-DoF fit); planar for every object, the
+            91 models: 70 / 62 (68 / 66), taller boxes (plates, a glass, toys) lost their tops.
         sweep_substeps, sweep_max_angle: a sweeping close (flat objects, :meth:`GraspSkill._sweep`)
             re-aims the palm this many times per tick, until the least closed finger is at this
             proximal angle (rad; the open fingertips meet under the palm's centre at about 0.45).
@@ -115,6 +121,7 @@ class GraspConfig(BaseModel):
     hidden_above: float = 0.1
     hidden_min_points: int = 10
     centroid_min_points: int = 15
+    planar_below: float = FLAT
     sweep_substeps: int = 4
     sweep_max_angle: float = 0.6
 
@@ -210,7 +217,9 @@ class GraspSkill(SkillBase):
             if not cfg.refine:
                 self._phase = "choose"
                 return SkillResult.running("using the believed pose")
-            est = estimate_object_pose(view, self._world2obj, self._cloud(self._model), colors=colors)
+            M = self._cloud(self._model)
+            low = float(np.ptp(M @ self._world2obj[:3, :3].T[:, 2])) < cfg.planar_below
+            est = estimate_object_pose(view, self._world2obj, M, colors=colors, planar=low)
             self.info["locate_fitness"] = est.fitness
             if est.n_points < 40:
                 if self._hidden(view):

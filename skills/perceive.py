@@ -330,7 +330,8 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
 
 def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
                          radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
-                         yaw_hypotheses: int = 4, colors: FloatArray | None = None) -> PoseEstimate:
+                         yaw_hypotheses: int = 4, colors: FloatArray | None = None,
+                         planar: bool = False) -> PoseEstimate:
     """Refine a believed object pose from a world-frame view.
 
     Args:
@@ -342,6 +343,11 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
         min_fitness: worse fits are failures.
         yaw_hypotheses: initial yaws about the world z tried around the prior.
         colors: (N, 3) RGB in [0, 1] of the view's points, or None (see :func:`crop_object`).
+        planar: the object rests on its support, so only its x, y and yaw are refined: each
+            registration is projected onto the prior's height and tilt, and its fitness is that
+            of the projected pose. A view of a thin object's top registered the box around it by
+            its bottom face (the box sunk 1-2.4 cm into the floor), and a grasp tuned to the
+            millimetre above the support closed over it.
     """
     P = check_points(points_world, "points_world")
     prior = np.asarray(prior_world2obj, dtype=np.float64)
@@ -365,11 +371,24 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
             res = _reg.registration_icp(src, dst, d, T, _reg.TransformationEstimationPointToPoint(),
                                         _reg.ICPConvergenceCriteria(max_iteration=30))
             T = np.asarray(res.transformation, dtype=np.float64)
-        fit = float(_reg.evaluate_registration(src, dst, 0.01, T).fitness)
         est = invert_transform(T) @ init  # observed = inv(T) @ model-at-init
+        if planar:
+            est = _onto_prior_plane(est, prior)
+            fit = float(_reg.evaluate_registration(src, to_o3d(transform_points(est, M)), 0.01, np.eye(4)).fitness)
+        else:
+            fit = float(_reg.evaluate_registration(src, dst, 0.01, T).fitness)
         if out is None or fit > out.fitness:
             out = PoseEstimate(est, fit, len(Q), fit >= min_fitness, Q.mean(axis=0))
     assert out is not None
+    return out
+
+
+def _onto_prior_plane(world2obj: FloatArray, prior: FloatArray) -> FloatArray:
+    """(4, 4) ``world2obj`` with the prior's height and tilt: its x, y and its turn about world z kept."""
+    D = world2obj[:3, :3] @ prior[:3, :3].T   # the refinement's rotation, world frame
+    out = prior.copy()
+    out[:3, :3] = rot_z(float(np.arctan2(D[1, 0], D[0, 0]))) @ prior[:3, :3]
+    out[:2, 3] = world2obj[:2, 3]
     return out
 
 

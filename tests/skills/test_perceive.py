@@ -44,6 +44,31 @@ def test_estimate_object_pose_refines_a_belief_from_a_partial_view() -> None:
     assert not far.ok and far.n_points == 0
 
 
+
+def test_a_planar_refinement_moves_a_thin_box_in_the_floor_plane_only() -> None:
+    # a pen known only by its box: the view shows its top, the box has a bottom face too, and
+    # a free registration may put one on the other (in polar bench grasp the box sank 1-2.4 cm)
+    from placer_core.shapes import Shape, box  # noqa: PLC0415
+
+    rng = np.random.default_rng(4)
+    M = Shape((box((0.16, 0.03, 0.015)),)).sample_surface(3000, rng)[0]
+    true = np.eye(4)
+    true[:3, :3] = rot_z(0.4)
+    true[:3, 3] = (0.65, 0.05, 0.0075)
+    P = transform_points(true, M)
+    P = P[P[:, 2] > 0.004] + rng.normal(0, 0.001, (int((P[:, 2] > 0.004).sum()), 3))   # not its underside
+    floor = np.column_stack([rng.uniform(0.4, 0.9, 3000), rng.uniform(-0.2, 0.3, 3000), rng.normal(0, 0.001, 3000)])
+    prior = true.copy()
+    prior[:2, 3] += (0.012, -0.01)
+    prior[:3, :3] = rot_z(0.12) @ prior[:3, :3]
+    est = estimate_object_pose(np.vstack([P, floor]), prior, M, planar=True)
+    W = est.world2obj
+    assert est.ok and est.fitness > 0.8
+    assert W[2, 3] == prior[2, 3] and W[:3, 2] == pytest.approx(prior[:3, 2], abs=1e-12)   # height and tilt kept
+    assert np.linalg.norm(W[:2, 3] - true[:2, 3]) < 0.006
+    assert abs(np.arctan2(W[1, 0], W[0, 0]) - 0.4) < 0.05 or abs(abs(np.arctan2(W[1, 0], W[0, 0]) - 0.4) - np.pi) < 0.05
+
+
 def test_the_support_is_cut_at_its_own_height_under_a_far_object_when_its_fit_is_tilted() -> None:
     # the floor's RANSAC fit is tilted by noise; 1.3 m from the world origin its height at the
     # origin was 6 mm off, the cut kept the floor around the mug and the pose fit 0.18
