@@ -58,7 +58,6 @@ FLAT = 0.02
 FLAT_CLEARANCE = 0.001
 
 
-
 def fingertip_rise(theta: float) -> float:
     """How far a finger's lowest point has risen along the approach axis at proximal angle ``theta``, m.
 
