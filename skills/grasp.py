@@ -19,7 +19,9 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    A grasp that slipped or missed ``max_grasp_failures`` times on the object is not tried
    again; none left -> ``no_grasp``;
 4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
-   -> ``grasp_failed`` (the hand opens and backs off);
+   -> ``grasp_failed`` (the hand opens and backs off). A flat grasp (``Grasp.sweep``) lowers
+   the palm as the fingers close, so the fingertips stay along the support (:meth:`_sweep`);
+   a low object's close view refines only its x, y and yaw (``planar_below``);
 5. **lift** straight up and hold still for ``hold_s``; the fingers lose the object
    (``hand.state().holding`` false) -> ``grasp_slipped``; optionally the object is still
    observed at its pick position (``confirm_view``) -> ``grasp_slipped``.
