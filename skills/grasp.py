@@ -4,8 +4,8 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
 
 1. **locate**: look at the believed object pose (``belief(object_id)``, from the executive's
    world model, never simulator truth), capture one frame and refine the pose with
-   :func:`skills.perception.perceive.estimate_object_pose` (model cloud ICP); no belief or
-   nothing there -> ``object_lost``;
+   :func:`skills.perceive.estimate_object_pose` (model cloud ICP; for an object lower than
+   ``planar_below`` its x, y and yaw only); no belief or nothing there -> ``object_lost``;
 2. **choose**: the object's predefined grasps for the way it lies now
    (:func:`skills.grasps.grasps_for_pose`: top-down ones of its box when it has fallen over;
    yaw variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
@@ -21,7 +21,6 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
 4. **close**: close the fingers and wait until they stop; not ``holding`` by finger sensing
    -> ``grasp_failed`` (the hand opens and backs off). A flat grasp (``Grasp.sweep``) lowers
    the palm as the fingers close, so the fingertips stay along the support (:meth:`_sweep`);
-   a low object's close view refines only its x, y and yaw (``planar_below``);
 5. **lift** straight up and hold still for ``hold_s``; the fingers lose the object
    (``hand.state().holding`` false) -> ``grasp_slipped``; optionally the object is still
    observed at its pick position (``confirm_view``) -> ``grasp_slipped``.
