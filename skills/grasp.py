@@ -89,7 +89,7 @@ class GraspConfig(BaseModel):
             there (``object_lost``).
         planar_below: an object lower than this (m) as believed is refined by the close view in
             its x, y and yaw only (it rests on its support, :func:`skills.perceive.estimate_object_pose`
-            ``planar``): its flat grasp is set from its bottom. polar bench grasp on the 19
+            ``planar_below``): its flat grasp is set from its bottom. polar bench grasp on the 19
             stationery, utensils and computer accessories: lifted 14 / 13 / 9 with the model /
             box / recognition (12 / 9 / 10 with the free 6-DoF fit); planar for every object, the
             91 models: 70 / 62 (68 / 66), taller boxes (plates, a glass, toys) lost their tops.
@@ -218,9 +218,8 @@ class GraspSkill(SkillBase):
             if not cfg.refine:
                 self._phase = "choose"
                 return SkillResult.running("using the believed pose")
-            M = self._cloud(self._model)
-            low = float(np.ptp(M @ self._world2obj[:3, :3].T[:, 2])) < cfg.planar_below
-            est = estimate_object_pose(view, self._world2obj, M, colors=colors, planar=low)
+            est = estimate_object_pose(view, self._world2obj, self._cloud(self._model), colors=colors,
+                                       planar_below=cfg.planar_below)
             self.info["locate_fitness"] = est.fitness
             if est.n_points < 40:
                 if self._hidden(view):
@@ -254,7 +253,7 @@ class GraspSkill(SkillBase):
         if self._phase == "move":
             return self._move()
         if self._phase == "close":
-            if self._grasp is not None and self._grasp.sweep and self._sweeping:
+            if self._sweeping:
                 self._sweep()
                 return SkillResult.running("closing along the support")
             if self._tick() < cfg.close_s:
@@ -450,7 +449,8 @@ class GraspSkill(SkillBase):
             self._phase, self._t = self._next, 0.0
             if self._next == "close":
                 r.hand.close()
-                self._sweeping, self._sweep_q = True, r.arm.joint_positions()
+                self._sweeping = self._grasp is not None and self._grasp.sweep
+                self._sweep_q = r.arm.joint_positions()
             return SkillResult.running(f"-> {self._next}")
         q, tol = self._queue[0]
         r.arm.set_joint_targets(q)

@@ -331,7 +331,7 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
 def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
                          radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
                          yaw_hypotheses: int = 4, colors: FloatArray | None = None,
-                         planar: bool = False) -> PoseEstimate:
+                         planar_below: float = 0.0) -> PoseEstimate:
     """Refine a believed object pose from a world-frame view.
 
     Args:
@@ -343,16 +343,17 @@ def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, 
         min_fitness: worse fits are failures.
         yaw_hypotheses: initial yaws about the world z tried around the prior.
         colors: (N, 3) RGB in [0, 1] of the view's points, or None (see :func:`crop_object`).
-        planar: the object rests on its support, so only its x, y and yaw are refined: each
-            registration is projected onto the prior's height and tilt, and its fitness is that
-            of the projected pose. A view of a thin object's top registered the box around it by
-            its bottom face (the box sunk 1-2.4 cm into the floor), and a grasp tuned to the
-            millimetre above the support closed over it.
+        planar_below: an object lower than this (m) at the prior rests on its support, so only
+            its x, y and yaw are refined: each registration is projected onto the prior's height
+            and tilt, and its fitness is that of the projected pose (0: never). A view of a thin
+            object's top registered the box around it by its bottom face (the box sunk 1-2.4 cm
+            into the floor), and a grasp tuned to the millimetre above the support closed over it.
     """
     P = check_points(points_world, "points_world")
     prior = np.asarray(prior_world2obj, dtype=np.float64)
     M = check_points(model_points, "model_points")
     h = float(np.ptp(transform_points(prior, M)[:, 2])) if len(M) else 0.2
+    planar = h < planar_below
     c = prior[:3, 3]
     Q = crop_object(P, c, radius, h, min_points, colors=colors)
     if len(Q) < min_points:

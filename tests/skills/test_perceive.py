@@ -61,7 +61,7 @@ def test_a_planar_refinement_moves_a_thin_box_in_the_floor_plane_only() -> None:
     prior = true.copy()
     prior[:2, 3] += (0.012, -0.01)
     prior[:3, :3] = rot_z(0.12) @ prior[:3, :3]
-    est = estimate_object_pose(np.vstack([P, floor]), prior, M, planar=True)
+    est = estimate_object_pose(np.vstack([P, floor]), prior, M, planar_below=0.02)   # 1.5 cm high
     W = est.world2obj
     assert est.ok and est.fitness > 0.8
     assert W[2, 3] == prior[2, 3] and W[:3, 2] == pytest.approx(prior[:3, 2], abs=1e-12)   # height and tilt kept
