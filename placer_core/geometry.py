@@ -123,6 +123,19 @@ def rot_z(a: float) -> FloatArray:
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=np.float64)
 
 
+def yaw_of(R: ArrayLike) -> float:
+    """Heading in radians (-pi, pi] of a rotation about world z: the angle of its x axis in the XY plane.
+
+    ``R`` is a (3, 3) rotation or a (4, 4) pose (its rotation is read). For a tilted rotation
+    this is the heading of its x axis's projection, what a base pose or a resting object's
+    turn means; undefined (0) when x points straight up or down.
+    """
+    A = np.asarray(R, dtype=np.float64)
+    if A.shape not in ((3, 3), (4, 4)):
+        raise ValueError(f"yaw_of: expected a (3, 3) rotation or (4, 4) pose, got shape {A.shape}")
+    return float(np.arctan2(A[1, 0], A[0, 0]))
+
+
 def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> float:
     """Angle in radians of the relative rotation between two (3, 3) rotations."""
     Rr = np.asarray(R_a).T @ np.asarray(R_b)

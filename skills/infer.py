@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict
 
 from placer_core.candidates import Candidates, Sampler
 from placer_core.evaluation.semantic import CloudDescriptors, describe_cloud
-from placer_core.geometry import FloatArray, invert_transform
+from placer_core.geometry import FloatArray, invert_transform, yaw_of
 from placer_core.multi import (
     AreaInput,
     MultiConfig,
@@ -428,7 +428,7 @@ class InferStrategySkill(SkillBase):
     @staticmethod
     def _placement(oid: str, area: str, W: FloatArray, score: float, support: str | None, how: str) -> Placement:
         x, y, z = (float(v) for v in W[:3, 3])
-        yaw = float(np.degrees(np.arctan2(W[1, 0], W[0, 0])))
+        yaw = float(np.degrees(yaw_of(W)))
         up = tuple(int(round(float(v))) for v in W[2, :3])
         pid = f"{oid}@{area}:{x:.2f},{y:.2f},{z:.2f},{yaw:.0f},{up}" + (f"^{support}" if support else "")
         return Placement(id=pid, object_id=oid, area_id=area, world2obj=np.array(W, dtype=np.float64),

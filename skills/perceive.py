@@ -24,7 +24,7 @@ import numpy as np
 import open3d as o3d
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_points
+from placer_core.geometry import FloatArray, check_points, invert_transform, rot_z, transform_points, yaw_of
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PerceiveObjectGoal
 from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, capture_object
@@ -388,7 +388,7 @@ def _onto_prior_plane(world2obj: FloatArray, prior: FloatArray) -> FloatArray:
     """(4, 4) ``world2obj`` with the prior's height and tilt: its x, y and its turn about world z kept."""
     D = world2obj[:3, :3] @ prior[:3, :3].T   # the refinement's rotation, world frame
     out = prior.copy()
-    out[:3, :3] = rot_z(float(np.arctan2(D[1, 0], D[0, 0]))) @ prior[:3, :3]
+    out[:3, :3] = rot_z(yaw_of(D)) @ prior[:3, :3]
     out[:2, 3] = world2obj[:2, 3]
     return out
 

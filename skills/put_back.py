@@ -33,7 +33,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from placer_core.collision import shapes_collide
-from placer_core.geometry import FloatArray, rot_z, transform_points
+from placer_core.geometry import FloatArray, rot_z, transform_points, yaw_of
 from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlaceGoal, Placement, PlanGoal, PutBackGoal
@@ -118,7 +118,7 @@ def _facing(like: FloatArray, obj2hand: FloatArray | None, world2base: FloatArra
     if Rh[2, 2] > -0.9:          # not a top-down hand
         return R
     want = float(np.arctan2(xy[1] - world2base[1, 3], xy[0] - world2base[0, 3])) + turn
-    return rot_z(want - float(np.arctan2(Rh[1, 0], Rh[0, 0]))) @ R
+    return rot_z(want - yaw_of(Rh)) @ R
 
 
 class PutBackSkill(SkillBase):

@@ -20,7 +20,7 @@ import numpy as np
 import typer
 
 from executive.cli.output import emit
-from placer_core.geometry import FloatArray, invert_transform, rot_x, rot_z, transform_from
+from placer_core.geometry import FloatArray, invert_transform, rot_x, rot_z, transform_from, yaw_of
 from worlds.scene import Scene
 
 #: hand pointing down with its closing axis across the base's forward direction
@@ -40,7 +40,7 @@ def base_pose_in_front(scene: Scene, area_id: str, standoff: float = 0.08) -> Fl
     hx, hy = scene.room.size[0] / 2, scene.room.size[1] / 2
     best: tuple[float, FloatArray] | None = None
     for k in range(4):
-        ang = np.arctan2(area.world2area[1, 0], area.world2area[0, 0]) + k * np.pi / 2
+        ang = yaw_of(area.world2area) + k * np.pi / 2
         d = np.array([np.cos(ang), np.sin(ang)])
         free = min((hx - np.sign(d[0]) * centre[0]) / abs(d[0]) if abs(d[0]) > 1e-6 else np.inf,
                    (hy - np.sign(d[1]) * centre[1]) / abs(d[1]) if abs(d[1]) > 1e-6 else np.inf)
@@ -141,12 +141,12 @@ def run_motion_bench(scenes: list[str], per_area: int, planner: str, time_limit:
                 side = w2b[:3, 1]
                 w2b[:3, 3] += side * float(np.dot(w2o[:3, 3] - w2b[:3, 3], side))
                 for jn, v in zip(("base_x", "base_y", "base_yaw"),
-                                 (w2b[0, 3], w2b[1, 3], np.arctan2(w2b[1, 0], w2b[0, 0])), strict=True):
+                                 (w2b[0, 3], w2b[1, 3], yaw_of(w2b)), strict=True):
                     client.resetJointState(robot.body, robot.joints.joint[jn], float(v))
                 robot.base.reset_odometry(w2b)
                 robot.arm.reset(q_ready)
                 top = float(np.max((obj.shape.mesh().vertices @ w2o[:3, :3].T)[:, 2]))
-                yaw = float(np.arctan2(w2b[1, 0], w2b[0, 0]))
+                yaw = yaw_of(w2b)
                 pl = Placement(f"{obj.id}@{area.id}#{attempt}", obj.id, area.id, world2obj=w2o)
                 t0 = time.perf_counter()
                 for pitch in (0.0, 0.6, 1.0):   # grasp variants, palm down first

@@ -14,7 +14,7 @@ import numpy as np
 import typer
 
 from executive.cli.output import emit
-from placer_core.geometry import FloatArray
+from placer_core.geometry import FloatArray, yaw_of
 
 
 def navigate(goals: int = typer.Option(5, help="random goals per scene"),
@@ -80,7 +80,7 @@ def navigate(goals: int = typer.Option(5, help="random goals per scene"),
                                err_after_deg=after[1], corrections=r.data.get("corrections"),
                                drive_wall_s=time.perf_counter() - t0)
                     start = np.array([robot.base.odometry()[0, 3], robot.base.odometry()[1, 3],
-                                      np.arctan2(robot.base.odometry()[1, 0], robot.base.odometry()[0, 0])])
+                                      yaw_of(robot.base.odometry())])
                 rows.append(row)
 
     def med(key: str) -> float | None:

@@ -26,7 +26,7 @@ from pydantic import BaseModel, ConfigDict
 from scipy.ndimage import distance_transform_edt
 from scipy.spatial import ConvexHull, QhullError
 
-from placer_core.geometry import FloatArray, transform_points
+from placer_core.geometry import FloatArray, transform_points, yaw_of
 from placer_core.shapes import Shape
 
 #: A short float vector (an SE(2) pose ``(x, y, yaw)``, an XY point): a tuple/list or a float array.
@@ -249,7 +249,7 @@ def clear_of_base(static_map: FootprintMap, pieces: list[tuple[Shape, FloatArray
     """
     fc = static_map.config
     base = np.asarray(world2base, dtype=np.float64)
-    start = (float(base[0, 3]), float(base[1, 3]), math.atan2(float(base[1, 0]), float(base[0, 0])))
+    start = (float(base[0, 3]), float(base[1, 3]), yaw_of(base))
     hx, hy = fc.base_length / 2 + 0.1, fc.base_width / 2 + 0.1
     R, t = base[:3, :3], base[:3, 3]
     keep = []

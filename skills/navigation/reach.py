@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray
+from placer_core.geometry import FloatArray, yaw_of
 from skills.navigation.footprint import FloatsLike, FootprintMap
 from skills.navigation.planner import wrap
 
@@ -113,7 +113,7 @@ def se2_matrix(pose: FloatsLike) -> FloatArray:
 
 def se2_of(T: FloatArray) -> FloatArray:
     """(3,) x, y, yaw of a (4, 4) pose."""
-    return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+    return np.array([T[0, 3], T[1, 3], yaw_of(T)])
 
 
 __all__ = ["ReachConfig", "candidate_poses", "se2_matrix", "se2_of", "select_base_pose"]

@@ -35,7 +35,15 @@ from kiss_icp.registration import Registration
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform, rot_z, transform_points
+from placer_core.geometry import (
+    FloatArray,
+    check_points,
+    check_transform,
+    invert_transform,
+    rot_z,
+    transform_points,
+    yaw_of,
+)
 from skills.perception.clouds import o3d_threads, points_of, to_o3d, with_normals
 from skills.perception.results import Localisation, Reason
 
@@ -77,14 +85,10 @@ def _prepare_scan(scan_sensor: FloatArray, cfg: LocalisationConfig) -> FloatArra
     return points_of(to_o3d(P).voxel_down_sample(cfg.scan_voxel)) if len(P) else P
 
 
-def _yaw(R: FloatArray) -> float:
-    return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
 def planar_correction(world2base_guess: FloatArray, world2base_est: FloatArray) -> FloatArray:
     """``world2base_est`` reduced to SE(2): x, y, yaw from the estimate; z, roll, pitch from the guess."""
     out = world2base_guess.copy()
-    dyaw = _yaw(world2base_est[:3, :3]) - _yaw(world2base_guess[:3, :3])
+    dyaw = yaw_of(world2base_est[:3, :3]) - yaw_of(world2base_guess[:3, :3])
     out[:3, :3] = rot_z(dyaw) @ world2base_guess[:3, :3]
     out[:2, 3] = world2base_est[:2, 3]
     return out

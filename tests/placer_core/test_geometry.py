@@ -41,3 +41,12 @@ def test_axis_angle_to_up():
     assert g.axis_angle_to_up(np.eye(3)) == pytest.approx(0.0)
     assert g.axis_angle_to_up(g.rot_x(np.pi / 2)) == pytest.approx(90.0)
     assert g.axis_angle_to_up(g.rot_x(np.pi)) == pytest.approx(180.0)
+
+
+def test_yaw_of_reads_the_heading_of_a_rotation_or_pose():
+    for a in (-3.0, -1.2, 0.0, 0.7, 3.1):
+        assert np.isclose(g.yaw_of(g.rot_z(a)), a)
+        # a tilt about the object's own x keeps its heading; a pose's rotation part is read
+        assert np.isclose(g.yaw_of(g.transform_from(g.rot_z(a) @ g.rot_x(0.4), (1.0, 2.0, 3.0))), a)
+    with pytest.raises(ValueError, match=r"\(3, 3\) rotation or \(4, 4\) pose"):
+        g.yaw_of(np.eye(2))

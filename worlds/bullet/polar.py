@@ -23,7 +23,7 @@ import numpy as np
 import pybullet as p
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import invert_transform, matrix_to_quat, quat_to_matrix, rot_z
+from placer_core.geometry import invert_transform, matrix_to_quat, quat_to_matrix, rot_z, yaw_of
 from worlds.bullet.client import BulletClient
 from worlds.bullet.kinect import Kinect, KinectConfig
 from worlds.robot import kinematics as kin
@@ -75,7 +75,7 @@ class PolarConfig(BaseModel):
 
 
 def _planar(T: FloatArray) -> tuple[float, float, float]:
-    return float(T[0, 3]), float(T[1, 3]), float(np.arctan2(T[1, 0], T[0, 0]))
+    return float(T[0, 3]), float(T[1, 3]), yaw_of(T)
 
 
 def _from_planar(x: float, y: float, yaw: float) -> FloatArray:
