@@ -20,6 +20,17 @@ bench's navigate approach, seed 0, the Kinect at half resolution):
   there: in office-1 seed 0 at 4b6f062 a mouse taken for toy-05, a drive for book-01 and a
   webcam for toy-06 were each given up ``no_grasp``, while the grasp of their observed box
   lifted all three (polar bench grasp --modes kinect).
+- **No fit that sinks into its support or floats over it**: an object found resting on a
+  known support (the floor) rests on it, so a fit whose model's lowest point lies more than
+  ``support_tol`` above or below the support's height is not believed
+  (:func:`support_gap`). Measured with polar bench grasp --modes recognise at 377acd0 (all 91
+  models, one trial each): the accepted fits of the right model lay within 5 mm of the
+  floor for 66 of 68 (the other two 5.4 mm, a mug, and 20 mm, a toy's second fit), those of
+  other models within 10 mm for 115 of 177. The wrong picks grasped at their fit and lost
+  sank 28-35 mm into the floor (a spoon taken for a lying bottle, two forks for a
+  flashlight), as in office-1 seed 0 (a highlighter's fit as a bottle 25 mm under the floor,
+  a USB dongle's 15 mm, a stapler's as a hat 89 mm, a book's as a glove 15 mm over it: each
+  missed or slipped).
 """
 
 from __future__ import annotations
@@ -55,6 +66,8 @@ class CloseRecognitionConfig(BaseModel):
     max_seen_through: float = 0.15
     #: believed fits within this fitness of the best are told apart by how little is seen through
     fitness_tie: float = 0.02
+    #: a fit whose model's lowest point lies farther than this (m) from the known support is not believed
+    support_tol: float = 0.01
 
 
 def close_view_points(robot: Robot, view: FloatArray, colors: FloatArray, centre: FloatArray, self_margin: float,
@@ -92,9 +105,19 @@ def seen_through(frame: CameraFrame, library: ModelLibrary, c: Candidate, tol: f
     return free_space(frame.depth, frame.intrinsics, frame.world2camera, surface, tol, centre_depth)
 
 
+def support_gap(library: ModelLibrary, c: Candidate, support_z: float) -> float:
+    """Height (m) of candidate ``c``'s model's lowest point over ``support_z`` (negative: sunk into it).
+
+    ``c.obj2hand`` maps the world into the model frame (the world is the "hand" frame here).
+    """
+    lowest = transform_points(invert_transform(c.obj2hand), library.prepared(c.model_id).points)[:, 2].min()
+    return float(lowest) - float(support_z)
+
+
 def recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set[str],
                         admit: Callable[[Candidate], float] | None = None, fitness_tie: float = 0.02,
-                        max_seen_through: float = 1.0) -> ObjectObservation:
+                        max_seen_through: float = 1.0, rests: Callable[[Candidate], bool] | None = None
+                        ) -> ObjectObservation:
     """The library model that fits ``points`` (N, 3, world; the world is the "hand" frame here), ``rejected`` left out.
 
     Args:
@@ -104,6 +127,8 @@ def recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set
         admit: candidate -> the fraction of its model seen through (None: no free-space test).
         fitness_tie: accepted fits within this of the best accepted one are contenders.
         max_seen_through: contenders seen through more than this are dropped.
+        rests: candidate -> whether its model rests on the known support (None: no test);
+            those that do not are dropped with the fits that fail the registration's thresholds.
 
     Returns:
         the observation (model cloud and pose in the world) of the best contender, or the raw
@@ -114,7 +139,7 @@ def recognise_excluding(points: FloatArray, library: ModelLibrary, rejected: set
         return ObjectObservation(points, C, unmodelled_pose(points), None, 0.0, float("inf"), Reason.TOO_FEW_POINTS)
     ids = [m for m in library.candidates(tight_extents(points)) if m not in rejected]
     cands = register_candidates(points, library, ids) if ids else []
-    accepted = [c for c in cands if c.accepted(library.config)]
+    accepted = [c for c in cands if c.accepted(library.config) and (rests is None or rests(c))]
     best: Candidate | None = None
     if accepted and admit is None:
         best = accepted[0]
@@ -151,7 +176,8 @@ def clouds_to_try(close: FloatArray, cluster: FloatArray | None, moved: bool,
 
 def recognise_close(close: FloatArray, cluster: FloatArray | None, moved: bool, library: ModelLibrary,
                     rejected: set[str], frame: CameraFrame | None,
-                    cfg: CloseRecognitionConfig | None = None) -> tuple[ObjectObservation | None, FloatArray]:
+                    cfg: CloseRecognitionConfig | None = None, support_z: float | None = None
+                    ) -> tuple[ObjectObservation | None, FloatArray]:
     """Register the clouds of :func:`clouds_to_try` in turn until one gives a believed model.
 
     Args:
@@ -162,6 +188,8 @@ def recognise_close(close: FloatArray, cluster: FloatArray | None, moved: bool, 
         rejected: model ids doubted on this object.
         frame: the close view's frame, for the free-space test (None: no test).
         cfg: parameters.
+        support_z: the world height of the surface the object rests on, when known (the
+            floor: 0): fits whose model is not within ``support_tol`` of it are not believed.
 
     Returns:
         ``(observation, points)``: the last registration's observation (None when no cloud had
@@ -169,16 +197,18 @@ def recognise_close(close: FloatArray, cluster: FloatArray | None, moved: bool, 
     """
     rc = cfg or CloseRecognitionConfig()
     admit = None if frame is None else (lambda c: seen_through(frame, library, c, rc.free_space_tol).fraction)
+    rests = None if support_z is None else (
+        lambda c: abs(support_gap(library, c, support_z)) <= rc.support_tol)
     obs, pts = None, close
     for cand in clouds_to_try(close, cluster, moved, rc.close_min_points):
         if len(cand) < 40:
             continue
         pts = cand
-        obs = recognise_excluding(pts, library, rejected, admit, rc.fitness_tie, rc.max_seen_through)
+        obs = recognise_excluding(pts, library, rejected, admit, rc.fitness_tie, rc.max_seen_through, rests)
         if obs.model_id is not None:
             break
     return obs, pts
 
 
 __all__ = ["CROP_HEIGHT", "CROP_RADIUS", "CloseRecognitionConfig", "close_view_points", "clouds_to_try",
-           "recognise_close", "recognise_excluding", "seen_through"]
+           "recognise_close", "recognise_excluding", "seen_through", "support_gap"]

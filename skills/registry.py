@@ -517,8 +517,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         # cluster, then the cluster alone (the small bottle registers from its cluster at fitness
         # 0.96, fused with a 19-point sliver at 0.65). No fit the close frame sees through is
         # believed (skills.close_recognition).
+        # only the floor's height is known for sure (a piece of furniture's top under the
+        # object is not looked up yet): objects on furniture are recognised without the test
         obs, pts = recognise_close(pts, o.cloud, moved, library, st.rejected.get(oid, set()), frame,
-                                   cfg.close_recognition)
+                                   cfg.close_recognition, support_z=0.0 if o.support == "floor" else None)
         if obs is None:
             st.events.append(f"{oid}: not recognised from close range (too few points)")
             return False

@@ -199,7 +199,7 @@ def _close_recogniser(robot: Any, seen: Any, belief: Any, out: dict[str, Any]) -
 
     def recognise(_oid: str, view: Any, colors: Any, frame: Any) -> bool:
         pts, _, _ = close_view_points(robot, view, colors, belief[:3, 3], SkillSettings().self_margin)
-        obs, _ = recognise_close(pts, seen, False, library, set(), frame)
+        obs, _ = recognise_close(pts, seen, False, library, set(), frame, support_z=0.0)   # on the floor
         out["points"] = len(pts)
         if obs is None or obs.model_id is None:
             return False

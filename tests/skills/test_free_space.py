@@ -10,9 +10,9 @@ import pytest
 
 from placer_core.geometry import FloatArray
 from placer_core.shapes import Shape, box
-from skills.close_recognition import clouds_to_try, recognise_excluding, seen_through
+from skills.close_recognition import clouds_to_try, recognise_close, recognise_excluding, seen_through, support_gap
 from skills.perception.free_space import free_space
-from skills.perception.registration import ModelLibrary, RegistrationConfig
+from skills.perception.registration import Candidate, ModelLibrary, RegistrationConfig
 from worlds.robot.interface import CameraFrame, CameraIntrinsics
 
 INTR = CameraIntrinsics().scaled(0.5)   # the tidy's Kinect: 320 x 240
@@ -171,6 +171,39 @@ def test_a_look_alike_the_camera_sees_through_is_not_believed() -> None:
     assert obs.model_id == "drive"
     assert np.allclose(obs.hand2obj[:3, 3], [0.0, 0.0, 0.01], atol=0.01)
     assert recognise_excluding(drive, both, {"drive"}, lambda c: 0.0).model_id == "lookalike"   # rejected: left out
+
+
+#: 13 x 9 x 3.5 cm: its top and upper sides explain the drive's top view (fitness 1, accepted,
+#: nothing seen through: what it adds lies under the floor, hidden), 15 mm sunk into the floor
+DEEP = (np.array([-0.065, -0.045, 0.0]), np.array([0.065, 0.045, 0.035]))
+
+
+def test_a_look_alike_sunk_into_the_floor_is_not_believed() -> None:
+    T = _camera()
+    frame = _frame(T, _render(T, [DRIVE]))
+    drive = frame.points[frame.points[:, 2] > 0.004]
+    only_deep = _library({"deep": DEEP})
+    admit = lambda c: seen_through(frame, only_deep, c, 0.01).fraction   # noqa: E731
+    fooled = recognise_excluding(drive, only_deep, set(), admit, max_seen_through=0.15)
+    assert fooled.model_id == "deep"                                   # the free-space test cannot tell
+    assert np.isclose(fooled.hand2obj[2, 3], 0.0025, atol=0.003)       # its centre 15 mm too low
+    obs, _ = recognise_close(drive, None, False, only_deep, set(), frame, support_z=0.0)
+    assert obs is not None and obs.model_id is None                    # on the floor: not believed
+    obs, _ = recognise_close(drive, None, False, only_deep, set(), frame, support_z=None)
+    assert obs is not None and obs.model_id == "deep"                  # no support known: no test
+    both = _library({"deep": DEEP, "drive": DRIVE})
+    obs, _ = recognise_close(drive, None, False, both, set(), frame, support_z=0.0)
+    assert obs is not None and obs.model_id == "drive"
+    assert abs(obs.hand2obj[2, 3] - 0.01) < 0.003
+
+
+def test_support_gap_is_the_height_of_the_models_lowest_point_over_the_support() -> None:
+    lib = _library({"deep": DEEP})
+    world2obj = np.eye(4)
+    world2obj[:3, 3] = (0.3, -0.2, 0.0175 - 0.015)                     # centred box, 15 mm sunk
+    c = Candidate("deep", np.linalg.inv(world2obj), 1.0, 0.0, 1.0, 0.0)   # obj2hand maps the world in
+    assert np.isclose(support_gap(lib, c, 0.0), -0.015, atol=1e-3)
+    assert np.isclose(support_gap(lib, c, -0.02), 0.005, atol=1e-3)
 
 
 
