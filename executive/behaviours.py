@@ -703,7 +703,11 @@ class CountRecovery(py_trees.behaviour.Behaviour):
 
 
 class RecordOutcome(py_trees.behaviour.Behaviour):
-    """Record what became of the current object: "placed" or "gave_up" (with the reason why)."""
+    """Record what became of the current object: "placed" or "gave_up" (with the reason why).
+
+    A give-up for ``not_requested`` (the object is not one the mission asks for) is recorded
+    "skipped".
+    """
 
     def __init__(self, name: str, status: str) -> None:
         super().__init__(name=name)
@@ -724,10 +728,12 @@ class RecordOutcome(py_trees.behaviour.Behaviour):
             entry["reason"] = rec.reason.value if rec is not None else "unknown"
             entry["skill"] = rec.skill if rec is not None else None
             entry["message"] = rec.message if rec is not None else ""
+            if rec is not None and rec.reason == FailureReason.NOT_REQUESTED:
+                entry["status"] = "skipped"   # not the mission's to move: no failure
         outcomes = dict(self.bb.get(keys.OUTCOMES, {}) or {})
         outcomes[obj] = entry
         self.bb.set(keys.OUTCOMES, outcomes)
-        self.feedback_message = f"{obj}: {self.outcome}" + (f" ({entry['reason']})" if "reason" in entry else "")
+        self.feedback_message = f"{obj}: {entry['status']}" + (f" ({entry['reason']})" if "reason" in entry else "")
         return Status.SUCCESS
 
 

@@ -4,12 +4,15 @@ Unknown keys are rejected; a bad file raises one :class:`MissionError` naming th
 field, before anything moves. Example files: ``executive/missions/*.yaml``.
 
     kind: tidy_room                     kind: load_dish_rack
-    scene: apt-1                        scene: kitchen-1
-    objects: all                        objects: [plate]
-    constraints: {book: bookshelf}      count: 16
+    scene: apt-1                        scene: dish-rack
+    objects: all                        objects: [dishware]
+    constraints: {book: bookshelf}      count: 6
     time_budget_s: 1800                 target: dish_rack
     sim_budget_s: 900
     seed: 0
+
+A mission is checked against its scene too (:func:`check_mission_scene`): objects it names
+that the room does not hold, or areas it does not have, are refused the same way.
 
 ``time_budget_s`` is wall-clock time (a safety limit: where it halts depends on the machine);
 ``sim_budget_s``, optional, is simulated time: a run halted by it replays tick for tick from
@@ -184,6 +187,37 @@ def mission_request(m: TidyRoomMission | TaskMission) -> MissionRequest:
         objs = None if m.objects == "all" else tuple(m.objects)
         return MissionRequest(objs, dict(m.constraints), None, None, None)
     return MissionRequest(tuple(m.objects), {}, m.target, m.source, m.count)
+
+
+def check_mission_scene(m: TidyRoomMission | TaskMission, scene: Any, source: str = "<mission>") -> None:
+    """Refuse a mission its scene cannot satisfy, before anything moves.
+
+    ``scene`` is the :class:`worlds.scene.Scene` the mission names (its areas are the robot's
+    map; its objects say what the room holds, as the mission's author knows it): every
+    ``objects`` entry must name the model or the category of one of its objects, the target,
+    source and constraint areas must be the id or type of one of its areas.
+
+    Raises:
+        MissionError: naming ``source`` and the field.
+    """
+    area_names = {a.id for a in scene.areas} | {a.model.type for a in scene.areas} | {"floor"}
+    held = {o.model.id for o in scene.objects} | {str(o.model.category) for o in scene.objects}
+
+    def fail(field: str, msg: str) -> MissionError:
+        return MissionError(f"{source}: field '{field}': {msg}")
+    if m.objects != "all":
+        for name in m.objects:
+            if name not in held:
+                cats = sorted({str(o.model.category) for o in scene.objects})
+                raise fail("objects", f"no object of scene {scene.name!r} is a {name!r} (model or category); "
+                                      f"its categories: {', '.join(cats)}")
+    wanted = {"constraints": list(m.constraints.values())} if isinstance(m, TidyRoomMission) else {
+        "target": [m.target] if m.target else [], "source": [m.source] if m.source else []}
+    for field, names in wanted.items():
+        for name in names:
+            if name not in area_names:
+                raise fail(field, f"scene {scene.name!r} has no area {name!r}; its areas: "
+                                  + ", ".join(sorted(f"{a.id} ({a.model.type})" for a in scene.areas)))
 
 
 def fault_injector(m: TidyRoomMission | TaskMission) -> FaultInjector:

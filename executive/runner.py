@@ -230,8 +230,8 @@ class Runner:
         """The run's record.
 
         Returns:
-            ``{"status", "objects", "placed", "gave_up", "not_attempted", "recoveries",
-            "recoveries_by_kind", "failures" (give-up reasons: n), "skill_failures"
+            ``{"status", "objects", "placed", "gave_up", "skipped" (not the mission's objects),
+            "not_attempted", "recoveries", "recoveries_by_kind", "failures" (give-up reasons: n), "skill_failures"
             (every skill failure reason: n), "holding_at_end", "ticks", "wall_seconds",
             "halted", "skill_time" (skill: :class:`executive.profile.SkillTime` totals), "per_object"}``;
             the CLI adds the world's scores (St, Co, ...).
@@ -252,6 +252,7 @@ class Runner:
             "status": self.root.status.name, "objects": len(objects),
             "placed": sum(o["status"] == "placed" for o in per_object),
             "gave_up": sum(o["status"] == "gave_up" for o in per_object),
+            "skipped": sum(o["status"] == "skipped" for o in per_object),
             "not_attempted": sum(o["status"] in ("not_attempted", "halted") for o in per_object),
             "recoveries": sum(recoveries.values()), "recoveries_by_kind": recoveries,
             "failures": dict(Counter(o["reason"] for o in per_object if o["status"] == "gave_up")),

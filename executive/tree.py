@@ -10,8 +10,9 @@ Recovery map:
   "unreachable" (no free base pose reaches the goal, no path) is not retried
   (:class:`RetryUnless`): the same map gives the same answer
 - grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``);
-  "no_grasp" (every grasp of the object slipped or missed too often) is not retried and ends
-  the object's attempts
+  "no_grasp" (every grasp of the object slipped or missed too often) and "not_requested" (the
+  close view shows it is not one of the mission's objects) are not retried and end the
+  object's attempts (a not_requested object is recorded "skipped", not given up)
 - planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
   re-plans that happen are counted); when exhausted -> next-best placement
 - place/verify failure -> reject the placement, next attempt takes the next-best one
@@ -140,6 +141,16 @@ class TreeConfig(BaseModel):
 # ==========================================================================================
 def _obj(v: Mapping[str, Any]) -> str:
     return str(v[keys.CURRENT_OBJECT])
+
+
+#: grasp failures another try cannot change: every grasp failed too often on the object; the
+#: close view found it is not one the mission asks for
+FINAL_GRASP_REASONS = (FailureReason.NO_GRASP, FailureReason.NOT_REQUESTED)
+
+
+def _grasp_goal(v: Mapping[str, Any]) -> GraspGoal:
+    asked = v.get(keys.MISSION_OBJECTS)
+    return GraspGoal(_obj(v), requested=tuple(asked) if asked is not None else None)
 
 
 def _infer_goal(objects: tuple[str, ...], v: Mapping[str, Any], in_hand: bool = False) -> InferStrategyGoal:
@@ -346,19 +357,19 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
         pose = tuple(float(x) for x in se2_of(np.asarray(T, dtype=np.float64)))
         return {keys.APPROACHED_FROM: (*tuple(v.get(keys.APPROACHED_FROM) or ()), pose)}
 
-    grasp = skill_action(cfg, "Grasp", "grasp", lambda v: GraspGoal(_obj(v)), reads=(keys.CURRENT_OBJECT,),
+    grasp = skill_action(cfg, "Grasp", "grasp", _grasp_goal, reads=(keys.CURRENT_OBJECT, keys.MISSION_OBJECTS),
                          writes=(keys.ORIGIN, keys.PERCEIVED), on_result=_grasp_result, hand=True)
     regrasp = Sequence("RegraspRecovery", memory=True, children=[
         # no re-approach once every grasp of the object has failed too often (no_grasp)
         py_trees.decorators.Inverter("GraspsLeft?", OnFailure("NoGraspLeft", skills=["grasp"],
-                                                             reasons=[FailureReason.NO_GRASP])),
+                                                             reasons=list(FINAL_GRASP_REASONS))),
         CountRecovery("CountRegrasp", "regrasp"),
         skill_action(cfg, "ReapproachObject", "navigate", reapproach_goal,
                      reads=(keys.CURRENT_OBJECT, keys.APPROACHED_FROM), writes=(keys.APPROACHED_FROM,),
                      on_result=approached, hand=True),
         py_trees.behaviours.Failure("RegraspNow")])
     retry_grasp = RetryUnless("RetryGrasp", Selector("GraspOrRegrasp", memory=True, children=[grasp, regrasp]),
-                              c.grasp_tries, final=(FailureReason.NO_GRASP,))
+                              c.grasp_tries, final=FINAL_GRASP_REASONS)
     return Selector("Acquire", memory=True, children=[
         IsHolding("Holding?"),
         Sequence("FetchObject", memory=True, children=[
@@ -532,8 +543,9 @@ def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:
     """Tidy the current object within bounded attempts and time, else give up and put it back."""
     c = _cfg(cfg)
     # another attempt cannot change a no_grasp (the grasp skill remembers every failed grasp)
+    # nor a not_requested
     attempts = RetryUnless("ObjectAttempts", create_attempt(cfg), c.max_object_attempts,
-                           final=(FailureReason.NO_GRASP,))
+                           final=FINAL_GRASP_REASONS)
     return Selector("HandleObject", memory=True, children=[
         SkillTimeout("ObjectTimeout", attempts, c.object_timeout_s, skill="object"),
         Sequence("GiveUp", memory=True, children=[RecordOutcome("RecordGiveUp", "gave_up"),

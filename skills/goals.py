@@ -148,9 +148,16 @@ class NavigateGoal:
 
 @dataclass(frozen=True)
 class GraspGoal:
-    """Grasp and lift an object with one of its predefined grasps."""
+    """Grasp and lift an object with one of its predefined grasps.
+
+    Attributes:
+        object_id: the object.
+        requested: the mission's model ids or categories (None: any object): an object the
+            close view does not identify as one of them is not grasped (``not_requested``).
+    """
 
     object_id: str
+    requested: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -45,12 +45,13 @@ class FailureReason(StrEnum):
     CANCELLED = "cancelled"  #: the skill was cancelled before it finished
     TIMEOUT = "timeout"  #: the skill (or the object) ran out of its time/step budget
     INVALID_GOAL = "invalid_goal"  #: the goal cannot be acted on (unknown object id, ...)
+    NOT_REQUESTED = "not_requested"  #: the object is not one the mission asks for (or not identified as one)
 
 
 #: Reasons after which the hand is known to be empty.
 HAND_EMPTY_REASONS: frozenset[FailureReason] = frozenset(
     {FailureReason.DROPPED, FailureReason.GRASP_SLIPPED, FailureReason.GRASP_FAILED, FailureReason.OBJECT_LOST,
-     FailureReason.NO_GRASP}
+     FailureReason.NO_GRASP, FailureReason.NOT_REQUESTED}
 )
 
 

@@ -28,6 +28,7 @@ from skills.perception.clouds import upright_box_pose, voxel_down_indices
 from skills.perception.coverage import CoverageConfig, CoverageGrid
 from skills.perception.registration import ModelLibrary, complete_object
 from skills.perception.segmentation import SegmentationConfig, segment_scene
+from skills.requests import is_requested
 from skills.result import FailureReason, SkillResult
 from worlds.robot.interface import Robot
 
@@ -116,6 +117,10 @@ class SegmentSkill(SkillBase):
         found = [o for o in self._perceived if o in self.knowledge.objects]
         if not found:
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, "no loose objects seen")
+        # the mission's objects: those recognised as something else are left where they are
+        # (and stay known, as obstacles); unidentified ones stay in doubt, for the close view
+        # (none left is no failure: the survey's other views may show them)
+        found = [o for o in found if is_requested(self._goal.objects, *self._identity(o)) is not False]
         positions = {o: tuple(float(v) for v in self.knowledge.objects[o].world2obj[:2, 3]) for o in found}
         base = tuple(float(v) for v in np.asarray(self.robot.base.odometry())[:2, 3])
         return SkillResult.success(f"{len(self._found)} objects in this sweep, {len(found)} in all",
@@ -124,6 +129,12 @@ class SegmentSkill(SkillBase):
 
     def _cancel(self) -> None:
         self._sweep = None
+
+    def _identity(self, oid: str) -> tuple[str | None, str | None]:
+        """(model id, category) the object is recognised as, (None, None) when unidentified."""
+        model_id = self.knowledge.objects[oid].model_id
+        info = self.knowledge.models.get(model_id) if model_id is not None else None
+        return (model_id, info.category) if info is not None else (None, None)
 
     # Private interface -----------------------------------------------------------------------
 
@@ -168,9 +179,15 @@ class SegmentSkill(SkillBase):
                 lo, hi = a.world_box()
                 if np.all(s.centroid[:2] >= lo[:2]) and np.all(s.centroid[:2] <= hi[:2]) and s.centroid[2] > 0.05:
                     support = a.id
-            if self._goal.source_area is not None and support != self._goal.source_area:
+            if self._goal.source_area is not None and not self._on_source(support):
                 continue
             self._pending.append((s.points, C[s.indices], support))
+
+    def _on_source(self, support: str) -> bool:
+        """Whether ``support`` (an area id or "floor") is the goal's source area: its id or its type."""
+        src = self._goal.source_area
+        area = self.knowledge.areas.get(support)
+        return support == src or (area is not None and area.type == src)
 
     def _same_as(self, points: FloatArray) -> str | None:
         """The perceived object this cluster (N, 3) is another view of, if any."""

@@ -38,17 +38,39 @@ METRIC_KEYS = ("objects", "placed", "stable", "correct", "preferred", "St", "Co"
 
 
 def resolve_mission(target: str, seed: int | None) -> Any:
-    """A mission from a mission YAML (has ``kind``), a mission name, or a scene name/path."""
-    from executive.mission import MISSIONS_DIR, TidyRoomMission, load_mission  # noqa: PLC0415
+    """A mission from a mission YAML (has ``kind``), a mission name, or a scene name/path.
+
+    A mission file is checked against its scene (:func:`executive.mission.check_mission_scene`):
+    a scene that does not load, objects the room does not hold, areas it does not have raise
+    one :class:`executive.mission.MissionError` naming the file and the field.
+    """
+    from executive.mission import (  # noqa: PLC0415
+        MISSIONS_DIR,
+        MissionError,
+        TidyRoomMission,
+        check_mission_scene,
+        load_mission,
+    )
+    from worlds.scene import SceneError, load_scene  # noqa: PLC0415
 
     p = Path(target)
+    source = None
     if p.suffix in (".yaml", ".yml") and p.exists():
         data = yaml.safe_load(p.read_text())
-        m = load_mission(p) if isinstance(data, dict) and "kind" in data else TidyRoomMission(scene=str(p))
+        is_mission = isinstance(data, dict) and "kind" in data
+        m = load_mission(p) if is_mission else TidyRoomMission(scene=str(p))
+        source = str(p) if is_mission else None
     elif not p.suffix and (MISSIONS_DIR / f"{p.name}.yaml").exists():
         m = load_mission(p)
+        source = str(MISSIONS_DIR / f"{p.name}.yaml")
     else:
         m = TidyRoomMission(scene=target)
+    if source is not None:
+        try:
+            scene = load_scene(m.scene)
+        except SceneError as err:
+            raise MissionError(f"{source}: field 'scene': {err}") from None
+        check_mission_scene(m, scene, source)
     if seed is not None:
         m = m.model_copy(update={"seed": seed})
     return m
@@ -242,6 +264,27 @@ def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
     return out
 
 
+def mission_scope(truth: list[dict[str, Any]], mission: Any, scene: Any) -> list[dict[str, Any]]:
+    """The scores of the objects the mission is about, judged by its task.
+
+    A mission that lists its objects (model ids or categories) is scored on the scene objects
+    that are of them (:func:`skills.requests.is_requested`, on the truth); a task mission's
+    ``target`` (an area type or id) is what "correct" means for them: the object ends in such
+    an area (on it or on a pile on it), where a tidy-room mission's is the labels' semantic
+    preference.
+    """
+    from executive.mission import TaskMission  # noqa: PLC0415
+    from skills.requests import is_requested  # noqa: PLC0415
+
+    asked = None if mission.objects == "all" else tuple(mission.objects)
+    out = [dict(t) for t in truth if is_requested(asked, t["model"], t["category"])]
+    if isinstance(mission, TaskMission) and mission.target is not None:
+        for t in out:
+            area = t["area"]
+            t["correct"] = area is not None and mission.target in (area, scene.area(area).model.type)
+    return out
+
+
 def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]:
     """Perceived id -> the scene object it is (for the report): nearest initial true position.
 
@@ -310,7 +353,7 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     if held_hand:  # last resort, reported as a failure: open the hand low where it is
         world.robot.hand.open()
         world.robot.sim_step(240)
-    truth = score_world(world)
+    truth = mission_scope(score_world(world), mission, world.scene)
     if out is not None:
         _picture(world, out / "after.png")
     m = report.metrics
@@ -351,7 +394,7 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
         "per_object": truth,
     }
     extra = {"scene": world.scene.name, "seed": mission.seed, "mission": mission.kind, "status": m["status"],
-             "halted": m["halted"], "placed_reported": m["placed"], "gave_up": m["gave_up"],
+             "halted": m["halted"], "placed_reported": m["placed"], "gave_up": m["gave_up"], "skipped": m["skipped"],
              "recoveries_by_kind": m["recoveries_by_kind"], "skill_failures": m["skill_failures"],
              "held_at_end": {"blackboard": held_bb, "hand": held_hand}, "ticks": m["ticks"],
              "models": world.model_info, "perceived": len(world.knowledge.objects),
@@ -390,7 +433,9 @@ def _report_md(m: dict[str, Any], x: dict[str, Any], failure_log: list[Any], wor
              f"| {m['objects']} | {m['placed']} | {m['stable']} | {m['correct']} | {m['preferred']} | {m['St']} | "
              f"{m['Co']} | {m['recoveries']} |", "",
              f"Perceived {x['perceived']} objects; the executive reported {x['placed_reported']} placed and gave up on "
-             f"{x['gave_up']}. Recoveries by kind: {x['recoveries_by_kind'] or 'none'}.", "",
+             f"{x['gave_up']}" + (f", and left {x['skipped']} alone (not the mission's objects, seen from close "
+                                   "range)" if x.get("skipped") else "")
+             + f". Recoveries by kind: {x['recoveries_by_kind'] or 'none'}.", "",
              "**Nothing is left held.**" if not held["hand"] and held["blackboard"] is None else
              f"**WARNING: an object was left held at the end** (blackboard {held['blackboard']}, hand {held['hand']});"
              " the hand was opened where it stood.", "",

@@ -1,5 +1,6 @@
+# Fill the bookshelf with the eight books lying on the floor (the bookshelf scene).
 kind: fill_bookshelf
-scene: living-1
+scene: bookshelf
 objects: [book]
 target: bookshelf
 seed: 0

@@ -1,7 +1,9 @@
-# Put the juice box in the recycle bin; rehearse a planner timeout on the first plan.
+# Put the juice bottles in the recycle bin, leaving the rest of office-1 as it is; rehearse a
+# planner timeout on the first plan. The paper's task moved a juice box: the model library
+# has no juice box, and office-1's two small bottles stand in for it.
 kind: juice_to_recycle
-scene: kitchen-1
-objects: [juice-box]
+scene: office-1
+objects: [small_bottle]
 target: recycle_bin
 seed: 0
 faults:

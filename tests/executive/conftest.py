@@ -19,11 +19,13 @@ def clean_blackboard():
 
 
 def run_tidy(objects: Iterable[str] = ("mug-1",), cfg: TreeConfig | None = None, max_ticks: int = 2000,
+             mission: Mapping[str, Any] | None = None,
              **fake_kwargs: Any) -> tuple[RunReport, dict[str, FakeSkill], FakeWorld, Runner]:
+    """The tidy tree over fake skills for ``objects``; ``mission``: :meth:`Runner.write_mission`'s request."""
     world = fake_kwargs.pop("world", FakeWorld())
     skills = make_fake_skills(tuple(objects), world=world, **fake_kwargs)
     runner = Runner(create_root(cfg), skills=skills, max_ticks=max_ticks).setup()
-    runner.write_mission()
+    runner.write_mission(**(mission or {}))
     return runner.run(), skills, world, runner
 
 

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import pytest
 
+from executive.cli.tidy import resolve_mission
 from executive.mission import (
     MISSIONS_DIR,
     MissionError,
     TaskMission,
     TidyRoomMission,
+    check_mission_scene,
     fault_injector,
     load_mission,
     mission_request,
@@ -18,7 +20,9 @@ from executive.mission import (
 from executive.runner import Runner, mission_runner
 from executive.tree import create_root
 from skills.fake import FakeWorld, make_fake_skills
+from skills.requests import is_requested
 from skills.result import FailureReason
+from worlds.scene import load_scene
 
 EXAMPLES = sorted(MISSIONS_DIR.glob("*.yaml"))
 
@@ -51,12 +55,12 @@ def test_a_mission_chooses_the_preference_learner(tmp_path):
 
 def test_dish_rack_task_and_defaults(tmp_path):
     m = load_mission("load_dish_rack")  # bare name: looked up in executive/missions
-    assert isinstance(m, TaskMission) and m.count == 16 and m.target == "dish_rack"
+    assert isinstance(m, TaskMission) and m.count == 6 and m.target == "dish_rack"
     m2 = load_mission(_write(tmp_path, "kind: load_fridge\nscene: k\nobjects: [food]\n"))
     assert m2.target == "fridge" and m2.tree.max_object_attempts == 3
     req = mission_request(m)
-    assert req.as_kwargs() == {"objects": ("plate",), "constraints": {}, "target": "dish_rack", "source": None,
-                               "count": 16}
+    assert req.as_kwargs() == {"objects": ("dishware",), "constraints": {}, "target": "dish_rack", "source": None,
+                               "count": 6}
 
 
 def test_mission_faults_become_an_injector_and_drive_the_tree():
@@ -70,7 +74,33 @@ def test_mission_faults_become_an_injector_and_drive_the_tree():
     rep = runner.run()
     assert rep.metrics["placed"] == 1 and rep.metrics["recoveries_by_kind"] == {"replan": 1}
     assert skills["infer_strategy"].goals[0].target_area == "recycle_bin"
-    assert skills["segment"].goals[0].objects == ("juice-box",)
+    assert skills["segment"].goals[0].objects == ("small_bottle",)
+    assert skills["grasp"].goals[0].requested == ("small_bottle",)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_every_example_is_possible_in_its_scene(path):
+    # the scene loads, and it holds the objects and has the areas the mission names
+    m = resolve_mission(str(path), None)
+    scene = load_scene(m.scene)
+    check_mission_scene(m, scene, str(path))
+    if m.objects != "all":
+        assert any(is_requested(m.objects, o.model.id, o.model.category) for o in scene.objects)
+
+
+@pytest.mark.parametrize(("text", "field", "says"), [
+    ("kind: juice_to_recycle\nscene: office-1\nobjects: [juice-box]\n", "objects", "no object of scene"),
+    ("kind: fill_bookshelf\nscene: office-1\nobjects: [book]\ntarget: dish_rack\n", "target", "has no area"),
+    ("kind: clear_table\nscene: kitchen\nobjects: [mug]\nsource: table-patio\n", "source", "has no area"),
+    ("kind: tidy_room\nscene: office-1\nconstraints: {book: fridge}\n", "constraints", "has no area"),
+    ("kind: fill_bookshelf\nscene: living-1\nobjects: [book]\n", "scene", "unknown scene"),
+])
+def test_an_impossible_mission_names_the_file_and_the_field(tmp_path, text, field, says):
+    path = _write(tmp_path, text)
+    with pytest.raises(MissionError) as err:
+        resolve_mission(str(path), None)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: field '{field}'") and says in msg, msg
 
 
 @pytest.mark.parametrize(("text", "field"), [
@@ -118,7 +148,7 @@ def test_mission_runner_uses_the_mission():
     rep = runner.run()
     assert rep.status == "SUCCESS" and rep.metrics["placed"] == 2
     goal = skills["segment"].goals[0]
-    assert goal.source_area == "table" and goal.objects == ("dishware", "mug", "martini_glass", "utensil")
+    assert goal.source_area == "table-dining" and goal.objects == ("dishware", "mug", "martini_glass", "utensil")
     assert skills["infer_strategy"].goals[0].target_area == "dish_rack"
 
 

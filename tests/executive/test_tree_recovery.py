@@ -82,6 +82,28 @@ def test_no_grasp_left_is_not_retried_and_gives_the_object_up_at_once():
     assert world.held is None and set(world.placed) == {"b"}
 
 
+def test_an_object_not_requested_is_skipped_at_once_without_a_failure():
+    # the close view shows "a" is not one of the mission's objects: no re-approach, no second
+    # attempt, nothing moved; recorded "skipped", not a give-up
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"grasp": [FailureReason.NOT_REQUESTED]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    # a: navigate, not requested; b: navigate to it and to its area
+    assert (s["grasp"], s["navigate"], s["place"], s["put_back"]) == (2, 3, 1, 0)
+    assert rep.metrics["recoveries"] == 0
+    outcome = {o["object"]: o for o in rep.metrics["per_object"]}
+    assert outcome["a"]["status"] == "skipped" and outcome["a"]["reason"] == "not_requested"
+    assert (rep.metrics["gave_up"], rep.metrics["skipped"], rep.metrics["failures"]) == (0, 1, {})
+    assert world.held is None and set(world.placed) == {"b"}
+
+
+def test_the_grasp_goal_carries_the_missions_objects():
+    rep, skills, _, _ = run_tidy(["a"], mission={"objects": ("book", "mug-01")})
+    assert [g.requested for g in skills["grasp"].goals] == [("book", "mug-01")]
+    rep, skills, _, _ = run_tidy(["a"])
+    assert [g.requested for g in skills["grasp"].goals] == [None]
+
+
 def test_planning_timeout_replans_same_placement():
     inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1)])
     rep, skills, _, _ = run_tidy(injector=inj)

@@ -8,10 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from placer_core.geometry import invert_transform, rot_z
+from placer_core.geometry import invert_transform, rot_z, transform_points
 from skills.goals import GraspGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.grasps import grasps_for
+from skills.infer import MIN_BOX_EXTENT, box_geometry
 from skills.result import FailureReason, SkillResult
 from worlds.library.objects import all_objects, get_object
 from worlds.robot import kinematics as kin
@@ -384,7 +385,6 @@ def test_an_unmodelled_object_on_the_floor_is_a_box_down_to_the_floor() -> None:
     # a camera sees a thin object's top only: padded to 2 cm about its cloud, a pen's box reached
     # under the floor and its grasp closed over the pen (polar bench grasp --modes kinect)
     from skills.grasps import FINGER_REACH, FLAT, FLAT_CLEARANCE, grasps_for_pose  # noqa: PLC0415
-    from skills.infer import MIN_BOX_EXTENT, box_geometry  # noqa: PLC0415
     from skills.perception.clouds import upright_box_pose  # noqa: PLC0415
 
     for oid in ("stationery-07", "stationery-03", "small_bottle-01"):
@@ -535,6 +535,31 @@ def test_no_grasp_once_every_grasp_failed_max_times_on_the_object() -> None:
     assert np.allclose(robot.arm.q, 0.3) and not robot.hand.closed   # decided before moving
     sk.start(GraspGoal("mug-02"))   # another object is grasped as before
     assert _run(sk).ok
+
+
+@pytest.mark.parametrize(("requested", "known", "expect"), [
+    (("mug",), True, None),                       # its category
+    (("mug-01", "book"), True, None),             # its model
+    (("book",), True, "a mug-01 (mug)"),          # recognised as something else
+    (("mug",), False, "not identified"),          # only a box: cannot tell it is a mug
+])
+def test_only_an_object_the_mission_asks_for_is_grasped(requested: tuple[str, ...], known: bool,
+                                                         expect: str | None) -> None:
+    robot = FakeRobot()
+    robot.arm.q = np.full(7, 0.3)
+    mug = get_object("mug-01")
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.5)
+    model = mug if known else box_geometry("obj-01-box", W, transform_points(W, mug.shape.sample_surface(
+        500, np.random.default_rng(0))[0]))
+    sk = GraspSkill(robot, lambda o: model, lambda o: W, GraspConfig(refine=False))
+    sk.start(GraspGoal("obj-01", requested=requested))
+    res = _run(sk)
+    if expect is None:
+        assert res.ok, res.message
+        return
+    assert res.reason is FailureReason.NOT_REQUESTED and expect in res.message, res.message
+    assert np.allclose(robot.arm.q, 0.3) and not robot.hand.closed   # nothing moved
 
 
 def _table_view(hole: float = 0.0, blob: tuple[float, float] | None = None, n_blob: int = 20) -> SimpleNamespace:

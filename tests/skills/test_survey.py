@@ -14,7 +14,7 @@ import pytest
 from placer_core.geometry import rot_z, transform_from
 from placer_core.shapes import Shape, box, cylinder
 from skills.goals import NextViewGoal, SegmentGoal
-from skills.knowledge import Knowledge
+from skills.knowledge import Knowledge, MapArea, ObjectModelInfo
 from skills.navigation.footprint import FootprintMap
 from skills.perception.coverage import CoverageConfig, CoverageGrid, next_view, view_gain
 from skills.perception.synthetic import _shape_mesh, look_at, synthetic_room
@@ -197,6 +197,34 @@ def test_second_sweep_adds_what_the_first_missed_and_merges_what_both_saw(survey
     new = _ids_near(K, (-2.4, 1.0))[0]
     assert np.hypot(*(np.subtract(r2.data["positions"][new], (-2.4, 1.0)))) < 0.1
     assert r2.data["base_xy"] == pytest.approx((-1.3, 0.2))
+
+
+def test_the_sweep_lists_only_the_missions_objects_and_those_not_identified_yet(surveyed_room: tuple) -> None:
+    room, K, robot, seg = surveyed_room
+    r1 = _run(seg, SegmentGoal())
+    assert r1.ok and len(r1.data["objects"]) >= 3
+    mug, book, unknown = r1.data["objects"][:3]
+    shape = Shape((box((0.1, 0.1, 0.1)),))
+    K.models.update({"mug-01": ObjectModelInfo("mug-01", "mug", shape, 0.3),
+                     "book-01": ObjectModelInfo("book-01", "book", shape, 0.3)})
+    K.objects[mug].model_id, K.objects[book].model_id = "mug-01", "book-01"   # as if recognised
+    r2 = _run(seg, SegmentGoal(objects=("book",)))
+    assert r2.ok and book in r2.data["objects"] and unknown in r2.data["objects"]
+    assert mug not in r2.data["objects"] and mug in K.objects            # left alone, still known
+    r3 = _run(seg, SegmentGoal(objects=("dishware",)))
+    assert r3.ok and not {mug, book} & set(r3.data["objects"]) and unknown in r3.data["objects"]
+
+
+def test_a_source_area_is_named_by_its_id_or_its_type() -> None:
+    # clear_table's source: "table-dining" (the id) or "table" (its type); the sweep compared
+    # the id with the type and kept nothing
+    table = MapArea("table-dining", "table", Shape((box((1.0, 0.6, 0.75)),)), np.eye(4), ())
+    K = Knowledge(areas={"table-dining": table}, models={}, room_size=(6.0, 5.0))
+    seg = SegmentSkill(_Robot(None), K, None, SegmentConfig())   # type: ignore[arg-type]
+    for src, expect in (("table-dining", True), ("table", True), ("counter", False), ("dish_rack", False)):
+        seg._goal = SegmentGoal(source_area=src)
+        assert seg._on_source("table-dining") is expect, src
+        assert seg._on_source("floor") is False
 
 
 def test_next_view_needs_a_sweep_first() -> None:
