@@ -11,8 +11,11 @@ Recovery map:
   (:class:`RetryUnless`): the same map gives the same answer
 - grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``);
   "no_grasp" (every grasp of the object slipped or missed too often) and "not_requested" (the
-  close view shows it is not one of the mission's objects) are not retried and end the
-  object's attempts (a not_requested object is recorded "skipped", not given up)
+  close view identifies it as something the mission does not ask for) are not retried and end
+  the object's attempts (a not_requested object is recorded "skipped", not given up)
+- not_requested in the hand (an object grasped unidentified, seen in the hand not to be one
+  of the mission's, or still unidentified) -> no second look; the attempt ends, the object is
+  put back where it was and recorded "skipped"
 - planning failure -> plan again (``plan_tries``, counted by :class:`CountingRetry`, so only
   re-plans that happen are counted); when exhausted -> next-best placement
 - place/verify failure -> reject the placement, next attempt takes the next-best one
@@ -148,9 +151,14 @@ def _obj(v: Mapping[str, Any]) -> str:
 FINAL_GRASP_REASONS = (FailureReason.NO_GRASP, FailureReason.NOT_REQUESTED)
 
 
-def _grasp_goal(v: Mapping[str, Any]) -> GraspGoal:
+def _requested(v: Mapping[str, Any]) -> tuple[str, ...] | None:
+    """The mission's objects (model ids or categories), None: every object."""
     asked = v.get(keys.MISSION_OBJECTS)
-    return GraspGoal(_obj(v), requested=tuple(asked) if asked is not None else None)
+    return tuple(asked) if asked is not None else None
+
+
+def _grasp_goal(v: Mapping[str, Any]) -> GraspGoal:
+    return GraspGoal(_obj(v), requested=_requested(v))
 
 
 def _infer_goal(objects: tuple[str, ...], v: Mapping[str, Any], in_hand: bool = False) -> InferStrategyGoal:
@@ -378,19 +386,26 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
 
 
 def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:
-    """Perceive the held object once per grasp; re-infer its placement if it is not what was expected."""
+    """Perceive the held object once per grasp; re-infer its placement if it is not what was expected.
+
+    Held and not one of the mission's objects (``not_requested``: the registry, from what is
+    known of it after the views) fails the attempt at once; the object is then put back
+    (:func:`create_handle_object`'s give-up, recorded "skipped").
+    """
     c = _cfg(cfg)
     perceive = skill_action(
-        cfg, "PerceiveInHand", "perceive_object", lambda v: PerceiveObjectGoal(_obj(v), views=c.perceive_views),
-        reads=(keys.CURRENT_OBJECT,), writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED, keys.ORIGIN),
-        on_result=_perceive_result)
+        cfg, "PerceiveInHand", "perceive_object",
+        lambda v: PerceiveObjectGoal(_obj(v), views=c.perceive_views, requested=_requested(v)),
+        reads=(keys.CURRENT_OBJECT, keys.MISSION_OBJECTS),
+        writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED, keys.ORIGIN), on_result=_perceive_result)
     reinfer = skill_action(cfg, "ReInferHeldObject", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
                            reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
                            on_result=_merge_placements)
     return Selector("PerceiveOnce", memory=True, children=[
         CheckFlag("Perceived?", keys.PERCEIVED),
         Sequence("PerceiveAndCheck", memory=True, children=[
-            py_trees.decorators.Retry("RetryPerceive", perceive, c.perceive_tries),
+            # held and not the mission's: no second look (the attempt ends and it is put back)
+            RetryUnless("RetryPerceive", perceive, c.perceive_tries, final=(FailureReason.NOT_REQUESTED,)),
             Selector("AsExpectedOrReInfer", memory=True, children=[
                 CheckFlag("AsExpected?", keys.MATCHES_EXPECTED),
                 Sequence("ReInferInHand", memory=True, children=[CountRecovery("CountReInferInHand", "reinfer_in_hand"),

@@ -153,7 +153,7 @@ class GraspGoal:
     Attributes:
         object_id: the object.
         requested: the mission's model ids or categories (None: any object): an object the
-            close view does not identify as one of them is not grasped (``not_requested``).
+            close view identifies as something else is not grasped (``not_requested``).
     """
 
     object_id: str
@@ -169,12 +169,16 @@ class PerceiveObjectGoal:
         views: wrist angles captured.
         prior_model: model the robot believes it holds (its grasp's), or None.
         prior_hand2obj: (4, 4) where in the hand (the predefined grasp it made), or None.
+        requested: the mission's model ids or categories (None: any object): held, the object
+            is not one of them, or not identified as one -> ``not_requested`` (the tidy's
+            registry decides, with what it knows of the object after these views).
     """
 
     object_id: str
     views: int = 5
     prior_model: str | None = None
     prior_hand2obj: FloatArray | None = field(default=None, compare=False, repr=False)
+    requested: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)

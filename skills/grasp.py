@@ -6,9 +6,9 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    world model, never simulator truth), capture one frame and refine the pose with
    :func:`skills.perceive.estimate_object_pose` (model cloud ICP; for an object lower than
    ``planar_below`` its x, y and yaw only); no belief or nothing there -> ``object_lost``;
-2. **choose**: an object the goal's ``requested`` does not name (its model or category, as
-   known now: the close view's recognition) -> ``not_requested``, nothing moved; else
-   the object's predefined grasps for the way it lies now
+2. **choose**: an object identified (the close view's recognition) as one the goal's
+   ``requested`` does not name -> ``not_requested``, nothing moved; else the object's
+   predefined grasps for the way it lies now
    (:func:`skills.grasps.grasps_for_pose`: top-down ones of its box when it has fallen over;
    yaw variants for symmetric ones) are tried in order; the first whose pre-grasp, grasp and
    lift hand poses all have IK (seeded along the chain) wins; grasps that slipped or closed on
@@ -247,13 +247,13 @@ class GraspSkill(SkillBase):
             self._phase = "choose"
             return SkillResult.running(f"located {oid} (fitness {est.fitness:.2f})")
         if self._phase == "choose":
-            if self.goal.requested is not None:
-                asked = is_requested(self.goal.requested, None if self._model.category is None else self._model.id,
-                                     self._model.category)
-                if not asked:   # seen from close range: not one asked for, or not known to be
-                    what = "not identified" if asked is None else f"a {self._model.id} ({self._model.category})"
-                    return SkillResult.failure(FailureReason.NOT_REQUESTED, f"{oid} is {what}, not one of "
-                                               + ", ".join(self.goal.requested), holding=None)
+            if self.goal.requested is not None and self._model.category is not None and not is_requested(
+                    self.goal.requested, self._model.id, self._model.category):
+                # identified from close range as something not asked for; an unidentified one is
+                # grasped, and the in-hand views tell (the registry's perceive_object)
+                return SkillResult.failure(FailureReason.NOT_REQUESTED, f"{oid} is a {self._model.id} ("
+                                           f"{self._model.category}), not one of " + ", ".join(self.goal.requested),
+                                           holding=None)
             failed = self.failures.get(oid, {})
             names = {g.name for g in grasps_for_pose(self._model, self._world2obj, n_yaw=1)}
             if names and all(failed.get(n, 0) >= cfg.max_grasp_failures for n in names):

@@ -52,6 +52,7 @@ from skills.place import PlaceSkill
 from skills.plan import MotionScene, PlanSkill
 from skills.put_back import ORIGIN_AREA, PutBackSkill, clear_of_origin
 from skills.rank_grasp import RankForGraspSkill
+from skills.requests import is_requested
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.segment import SegmentConfig, SegmentSkill
 from skills.stow import StowConfig, StowSkill
@@ -363,6 +364,22 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return res
 
     def on_perceive(goal: Any, res: SkillResult) -> SkillResult:
+        return _asked_for(goal, _perceived(goal, res))
+
+    def _asked_for(goal: Any, res: SkillResult) -> SkillResult:
+        # after the in-hand views, what the object is known as answers the mission's request:
+        # not one of its objects, or still not identified -> put back, not delivered
+        if not res.ok or getattr(goal, "requested", None) is None:
+            return res
+        model_id = K.objects[goal.object_id].model_id
+        info = K.models.get(model_id) if model_id is not None else None
+        if is_requested(goal.requested, model_id if info else None, info.category if info else None):
+            return res
+        what = f"a {model_id} ({info.category})" if info else "not identified"
+        return SkillResult.failure(FailureReason.NOT_REQUESTED, f"{goal.object_id}, held, is {what}: not one of "
+                                   + ", ".join(goal.requested), holding=goal.object_id)
+
+    def _perceived(goal: Any, res: SkillResult) -> SkillResult:
         if not res.ok:
             return res
         oid = goal.object_id

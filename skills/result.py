@@ -51,7 +51,7 @@ class FailureReason(StrEnum):
 #: Reasons after which the hand is known to be empty.
 HAND_EMPTY_REASONS: frozenset[FailureReason] = frozenset(
     {FailureReason.DROPPED, FailureReason.GRASP_SLIPPED, FailureReason.GRASP_FAILED, FailureReason.OBJECT_LOST,
-     FailureReason.NO_GRASP, FailureReason.NOT_REQUESTED}
+     FailureReason.NO_GRASP}
 )
 
 

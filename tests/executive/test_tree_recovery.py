@@ -97,9 +97,22 @@ def test_an_object_not_requested_is_skipped_at_once_without_a_failure():
     assert world.held is None and set(world.placed) == {"b"}
 
 
+def test_an_object_seen_in_the_hand_not_to_be_requested_is_put_back_and_skipped():
+    # grasped unidentified, the in-hand views tell it is not one of the mission's: no second
+    # look, no delivery; it is put back and recorded "skipped"
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"perceive_object": [FailureReason.NOT_REQUESTED]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["grasp"], s["perceive_object"], s["put_back"], s["place"], s["plan"]) == (2, 2, 1, 1, 1)
+    outcome = {o["object"]: o for o in rep.metrics["per_object"]}
+    assert outcome["a"]["status"] == "skipped" and rep.metrics["failures"] == {}
+    assert world.held is None and world.placed == {"a": "put_back", "b": "b@area-A#0"}
+
+
 def test_the_grasp_goal_carries_the_missions_objects():
     rep, skills, _, _ = run_tidy(["a"], mission={"objects": ("book", "mug-01")})
     assert [g.requested for g in skills["grasp"].goals] == [("book", "mug-01")]
+    assert [g.requested for g in skills["perceive_object"].goals] == [("book", "mug-01")]
     rep, skills, _, _ = run_tidy(["a"])
     assert [g.requested for g in skills["grasp"].goals] == [None]
 

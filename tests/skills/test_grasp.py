@@ -541,7 +541,7 @@ def test_no_grasp_once_every_grasp_failed_max_times_on_the_object() -> None:
     (("mug",), True, None),                       # its category
     (("mug-01", "book"), True, None),             # its model
     (("book",), True, "a mug-01 (mug)"),          # recognised as something else
-    (("mug",), False, "not identified"),          # only a box: cannot tell it is a mug
+    (("mug",), False, None),                      # only a box: grasped, for the in-hand views to tell
 ])
 def test_only_an_object_the_mission_asks_for_is_grasped(requested: tuple[str, ...], known: bool,
                                                          expect: str | None) -> None:
@@ -559,6 +559,7 @@ def test_only_an_object_the_mission_asks_for_is_grasped(requested: tuple[str, ..
         assert res.ok, res.message
         return
     assert res.reason is FailureReason.NOT_REQUESTED and expect in res.message, res.message
+    assert res.data["holding"] is None
     assert np.allclose(robot.arm.q, 0.3) and not robot.hand.closed   # nothing moved
 
 
