@@ -237,7 +237,9 @@ class Runner:
             the CLI adds the world's scores (St, Co, ...).
         """
         outcomes: dict[str, dict[str, Any]] = dict(self._get(keys.OUTCOMES, {}) or {})
-        objects = list(self._get(keys.SCENE_OBJECTS, []) or []) or list(outcomes)
+        objects = list(self._get(keys.SCENE_OBJECTS, []) or [])
+        # and those a later survey left out (recognised as none of the mission's objects)
+        objects += [o for o in outcomes if o not in objects]
         per_object = []
         current = self._get(keys.CURRENT_OBJECT)
         for obj in objects:

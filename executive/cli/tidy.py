@@ -316,7 +316,9 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     ``preference``: theta_p's learner, overriding the mission's (:class:`executive.mission.TidyRoomMission`).
 
     Returns:
-        ``{"metrics": metrics.json dict, "events": [...], "report": RunReport, "world": World}``.
+        ``{"metrics": metrics.json dict, "extra": the report's other figures (``outside_mission``:
+        the scene objects the mission does not ask for, where they ended), "events": [...],
+        "report": RunReport}``.
     """
     import open3d as o3d  # noqa: PLC0415
 
@@ -353,7 +355,11 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     if held_hand:  # last resort, reported as a failure: open the hand low where it is
         world.robot.hand.open()
         world.robot.sim_step(240)
-    truth = mission_scope(score_world(world), mission, world.scene)
+    scored = score_world(world)
+    truth = mission_scope(scored, mission, world.scene)
+    # what became of the objects the mission does not ask for (they should not have moved)
+    others = [{k: t[k] for k in ("id", "model", "area", "moved_m", "final_xyz")}
+              for t in scored if t["id"] not in {u["id"] for u in truth}]
     if out is not None:
         _picture(world, out / "after.png")
     m = report.metrics
@@ -379,6 +385,10 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
         failures["displaced_after_placing"] = displaced
     if m["not_attempted"]:
         failures["not_attempted"] = m["not_attempted"]
+    # one the mission asks for, which the robot took for something else (or never identified)
+    mistaken = sum(t["executive"] == "skipped" for t in truth)
+    if mistaken:
+        failures["not_requested"] = failures.get("not_requested", 0) + mistaken
     metrics = {
         "objects": n,
         "placed": sum(t["placed"] for t in truth),
@@ -398,7 +408,8 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
              "recoveries_by_kind": m["recoveries_by_kind"], "skill_failures": m["skill_failures"],
              "held_at_end": {"blackboard": held_bb, "hand": held_hand}, "ticks": m["ticks"],
              "models": world.model_info, "perceived": len(world.knowledge.objects),
-             "knowledge_events": list(world.state.events), "skill_time": m["skill_time"]}
+             "knowledge_events": list(world.state.events), "skill_time": m["skill_time"],
+             "outside_mission": others}
     try:
         failure_log = runner.bb.get(keys.FAILURE_LOG)
     except KeyError:
@@ -505,6 +516,8 @@ _EXPLAIN = {
     "planning_failed": "OMPL found no collision-free path.",
     "planning_timeout": "OMPL hit its time limit.",
     "collision": "every IK solution of the place pose collides, or the arm was blocked.",
+    "not_requested": "one of the mission's objects that the robot took for something else, or never identified "
+                     "(left where it was, or put back).",
 }
 
 

@@ -71,6 +71,26 @@ def test_tidy_mini_runs_end_to_end_and_ends_safe(tmp_path: Path, models) -> None
 
 
 @pytest.mark.sim
+def test_a_mission_moves_only_its_objects(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
+    # tidy-mini's book and mug, and a mission for the book: it is scored on the book alone, the
+    # mug is left on the floor (left alone when identified from close range, else grasped, seen
+    # in the hand and put back) and recorded skipped, not as a failure
+    mission = tmp_path / "book.yaml"
+    mission.write_text("kind: tidy_room\nscene: tidy-mini\nobjects: [book]\nseed: 0\n")
+    res = run_tidy(str(mission), seed=0, out=tmp_path, quiet=True, models=models)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["objects"] == 1 and [o["id"] for o in m["per_object"]] == ["book-01"]
+    _check_outputs(tmp_path, m, res)
+    (mug,) = res["extra"]["outside_mission"]
+    assert mug["id"] == "mug-01" and mug["area"] is None, mug   # on no area: on the floor
+    assert mug["moved_m"] < 0.1, mug                           # where it was (put back, if picked up)
+    assert "not_requested" not in m["failures"]
+    # the executive never delivered the mug: every placed outcome is the book's
+    placed = [o["object"] for o in res["report"].metrics["per_object"] if o["status"] == "placed"]
+    assert len(placed) <= 1, placed
+
+
+@pytest.mark.sim
 @pytest.mark.slow
 def test_tidy_small_scene_end_to_end(tmp_path: Path, models) -> None:  # type: ignore[no-untyped-def]
     res = run_tidy("tidy-small", seed=0, out=tmp_path, quiet=True, models=models)
