@@ -4,7 +4,7 @@ Unknown keys are rejected; a bad file raises one :class:`MissionError` naming th
 field, before anything moves. Example files: ``executive/missions/*.yaml``.
 
     kind: tidy_room                     kind: load_dish_rack
-    scene: apt-1                        scene: dish-rack
+    scene: apt-1                        scene: dish-rack-low
     objects: all                        objects: [dishware]
     constraints: {book: bookshelf}      count: 6
     time_budget_s: 1800                 target: dish_rack
