@@ -369,13 +369,12 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     def _asked_for(goal: Any, res: SkillResult) -> SkillResult:
         # after the in-hand views, what the object is known as answers the mission's request:
         # not one of its objects, or still not identified -> put back, not delivered
-        if not res.ok or getattr(goal, "requested", None) is None:
+        if not res.ok or goal.requested is None:
             return res
-        model_id = K.objects[goal.object_id].model_id
-        info = K.models.get(model_id) if model_id is not None else None
-        if is_requested(goal.requested, model_id if info else None, info.category if info else None):
+        model_id, category = K.objects[goal.object_id].model_id, K.category(goal.object_id)
+        if is_requested(goal.requested, model_id, category):
             return res
-        what = f"a {model_id} ({info.category})" if info else "not identified"
+        what = f"a {model_id} ({category})" if model_id is not None else "not identified"
         return SkillResult.failure(FailureReason.NOT_REQUESTED, f"{goal.object_id}, held, is {what}: not one of "
                                    + ", ".join(goal.requested), holding=goal.object_id)
 

@@ -120,7 +120,9 @@ class SegmentSkill(SkillBase):
         # the mission's objects: those recognised as something else are left where they are
         # (and stay known, as obstacles); unidentified ones stay in doubt, for the close view
         # (none left is no failure: the survey's other views may show them)
-        found = [o for o in found if is_requested(self._goal.objects, *self._identity(o)) is not False]
+        K = self.knowledge
+        asked = self._goal.objects
+        found = [o for o in found if is_requested(asked, K.objects[o].model_id, K.category(o)) is not False]
         positions = {o: tuple(float(v) for v in self.knowledge.objects[o].world2obj[:2, 3]) for o in found}
         base = tuple(float(v) for v in np.asarray(self.robot.base.odometry())[:2, 3])
         return SkillResult.success(f"{len(self._found)} objects in this sweep, {len(found)} in all",
@@ -129,12 +131,6 @@ class SegmentSkill(SkillBase):
 
     def _cancel(self) -> None:
         self._sweep = None
-
-    def _identity(self, oid: str) -> tuple[str | None, str | None]:
-        """(model id, category) the object is recognised as, (None, None) when unidentified."""
-        model_id = self.knowledge.objects[oid].model_id
-        info = self.knowledge.models.get(model_id) if model_id is not None else None
-        return (model_id, info.category) if info is not None else (None, None)
 
     # Private interface -----------------------------------------------------------------------
 

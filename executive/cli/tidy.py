@@ -358,8 +358,9 @@ def run_tidy(target: str = DEFAULT_TARGET, seed: int = 0, out: Path | None = Pat
     scored = score_world(world)
     truth = mission_scope(scored, mission, world.scene)
     # what became of the objects the mission does not ask for (they should not have moved)
+    in_scope = {t["id"] for t in truth}
     others = [{k: t[k] for k in ("id", "model", "area", "moved_m", "final_xyz")}
-              for t in scored if t["id"] not in {u["id"] for u in truth}]
+              for t in scored if t["id"] not in in_scope]
     if out is not None:
         _picture(world, out / "after.png")
     m = report.metrics
