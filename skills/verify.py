@@ -12,7 +12,10 @@ retreated from the placement hides part of it and the ICP fit slides off (measur
 tidy-small at 19c8d34: a bottle matched 0.38, a mug standing correct 0.00). Only then: a
 stow costs an arm plan and motion, the first look usually finds the object, and the stowed
 arm's shoulder hides low places near the base (``skills.navigation.sight``). Still not found
--> ``object_lost``; the object's points of the first
+-> ``object_lost``, unless something nearer the camera hides where it would be seen (the
+area's own boards: a glass hanging in a stemware holder, behind its ceiling): then the view
+cannot judge it, and the placement stands as planned (SUCCESS, ``observed`` False, reported
+as such) rather than be taken back; the object's points of the first
 view are on average more than ``max_change_m`` from the second view's (or most are gone) ->
 ``unstable``; the observed orientation is more than the goal's tolerance (15 deg) off the
 intended one (the tilt of its up axis; the yaw about it is not judged) ->
@@ -30,14 +33,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from placer_core.geometry import FloatArray, rotation_angle
 from skills.base import FaultInjector, Skill, SkillBase
 from skills.goals import Placement, VerifyGoal
 from skills.perceive import estimate_object_pose
 from skills.perception.clouds import nearest_distances
-from skills.perception.verification import compare_placement
+from skills.perception.free_space import depth_margin
+from skills.perception.results import Reason
+from skills.perception.verification import PlacementCheck, compare_placement
 from skills.result import FailureReason, SkillResult, SkillStatus
 from skills.stow import StowGoal
 from worlds.robot.interface import Robot
@@ -66,6 +71,13 @@ class VerifyConfig(BaseModel):
             or rolled after the release, before the first view: ``unstable`` (the labels allow
             2 cm from the release; the in-hand estimate adds its own error); None: not judged
             (a tidy mission takes an object standing a few cm off as placed).
+        occlusion_tol: planned points of the object with a return this much nearer at their
+            pixel are hidden by something else (the area's own boards, the arm) and are not
+            counted for or against it, m (:func:`skills.perception.verification.compare_placement`);
+            None: every point the object alone would show counts.
+        min_visible: fewer of its points left visible than this share of what it alone would
+            show: the view cannot judge it. Still so after a stow, the placement is taken as
+            planned and reported unjudged (SUCCESS, ``observed`` False), not ``object_lost``.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -79,6 +91,8 @@ class VerifyConfig(BaseModel):
     search_radius: float = 0.12
     search_dz: float = 0.03
     max_offset_m: float | None = None
+    occlusion_tol: float | None = 0.02
+    min_visible: float = Field(default=0.2, ge=0.0, le=1.0)
 
 
 class VerifySkill(SkillBase):
@@ -95,7 +109,9 @@ class VerifySkill(SkillBase):
             fails is not a failed verification: the object is judged from where the arm is
             (navigation stows again and stops there if it still cannot).
 
-    SUCCESS data: ``world2obj`` (observed), ``stable`` (True), ``angle_deg``, ``shift_m``,
+    SUCCESS data: ``observed`` (False: hidden from the head even with the arm stowed, then
+    only ``world2obj`` (the plan), ``stable`` (None), ``stowed`` and ``offset_m``), ``world2obj``
+    (observed), ``stable`` (True), ``angle_deg``, ``shift_m``,
     ``stowed`` (whether the arm was stowed, or tried to, for the views), ``offset_m`` (how far
     from the plan it was found, horizontally; 0 when found by the ICP from the plan),
     ``offset_3d_m`` (the observed pose's distance from the plan).
@@ -124,38 +140,55 @@ class VerifySkill(SkillBase):
             raise ValueError("verify: the placement has no world2obj")
         self._planned = np.asarray(W, dtype=np.float64)
 
-    def _view(self) -> tuple[FloatArray, FloatArray]:
-        """A capture's points within ``crop_radius`` of the planned position, and the camera position."""
+    def _view(self) -> tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]:
+        """A capture's points near the plan, the camera position and the capture's depth margin.
+
+        The points: within ``crop_radius`` of the planned position; the margin:
+        :func:`~skills.perception.free_space.depth_margin` on the capture (None: ``occlusion_tol`` off).
+        """
         frame = self.robot.camera.capture()
         P = frame.points
+        margin = None
+        if self.config.occlusion_tol is not None:
+            def margin(E: FloatArray) -> FloatArray:
+                return depth_margin(frame.depth, frame.intrinsics, frame.world2camera, E)
         return P[np.linalg.norm(P - self._planned[:3, 3], axis=1) <= self.config.crop_radius], \
-            frame.world2camera[:3, 3]
+            frame.world2camera[:3, 3], margin
 
-    def _observe(self, reference: FloatArray) -> tuple[FloatArray | None, float, FloatArray]:
-        """Observed object pose by ICP from ``reference`` (the plan), matched fraction, the cropped cloud.
+    def _compare(self, P: FloatArray, eye: FloatArray, margin: Callable[[FloatArray], FloatArray] | None,
+                 reference: FloatArray) -> PlacementCheck:
+        cfg = self.config
+        return compare_placement(P, self.object_cloud(self.goal.object_id), reference, cfg.tolerance,
+                                 viewpoint_world=eye, min_fraction=cfg.min_fraction, margin=margin,
+                                 occlusion_tol=cfg.occlusion_tol or 0.0, min_visible=cfg.min_visible)
+
+    def _observe(self, reference: FloatArray) -> tuple[FloatArray | None, float, FloatArray, bool]:
+        """Observed pose (ICP from ``reference``, the plan), matched fraction, cloud, hidden or not.
+
+        The last: whether the plan is hidden from this view (``occluded``: not found, not judged).
 
         Not found from the plan, the object is searched for within ``search_radius`` of it at
         the planned height (:func:`skills.perceive.estimate_object_pose`: crop, centroid and
         yaw hypotheses), and that pose is checked as the plan would have been.
         """
         cfg = self.config
-        P, eye = self._view()
-        cloud = self.object_cloud(self.goal.object_id)
-        chk = compare_placement(P, cloud, reference, cfg.tolerance, viewpoint_world=eye, min_fraction=cfg.min_fraction)
+        P, eye, margin = self._view()
+        chk = self._compare(P, eye, margin, reference)
+        hidden = chk.reason == Reason.OCCLUDED
         if chk.ok or cfg.search_radius <= 0 or len(P) == 0:
-            return (chk.world2obj_observed if chk.ok else None), chk.matched_fraction, P
+            return (chk.world2obj_observed if chk.ok else None), chk.matched_fraction, P, hidden
         # a few centimetres off the plan (the in-hand pose was off, or it slid on release) is
         # beyond the ICP's reach from the plan: measured in tidy-mini seed 0, a mug placed
         # upright on the table 7 cm from its plan "not found" (0.16), taken back and regrasped
-        est = estimate_object_pose(P, reference, np.asarray(cloud, dtype=np.float64), radius=cfg.search_radius)
+        cloud = np.asarray(self.object_cloud(self.goal.object_id), dtype=np.float64)
+        est = estimate_object_pose(P, reference, cloud, radius=cfg.search_radius)
         if not est.ok or abs(float(est.world2obj[2, 3] - reference[2, 3])) > cfg.search_dz:
-            return None, chk.matched_fraction, P
-        found = compare_placement(P, cloud, est.world2obj, cfg.tolerance, viewpoint_world=eye,
-                                  min_fraction=cfg.min_fraction)
+            return None, chk.matched_fraction, P, hidden
+        found = self._compare(P, eye, margin, est.world2obj)
         if not found.ok:
-            return None, chk.matched_fraction, P
+            return None, chk.matched_fraction, P, hidden
         self._offset = float(np.linalg.norm(found.world2obj_observed[:2, 3] - reference[:2, 3]))
-        return found.world2obj_observed, found.matched_fraction, P
+        return found.world2obj_observed, found.matched_fraction, P, False
 
     def _tick(self) -> float:
         self.robot.sim_step(self.config.max_steps_per_tick)
@@ -177,12 +210,19 @@ class VerifySkill(SkillBase):
         if self._phase == "first":
             if self._tick() < cfg.head_wait_s:
                 return SkillResult.running("turning the head")
-            W, frac, P = self._observe(self._planned)
+            W, frac, P, hidden = self._observe(self._planned)
             if W is None and self.stow is not None and not self._stowed:
                 # not found with the arm where the place left it: stow it and look again
                 self.stow.start(StowGoal())
                 self._phase, self._stowed = "stow", True
-                return SkillResult.running(f"not found ({frac:.2f}) with the arm out: stowing it")
+                what = "hidden" if hidden else f"not found ({frac:.2f})"
+                return SkillResult.running(f"{what} with the arm out: stowing it")
+            if W is None and hidden:
+                # the head cannot see where it was put (nothing there says it is gone either):
+                # the placement stands as planned, unjudged, rather than be taken back
+                return SkillResult.success("hidden from the head camera at the placement: not judged",
+                                           stable=None, observed=False, world2obj=self._planned.copy(),
+                                           stowed=self._stowed, offset_m=0.0)
             if W is None:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"not found at the placement ({frac:.2f})",
                                            stable=False)
@@ -195,7 +235,7 @@ class VerifySkill(SkillBase):
         if self._tick() < g.settle_s:
             return SkillResult.running("waiting for it to settle")
         assert self._first is not None
-        P2, _ = self._view()
+        P2, _, _ = self._view()
         # stability from the views themselves, not from two ICP fits: the yaw of a plate or
         # bowl lying flat is unobservable and ICP drifts in it and in tilt (measured: 43 deg and
         # 8 deg "moves" of objects at rest, one fit diverging by metres); what the object's
@@ -212,7 +252,7 @@ class VerifySkill(SkillBase):
         # upright on the table verified at 15.8 deg "off", most of it about its own axis)
         angle = float(np.degrees(np.arccos(np.clip(W[:3, 2] @ self._planned[:3, 2], -1.0, 1.0))))
         data = {"world2obj": W, "shift_m": change, "changed_fraction": gone, "angle_deg": angle,
-                "full_angle_deg": full, "stowed": self._stowed, "offset_m": self._offset}
+                "full_angle_deg": full, "stowed": self._stowed, "offset_m": self._offset, "observed": True}
         if gone >= 1.0 - cfg.min_fraction:
             return SkillResult.failure(FailureReason.OBJECT_LOST if gone > 0.95 else FailureReason.UNSTABLE,
                                        f"{gone:.0%} of its points gone in {g.settle_s:.0f} s", stable=False, **data)

@@ -464,7 +464,9 @@ def run_trial(job: TrialJob) -> dict[str, Any]:
             vres = _run(VerifySkill(robot, lambda o: cloud, VerifyConfig(max_offset_m=cfg.verify_max_offset)),
                         VerifyGoal(job.object_id, chosen, settle_s=cfg.settle_s),
                         cfg.max_ticks)
-            out["verify"] = "ok" if vres.ok else str(vres.reason)
+            # "hidden": the head sees nothing of where it was put (a glass under the stemware
+            # holder's ceiling), so verify took the placement as planned, unjudged
+            out["verify"] = ("ok" if vres.data.get("observed", True) else "hidden") if vres.ok else str(vres.reason)
             if not vres.ok:
                 verify_fail = ("verify", str(vres.reason), vres.message)
         else:

@@ -19,6 +19,10 @@ no shape, the nearest of its surface points in the pixel; the latter lies nearer
 centre ray's surface where the surface is seen at a slant, which made a book standing on its
 edge 61 % "seen through" at its right fit (office-3 at 22c5e2e; 0.5 % by its centre rays).
 
+:func:`depth_margin` is the same projection for single points: where the camera sees a point,
+sees through it, or has something in front of it (verify's test of what a placed object
+could show from here: a glass hanging in a stemware holder is behind the holder's ceiling).
+
 Pure numpy; the frame's depth image and intrinsics come through the robot interface.
 """
 
@@ -28,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from placer_core.geometry import FloatArray, check_points, check_transform, invert_transform
 from worlds.robot.interface import CameraIntrinsics
@@ -53,6 +58,49 @@ class FreeSpace:
         return self.seen_through / self.pixels if self.pixels else 0.0
 
 
+def _check_depth(depth: FloatArray, intrinsics: CameraIntrinsics, who: str) -> FloatArray:
+    D = np.asarray(depth, dtype=np.float64)
+    if D.shape != (intrinsics.height, intrinsics.width):
+        raise ValueError(f"{who}: depth is {D.shape}, the intrinsics say ({intrinsics.height}, {intrinsics.width})")
+    return D
+
+
+def _pixels(intrinsics: CameraIntrinsics, world2camera: FloatArray, points_world: FloatArray,
+            ) -> tuple[NDArray[np.int64], FloatArray]:
+    """Flat pixel index (-1 outside the image or behind the camera) and optical-axis depth of (N, 3) world points."""
+    T = invert_transform(check_transform(world2camera, "world2camera"))
+    cam = points_world @ T[:3, :3].T + T[:3, 3]
+    z = cam[:, 2]
+    front = z > 1e-3
+    zs = np.where(front, z, 1.0)
+    u = np.round(intrinsics.fx * cam[:, 0] / zs + intrinsics.cx).astype(np.int64)
+    v = np.round(intrinsics.fy * cam[:, 1] / zs + intrinsics.cy).astype(np.int64)
+    inside = front & (u >= 0) & (u < intrinsics.width) & (v >= 0) & (v < intrinsics.height)
+    return np.where(inside, v * intrinsics.width + u, -1), z
+
+
+def depth_margin(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: FloatArray,
+                 points_world: FloatArray) -> FloatArray:
+    """How far beyond each world point the depth image's return at its pixel lies, m.
+
+    Args:
+        depth: (H, W) metres along the optical axis, 0 where no return.
+        intrinsics: the camera model of ``depth``.
+        world2camera: (4, 4) camera pose the depth image was taken from.
+        points_world: (N, 3) points, world frame.
+
+    Returns:
+        (N,) measured depth minus the point's depth: about 0 where the camera sees the point,
+        positive where it sees through it (to something behind), negative where something in
+        front hides it; NaN where it says nothing (outside the image, behind the camera, no
+        return at the pixel).
+    """
+    D = _check_depth(depth, intrinsics, "depth_margin")
+    idx, z = _pixels(intrinsics, world2camera, check_points(points_world, "points_world"))
+    measured = np.where(idx >= 0, D.ravel()[np.maximum(idx, 0)], 0.0)
+    return np.where(measured > 0, measured - z, np.nan)
+
+
 def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: FloatArray, surface_world: FloatArray,
                tol: float = 0.01, centre_depth: Callable[[FloatArray], FloatArray] | None = None) -> FreeSpace:
     """Project model surface points into a depth image and count the pixels seen through.
@@ -76,23 +124,12 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
         :class:`FreeSpace` over the pixels the model covers (per pixel, its nearest point),
         less its outline.
     """
-    D = np.asarray(depth, dtype=np.float64)
-    if D.shape != (intrinsics.height, intrinsics.width):
-        raise ValueError(f"free_space: depth is {D.shape}, the intrinsics say "
-                         f"({intrinsics.height}, {intrinsics.width})")
-    check_transform(world2camera, "world2camera")
-    P = check_points(surface_world, "surface_world")
-    T = invert_transform(np.asarray(world2camera, dtype=np.float64))
-    cam = P @ T[:3, :3].T + T[:3, 3]
-    z = cam[:, 2]
-    front = z > 1e-3
-    cam, z = cam[front], z[front]
-    u = np.round(intrinsics.fx * cam[:, 0] / z + intrinsics.cx).astype(np.int64)
-    v = np.round(intrinsics.fy * cam[:, 1] / z + intrinsics.cy).astype(np.int64)
-    inside = (u >= 0) & (u < intrinsics.width) & (v >= 0) & (v < intrinsics.height)
+    D = _check_depth(depth, intrinsics, "free_space")
+    idx_all, z_all = _pixels(intrinsics, world2camera, check_points(surface_world, "surface_world"))
+    inside = idx_all >= 0
     if not np.any(inside):
         return FreeSpace(0, 0)
-    idx = v[inside] * intrinsics.width + u[inside]
+    idx, z = idx_all[inside], z_all[inside]
     silhouette = np.zeros(intrinsics.width * intrinsics.height, dtype=bool)   # every pixel a point falls in
     silhouette[idx] = True
     covered = silhouette.reshape(intrinsics.height, intrinsics.width)
@@ -109,7 +146,7 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
     if centre_depth is None:
         # a z-buffer: per pixel the model's nearest surface (its far side is behind what is seen)
         nearest = np.full(intrinsics.width * intrinsics.height, np.inf)
-        np.minimum.at(nearest, idx, z[inside])
+        np.minimum.at(nearest, idx, z)
         model_depth = nearest[px]
     else:
         rays = np.column_stack([(px % intrinsics.width - intrinsics.cx) / intrinsics.fx,
@@ -123,4 +160,4 @@ def free_space(depth: FloatArray, intrinsics: CameraIntrinsics, world2camera: Fl
     return FreeSpace(int(valid.sum()), int(through.sum()))
 
 
-__all__ = ["FreeSpace", "free_space"]
+__all__ = ["FreeSpace", "depth_margin", "free_space"]

@@ -34,6 +34,8 @@ class Reason(StrEnum):
     """The area's box holds (almost) no observed points."""
     NOT_FOUND = "not_found"
     """The expected object is not where it was planned (too few expected points observed)."""
+    OCCLUDED = "occluded"
+    """Something nearer the camera hides (most of) where the expected object would be seen."""
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ camera) with an observed neighbour within ``tolerance``, and the ICP pose of the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +43,7 @@ class PlacementCheck:
         shift_m: translation between planned and observed pose (m).
         rot_deg: rotation between planned and observed pose (deg).
         icp_fitness: fraction of expected points within tolerance after ICP.
-        reason: None, ``empty_area`` or ``not_found``.
+        reason: None, ``empty_area``, ``not_found`` or ``occluded`` (hidden from this view).
     """
 
     matched_fraction: float
@@ -83,7 +84,9 @@ def _icp_starts(centre: FloatArray, tilt_deg: float = 25.0) -> list[FloatArray]:
 def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2obj_planned: ArrayLike,
                       tolerance: float = 0.01, viewpoint_world: ArrayLike | None = None,
                       min_fraction: float = 0.5, icp_distance: float = 0.03,
-                      icp_gain: float = 0.1, plan_fraction: float = 0.8) -> PlacementCheck:
+                      icp_gain: float = 0.1, plan_fraction: float = 0.8,
+                      margin: Callable[[FloatArray], FloatArray] | None = None,
+                      occlusion_tol: float = 0.02, min_visible: float = 0.2) -> PlacementCheck:
     """Compare an observed (cropped) area cloud with an object expected at its planned pose.
 
     Args:
@@ -103,17 +106,37 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
             of a bowl or glass fits as well tilted by 10-60 deg (measured: a bowl resting
             upright as planned "verified" 30-64 deg off in 8 of 20 robot trials), so the view
             has to contradict the plan before the plan is doubted.
+        margin: ``(K, 3) world points -> (K,)`` how far beyond each point the view's depth
+            lies (:func:`skills.perception.free_space.depth_margin` on the frame), None: no
+            occlusion test. Given, the expected points something nearer hides (by more than
+            ``occlusion_tol``) or the view says nothing of (NaN) are not counted: what is
+            hidden is no evidence either way (measured in ``polar eval robot``: a glass hanging
+            in the stemware holder, behind its ceiling from the head, "not found" in 20 of 20
+            trials at 0.00 while it hung where planned).
+        occlusion_tol: see ``margin``, m.
+        min_visible: with ``margin``, fewer of the expected points left than this share of
+            those the object alone would show: ``occluded`` (this view cannot judge).
     """
     obs = check_points(observed_world, "observed_world")
     T = check_transform(world2obj_planned, "world2obj_planned")
     M = check_points(expected_obj, "expected_obj")
 
-    def shown(world2obj: FloatArray) -> FloatArray:
-        """The expected points the camera would see of the object at ``world2obj``."""
+    def own_view(world2obj: FloatArray) -> FloatArray:
+        """The expected points the object at ``world2obj`` would show, alone in the room."""
         E = transform_points(world2obj, M)
         return E[hidden_point_removal(E, viewpoint_world)] if viewpoint_world is not None and len(E) >= 4 else E
 
+    def shown(world2obj: FloatArray) -> FloatArray:
+        """The expected points the camera would see of the object at ``world2obj`` (nothing in front)."""
+        E = own_view(world2obj)
+        if margin is None or len(E) == 0:
+            return E
+        m = np.asarray(margin(E), dtype=np.float64)
+        return E[np.isfinite(m) & (m >= -occlusion_tol)]
+
     E = shown(T)
+    if margin is not None and len(E) < min_visible * len(own_view(T)):
+        return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.OCCLUDED)
     if len(obs) < 10 or len(E) == 0:
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
     frac = float(np.mean(nearest_distances(E, obs) <= tolerance))

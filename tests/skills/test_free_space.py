@@ -11,7 +11,7 @@ import pytest
 from placer_core.geometry import FloatArray
 from placer_core.shapes import Shape, box
 from skills.close_recognition import clouds_to_try, recognise_close, recognise_excluding, seen_through, support_gap
-from skills.perception.free_space import free_space
+from skills.perception.free_space import depth_margin, free_space
 from skills.perception.registration import Candidate, ModelLibrary, RegistrationConfig
 from worlds.robot.interface import CameraFrame, CameraIntrinsics
 
@@ -131,6 +131,24 @@ def test_a_surface_seen_at_a_slant_is_not_seen_through_by_its_centre_rays() -> N
     hit = lib.ray_depth("slab", np.linalg.inv(T) @ at_centre, ray)
     assert np.isfinite(hit).all()
     assert np.allclose(pickle.loads(pickle.dumps(lib)).ray_depth("slab", np.linalg.inv(T) @ at_centre, ray), hit)
+
+
+def test_depth_margin_says_whether_a_point_is_seen_seen_through_or_hidden() -> None:
+    # a camera at the origin looking along +z at a wall 1 m away, one pixel with no return
+    intr = CameraIntrinsics(40, 30, 40.0, 40.0, 19.5, 14.5)
+    D = np.ones((30, 40))
+    D[14, 29] = 0.0   # (v = 14: the row of pixel centre 14.5, rounded to even)
+    P = np.array([[0.0, 0.0, 1.0],     # on the wall: seen
+                  [0.0, 0.0, 0.8],     # in front of it: the camera sees through it (+0.2)
+                  [0.0, 0.0, 1.3],     # behind it: hidden (-0.3)
+                  [0.2375, 0.0, 1.0],  # the pixel without a return (u = 29)
+                  [5.0, 0.0, 1.0],     # outside the image
+                  [0.0, 0.0, -1.0]])   # behind the camera
+    m = depth_margin(D, intr, np.eye(4), P)
+    assert m[:3] == pytest.approx([0.0, 0.2, -0.3])
+    assert np.all(np.isnan(m[3:]))
+    with pytest.raises(ValueError, match="depth_margin: depth is"):
+        depth_margin(np.ones((3, 3)), intr, np.eye(4), P)
 
 
 def test_free_space_checks_its_input() -> None:

@@ -22,9 +22,46 @@ def _pose(R: np.ndarray, p: tuple[float, float, float]) -> np.ndarray:
     return T
 
 
+EYE = np.array([0.0, 0.0, 1.5])
+INTR = CameraIntrinsics(160, 120, 131.25, 131.25, 79.5, 59.5)
+
+
+def _world2camera(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Optical axis (z) from ``eye`` to ``target``, image x to the right (world z up)."""
+    z = (target - eye) / np.linalg.norm(target - eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    return _pose(np.column_stack([x, np.cross(z, x), z]), tuple(eye))  # type: ignore[arg-type]
+
+
+def _render(P: np.ndarray, cam: np.ndarray) -> np.ndarray:
+    """A depth image of the floor (z = 0) with the points ``P`` (world) z-buffered over it."""
+    u, v = np.meshgrid(np.arange(INTR.width), np.arange(INTR.height))
+    rays = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones_like(u, dtype=float)], -1)
+    down = rays @ cam[:3, :3].T    # world direction per unit optical depth
+    depth = np.where(down[..., 2] < -1e-6, -cam[2, 3] / np.minimum(down[..., 2], -1e-6), 0.0)
+    if len(P):
+        T = np.linalg.inv(cam)
+        c = P @ T[:3, :3].T + T[:3, 3]
+        pu = np.round(INTR.fx * c[:, 0] / c[:, 2] + INTR.cx).astype(int)
+        pv = np.round(INTR.fy * c[:, 1] / c[:, 2] + INTR.cy).astype(int)
+        ok = (c[:, 2] > 0) & (pu >= 0) & (pu < INTR.width) & (pv >= 0) & (pv < INTR.height)
+        flat = depth.ravel()
+        np.minimum.at(flat, pv[ok] * INTR.width + pu[ok], c[ok, 2])
+        depth = flat.reshape(depth.shape)
+    return depth
+
+
+def _board(x0: float, x1: float, y0: float, y1: float, z: float) -> np.ndarray:
+    """Points of a thin horizontal board (the ceiling of a stemware holder, a shelf above)."""
+    g = np.mgrid[x0:x1:0.004, y0:y1:0.004].reshape(2, -1).T
+    return np.column_stack([g, np.full(len(g), z)])
+
+
 class _Camera:
-    def __init__(self, robot: FakeRobot) -> None:
+    def __init__(self, robot: FakeRobot, occluder: np.ndarray | None = None) -> None:
         self.r = robot
+        self.occluder = np.zeros((0, 3)) if occluder is None else occluder
 
     def look_at(self, p: np.ndarray) -> None:
         pass
@@ -32,19 +69,25 @@ class _Camera:
     def capture(self) -> CameraFrame:
         W = self.r.pose_at(self.r.t)
         P = np.zeros((0, 3)) if W is None else transform_points(W, CLOUD)
-        P = P + np.random.default_rng(int(self.r.t * 100)).normal(0, 0.001, P.shape)
-        z = np.zeros((2, 2))
-        cam = _pose(np.eye(3), (0.0, 0.0, 1.5))
-        return CameraFrame(z, np.zeros((2, 2, 3), np.uint8), P, np.zeros_like(P), np.zeros(len(P), np.int64), cam,
-                           np.eye(4), CameraIntrinsics(), self.r.t, np.zeros((2, 2), np.int64),
-                           np.zeros((2, 2), np.int64), cam)
+        P = np.vstack([P + np.random.default_rng(int(self.r.t * 100)).normal(0, 0.001, P.shape), self.occluder])
+        cam = _world2camera(EYE, PLANNED[:3, 3])
+        z = _render(P, cam)
+        # the points the camera returns: the nearest surface at each pixel (what is hidden is not seen)
+        T = np.linalg.inv(cam)
+        c = P @ T[:3, :3].T + T[:3, 3]
+        pu = np.clip(np.round(INTR.fx * c[:, 0] / c[:, 2] + INTR.cx).astype(int), 0, INTR.width - 1)
+        pv = np.clip(np.round(INTR.fy * c[:, 1] / c[:, 2] + INTR.cy).astype(int), 0, INTR.height - 1)
+        P = P[c[:, 2] <= z[pv, pu] + 0.005]
+        return CameraFrame(z, np.zeros((*z.shape, 3), np.uint8), P, np.zeros_like(P), np.zeros(len(P), np.int64),
+                           cam, np.eye(4), INTR, self.r.t, np.zeros(z.shape, np.int64),
+                           np.zeros(z.shape, np.int64), cam)
 
 
 class FakeRobot:
-    def __init__(self, pose_at) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, pose_at, occluder: np.ndarray | None = None) -> None:  # type: ignore[no-untyped-def]
         self.t = 0.0
         self.pose_at = pose_at
-        self.camera = _Camera(self)
+        self.camera = _Camera(self, occluder)
 
     def sim_step(self, n: int = 1) -> None:
         self.t += n / 240.0
@@ -110,8 +153,9 @@ def test_verify_cancelled_while_stowing_cancels_the_stow() -> None:
 
 def test_verify_finds_an_object_resting_a_few_centimetres_off_its_plan() -> None:
     # beyond the ICP's reach from the plan, found by the search around it, and stable there
+    # (7.2 cm; the one-sided view of the turned mug puts its fit 7 mm short)
     res = _verify(lambda t: _pose(rot_z(0.4), (0.86, 0.04, 0.5)))
-    assert res.ok and res.data["offset_m"] == pytest.approx(0.072, abs=0.006)
+    assert res.ok and res.data["offset_m"] == pytest.approx(0.072, abs=0.01)
     # below the planned height it has fallen off its support: lost
     assert _verify(lambda t: _pose(np.eye(3), (0.86, 0.04, 0.42))).reason is FailureReason.OBJECT_LOST
 
@@ -119,7 +163,7 @@ def test_verify_finds_an_object_resting_a_few_centimetres_off_its_plan() -> None
 def test_verify_with_an_offset_limit_calls_an_object_that_slid_off_its_plan_unstable() -> None:
     slid = lambda t: _pose(rot_z(0.4), (0.86, 0.04, 0.5))     # noqa: E731  at rest, 7.2 cm off the plan
     res = _verify(slid, VerifyConfig(max_offset_m=0.03))
-    assert res.reason is FailureReason.UNSTABLE and res.data["offset_3d_m"] == pytest.approx(0.072, abs=0.006)
+    assert res.reason is FailureReason.UNSTABLE and res.data["offset_3d_m"] == pytest.approx(0.072, abs=0.01)
     near = _verify(lambda t: _pose(rot_z(0.05), (0.815, 0.0, 0.5)), VerifyConfig(max_offset_m=0.03))
     assert near.ok and near.data["offset_3d_m"] == pytest.approx(0.015, abs=0.004)
 
@@ -137,6 +181,44 @@ def test_verify_success() -> None:
 ])
 def test_verify_failures(pose_at, reason: FailureReason) -> None:  # type: ignore[no-untyped-def]
     assert _verify(pose_at).reason is reason
+
+
+def test_verify_judges_a_partly_hidden_object_on_what_the_view_shows_of_it() -> None:
+    # a board over the placement's near side (a shelf above) hides 70 % of what the mug shows
+    board = _board(0.5, 0.70, -0.2, 0.2, 0.62)
+
+    def run(pose_at, config: VerifyConfig | None = None) -> SkillResult:  # type: ignore[no-untyped-def]
+        sk = VerifySkill(FakeRobot(pose_at, board), lambda o: CLOUD, config)  # type: ignore[arg-type]
+        sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+        for _ in range(500):
+            r = sk.step()
+            if r.done:
+                return r
+        raise AssertionError
+
+    there = run(lambda t: PLANNED)
+    assert there.ok and there.data["observed"] and there.data["angle_deg"] < 5.0
+    # where the view does reach the placement, it sees the floor through it: gone
+    assert run(lambda t: None).reason is FailureReason.OBJECT_LOST
+    # counting the hidden part against it (no occlusion test), the mug standing there is "lost"
+    assert run(lambda t: PLANNED, VerifyConfig(occlusion_tol=None)).reason is FailureReason.OBJECT_LOST
+
+
+def test_verify_reports_a_placement_hidden_from_the_head_unjudged_not_lost() -> None:
+    # a glass hanging under a stemware holder's ceiling: from the head only the ceiling shows
+    stow = FakeSkill("stow", steps=3)
+    robot = FakeRobot(lambda t: PLANNED, _board(0.5, 1.1, -0.2, 0.2, 0.62))
+    sk = VerifySkill(robot, lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    msgs = []
+    for _ in range(500):
+        r = sk.step()
+        msgs.append(r.message)
+        if r.done:
+            break
+    assert stow.starts == 1 and "hidden with the arm out: stowing it" in msgs   # the arm is looked past first
+    assert r.ok and r.data["observed"] is False and r.data["stable"] is None and "hidden" in r.message
+    assert np.array_equal(r.data["world2obj"], PLANNED)
 
 
 def test_first_passing_placement_takes_the_next_until_one_passes() -> None:
