@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from placer_core.geometry import FloatArray, invert_transform
+from placer_core.geometry import FloatArray, invert_transform, transform_points
 from placer_core.shapes import Shape
 from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import GraspGoal
@@ -47,6 +47,7 @@ from skills.grasps import FLAT, Grasp, fingertip_rise, grasps_for_pose
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.perceive import estimate_object_pose
+from skills.perception.free_space import free_space
 from skills.perception.temporal import average_frames
 from skills.requests import is_requested
 from skills.result import FailureReason, SkillResult
@@ -101,6 +102,13 @@ class GraspConfig(BaseModel):
             proximal angle (rad; the open fingertips meet under the palm's centre at about 0.45).
         centroid_min_points: a close view with this many (and fewer than the 40 the model fit
             needs) points of the object moves its believed position to their centre.
+        empty_fraction, empty_tol, empty_min_pixels: the close view sees through at least
+            ``empty_fraction`` of the believed object (its model's surface at the belief, at least
+            ``empty_min_pixels`` pixels with a return, ``empty_tol`` beyond it:
+            :func:`skills.perception.free_space.free_space`) -> ``object_lost`` before the arm
+            moves: the place is seen empty (knocked away since it was seen; measured in
+            office-3 seed 0 at e6041ec: 7 of 22 failed grasps closed on nothing 13-36 cm from
+            any object, at beliefs of objects knocked or carried off before). None: no test.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -128,6 +136,9 @@ class GraspConfig(BaseModel):
     planar_below: float = FLAT
     sweep_substeps: int = 4
     sweep_max_angle: float = 0.6
+    empty_fraction: float | None = 0.6
+    empty_tol: float = 0.03
+    empty_min_pixels: int = 30
 
 
 class GraspSkill(SkillBase):
@@ -213,6 +224,10 @@ class GraspSkill(SkillBase):
                 model, prior = self.model_of(oid), self.belief(oid)
                 if model is not None and prior is not None:
                     self._model, self._world2obj = model, np.asarray(prior, dtype=np.float64)
+            empty = self._seen_empty(frame)
+            if empty is not None:
+                return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid}'s place is seen empty ({empty:.0%} of it "
+                                           "seen through)", seen_through=empty)
             if found:
                 # identified from close range: grasp the library model at its registered pose
                 self.info["recognised"] = self._model.id
@@ -314,6 +329,15 @@ class GraspSkill(SkillBase):
         near = ((np.hypot(view[:, 0] - c[0], view[:, 1] - c[1]) <= cfg.hidden_radius)
                 & (view[:, 2] <= c[2] + cfg.hidden_above))
         return int(near.sum()) < cfg.hidden_min_points
+
+    def _seen_empty(self, frame: CameraFrame) -> float | None:
+        """The seen-through fraction of the believed object when the view shows its place empty, else None."""
+        cfg = self.config
+        if cfg.empty_fraction is None:
+            return None
+        surface = transform_points(self._world2obj, self._cloud(self._model))
+        fs = free_space(frame.depth, frame.intrinsics, frame.world2camera, surface, cfg.empty_tol)
+        return fs.fraction if fs.pixels >= cfg.empty_min_pixels and fs.fraction >= cfg.empty_fraction else None
 
     def _still_view(self) -> CameraFrame:
         """The still head's view: ``locate_frames`` frames averaged (``temporal.average_frames``)."""

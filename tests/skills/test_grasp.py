@@ -447,7 +447,8 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     mug = get_object("mug-01")
     belief = {"mug-01": np.eye(4)}
     belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
-    one = GraspConfig(refine=False, locate_frames=1)   # the fake camera gives points, no depth image
+    # the fake camera gives points, no depth image (so no seen-empty test)
+    one = GraspConfig(refine=False, locate_frames=1, empty_fraction=None)
     lost = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
                       recognise=lambda o, view, colors, frame: None)
     lost.start(GraspGoal("mug-01"))
@@ -588,7 +589,8 @@ def test_the_locate_view_tells_a_hidden_place_from_an_empty_one(view: SimpleName
     eraser = get_object("stationery-07")
     W = np.eye(4)
     W[:3, 3] = (0.7, 0.0, 0.456)
-    sk = GraspSkill(robot, lambda o: eraser, lambda o: W, GraspConfig(locate_frames=1))  # type: ignore[arg-type]
+    # points-only views (no depth image: no seen-empty test, which has its own below)
+    sk = GraspSkill(robot, lambda o: eraser, lambda o: W, GraspConfig(locate_frames=1, empty_fraction=None))  # type: ignore[arg-type]
     sk.start(GraspGoal("e"))
     res = _run(sk)
     if expect == "lost":
@@ -597,3 +599,59 @@ def test_the_locate_view_tells_a_hidden_place_from_an_empty_one(view: SimpleName
     assert res.ok and sk.info["locate"] == expect
     want = (0.7, 0.0) if expect == "hidden" else (0.73, 0.02)
     assert res.data["world2obj"][:2, 3] == pytest.approx(want, abs=0.003)
+
+
+def _depth_view(world2camera: np.ndarray, plane_z: float, boxes: list[tuple[np.ndarray, np.ndarray]]) -> Any:
+    """A frame whose depth image shows a horizontal plane at ``plane_z`` and axis-aligned boxes (lo, hi)."""
+    from worlds.robot.interface import CameraFrame, CameraIntrinsics  # noqa: PLC0415
+
+    intr = CameraIntrinsics().scaled(0.5)
+    v, u = np.mgrid[0:intr.height, 0:intr.width].astype(np.float64)
+    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], -1).reshape(-1, 3)
+    d, o = rays @ world2camera[:3, :3].T, world2camera[:3, 3]
+    t = np.where(d[:, 2] < -1e-9, (plane_z - o[2]) / np.minimum(d[:, 2], -1e-9), np.inf)
+    for lo, hi in boxes:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = (lo - o) / d, (hi - o) / d
+        near, far = np.nanmax(np.minimum(t1, t2), axis=1), np.nanmin(np.maximum(t1, t2), axis=1)
+        t = np.where((near <= far) & (near > 0) & (near < t), near, t)
+    depth = np.where(np.isfinite(t), t, 0.0).reshape(intr.height, intr.width)
+    idx, cam = intr.unproject(depth, depth > 0)
+    pts = cam @ world2camera[:3, :3].T + o
+    z = np.zeros(depth.shape, np.int64)
+    return CameraFrame(depth, np.zeros((*depth.shape, 3), np.uint8), pts, np.zeros_like(pts), idx, world2camera,
+                       np.eye(4), intr, 0.0, z, z, world2camera)
+
+
+@pytest.mark.parametrize("there", [True, False])
+def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool) -> None:
+    # a mug believed on a table: the close view shows it there, or the table bare where it was
+    # (knocked away since), and the fingers are not closed on nothing there
+    mug = get_object("mug-01")
+    e = np.asarray(mug.shape.extents())
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.45 + e[2] / 2)
+    eye, target = np.array([0.0, 0.0, 1.5]), W[:3, 3]
+    z = (target - eye) / np.linalg.norm(target - eye)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    cam = np.eye(4)
+    cam[:3, :3], cam[:3, 3] = np.column_stack([x, np.cross(z, x), z]), eye
+    view = _depth_view(cam, 0.45, [(W[:3, 3] - e / 2, W[:3, 3] + e / 2)] if there else [])
+    robot = FakeRobot()
+    robot.camera = SimpleNamespace(look_at=lambda p: None, capture=lambda: view)  # type: ignore[attr-defined]
+    sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False, locate_frames=1),  # type: ignore[arg-type]
+                    recognise=lambda o, view, colors, frame: False)
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    if there:
+        assert res.ok
+    else:
+        assert res.reason is FailureReason.OBJECT_LOST and "seen empty" in res.message and not robot.hand.closed
+        assert res.data["seen_through"] > 0.8   # (its bottom centimetres are within empty_tol of the table)
+    # the test can be switched off
+    off = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False, locate_frames=1,  # type: ignore[arg-type]
+                                                                     empty_fraction=None),
+                     recognise=lambda o, view, colors, frame: False)
+    off.start(GraspGoal("mug-01"))
+    assert _run(off).reason is not FailureReason.OBJECT_LOST
