@@ -766,16 +766,19 @@ class RetryUnless(py_trees.decorators.Retry):
     """
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour, num_failures: int,
-                 final: Iterable[FailureReason]) -> None:
+                 final: Iterable[FailureReason],
+                 final_of: Mapping[str, Iterable[FailureReason]] | None = None) -> None:
+        """``final``: reasons final from any skill; ``final_of``: skill name -> reasons final from it only."""
         super().__init__(name=name, child=child, num_failures=num_failures)
         self.final = frozenset(final)
+        self.final_of = {k: frozenset(v) for k, v in (final_of or {}).items()}
         self.bb = _Client(self, reads=[keys.LAST_FAILURE])
 
     def update(self) -> Status:
         """Reflect Retry, except FAILURE at once after a final failure."""
         if self.decorated.status == Status.FAILURE:
             rec: FailureRecord | None = self.bb.get(keys.LAST_FAILURE)
-            if rec is not None and rec.reason in self.final:
+            if rec is not None and (rec.reason in self.final or rec.reason in self.final_of.get(rec.skill, ())):
                 self.feedback_message = f"not retried: {rec.reason.value}"
                 return Status.FAILURE
         return super().update()

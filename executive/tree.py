@@ -9,10 +9,11 @@ Recovery map:
 - navigation failure -> re-localise, navigate again (``navigate_tries``); after a drop, re-grasp;
   "unreachable" (no free base pose reaches the goal, no path) is not retried
   (:class:`RetryUnless`): the same map gives the same answer
-- grasp failure (slip, miss, lost) -> re-approach the object, grasp again (``grasp_tries``);
-  "no_grasp" (every grasp of the object slipped or missed too often) and "not_requested" (the
-  close view identifies it as something the mission does not ask for) are not retried and end
-  the object's attempts (a not_requested object is recorded "skipped", not given up)
+- grasp failure (slip, miss) -> re-approach the object, grasp again (``grasp_tries``);
+  "no_grasp" (every grasp of the object slipped or missed too often), "not_requested" (the
+  close view identifies it as something the mission does not ask for) and the grasp's
+  "object_lost" (its close view sees the place empty) are not retried and end the object's
+  attempts (a not_requested object is recorded "skipped", not given up)
 - not_requested in the hand (an object grasped unidentified, seen in the hand not to be one
   of the mission's, or still unidentified) -> no second look; the attempt ends, the object is
   put back where it was and recorded "skipped"
@@ -149,6 +150,10 @@ def _obj(v: Mapping[str, Any]) -> str:
 #: grasp failures another try cannot change: every grasp failed too often on the object; the
 #: close view found it is not one the mission asks for
 FINAL_GRASP_REASONS = (FailureReason.NO_GRASP, FailureReason.NOT_REQUESTED)
+#: ... and, from the grasp skill only, "object_lost": its close view found the place empty or
+#: the object gone from it (another approach looks at the same belief; a verify's object_lost
+#: is not final: the next attempt grasps the object where it fell)
+FINAL_OF_GRASP = {"grasp": (FailureReason.OBJECT_LOST,)}
 
 
 def _requested(v: Mapping[str, Any]) -> tuple[str, ...] | None:
@@ -370,14 +375,15 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
     regrasp = Sequence("RegraspRecovery", memory=True, children=[
         # no re-approach once every grasp of the object has failed too often (no_grasp)
         py_trees.decorators.Inverter("GraspsLeft?", OnFailure("NoGraspLeft", skills=["grasp"],
-                                                             reasons=list(FINAL_GRASP_REASONS))),
+                                                             reasons=[*FINAL_GRASP_REASONS,
+                                                                      *FINAL_OF_GRASP["grasp"]])),
         CountRecovery("CountRegrasp", "regrasp"),
         skill_action(cfg, "ReapproachObject", "navigate", reapproach_goal,
                      reads=(keys.CURRENT_OBJECT, keys.APPROACHED_FROM), writes=(keys.APPROACHED_FROM,),
                      on_result=approached, hand=True),
         py_trees.behaviours.Failure("RegraspNow")])
     retry_grasp = RetryUnless("RetryGrasp", Selector("GraspOrRegrasp", memory=True, children=[grasp, regrasp]),
-                              c.grasp_tries, final=FINAL_GRASP_REASONS)
+                              c.grasp_tries, final=FINAL_GRASP_REASONS, final_of=FINAL_OF_GRASP)
     return Selector("Acquire", memory=True, children=[
         IsHolding("Holding?"),
         Sequence("FetchObject", memory=True, children=[
@@ -560,7 +566,7 @@ def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:
     # another attempt cannot change a no_grasp (the grasp skill remembers every failed grasp)
     # nor a not_requested
     attempts = RetryUnless("ObjectAttempts", create_attempt(cfg), c.max_object_attempts,
-                           final=FINAL_GRASP_REASONS)
+                           final=FINAL_GRASP_REASONS, final_of=FINAL_OF_GRASP)
     return Selector("HandleObject", memory=True, children=[
         SkillTimeout("ObjectTimeout", attempts, c.object_timeout_s, skill="object"),
         Sequence("GiveUp", memory=True, children=[RecordOutcome("RecordGiveUp", "gave_up"),

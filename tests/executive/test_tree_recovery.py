@@ -82,6 +82,30 @@ def test_no_grasp_left_is_not_retried_and_gives_the_object_up_at_once():
     assert world.held is None and set(world.placed) == {"b"}
 
 
+def test_a_grasp_that_finds_the_object_gone_is_not_retried():
+    # the grasp's close view sees the place empty (object_lost): no re-approach to the same
+    # belief, no second attempt; the object is given up as lost and the next one tidied
+    rep, skills, world, _ = run_tidy(["a", "b"], scripts={"grasp": [FailureReason.OBJECT_LOST]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    # a: navigate, lost; b: navigate to it and to its area
+    assert (s["grasp"], s["navigate"], s["place"], s["put_back"]) == (2, 3, 1, 0)
+    assert rep.metrics["recoveries"] == 0
+    outcome = {o["object"]: o for o in rep.metrics["per_object"]}
+    assert outcome["a"]["status"] == "gave_up" and outcome["a"]["attempts"] == 1
+    assert rep.metrics["failures"] == {"object_lost": 1}
+    assert world.held is None and set(world.placed) == {"b"}
+
+
+def test_an_object_lost_after_its_placement_is_still_fetched_again():
+    # verify's object_lost (it fell from the placement) is no grasp's: the next attempt grasps it
+    rep, skills, world, _ = run_tidy(["a"], scripts={"verify": [FailureReason.OBJECT_LOST]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["grasp"], s["place"], s["verify"]) == (2, 2, 2)
+    assert world.held is None and set(world.placed) == {"a"}
+
+
 def test_an_object_not_requested_is_skipped_at_once_without_a_failure():
     # the close view shows "a" is not one of the mission's objects: no re-approach, no second
     # attempt, nothing moved; recorded "skipped", not a give-up
