@@ -9,7 +9,9 @@ Phases, each :meth:`step` advancing the simulation at most ``max_steps_per_tick`
    (:func:`skills.navigation.reach.select_base_pose`: free footprint + IK of a top-down hand
    pose above the point); none -> ``unreachable``;
 2. **plan**: OMPL RRTConnect in ``SE2StateSpace`` against the footprint map (straight line
-   first); no path -> ``unreachable``;
+   first); no path -> ``unreachable``; a start believed inside the furniture ->
+   ``localisation_failed``, and believed there again after re-localising, a straight back-out
+   to the nearest free pose first (``escape_radius``);
 3. **follow**: holonomic pure pursuit on the believed (odometry) pose; a base that stays
    stalled -> ``blocked_path``; over the time budget -> ``timeout``;
 4. **re-localise** (look-around scan registration, :class:`skills.localise.LocaliseSkill`);
@@ -94,6 +96,11 @@ class NavigateConfig(BaseModel):
             budget timing out on it
             (measured in apt-1 seed 0 at 142c1ed: 815 s of the mission's 1318 s navigating,
             13.4 s a start, 8 survey views each a 20,000-check timeout); None to skip the test.
+        escape_radius: a start believed inside the static map fails ``localisation_failed``
+            (re-localise); believed so again within ``escape_repeat_m`` of a start reported so
+            before, the estimate stands and the base backs out straight to the nearest free
+            pose within this distance, m (at most 0.3: never).
+        escape_repeat_m: see ``escape_radius``, m.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -120,6 +127,8 @@ class NavigateConfig(BaseModel):
     follower: FollowerConfig = FollowerConfig()
     reach: ReachConfig = ReachConfig()
     connectivity: ConnectivityConfig | None = ConnectivityConfig(slack=0.035)
+    escape_radius: float = Field(default=0.6, ge=0.0)
+    escape_repeat_m: float = Field(default=0.1, ge=0.0)
 
 
 def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = (0.05, 0.2),
@@ -205,6 +214,10 @@ class NavigateSkill(SkillBase):
         self._goal_pose = np.zeros(3)
         self._follower: PathFollower | None = None
         self.stats: dict[str, Any] = {}
+        #: believed start poses this skill reported inside the static map (every goal's): from
+        #: near one again, after the re-localisation that report calls for, the estimate stands
+        #: and the base backs out (``escape_radius``)
+        self._inside: list[FloatArray] = []
 
     # --- skill ---------------------------------------------------------------------------
     def _start(self, goal: NavigateGoal) -> None:
@@ -431,13 +444,27 @@ class NavigateSkill(SkillBase):
         if not self.map.is_free(start, extra):
             free = self._free_start(start)
             if free is None:
-                if self.static_map.footprint_clearance(start) <= 0.0:
-                    # inside the furniture by its own belief: the pose estimate is off, not the map
-                    # (within the footprint's margin of it is only close: measured in office-1 at
-                    # 5fe0245 less 61266e6, treating that as lost re-localised 132 times, in vain)
+                if self.static_map.footprint_clearance(start) > 0.0:
+                    return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
+                # inside the furniture by its own belief: the pose estimate is off, not the map
+                # (within the footprint's margin of it is only close: measured in office-1 at
+                # 5fe0245 less 61266e6, treating that as lost re-localised 132 times, in vain)
+                seen = any(np.hypot(*(start[:2] - p[:2])) <= cfg.escape_repeat_m for p in self._inside)
+                if not seen or cfg.escape_radius <= 0.3:
+                    self._inside.append(start.copy())
                     return SkillResult.failure(FailureReason.LOCALISATION_FAILED,
                                                "the believed base pose is inside the static map", **self.stats)
-                return SkillResult.failure(FailureReason.UNREACHABLE, "the base is in collision in the map")
+                # ... unless a re-localisation since said so again: the base has pushed in under
+                # or against the furniture (measured in office-3 seed 0 at df1e4e7: stalled 4
+                # times against the coffee table, corrected 7, 12 and 18 cm, then 207 navigations
+                # failed "inside the static map" one after the other, 23 objects given up). It
+                # backs out, straight, to the nearest free pose within escape_radius
+                free = self._free_start(start, cfg.escape_radius)
+                if free is None:
+                    return SkillResult.failure(FailureReason.LOCALISATION_FAILED, "the believed base pose is inside "
+                                               f"the static map, no free pose within {cfg.escape_radius:.2f} m",
+                                               **self.stats)
+                self.stats["escaped_m"] = float(np.hypot(*(free[:2] - start[:2])))
             start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds
@@ -474,11 +501,13 @@ class NavigateSkill(SkillBase):
             self.stats["objects_under_base"] = len(pieces) - len(keep)
         return keep, fmap
 
-    def _free_start(self, start: FloatArray) -> FloatArray | None:
+    def _free_start(self, start: FloatArray, out_to: float = 0.3) -> FloatArray | None:
         # out to 30 cm: a base within the footprint's margin of the furniture (office-1 at 5fe0245
         # less 61266e6) had no free pose within 15 cm; the follower drives the short step straight
-        for r in (0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3):
-            for a in np.linspace(-np.pi, np.pi, 12, endpoint=False):
+        radii = [0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3]
+        radii += [float(r) for r in np.arange(0.35, out_to + 1e-9, 0.05)]
+        for r in radii:
+            for a in np.linspace(-np.pi, np.pi, 12 if r <= 0.3 else 24, endpoint=False):
                 p = start + [r * np.cos(a), r * np.sin(a), 0.0]
                 if self.map.is_free(p, self.config.planner.plan_extra_margin):
                     return p

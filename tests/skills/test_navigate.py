@@ -620,3 +620,22 @@ def test_a_base_believed_inside_the_furniture_asks_for_relocalisation() -> None:
     robot.base.odom[:] = (0.0, -0.6, 0.0)   # the odometry says: in the middle of the wall
     res = _run(nav)
     assert res.reason is FailureReason.LOCALISATION_FAILED and "inside the static map" in res.message
+
+
+def test_a_base_still_believed_inside_the_furniture_after_relocalising_backs_out() -> None:
+    # pushed in under a table top: the re-localisation the first failure asked for says so again
+    robot = FakeRobot()
+    robot.base.true[:] = robot.base.odom[:] = (0.0, -0.6, 0.0)   # its footprint over the wall
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    assert _run(nav).reason is FailureReason.LOCALISATION_FAILED
+    assert np.allclose(robot.base.true[:2], (0.0, -0.6))          # nothing moved
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert 0.0 < res.data["escaped_m"] <= 0.6
+    assert np.linalg.norm(robot.base.true[:2] - [-1.6, 0.2]) < 0.02
+    # elsewhere inside again: a new report first (it may be the estimate)
+    robot.base.true[:] = robot.base.odom[:] = (0.0, -1.2, 0.0)
+    nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+    assert _run(nav).reason is FailureReason.LOCALISATION_FAILED
