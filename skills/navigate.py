@@ -235,6 +235,7 @@ class NavigateSkill(SkillBase):
                       "localisations": [], "object_obstacles": 0}
         self.map = self.static_map
         self._unreachable: list[FloatArray] = []   # chosen poses the planner found no path to
+        self._backing_out = False
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         self._reach: tuple[FootprintMap, tuple[float, ...], Reachable] | None = None   # map, start, lattice
         if self.obstacles is not None:
@@ -459,12 +460,24 @@ class NavigateSkill(SkillBase):
                 # times against the coffee table, corrected 7, 12 and 18 cm, then 207 navigations
                 # failed "inside the static map" one after the other, 23 objects given up). It
                 # backs out, straight, to the nearest free pose within escape_radius
+                # (among the perceived objects if it can, else on the furniture's map alone: in
+                # the same run the base stood in a corner among objects, no pose within 0.6 m free
+                # of them, 202 failures more)
                 free = self._free_start(start, cfg.escape_radius)
+                only_static = free is None
+                if only_static:
+                    free = self._free_start(start, cfg.escape_radius, self.static_map)
                 if free is None:
                     return SkillResult.failure(FailureReason.LOCALISATION_FAILED, "the believed base pose is inside "
                                                f"the static map, no free pose within {cfg.escape_radius:.2f} m",
                                                **self.stats)
                 self.stats["escaped_m"] = float(np.hypot(*(free[:2] - start[:2])))
+                if only_static:
+                    # free of the furniture only: this leg ends there (the objects' map may not let
+                    # a plan start from it); the next plan, from there, is among them again
+                    self._backing_out = True
+                    return self._drive(np.vstack([start, free]), float(np.hypot(*(free[:2] - start[:2]))),
+                                       "backing out")
             start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds
@@ -480,17 +493,21 @@ class NavigateSkill(SkillBase):
             if res.status == "timeout":
                 reason = FailureReason.UNREACHABLE  # no path within the limit: the goal cannot be reached
             return SkillResult.failure(reason, f"no base path ({res.status})", **self.stats)
-        path = res.path
+        return self._drive(res.path, res.length_m, f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
+
+    def _drive(self, path: FloatArray, length_m: float, message: str) -> SkillResult:
+        """Follow ``path`` ((K, 3) SE(2) poses) from where the base is believed to be."""
+        cfg = self.config
         if np.linalg.norm(path[0, :2] - se2_of(self.robot.base.odometry())[:2]) > 1e-6:
             path = np.vstack([se2_of(self.robot.base.odometry()), path])
-        self.stats["path_length_m"] += res.length_m
+        self.stats["path_length_m"] += length_m
         self._follower = PathFollower(path, cfg.follower)
         yaw_travel = float(np.sum(np.abs(wrap(np.diff(path[:, 2])))))
         self._sim_budget = (self.robot.time() - self._sim_t0) + cfg.time_factor * (
-            res.length_m / cfg.follower.max_speed + yaw_travel / cfg.follower.max_yaw_rate) + cfg.time_slack_s
+            length_m / cfg.follower.max_speed + yaw_travel / cfg.follower.max_yaw_rate) + cfg.time_slack_s
         self._stalled = 0
         self._phase = "follow"
-        return SkillResult.running(f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
+        return SkillResult.running(message)
 
     def _clear_of_base(self, pieces: list[tuple[Shape, FloatArray]]
                        ) -> tuple[list[tuple[Shape, FloatArray]], FootprintMap | None]:
@@ -501,7 +518,8 @@ class NavigateSkill(SkillBase):
             self.stats["objects_under_base"] = len(pieces) - len(keep)
         return keep, fmap
 
-    def _free_start(self, start: FloatArray, out_to: float = 0.3) -> FloatArray | None:
+    def _free_start(self, start: FloatArray, out_to: float = 0.3, fmap: FootprintMap | None = None,
+                    ) -> FloatArray | None:
         # out to 30 cm: a base within the footprint's margin of the furniture (office-1 at 5fe0245
         # less 61266e6) had no free pose within 15 cm; the follower drives the short step straight
         radii = [0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3]
@@ -509,12 +527,16 @@ class NavigateSkill(SkillBase):
         for r in radii:
             for a in np.linspace(-np.pi, np.pi, 12 if r <= 0.3 else 24, endpoint=False):
                 p = start + [r * np.cos(a), r * np.sin(a), 0.0]
-                if self.map.is_free(p, self.config.planner.plan_extra_margin):
+                if (fmap or self.map).is_free(p, self.config.planner.plan_extra_margin):
                     return p
         return None
 
     def _finish(self) -> SkillResult:
         cfg = self.config
+        if self._backing_out:   # a leg to the nearest free pose, not to the goal: plan from there
+            self._backing_out = False
+            self._phase = "plan"
+            return SkillResult.running("backed out: planning from here")
         now = se2_of(self.robot.base.odometry())
         err = float(np.hypot(*(now[:2] - self._goal_pose[:2])))
         err_deg = abs(float(np.degrees(wrap(now[2] - self._goal_pose[2]))))

@@ -635,6 +635,21 @@ def test_a_base_still_believed_inside_the_furniture_after_relocalising_backs_out
     assert res.ok, res.message
     assert 0.0 < res.data["escaped_m"] <= 0.6
     assert np.linalg.norm(robot.base.true[:2] - [-1.6, 0.2]) < 0.02
+    # among objects all around, no pose within 0.6 m is free of them: it backs out on the
+    # furniture's map alone, then plans among them from there
+    mats = []
+    for x in (0.65, -0.65):   # flat things on the floor either side, clear of the base's footprint
+        T = np.eye(4)
+        T[:3, 3] = (x, -0.6, 0.0)
+        mats.append((Shape((box((0.6, 1.4, 0.02), at=(0.0, 0.0, 0.01)),)), T))
+    robot.base.true[:] = robot.base.odom[:] = (0.0, -0.6, 0.0)
+    nav2 = NavigateSkill(robot, _wall_map(), _Localiser(robot), obstacles=lambda g: mats)  # type: ignore[arg-type]
+    for expect_ok in (False, True):
+        nav2.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
+        res = _run(nav2)
+        assert res.ok is expect_ok, res.message
+    assert 0.3 < res.data["escaped_m"] <= 0.6
+    assert np.linalg.norm(robot.base.true[:2] - [-1.6, 0.2]) < 0.02
     # elsewhere inside again: a new report first (it may be the estimate)
     robot.base.true[:] = robot.base.odom[:] = (0.0, -1.2, 0.0)
     nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
