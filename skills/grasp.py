@@ -109,6 +109,9 @@ class GraspConfig(BaseModel):
             moves: the place is seen empty (knocked away since it was seen; measured in
             office-3 seed 0 at e6041ec: 7 of 22 failed grasps closed on nothing 13-36 cm from
             any object, at beliefs of objects knocked or carried off before). None: no test.
+            0.85, not 0.6: in office-2 seed 0 at 25fa02e (0.6) 3 of 5 places seen empty held
+            their objects, unmoved (68-79 % seen through: the box believed from afar is larger
+            than the object), the 2 right ones were 92 and 100 % (office-1's 92 %).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -136,7 +139,7 @@ class GraspConfig(BaseModel):
     planar_below: float = FLAT
     sweep_substeps: int = 4
     sweep_max_angle: float = 0.6
-    empty_fraction: float | None = 0.6
+    empty_fraction: float | None = 0.85
     empty_tol: float = 0.03
     empty_min_pixels: int = 30
 

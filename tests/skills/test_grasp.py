@@ -648,7 +648,7 @@ def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool) -> Non
         assert res.ok
     else:
         assert res.reason is FailureReason.OBJECT_LOST and "seen empty" in res.message and not robot.hand.closed
-        assert res.data["seen_through"] > 0.8   # (its bottom centimetres are within empty_tol of the table)
+        assert res.data["seen_through"] > 0.85   # (its bottom centimetres are within empty_tol of the table)
     # the test can be switched off
     off = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False, locate_frames=1,  # type: ignore[arg-type]
                                                                      empty_fraction=None),
