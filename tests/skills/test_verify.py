@@ -106,6 +106,18 @@ def _verify(pose_at, config: VerifyConfig | None = None) -> SkillResult:  # type
     raise AssertionError
 
 
+def _steps(sk: VerifySkill) -> tuple[SkillResult, list[str]]:
+    """Start verifying the planned mug and step to the end: the result and every step's message."""
+    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
+    msgs = []
+    for _ in range(500):
+        r = sk.step()
+        msgs.append(r.message)
+        if r.done:
+            return r, msgs
+    raise AssertionError
+
+
 @pytest.mark.parametrize(("stow_outcome", "expect"), [("success", None),
                                                       (FailureReason.NO_IK, FailureReason.OBJECT_LOST)])
 def test_verify_stows_the_arm_and_looks_again_when_it_does_not_find_the_object(stow_outcome, expect) -> None:  # type: ignore[no-untyped-def]
@@ -115,13 +127,7 @@ def test_verify_stows_the_arm_and_looks_again_when_it_does_not_find_the_object(s
     stow = FakeSkill("stow", [stow_outcome], steps=3, on_done=lambda g, r: stowed.append(r.ok))
     robot = FakeRobot(lambda t: _pose(np.eye(3), (0.8, 0.0, 0.5)) if stowed == [True] else None)
     sk = VerifySkill(robot, lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
-    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
-    msgs = []
-    for _ in range(500):
-        r = sk.step()
-        msgs.append(r.message)
-        if r.done:
-            break
+    r, msgs = _steps(sk)
     assert stow.starts == 1 and stow.step_calls == 3
     assert any(m.startswith("not found (0.00) with the arm out") for m in msgs)
     assert r.reason is expect and (not r.ok or r.data["stowed"])
@@ -188,13 +194,7 @@ def test_verify_judges_a_partly_hidden_object_on_what_the_view_shows_of_it() -> 
     board = _board(0.5, 0.70, -0.2, 0.2, 0.62)
 
     def run(pose_at, config: VerifyConfig | None = None) -> SkillResult:  # type: ignore[no-untyped-def]
-        sk = VerifySkill(FakeRobot(pose_at, board), lambda o: CLOUD, config)  # type: ignore[arg-type]
-        sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
-        for _ in range(500):
-            r = sk.step()
-            if r.done:
-                return r
-        raise AssertionError
+        return _steps(VerifySkill(FakeRobot(pose_at, board), lambda o: CLOUD, config))[0]  # type: ignore[arg-type]
 
     there = run(lambda t: PLANNED)
     assert there.ok and there.data["observed"] and there.data["angle_deg"] < 5.0
@@ -209,13 +209,7 @@ def test_verify_reports_a_placement_hidden_from_the_head_unjudged_not_lost() -> 
     stow = FakeSkill("stow", steps=3)
     robot = FakeRobot(lambda t: PLANNED, _board(0.5, 1.1, -0.2, 0.2, 0.62))
     sk = VerifySkill(robot, lambda o: CLOUD, stow=stow)  # type: ignore[arg-type]
-    sk.start(VerifyGoal("mug-01", Placement("p", "mug-01", "table", world2obj=PLANNED)))
-    msgs = []
-    for _ in range(500):
-        r = sk.step()
-        msgs.append(r.message)
-        if r.done:
-            break
+    r, msgs = _steps(sk)
     assert stow.starts == 1 and "hidden with the arm out: stowing it" in msgs   # the arm is looked past first
     assert r.ok and r.data["observed"] is False and r.data["stable"] is None and "hidden" in r.message
     assert np.array_equal(r.data["world2obj"], PLANNED)
