@@ -471,13 +471,12 @@ class NavigateSkill(SkillBase):
                     return SkillResult.failure(FailureReason.LOCALISATION_FAILED, "the believed base pose is inside "
                                                f"the static map, no free pose within {cfg.escape_radius:.2f} m",
                                                **self.stats)
-                self.stats["escaped_m"] = float(np.hypot(*(free[:2] - start[:2])))
+                self.stats["escaped_m"] = escaped = float(np.hypot(*(free[:2] - start[:2])))
                 if only_static:
                     # free of the furniture only: this leg ends there (the objects' map may not let
                     # a plan start from it); the next plan, from there, is among them again
                     self._backing_out = True
-                    return self._drive(np.vstack([start, free]), float(np.hypot(*(free[:2] - start[:2]))),
-                                       "backing out")
+                    return self._drive(np.vstack([start, free]), escaped, "backing out")
             start = free
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds

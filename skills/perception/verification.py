@@ -126,16 +126,20 @@ def compare_placement(observed_world: ArrayLike, expected_obj: ArrayLike, world2
         E = transform_points(world2obj, M)
         return E[hidden_point_removal(E, viewpoint_world)] if viewpoint_world is not None and len(E) >= 4 else E
 
-    def shown(world2obj: FloatArray) -> FloatArray:
-        """The expected points the camera would see of the object at ``world2obj`` (nothing in front)."""
-        E = own_view(world2obj)
+    def unhidden(E: FloatArray) -> FloatArray:
+        """Of the points ``E`` an object would show, those nothing nearer hides."""
         if margin is None or len(E) == 0:
             return E
         m = np.asarray(margin(E), dtype=np.float64)
         return E[np.isfinite(m) & (m >= -occlusion_tol)]
 
-    E = shown(T)
-    if margin is not None and len(E) < min_visible * len(own_view(T)):
+    def shown(world2obj: FloatArray) -> FloatArray:
+        """The expected points the camera would see of the object at ``world2obj`` (nothing in front)."""
+        return unhidden(own_view(world2obj))
+
+    alone = own_view(T)
+    E = unhidden(alone)
+    if margin is not None and len(E) < min_visible * len(alone):
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.OCCLUDED)
     if len(obs) < 10 or len(E) == 0:
         return PlacementCheck(0.0, T, 0.0, 0.0, 0.0, Reason.EMPTY_AREA)
