@@ -112,6 +112,12 @@ class GraspConfig(BaseModel):
             0.85, not 0.6: in office-2 seed 0 at 25fa02e (0.6) 3 of 5 places seen empty held
             their objects, unmoved (68-79 % seen through: the box believed from afar is larger
             than the object), the 2 right ones were 92 and 100 % (office-1's 92 %).
+        empty_inside_points: ... and fewer than this many of the close view's points lie inside
+            the believed object's box (its model's extent at the belief, ``empty_tol`` wider,
+            less what lies within ``empty_floor`` above its lowest point: the support under it). Why: a place is empty
+            only if nothing stands there; a box believed from afar larger than its object is
+            seen through around the object, whose own points lie inside the box.
+        empty_floor: see ``empty_inside_points``, m.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -142,6 +148,8 @@ class GraspConfig(BaseModel):
     empty_fraction: float | None = 0.85
     empty_tol: float = 0.03
     empty_min_pixels: int = 30
+    empty_inside_points: int = 30
+    empty_floor: float = 0.015
 
 
 class GraspSkill(SkillBase):
@@ -338,9 +346,17 @@ class GraspSkill(SkillBase):
         cfg = self.config
         if cfg.empty_fraction is None:
             return None
-        surface = transform_points(self._world2obj, self._cloud(self._model))
+        cloud = self._cloud(self._model)
+        surface = transform_points(self._world2obj, cloud)
         fs = free_space(frame.depth, frame.intrinsics, frame.world2camera, surface, cfg.empty_tol)
-        return fs.fraction if fs.pixels >= cfg.empty_min_pixels and fs.fraction >= cfg.empty_fraction else None
+        if fs.pixels < cfg.empty_min_pixels or fs.fraction < cfg.empty_fraction:
+            return None
+        lo, hi = cloud.min(axis=0) - cfg.empty_tol, cloud.max(axis=0) + cfg.empty_tol
+        local = transform_points(invert_transform(self._world2obj), frame.points)
+        above = frame.points[:, 2] >= surface[:, 2].min() + cfg.empty_floor   # the support under it is not it
+        inside = int(np.count_nonzero(np.all((local >= lo) & (local <= hi), axis=1) & above))
+        self.info["empty_inside_points"] = inside
+        return fs.fraction if inside < cfg.empty_inside_points else None
 
     def _still_view(self) -> CameraFrame:
         """The still head's view: ``locate_frames`` frames averaged (``temporal.average_frames``)."""

@@ -519,15 +519,32 @@ class NavigateSkill(SkillBase):
 
     def _free_start(self, start: FloatArray, out_to: float = 0.3, fmap: FootprintMap | None = None,
                     ) -> FloatArray | None:
-        # out to 30 cm: a base within the footprint's margin of the furniture (office-1 at 5fe0245
-        # less 61266e6) had no free pose within 15 cm; the follower drives the short step straight
-        radii = [0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3]
+        """The free pose nearest ``start`` (out to ``out_to``, m), the roomiest of the nearest.
+
+        Poses on rings around ``start`` (out to 30 cm: a base within the footprint's margin of
+        the furniture, office-1 at 5fe0245 less 61266e6, had no free pose within 15 cm; the
+        follower drives the short step straight), each at the start's heading and turned a
+        little. Of a ring's free poses the one farthest from every obstacle is taken, not the
+        first found: the first at the smallest ring was as often along the furniture the base
+        stood against as away from it (office-3 seed 0 at 25fa02e: a base with a corner on the
+        coffee table told to slide along it stalled 14 times), and a base held at a slant in a
+        gap has no free pose at its own heading (the same run: 0.85 m wide at -135 deg in a
+        0.92 m gap, 13 cm of margins).
+        """
+        m = fmap or self.map
+        extra = self.config.planner.plan_extra_margin
+        radii = [0.0, 0.03, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3]
         radii += [float(r) for r in np.arange(0.35, out_to + 1e-9, 0.05)]
+        turns = (0.0, 0.25, -0.25, 0.5, -0.5, 0.8, -0.8)
         for r in radii:
-            for a in np.linspace(-np.pi, np.pi, 12 if r <= 0.3 else 24, endpoint=False):
-                p = start + [r * np.cos(a), r * np.sin(a), 0.0]
-                if (fmap or self.map).is_free(p, self.config.planner.plan_extra_margin):
-                    return p
+            ring = [start + (r * np.cos(a), r * np.sin(a), 0.0)
+                    for a in (np.linspace(-np.pi, np.pi, 12 if r <= 0.3 else 24, endpoint=False) if r > 0 else [0.0])]
+            free = [p + (0.0, 0.0, t) for p in ring for t in turns if (r > 0 or t != 0.0)
+                    and m.is_free(p + (0.0, 0.0, t), extra)]
+            if free:
+                best = max(free, key=m.footprint_clearance)   # max: the first of equals (ring order)
+                best[2] = float(wrap(best[2]))
+                return np.asarray(best, dtype=np.float64)
         return None
 
     def _finish(self) -> SkillResult:

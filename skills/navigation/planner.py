@@ -8,7 +8,9 @@ path is re-checked at ``check_step`` spacing before it is returned.
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -16,7 +18,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from placer_core.geometry import FloatArray
 from skills.motion.ompl_adapter import seed_ompl_once, work_bounded
@@ -38,6 +40,17 @@ class PlannerConfig(BaseModel):
         plan_extra_margin: extra clearance the sampler requires (m), so the simplified path
             passes the dense final check at the plain margin.
         yaw_weight: m per rad when measuring path length.
+        comfort_margin: clearance on top of ``plan_extra_margin`` that a path keeps where it
+            can (m): a first plan requires it everywhere farther than ``comfort_exempt_m`` from
+            the start and the goal (which may stand close to furniture: the arm reaches from
+            there), within ``comfort_max_checks``; only when that finds none does the plain
+            margin's plan follow. Why: a plan at the plain margin threads gaps with a centimetre
+            to spare, and the base ends each drive several centimetres off its estimate
+            (measured in office-3 seed 0 at 25fa02e: a path through the 0.92 m gap east of
+            the coffee table held the base diagonally, 1 cm spare at the margin; the base
+            struck the table, jammed there and every navigation after failed). 0 for none.
+        comfort_exempt_m: see ``comfort_margin``, m.
+        comfort_max_checks: footprint tests the comfortable plan may make.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -50,6 +63,9 @@ class PlannerConfig(BaseModel):
     seed: int = 0
     plan_extra_margin: float = 0.015
     yaw_weight: float = 0.3
+    comfort_margin: float = Field(default=0.08, ge=0.0)
+    comfort_exempt_m: float = Field(default=0.35, ge=0.0)
+    comfort_max_checks: int = Field(default=5000, ge=1)
 
 
 @dataclass(frozen=True)
@@ -61,12 +77,14 @@ class PlanResult:
         status: "ok", "start_invalid", "goal_invalid", "timeout" or "invalid_path".
         seconds: wall time of planning + simplification.
         length_m: translational length of the path.
+        comfortable: the path keeps the config's ``comfort_margin`` away from its ends.
     """
 
     path: FloatArray
     status: Literal["ok", "start_invalid", "goal_invalid", "timeout", "invalid_path"]
     seconds: float
     length_m: float
+    comfortable: bool = False
 
     @property
     def ok(self) -> bool:
@@ -120,9 +138,17 @@ def plan_se2(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
     if not fmap.is_free(goal, cfg.plan_extra_margin):
         return PlanResult(empty, "goal_invalid", time.perf_counter() - t0, 0.0)
     direct = np.array([start, goal])
+    if cfg.comfort_margin > 0:
+        roomy = _comfortable(fmap, start, goal, cfg)
+        if path_valid(fmap, direct, cfg.check_step) and all(roomy(p) for p in densify(direct, cfg.check_step, 1.0)):
+            return PlanResult(direct, "ok", time.perf_counter() - t0, path_length(direct), True)
+        path = _ompl_plan(fmap, start, goal, cfg, roomy, cfg.comfort_max_checks)
+        if path is not None and path_valid(fmap, path, cfg.check_step):
+            return PlanResult(path, "ok", time.perf_counter() - t0, path_length(path), True)
     if path_valid(fmap, direct, cfg.check_step):  # straight line: no sampling needed
         return PlanResult(direct, "ok", time.perf_counter() - t0, path_length(direct))
-    path = _ompl_plan(fmap, start, goal, cfg)
+    extra = float(cfg.plan_extra_margin)
+    path = _ompl_plan(fmap, start, goal, cfg, lambda q: fmap.is_free(q, extra), cfg.max_checks)
     secs = time.perf_counter() - t0
     if path is None:
         return PlanResult(empty, "timeout", secs, 0.0)
@@ -131,7 +157,24 @@ def plan_se2(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
     return PlanResult(path, "ok", secs, path_length(path))
 
 
-def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: PlannerConfig) -> FloatArray | None:
+def _comfortable(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
+                 cfg: PlannerConfig) -> Callable[[tuple[float, float, float]], bool]:
+    """``(x, y, yaw) -> bool``: free by the comfort margin, or by the plain one near an end."""
+    plain, roomy = float(cfg.plan_extra_margin), float(cfg.plan_extra_margin + cfg.comfort_margin)
+    (sx, sy), (gx, gy), r = start[:2], goal[:2], float(cfg.comfort_exempt_m)
+
+    def test(q: tuple[float, float, float]) -> bool:
+        if fmap.is_free(q, roomy):
+            return True
+        x, y = float(q[0]), float(q[1])
+        near = math.hypot(x - sx, y - sy) <= r or math.hypot(x - gx, y - gy) <= r
+        return near and fmap.is_free(q, plain)
+
+    return test
+
+
+def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: PlannerConfig,
+               free: Callable[[tuple[float, float, float]], bool], max_checks: int | None) -> FloatArray | None:
     seed_ompl_once(cfg.seed)
     space = ob.SE2StateSpace()
     b = ob.RealVectorBounds(2)
@@ -142,12 +185,11 @@ def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: Pla
     b.setHigh(1, float(hi[1]))
     space.setBounds(b)
     ss = og.SimpleSetup(space)
-    extra = float(cfg.plan_extra_margin)
     checks = [0]
 
     def valid(s: Any) -> bool:   # an SE2 state (OMPL type)
         checks[0] += 1
-        return fmap.is_free((s.getX(), s.getY(), s.getYaw()), extra)
+        return free((s.getX(), s.getY(), s.getYaw()))
 
     ss.setStateValidityChecker(valid)
     si = ss.getSpaceInformation()
@@ -159,7 +201,7 @@ def _ompl_plan(fmap: FootprintMap, start: FloatArray, goal: FloatArray, cfg: Pla
     g.setYaw(float(goal[2]))
     ss.setStartAndGoalStates(a, g)
     ss.setPlanner(og.RRTConnect(si))
-    ptc = work_bounded(checks, cfg.max_checks, cfg.time_limit_s)
+    ptc = work_bounded(checks, max_checks, cfg.time_limit_s)
     solved = ss.solve(ptc)
     if not solved or "Exact" not in str(ss.getLastPlannerStatus()):
         return None

@@ -623,10 +623,12 @@ def _depth_view(world2camera: np.ndarray, plane_z: float, boxes: list[tuple[np.n
                        np.eye(4), intr, 0.0, z, z, world2camera)
 
 
-@pytest.mark.parametrize("there", [True, False])
-def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool) -> None:
+@pytest.mark.parametrize("there", [True, False, "smaller"])
+def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool | str) -> None:
     # a mug believed on a table: the close view shows it there, or the table bare where it was
-    # (knocked away since), and the fingers are not closed on nothing there
+    # (knocked away since), and the fingers are not closed on nothing there; or something much
+    # smaller than believed stands there (a box believed from afar larger than its object):
+    # most of the belief is seen through, but the place is not empty
     mug = get_object("mug-01")
     e = np.asarray(mug.shape.extents())
     W = np.eye(4)
@@ -637,15 +639,31 @@ def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool) -> Non
     x /= np.linalg.norm(x)
     cam = np.eye(4)
     cam[:3, :3], cam[:3, 3] = np.column_stack([x, np.cross(z, x), z]), eye
-    view = _depth_view(cam, 0.45, [(W[:3, 3] - e / 2, W[:3, 3] + e / 2)] if there else [])
+    small = np.array([0.03, 0.03, 0.05])
+    box = {True: [(W[:3, 3] - e / 2, W[:3, 3] + e / 2)], False: [],
+           "smaller": [(W[:3, 3] - (small[0] / 2, small[1] / 2, e[2] / 2),
+                        W[:3, 3] + (small[0] / 2, small[1] / 2, small[2] - e[2] / 2))]}[there]
+    view = _depth_view(cam, 0.45, box)
     robot = FakeRobot()
     robot.camera = SimpleNamespace(look_at=lambda p: None, capture=lambda: view)  # type: ignore[attr-defined]
-    sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False, locate_frames=1),  # type: ignore[arg-type]
+    # the small box's sides hide 18 % of the belief (its bottom centimetres are within
+    # empty_tol of the table, as for the bare table): a looser fraction, so that it is the box
+    # test that keeps the grasp
+    frac = 0.75 if there == "smaller" else 0.85
+    sk = GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False, locate_frames=1,  # type: ignore[arg-type]
+                                                                   empty_fraction=frac),
                     recognise=lambda o, view, colors, frame: False)
     sk.start(GraspGoal("mug-01"))
     res = _run(sk)
     if there:
         assert res.ok
+        if there == "smaller":   # by the points inside the believed box alone
+            assert sk.info["empty_inside_points"] >= 30
+            blind_cfg = GraspConfig(refine=False, locate_frames=1, empty_fraction=frac, empty_inside_points=10**9)
+            blind = GraspSkill(robot, lambda o: mug, lambda o: W, blind_cfg,  # type: ignore[arg-type]
+                               recognise=lambda o, view, colors, frame: False)
+            blind.start(GraspGoal("mug-01"))
+            assert "seen empty" in _run(blind).message
     else:
         assert res.reason is FailureReason.OBJECT_LOST and "seen empty" in res.message and not robot.hand.closed
         assert res.data["seen_through"] > 0.85   # (its bottom centimetres are within empty_tol of the table)

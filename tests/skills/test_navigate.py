@@ -206,9 +206,52 @@ def test_the_check_budget_ends_a_query_that_has_no_path() -> None:
     from skills.navigation.planner import PlannerConfig  # noqa: PLC0415
 
     res = plan_se2(fm, np.array([-1.5, -1.0, 0.0]), np.array([1.7, 0.0, 0.0]),
-                   PlannerConfig(max_checks=3000, time_limit_s=60.0))
+                   PlannerConfig(max_checks=3000, comfort_max_checks=1000, time_limit_s=60.0))
     assert res.status == "timeout" and res.seconds < 30.0
-    assert 3000 <= calls[0] < 3000 + 200   # the budget, and the few checks of one last iteration
+    # the two budgets (the comfortable plan's, then the plain one's), and the few checks of
+    # each one's last iteration
+    assert 4000 <= calls[0] < 4000 + 400
+
+
+def _post_map(gap_y: float) -> FootprintMap:
+    """A 0.4 m post whose lower face is at ``gap_y`` (the middle of an open room otherwise)."""
+    post = Shape((box((0.4, 0.4, 1.0), at=(0.0, gap_y + 0.2, 0.5)),))
+    return FootprintMap.from_geometry([(post, np.eye(4))], BOUNDS)
+
+
+def test_a_base_path_keeps_the_comfort_margin_where_it_can() -> None:
+    # the straight line passes the post with 12.5 cm: free by the plain margin (8.3 cm), not
+    # by the comfortable one (16.3 cm); without comfort the planner takes it as it is
+    from skills.navigation.planner import PlannerConfig  # noqa: PLC0415
+
+    fm = _post_map(0.3)
+    start, goal = np.array([-1.5, -0.1, 0.0]), np.array([1.5, -0.1, 0.0])
+    plain = plan_se2(fm, start, goal, PlannerConfig(comfort_margin=0.0))
+    assert plain.ok and len(plain.path) == 2 and not plain.comfortable
+    assert not all(fm.is_free(p, 0.015 + 0.08) for p in densify(plain.path, 0.02))
+    cfg = PlannerConfig()
+    res = plan_se2(fm, start, goal, cfg)
+    assert res.ok and res.comfortable
+    dense = densify(res.path, 0.01)
+    assert all(fm.is_free(p) for p in dense)
+    away = [p for p in dense if min(np.hypot(*(p[:2] - start[:2])), np.hypot(*(p[:2] - goal[:2])))
+            > cfg.comfort_exempt_m]
+    assert away and all(fm.is_free(p, cfg.plan_extra_margin + cfg.comfort_margin) for p in away)
+
+
+def test_a_gap_too_tight_for_comfort_still_gets_the_plain_path() -> None:
+    # a 0.76 m gap between the post and the room's south wall: the base (0.55 m wide) fits by
+    # the plain margin only; the comfortable plan finds nothing and the plain one is returned
+    from skills.navigation.planner import PlannerConfig  # noqa: PLC0415
+
+    wall_y = BOUNDS[0, 1]
+    post = Shape((box((0.4, 0.4, 1.0), at=(0.0, wall_y + 0.96, 0.5)),))
+    north = Shape((box((0.1, 3.0, 1.0), at=(0.0, wall_y + 1.16 + 1.5, 0.5)),))   # no way round the post
+    fm = FootprintMap.from_geometry([(post, np.eye(4)), (north, np.eye(4))], BOUNDS)
+    start, goal = np.array([-1.5, wall_y + 0.38, 0.0]), np.array([1.5, wall_y + 0.38, 0.0])
+    res = plan_se2(fm, start, goal, PlannerConfig(max_checks=20_000, comfort_max_checks=2000))
+    assert res.ok and not res.comfortable
+    assert all(fm.is_free(p) for p in densify(res.path, 0.01))
 
 
 def test_follower_converges_on_a_kinematic_base() -> None:
@@ -654,3 +697,19 @@ def test_a_base_still_believed_inside_the_furniture_after_relocalising_backs_out
     robot.base.true[:] = robot.base.odom[:] = (0.0, -1.2, 0.0)
     nav.start(NavigateGoal(world2base_target=se2_matrix((-1.6, 0.2, 0.0))))
     assert _run(nav).reason is FailureReason.LOCALISATION_FAILED
+
+
+def test_a_base_held_at_a_slant_in_a_gap_turns_out_of_it() -> None:
+    # a 0.92 m gap between two walls; the base stands in it at -135 deg (0.85 m across): no
+    # pose at its own heading within 30 cm keeps the margins, a turned one does, and the
+    # navigation starts from there
+    walls = Shape((box((0.1, 3.0, 1.0), at=(-0.51, 0.0, 0.5)), box((0.1, 3.0, 1.0), at=(0.51, 0.0, 0.5))))
+    fm = FootprintMap.from_geometry([(walls, np.eye(4))], BOUNDS)
+    start = (0.0, 0.0, np.radians(-135.0))
+    assert fm.footprint_clearance(start) > 0.0 and not fm.is_free(start)
+    robot = FakeRobot(pose=start)
+    nav = NavigateSkill(robot, fm, _Localiser(robot))  # type: ignore[arg-type]
+    nav.start(NavigateGoal(world2base_target=se2_matrix((0.0, 1.0, -np.pi / 2))))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert np.linalg.norm(robot.base.true[:2] - [0.0, 1.0]) < 0.02
