@@ -39,6 +39,8 @@ class FailureRecord:
     reason: FailureReason
     message: str = ""
     object_id: str | None = None
+    #: the objects a navigation found in its way (``NavigateSkill``'s ``blockers``)
+    blockers: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -185,7 +187,8 @@ class SkillAction(py_trees.behaviour.Behaviour):
         if self.hand and ("holding" in result.data or result.reason in HAND_EMPTY_REASONS):
             self.bb.set(keys.HOLDING, result.data.get("holding"))
         _record_failure(self.bb, FailureRecord(self.skill_name, self.name, result.reason, result.message,
-                                               self.bb.get(keys.CURRENT_OBJECT)))
+                                               self.bb.get(keys.CURRENT_OBJECT),
+                                               tuple(str(b) for b in result.data.get("blockers", ()))))
 
 
 class SkillTimeout(py_trees.decorators.Timeout):
@@ -663,13 +666,16 @@ class DeferObject(py_trees.behaviour.Behaviour):
     In a cluttered room an object in the middle is reached once those around it are tidied
     (measured in office-1: 13 of 23 perceived objects unreachable at first, no free base pose
     among the others).  An object is deferred at most ``max_deferrals`` times, and only while
-    some other object is still queued (else nothing will change around it).
+    some other object is still queued (else nothing will change around it).  The queued objects
+    the navigation found in its way (the last failure's ``blockers``) move to the front, in the
+    queue's order: they are tidied first (measured in office-2 seed 0 at 0f82c5b: the floor's
+    objects cut the base off from a quarter of the floor, 7 objects given up unreachable).
     """
 
     def __init__(self, name: str, max_deferrals: int) -> None:
         super().__init__(name=name)
         self.max_deferrals = max_deferrals
-        self.bb = _Client(self, reads=[keys.CURRENT_OBJECT], writes=[keys.QUEUE, keys.DEFERRED])
+        self.bb = _Client(self, reads=[keys.CURRENT_OBJECT, keys.LAST_FAILURE], writes=[keys.QUEUE, keys.DEFERRED])
 
     def update(self) -> Status:  # noqa: D102
         obj = self.bb.get(keys.CURRENT_OBJECT)
@@ -679,10 +685,13 @@ class DeferObject(py_trees.behaviour.Behaviour):
         if obj is None or not queue or n >= self.max_deferrals:
             self.feedback_message = f"{obj}: not deferred ({n} times, {len(queue)} queued)"
             return Status.FAILURE
+        rec: FailureRecord | None = self.bb.get(keys.LAST_FAILURE)
+        ahead = [o for o in queue if rec is not None and o in rec.blockers]
         deferred[obj] = n + 1
         self.bb.set(keys.DEFERRED, deferred)
-        self.bb.set(keys.QUEUE, [*queue, obj])
-        self.feedback_message = f"{obj}: deferred ({n + 1}/{self.max_deferrals}) behind {len(queue)} objects"
+        self.bb.set(keys.QUEUE, [*ahead, *[o for o in queue if o not in ahead], obj])
+        self.feedback_message = f"{obj}: deferred ({n + 1}/{self.max_deferrals}) behind {len(queue)} objects" + (
+            f", {', '.join(ahead)} (in the way) first" if ahead else "")
         return Status.SUCCESS
 
 

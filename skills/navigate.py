@@ -37,6 +37,7 @@ from skills.base import Fault, FaultInjector, SkillBase
 from skills.goals import NavigateGoal
 from skills.localise import LocaliseSkill
 from skills.motion.ik import TOP_DOWN
+from skills.navigation.blockers import blocking_pieces
 from skills.navigation.connectivity import ConnectivityConfig, Reachable
 from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap, clear_of_base
@@ -183,6 +184,12 @@ class NavigateSkill(SkillBase):
             None: the top-down poses above the target point. Why: the top-down test passed
             base poses from which the place pose itself had no IK (measured in tidy-small seed 1
             at 3b17a58: 12 "no IK solution for the place pose" plans, two objects given up).
+        obstacle_ids: ``goal -> [object id]``, the ids of ``obstacles(goal)`` in its order. With
+            them an ``unreachable`` failure whose goal pose the furniture alone leaves open
+            names the objects in the way (``blockers``: those a path planned on the static map
+            would touch, :mod:`skills.navigation.blockers`), for the executive to move first.
+            Why: measured in office-2 seed 0 at 0f82c5b, the floor's objects cut the base off
+            from a quarter of the floor and 7 objects were given up unreachable.
     """
 
     name = "navigate"
@@ -193,7 +200,8 @@ class NavigateSkill(SkillBase):
                  config: NavigateConfig | None = None, injector: FaultInjector | None = None,
                  obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None,
                  stow: StowSkill | None = None, reach_table: ReachTable | None = None,
-                 hand_targets: Callable[[NavigateGoal], list[FloatArray]] | None = None) -> None:
+                 hand_targets: Callable[[NavigateGoal], list[FloatArray]] | None = None,
+                 obstacle_ids: Callable[[NavigateGoal], list[str]] | None = None) -> None:
         super().__init__(injector)
         cfg = config or NavigateConfig()
         if reach_table is not None and tuple(reach_table.hand_heights) != tuple(cfg.reach_heights):
@@ -207,6 +215,7 @@ class NavigateSkill(SkillBase):
         self.static_map = footprint_map
         self.map = footprint_map
         self.obstacles = obstacles
+        self.obstacle_ids = obstacle_ids
         self.localiser = localiser
         self.resolve_target = resolve_target
         self.config = cfg
@@ -238,8 +247,19 @@ class NavigateSkill(SkillBase):
         self._backing_out = False
         self._fallbacks: list[tuple[str, Callable[[], FootprintMap]]] = []
         self._reach: tuple[FootprintMap, tuple[float, ...], Reachable] | None = None   # map, start, lattice
+        self._pieces: list[tuple[Shape, FloatArray]] = []
+        self._piece_ids: list[str] = []
+        self._cut_off: FloatArray | None = None   # a goal pose the objects (not the furniture) may cut off
         if self.obstacles is not None:
-            pieces, fmap = self._clear_of_base(list(self.obstacles(goal)))
+            given = list(self.obstacles(goal))
+            pieces, fmap = self._clear_of_base(given)
+            if self.obstacle_ids is not None:
+                ids = list(self.obstacle_ids(goal))
+                if len(ids) != len(given):
+                    raise ValueError(f"navigate: obstacle_ids gave {len(ids)} ids for {len(given)} obstacles")
+                kept = {id(T) for _, T in pieces}   # clear_of_base keeps the given poses (new tuples)
+                self._pieces = [p for p in given if id(p[1]) in kept]
+                self._piece_ids = [i for i, p in zip(ids, given, strict=True) if id(p[1]) in kept]
             if pieces:
                 self.map = fmap if fmap is not None else self.static_map.with_obstacles(pieces,
                                                                                        self.config.object_margin)
@@ -269,6 +289,7 @@ class NavigateSkill(SkillBase):
                 # (only if configured) the static map alone; each step is reported
                 kind, make = self._fallbacks.pop(0)
                 self.map = make()
+                self._cut_off = None
                 if self._unreachable:
                     # the poses were unreachable on the other map: choose again on this one
                     self._unreachable, self._phase = [], "goal"
@@ -276,6 +297,8 @@ class NavigateSkill(SkillBase):
                 if kind == "static_map":
                     self.stats["object_obstacles_ignored"] = res.message
                 return SkillResult.running(f"{res.message} among the objects: trying {kind}")
+            if res.done and res.reason is FailureReason.UNREACHABLE and self._cut_off is not None:
+                return self._with_blockers(res)
             return res
         if self._phase == "follow":
             if r.time() - self._sim_t0 > self._sim_budget:
@@ -342,6 +365,7 @@ class NavigateSkill(SkillBase):
             if not self.map.is_free(pose, cfg.planner.plan_extra_margin):
                 return SkillResult.failure(FailureReason.UNREACHABLE, "goal pose is in collision or outside the map")
             if reach is not None and not reach.contains(pose):
+                self._cut_off = pose
                 return SkillResult.failure(FailureReason.UNREACHABLE, "no base path (the goal pose is not connected "
                                            f"to the base's: {reach.fraction():.0%} of the free floor reachable)",
                                            **self.stats)
@@ -401,6 +425,7 @@ class NavigateSkill(SkillBase):
                 # ``goal_tries`` poses theirs, to say so (apt-1 seed 0 at aef71dc: 100 of 195
                 # failed navigations were "no base path (timeout)"). Only the place is tested:
                 # the pose's own heading can fall between the lattice's next to furniture
+                self._cut_off = np.asarray(found, dtype=np.float64)
                 return SkillResult.failure(FailureReason.UNREACHABLE,
                                            f"no base pose that reaches {point.round(2)} stands where the base can "
                                            f"get to ({reach.fraction():.0%} of the free floor reachable)", **self.stats)
@@ -491,8 +516,28 @@ class NavigateSkill(SkillBase):
             reason = FailureReason.PLANNING_TIMEOUT if res.status == "timeout" else FailureReason.UNREACHABLE
             if res.status == "timeout":
                 reason = FailureReason.UNREACHABLE  # no path within the limit: the goal cannot be reached
+                self._cut_off = self._goal_pose.copy()
             return SkillResult.failure(reason, f"no base path ({res.status})", **self.stats)
         return self._drive(res.path, res.length_m, f"planned {res.length_m:.2f} m in {res.seconds * 1000:.0f} ms")
+
+    def _with_blockers(self, res: SkillResult) -> SkillResult:
+        """``res`` with ``blockers``: the perceived objects on a path to the cut-off goal past the furniture alone."""
+        assert self._cut_off is not None
+        if not self._pieces:
+            return res
+        cfg = self.config
+        start = se2_of(self.robot.base.odometry())
+        path = plan_se2(self.static_map, start, self._cut_off, cfg.planner)
+        self.stats["plan_seconds"] += path.seconds
+        if not path.ok:   # the furniture alone cuts it off (or the start is not free of it)
+            return res
+        # their own footprints: the last map the navigation tried was the objects' without margin
+        hit = blocking_pieces(self.static_map, self._pieces, path.path, 0.0, cfg.planner.plan_extra_margin)
+        blockers = [self._piece_ids[k] for k in hit]
+        if not blockers:
+            return res
+        return SkillResult.failure(FailureReason.UNREACHABLE, f"{res.message}; in the way: {', '.join(blockers)}",
+                                   **{**res.data, "blockers": blockers})
 
     def _drive(self, path: FloatArray, length_m: float, message: str) -> SkillResult:
         """Follow ``path`` ((K, 3) SE(2) poses) from where the base is believed to be."""

@@ -29,6 +29,7 @@ the believed pose at the bottom of the planned descent), ``where`` ("origin", "f
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -135,6 +136,9 @@ class PutBackSkill(SkillBase):
         injector: shared fault script.
         floor_gap: the set-down's descent ends with the object's believed bottom this high, m.
         descent_speed: fraction of the joint speed limits the set-down descends at.
+        finger_clearance, max_lift: a target where the closed hand would reach lower than
+            ``finger_clearance`` above the object's bottom is raised until it does not, by at
+            most ``max_lift`` (:meth:`_fingers_clear`), m.
     """
 
     name = "put_back"
@@ -142,8 +146,11 @@ class PutBackSkill(SkillBase):
 
     def __init__(self, robot: Robot, planner: PlanSkill, placer: PlaceSkill, geometry: Callable[[str], Shape | None],
                  held_pose: Callable[[str], FloatArray | None], spots: tuple[tuple[float, float], ...] = FLOOR_SPOTS,
-                 injector: FaultInjector | None = None, floor_gap: float = 0.01, descent_speed: float = 0.1) -> None:
+                 injector: FaultInjector | None = None, floor_gap: float = 0.01, descent_speed: float = 0.1,
+                 finger_clearance: float = 0.005, max_lift: float = 0.06) -> None:
         super().__init__(injector)
+        self.finger_clearance = finger_clearance
+        self.max_lift = max_lift
         self.robot = robot
         self.planner = planner
         self.placer = placer
@@ -192,7 +199,42 @@ class PutBackSkill(SkillBase):
                         _facing(like, obj2hand, base, p[:2], turn)
                     W = resting_on_floor(shape, R, (float(p[0]), float(p[1])))
                     out.append(("floor", Placement(f"{oid}@floor#{k}{tag}", oid, "floor", world2obj=W)))
+        obj2hand = self._obj2hand()
+        if shape is not None and obj2hand is not None and self.placer is not None:
+            st = self.robot.hand.state()
+            # the hand's vertices (hand frame) as it holds the object and as it opens to let go
+            hand = np.vstack([transform_points(h2s, np.asarray(sh.mesh().vertices))
+                              for fingers, distal in ((st.finger_angles, st.distal_angles), ((0.0, 0.0, 0.0), None))
+                              for sh, h2s in self.placer.arm_model.parts_in_hand(
+                                  np.zeros(7), fingers, first_link=7, distal_angles=distal)])
+            bottom = np.asarray(shape.mesh().vertices, dtype=np.float64)   # the object's, its frame
+            out = [(where, self._fingers_clear(pl, obj2hand, hand, bottom)) for where, pl in out]
         return out
+
+    def _fingers_clear(self, pl: Placement, obj2hand: FloatArray, hand: FloatArray, obj: FloatArray) -> Placement:
+        """``pl`` raised so that the hand, closed and opened, stays ``finger_clearance`` above the object's bottom.
+
+        An object lifted from the floor can sit lower in the hand than it was grasped (it slips
+        until the fingers hold it), and put back at its own pick pose the fingers then reach
+        into the floor: measured in tidy-mini seed 0 at 0f82c5b, the mug's closed fingers 2.4 cm
+        below its bottom, its origin and 24 floor spots "every IK solution of the place pose
+        collides" on the fingers, 3 times over, and the set-down left it 27 cm away; raised
+        clear of the closed fingers, the open hand's retreat still started in the floor. Raised
+        at most ``max_lift`` (the object then drops that far); more is left to the planner to
+        refuse. ``hand``: (N, 3) the hand's vertices (hand frame); ``obj``: (M, 3) the object's
+        (its frame); ``obj2hand``: the grasp.
+        """
+        if pl.world2obj is None:
+            return pl
+        W = np.asarray(pl.world2obj, dtype=np.float64)
+        low_hand = float(transform_points(W @ obj2hand, hand)[:, 2].min())
+        low_obj = float(transform_points(W, obj)[:, 2].min())
+        lift = low_obj + self.finger_clearance - low_hand
+        if lift <= 0.0 or lift > self.max_lift:
+            return pl
+        W = W.copy()
+        W[2, 3] += lift
+        return replace(pl, world2obj=W, extra={**pl.extra, "lifted_m": round(lift, 4)})
 
     def _obj2hand(self) -> FloatArray | None:
         """(4, 4) the held hand in the held object's frame now (odometry, forward kinematics, belief)."""

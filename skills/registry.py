@@ -317,16 +317,14 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
         return None
 
-    def nav_obstacles(goal: NavigateGoal) -> list[tuple[Shape, FloatArray]]:
+    def nav_obstacle_ids(goal: NavigateGoal) -> list[str]:
         # every perceived object but the one approached and the one in the hand (its believed
         # pose is still where it was picked) keeps the base away (else it is pushed aside)
         holding = robot.hand.state().holding
-        out = []
-        for oid, o in K.objects.items():
-            if oid == goal.object_id or (holding and oid in st.hand2obj):
-                continue
-            out.append((object_geometry(K, oid).shape, o.world2obj))
-        return out
+        return [oid for oid in K.objects if oid != goal.object_id and not (holding and oid in st.hand2obj)]
+
+    def nav_obstacles(goal: NavigateGoal) -> list[tuple[Shape, FloatArray]]:
+        return [(object_geometry(K, oid).shape, K.objects[oid].world2obj) for oid in nav_obstacle_ids(goal)]
 
     def scene_fn(goal: PlanGoal) -> MotionScene:
         pl = goal.placement
@@ -577,7 +575,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "navigate": ObservedSkill(NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate,
                                                 injector=injector, obstacles=nav_obstacles, stow=stow,
                                                 reach_table=table,
-                                                hand_targets=place_hands if cfg.place_hand_targets else None),
+                                                hand_targets=place_hands if cfg.place_hand_targets else None,
+                                                obstacle_ids=nav_obstacle_ids),
                                   on_navigate),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,

@@ -145,6 +145,13 @@ class FootprintMap:
             extra = distance_transform_edt(~extra) * self.config.resolution <= margin
         return FootprintMap(self.occupied | extra, tuple(float(v) for v in self.origin), self.config, self.bounds)
 
+    def piece_cells(self, pieces: Iterable[tuple[Shape, FloatArray]]) -> FloatArray:
+        """(N, 2) world XY of the centres of the cells ``pieces`` cover (as :meth:`with_obstacles` marks them)."""
+        occ = np.zeros_like(self.occupied)
+        _rasterise(occ, self.origin, pieces, self.config, -np.inf)
+        i, j = np.nonzero(occ)
+        return self.origin + (np.column_stack([i, j]) + 0.5) * self.config.resolution
+
     # --- queries -------------------------------------------------------------------------
     def cell(self, xy: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Grid indices (i, j) of world points (N, 2), clipped to the grid."""

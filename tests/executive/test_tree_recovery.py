@@ -490,6 +490,18 @@ def test_unreachable_object_goes_to_the_back_of_the_queue_and_is_tidied_later():
     assert world.held is None
 
 
+def test_the_objects_in_the_way_of_an_unreachable_one_are_tidied_first():
+    # "a" is cut off by "c" (the navigation names it): "c" goes to the front of the queue, "a"
+    # behind the rest; without the names the queue's order stands (b, c, a)
+    cut_off = SkillResult.failure(FailureReason.UNREACHABLE, "not connected; in the way: c", blockers=["c"])
+    rep, skills, world, _ = run_tidy(["a", "b", "c"], scripts={"navigate": [cut_off]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 3
+    assert [g.object_id for g in skills["grasp"].goals] == ["c", "b", "a"]
+    assert rep.metrics["recoveries_by_kind"]["defer"] == 1 and world.held is None
+    rep, skills, _, _ = run_tidy(["a", "b", "c"], scripts={"navigate": [FailureReason.UNREACHABLE]})
+    assert [g.object_id for g in skills["grasp"].goals] == ["b", "c", "a"]
+
+
 def test_an_object_unreachable_every_time_is_deferred_max_deferrals_times_then_given_up():
     cfg = TreeConfig(max_deferrals=1, max_object_attempts=1, navigate_tries=1)
     # "a" is unreachable whenever it is approached; "b" always is reachable

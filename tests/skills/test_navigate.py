@@ -713,3 +713,49 @@ def test_a_base_held_at_a_slant_in_a_gap_turns_out_of_it() -> None:
     res = _run(nav)
     assert res.ok, res.message
     assert np.linalg.norm(robot.base.true[:2] - [0.0, 1.0]) < 0.02
+
+
+def _row_of_boxes(x: float, ys: tuple[float, ...], size: float) -> list[tuple[Shape, np.ndarray]]:
+    out = []
+    for y in ys:
+        T = np.eye(4)
+        T[:3, 3] = (x, y, 0.0)
+        out.append((Shape((box((size, size, 0.1), at=(0.0, 0.0, 0.05)),)), T))
+    return out
+
+
+def test_the_pieces_in_the_way_of_a_path_are_those_the_footprint_would_touch() -> None:
+    from skills.navigation.blockers import blocking_pieces  # noqa: PLC0415
+
+    fm = FootprintMap.from_geometry([], BOUNDS)
+    path = np.array([[-1.5, 0.0, 0.0], [1.5, 0.0, 0.0]])
+    # centres 0, 0.55 and 0.9 m off the line; the footprint reaches 0.275 m, its clearance
+    # (margins and test point spacing) about 0.09 m more: the box edge 0.4 m off is touched
+    # only with 5 cm of object margin, 0.75 m off never
+    pieces = _row_of_boxes(0.0, (0.0, 0.55, 0.9), 0.3)
+    assert blocking_pieces(fm, pieces, path, 0.0, 0.015) == [0]
+    assert blocking_pieces(fm, pieces, path, 0.05, 0.015) == [0, 1]
+    assert blocking_pieces(fm, pieces, path[:1], 0.0, 0.015) == []   # one pose, 1.5 m away
+    with pytest.raises(ValueError, match="path"):
+        blocking_pieces(fm, pieces, np.zeros((2, 2)), 0.0, 0.0)
+
+
+def test_an_unreachable_goal_names_the_objects_in_the_way() -> None:
+    # a row of boxes across the room cuts the base off from the goal (the furniture alone does
+    # not): the failure names those a path past the furniture would touch
+    fm = FootprintMap.from_geometry([], BOUNDS)
+    row = _row_of_boxes(0.0, tuple(np.arange(-1.8, 1.81, 0.4)), 0.42)
+    ids = [f"box-{k}" for k in range(len(row))]
+    robot = FakeRobot(pose=(-1.5, 0.0, 0.0))
+    nav = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: row,  # type: ignore[arg-type]
+                        obstacle_ids=lambda g: ids)
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
+    res = _run(nav)
+    assert res.reason is FailureReason.UNREACHABLE
+    assert res.data["blockers"] == ["box-4", "box-5"]   # the two the straight line's footprint meets (y -0.2, 0.2)
+    assert np.allclose(robot.base.true, (-1.5, 0.0, 0.0))   # nothing moved
+    # without ids: the plain failure
+    plain = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: row)  # type: ignore[arg-type]
+    plain.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
+    res = _run(plain)
+    assert res.reason is FailureReason.UNREACHABLE and "blockers" not in res.data

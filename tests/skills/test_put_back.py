@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from placer_core.collision import shapes_collide
 from placer_core.shapes import Shape, box
@@ -84,3 +85,62 @@ def test_floor_spots_turn_the_object_so_a_top_down_hand_meets_it_along_then_acro
         line /= np.linalg.norm(line)
         along = abs(float(hand[:2, 0] @ line))
         assert along > 0.999 if k < len(FLOOR_SPOTS) else along < 1e-6, (pl.id, along)
+
+
+def test_a_target_is_raised_so_the_hand_opening_there_stays_above_the_objects_bottom() -> None:
+    # a box held from above, its top 2 cm into the palm's reach: put back where it was picked
+    # (on the floor) the hand, closed and as it opens, would reach below the box's bottom and
+    # into the floor; the target is raised until the hand's lowest point is 5 mm above the
+    # bottom. Held by its top only (the hand 10 cm higher) nothing is raised
+    from placer_core.geometry import transform_points  # noqa: PLC0415
+    from skills.goals import PutBackGoal  # noqa: PLC0415
+    from skills.place import PlaceConfig  # noqa: PLC0415
+    from skills.put_back import PutBackSkill  # noqa: PLC0415
+    from worlds.robot.arm_model import ArmModel  # noqa: PLC0415
+    from worlds.robot.interface import HandState  # noqa: PLC0415
+
+    model = ArmModel()
+    origin = _at(0.7, 0.0, 0.03)
+    world2base = np.eye(4)
+    fingers = (1.2, 1.2, 1.2)
+
+    def open_and_closed_low(world2hand: np.ndarray) -> float:
+        return min(float(transform_points(world2hand @ h2s, np.asarray(sh.mesh().vertices))[:, 2].min())
+                   for f in (fingers, (0.0, 0.0, 0.0)) for sh, h2s in model.parts_in_hand(np.zeros(7), f, first_link=7))
+
+    for palm_above_bottom, raised in ((0.10, True), (0.30, False)):
+        hand_at_origin = _at(0.7, 0.0, palm_above_bottom) @ np.diag([1.0, -1.0, -1.0, 1.0])   # palm down
+        obj2hand = np.linalg.inv(origin) @ hand_at_origin
+
+        class _Arm:
+            lifted = _at(0.0, 0.0, 0.3) @ hand_at_origin   # lifted 30 cm, still held as gripped
+
+            def fk(self) -> np.ndarray:
+                return self.lifted
+
+        class _Base:
+            def odometry(self) -> np.ndarray:
+                return world2base
+
+        class _Hand:
+            def grasped(self) -> bool:
+                return True
+
+            def state(self) -> HandState:
+                return HandState(True, fingers, (True, True, True), True)
+
+        class _Robot:
+            arm, base, hand = _Arm(), _Base(), _Hand()
+
+        held = world2base @ _Arm().fk() @ np.linalg.inv(obj2hand)
+        placer = type("P", (), {"arm_model": model, "config": PlaceConfig()})()
+        sk = PutBackSkill(_Robot(), None, placer, lambda o: BOX, lambda o, held=held: held,  # type: ignore[arg-type,misc]
+                          spots=())
+        sk.start(PutBackGoal("b", world2obj_origin=origin))
+        (where, pl), = sk._targets
+        lift = float(pl.world2obj[2, 3] - origin[2, 3])
+        assert where == "origin" and (lift > 0.0) is raised, lift
+        if raised:
+            low = open_and_closed_low(pl.world2obj @ obj2hand)
+            assert low == pytest.approx(0.0 + 0.005, abs=1e-6)   # the box's bottom is at z 0
+            assert pl.extra["lifted_m"] == round(lift, 4)
