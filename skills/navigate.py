@@ -102,6 +102,12 @@ class NavigateConfig(BaseModel):
             before, the estimate stands and the base backs out straight to the nearest free
             pose within this distance, m (at most 0.3: never).
         escape_repeat_m: see ``escape_radius``, m.
+        max_blockers: an unreachable failure names at most this many objects in the way (with
+            ``obstacle_ids``), the first ones a path past the furniture meets from the base:
+            they stand at the edge of the base's part of the floor, where it can reach them.
+            Why: naming all of them reordered the whole queue (office-2 seed 0 at 47eada6:
+            10 and more named a time, the mission ran out of time with 5 objects not tried,
+            St 24.1 %, 41.4 % at 0f82c5b without names; one run each).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -130,6 +136,7 @@ class NavigateConfig(BaseModel):
     connectivity: ConnectivityConfig | None = ConnectivityConfig(slack=0.035)
     escape_radius: float = Field(default=0.6, ge=0.0)
     escape_repeat_m: float = Field(default=0.1, ge=0.0)
+    max_blockers: int = Field(default=2, ge=1)
 
 
 def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = (0.05, 0.2),
@@ -533,7 +540,7 @@ class NavigateSkill(SkillBase):
             return res
         # their own footprints: the last map the navigation tried was the objects' without margin
         hit = blocking_pieces(self.static_map, self._pieces, path.path, 0.0, cfg.planner.plan_extra_margin)
-        blockers = [self._piece_ids[k] for k in hit]
+        blockers = [self._piece_ids[k] for k in hit[:cfg.max_blockers]]
         if not blockers:
             return res
         return SkillResult.failure(FailureReason.UNREACHABLE, f"{res.message}; in the way: {', '.join(blockers)}",

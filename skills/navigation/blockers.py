@@ -37,25 +37,32 @@ def blocking_pieces(static_map: FootprintMap, pieces: Sequence[tuple[Shape, Floa
         step: densification of the path, m.
 
     Returns:
-        The indices, in ``pieces``' order.
+        The indices, ordered by where along the path the footprint first meets each (the
+        nearest the path's start first).
     """
     path = np.asarray(path, dtype=np.float64)
     if path.ndim != 2 or path.shape[1] != 3 or len(path) == 0:
         raise ValueError(f"blockers.blocking_pieces: path: expected (K, 3) poses, got shape {path.shape}")
     poses = densify(path, step, 1.0) if len(path) > 1 else path
-    points = np.vstack([static_map.footprint_points(p) for p in poses])
+    per_pose = [static_map.footprint_points(p) for p in poses]
+    points = np.vstack(per_pose)
+    pose_of = np.repeat(np.arange(len(poses)), [len(q) for q in per_pose])   # each test point's pose
     reach = cKDTree(points)
     res = static_map.config.resolution
     # the footprint map's own need (its margin and the gap between test points), and a cell
     # centre lies within res / sqrt(2) of any point of its cell
     cfg = static_map.config
     limit = cfg.margin + 0.5 * cfg.sample_step * np.sqrt(2) / 2 + extra + margin + res / np.sqrt(2.0)
-    out = []
+    first: list[tuple[int, int]] = []   # (first pose that meets it, piece index)
     for k, piece in enumerate(pieces):
         cells = static_map.piece_cells([piece])
-        if len(cells) and np.isfinite(reach.query(cells, distance_upper_bound=limit)[0]).any():
-            out.append(k)
-    return out
+        if not len(cells):
+            continue
+        near = reach.query_ball_point(cells, limit)
+        hits = [j for js in near for j in js]
+        if hits:
+            first.append((int(pose_of[hits].min()), k))
+    return [k for _, k in sorted(first)]
 
 
 __all__ = ["blocking_pieces"]

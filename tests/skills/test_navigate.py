@@ -738,6 +738,10 @@ def test_the_pieces_in_the_way_of_a_path_are_those_the_footprint_would_touch() -
     assert blocking_pieces(fm, pieces, path[:1], 0.0, 0.015) == []   # one pose, 1.5 m away
     with pytest.raises(ValueError, match="path"):
         blocking_pieces(fm, pieces, np.zeros((2, 2)), 0.0, 0.0)
+    # ordered by where the path first meets them, from its start
+    ahead = [*_row_of_boxes(1.0, (0.0,), 0.3), *_row_of_boxes(-0.8, (0.0,), 0.3)]
+    assert blocking_pieces(fm, ahead, path, 0.0, 0.015) == [1, 0]
+    assert blocking_pieces(fm, ahead, path[::-1], 0.0, 0.015) == [0, 1]
 
 
 def test_an_unreachable_goal_names_the_objects_in_the_way() -> None:
@@ -753,6 +757,10 @@ def test_an_unreachable_goal_names_the_objects_in_the_way() -> None:
     res = _run(nav)
     assert res.reason is FailureReason.UNREACHABLE
     assert res.data["blockers"] == ["box-4", "box-5"]   # the two the straight line's footprint meets (y -0.2, 0.2)
+    one = NavigateSkill(robot, fm, _Localiser(robot), config=NavigateConfig(max_blockers=1),  # type: ignore[arg-type]
+                        obstacles=lambda g: row, obstacle_ids=lambda g: ids)
+    one.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
+    assert _run(one).data["blockers"] == ["box-4"]
     assert np.allclose(robot.base.true, (-1.5, 0.0, 0.0))   # nothing moved
     # without ids: the plain failure
     plain = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: row)  # type: ignore[arg-type]
