@@ -220,6 +220,12 @@ class SkillSettings:
     # again at 3cdfbcf: without it the base stops where the place pose has no IK (tidy-mini
     # seed 0: the book's plan failed no_ik/collision 6 times and it was given up)
     place_hand_targets: bool = True
+    # the navigation names the objects in the way of a goal they cut off, and the tree tidies
+    # those first (NavigateSkill's obstacle_ids): off, as measured worse, one run each, seed 0:
+    # office-2 St 41.4 % without (0f82c5b, 7 given up unreachable), 24.1 % with every object
+    # named (47eada6; its wall-clock budget ran out beside a make test) and 31.0 % with 2
+    # (ff75adc, 10 given up unreachable); office-3 55.2 % without, 48.3 % with
+    name_blockers: bool = False
     # verify looks again with the arm stowed when it does not find the object at first
     # (VerifySkill's stow): the hand just retreated from the placement hides part of it
     verify_stow_retry: bool = True
@@ -576,7 +582,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                                 injector=injector, obstacles=nav_obstacles, stow=stow,
                                                 reach_table=table,
                                                 hand_targets=place_hands if cfg.place_hand_targets else None,
-                                                obstacle_ids=nav_obstacle_ids),
+                                                obstacle_ids=nav_obstacle_ids if cfg.name_blockers else None),
                                   on_navigate),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,
