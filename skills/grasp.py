@@ -114,9 +114,10 @@ class GraspConfig(BaseModel):
             than the object), the 2 right ones were 92 and 100 % (office-1's 92 %).
         empty_inside_points: ... and fewer than this many of the close view's points lie inside
             the believed object's box (its model's extent at the belief, ``empty_tol`` wider,
-            less what lies within ``empty_floor`` above its lowest point: the support under it). Why: a place is empty
-            only if nothing stands there; a box believed from afar larger than its object is
-            seen through around the object, whose own points lie inside the box.
+            less what lies within ``empty_floor`` above its lowest point: the support under
+            it). Why: a place is empty only if nothing stands there; a box believed from afar
+            larger than its object is seen through around the object, whose own points lie
+            inside the box.
         empty_floor: see ``empty_inside_points``, m.
     """
 

@@ -136,9 +136,9 @@ class PutBackSkill(SkillBase):
         injector: shared fault script.
         floor_gap: the set-down's descent ends with the object's believed bottom this high, m.
         descent_speed: fraction of the joint speed limits the set-down descends at.
-        finger_clearance, max_lift: a target where the closed hand would reach lower than
-            ``finger_clearance`` above the object's bottom is raised until it does not, by at
-            most ``max_lift`` (:meth:`_fingers_clear`), m.
+        finger_clearance, max_lift: a target where the hand, closed or opening, would reach
+            lower than ``finger_clearance`` above the object's bottom is raised until it does
+            not, by at most ``max_lift`` (:meth:`_fingers_clear`), m.
     """
 
     name = "put_back"
@@ -182,6 +182,7 @@ class PutBackSkill(SkillBase):
             out.append(("origin", Placement(f"{oid}@{ORIGIN_AREA}", oid, ORIGIN_AREA,
                                             world2obj=np.asarray(goal.world2obj_origin, dtype=np.float64))))
         shape = self.geometry(oid)
+        obj2hand = self._obj2hand()
         like = goal.world2obj_origin if goal.world2obj_origin is not None else self.held_pose(oid)
         if goal.allow_floor and shape is not None and like is not None:
             base = self.robot.base.odometry()
@@ -192,14 +193,12 @@ class PutBackSkill(SkillBase):
             # 8 spots (measured in tidy-small seed 0 at 3b17a58: a bottle picked lying, every
             # put-back no_ik, the mission ended holding it); the picked yaw stays first, since
             # without it tidy-mini's mug found no spot (make test at beb7fa3)
-            obj2hand = self._obj2hand()
             for turn, tag in ((None, ""), (0.0, "a"), (np.pi / 2, "x")):
                 for k, p in spots:
                     R = np.asarray(like, dtype=np.float64)[:3, :3] if turn is None else \
                         _facing(like, obj2hand, base, p[:2], turn)
                     W = resting_on_floor(shape, R, (float(p[0]), float(p[1])))
                     out.append(("floor", Placement(f"{oid}@floor#{k}{tag}", oid, "floor", world2obj=W)))
-        obj2hand = self._obj2hand()
         if shape is not None and obj2hand is not None and self.placer is not None:
             st = self.robot.hand.state()
             # the hand's vertices (hand frame) as it holds the object and as it opens to let go

@@ -48,11 +48,8 @@ def blocking_pieces(static_map: FootprintMap, pieces: Sequence[tuple[Shape, Floa
     points = np.vstack(per_pose)
     pose_of = np.repeat(np.arange(len(poses)), [len(q) for q in per_pose])   # each test point's pose
     reach = cKDTree(points)
-    res = static_map.config.resolution
-    # the footprint map's own need (its margin and the gap between test points), and a cell
-    # centre lies within res / sqrt(2) of any point of its cell
-    cfg = static_map.config
-    limit = cfg.margin + 0.5 * cfg.sample_step * np.sqrt(2) / 2 + extra + margin + res / np.sqrt(2.0)
+    # the map's own need, and a cell centre lies within res / sqrt(2) of any point of its cell
+    limit = static_map.need + extra + margin + static_map.config.resolution / np.sqrt(2.0)
     first: list[tuple[int, int]] = []   # (first pose that meets it, piece index)
     for k, piece in enumerate(pieces):
         cells = static_map.piece_cells([piece])

@@ -145,6 +145,11 @@ class FootprintMap:
             extra = distance_transform_edt(~extra) * self.config.resolution <= margin
         return FootprintMap(self.occupied | extra, tuple(float(v) for v in self.origin), self.config, self.bounds)
 
+    @property
+    def need(self) -> float:
+        """Clearance (m) a footprint test point needs at no extra margin: the margin and the gap between points."""
+        return float(self._need)
+
     def piece_cells(self, pieces: Iterable[tuple[Shape, FloatArray]]) -> FloatArray:
         """(N, 2) world XY of the centres of the cells ``pieces`` cover (as :meth:`with_obstacles` marks them)."""
         occ = np.zeros_like(self.occupied)

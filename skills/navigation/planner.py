@@ -138,14 +138,15 @@ def plan_se2(fmap: FootprintMap, start: FloatArray, goal: FloatArray,
     if not fmap.is_free(goal, cfg.plan_extra_margin):
         return PlanResult(empty, "goal_invalid", time.perf_counter() - t0, 0.0)
     direct = np.array([start, goal])
+    direct_ok = path_valid(fmap, direct, cfg.check_step)
     if cfg.comfort_margin > 0:
         roomy = _comfortable(fmap, start, goal, cfg)
-        if path_valid(fmap, direct, cfg.check_step) and all(roomy(p) for p in densify(direct, cfg.check_step, 1.0)):
+        if direct_ok and all(roomy(p) for p in densify(direct, cfg.check_step, 1.0)):
             return PlanResult(direct, "ok", time.perf_counter() - t0, path_length(direct), True)
         path = _ompl_plan(fmap, start, goal, cfg, roomy, cfg.comfort_max_checks)
         if path is not None and path_valid(fmap, path, cfg.check_step):
             return PlanResult(path, "ok", time.perf_counter() - t0, path_length(path), True)
-    if path_valid(fmap, direct, cfg.check_step):  # straight line: no sampling needed
+    if direct_ok:  # straight line: no sampling needed
         return PlanResult(direct, "ok", time.perf_counter() - t0, path_length(direct))
     extra = float(cfg.plan_extra_margin)
     path = _ompl_plan(fmap, start, goal, cfg, lambda q: fmap.is_free(q, extra), cfg.max_checks)

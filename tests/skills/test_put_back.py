@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -17,6 +20,12 @@ def _at(x: float, y: float, z: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = (x, y, z)
     return T
+
+
+def _robot(world2base: np.ndarray, base2hand: np.ndarray, hand: Any = None) -> Any:
+    """A robot that holds something: odometry ``world2base``, forward kinematics ``base2hand``, ``hand.state()``."""
+    return SimpleNamespace(arm=SimpleNamespace(fk=lambda: base2hand), base=SimpleNamespace(odometry=lambda: world2base),
+                           hand=SimpleNamespace(grasped=lambda: True, state=lambda: hand))
 
 
 def test_the_pick_pose_ignores_what_the_object_rested_on_but_keeps_its_neighbours() -> None:
@@ -52,24 +61,11 @@ def test_floor_spots_turn_the_object_so_a_top_down_hand_meets_it_along_then_acro
     world2base[:2, 3] = (1.0, 2.0)
     origin = _at(3.0, 0.0, 0.03)   # picked far away, lying along the world's x
 
-    class _Arm:
-        def fk(self) -> np.ndarray:   # the hand above the base, holding the object as gripped
-            return np.linalg.inv(world2base) @ _at(1.0, 2.3, 1.0) @ np.diag([1.0, -1.0, -1.0, 1.0])
-
-    class _Base:
-        def odometry(self) -> np.ndarray:
-            return world2base
-
-    class _Hand:
-        def grasped(self) -> bool:
-            return True
-
-    class _Robot:
-        arm, base, hand = _Arm(), _Base(), _Hand()
-
-    world2hand = world2base @ _Arm().fk()
+    # the hand above the base, holding the object as gripped
+    base2hand = np.linalg.inv(world2base) @ _at(1.0, 2.3, 1.0) @ np.diag([1.0, -1.0, -1.0, 1.0])
+    world2hand = world2base @ base2hand
     held = world2hand @ np.linalg.inv(obj2hand)   # the believed object pose in the hand now
-    sk = PutBackSkill(_Robot(), None, None, lambda o: BOX, lambda o: held)  # type: ignore[arg-type]
+    sk = PutBackSkill(_robot(world2base, base2hand), None, None, lambda o: BOX, lambda o: held)  # type: ignore[arg-type]
     sk.start(PutBackGoal("b", world2obj_origin=origin))
     targets = sk._targets
     n = len(FLOOR_SPOTS)
@@ -112,29 +108,11 @@ def test_a_target_is_raised_so_the_hand_opening_there_stays_above_the_objects_bo
         hand_at_origin = _at(0.7, 0.0, palm_above_bottom) @ np.diag([1.0, -1.0, -1.0, 1.0])   # palm down
         obj2hand = np.linalg.inv(origin) @ hand_at_origin
 
-        class _Arm:
-            lifted = _at(0.0, 0.0, 0.3) @ hand_at_origin   # lifted 30 cm, still held as gripped
-
-            def fk(self) -> np.ndarray:
-                return self.lifted
-
-        class _Base:
-            def odometry(self) -> np.ndarray:
-                return world2base
-
-        class _Hand:
-            def grasped(self) -> bool:
-                return True
-
-            def state(self) -> HandState:
-                return HandState(True, fingers, (True, True, True), True)
-
-        class _Robot:
-            arm, base, hand = _Arm(), _Base(), _Hand()
-
-        held = world2base @ _Arm().fk() @ np.linalg.inv(obj2hand)
-        placer = type("P", (), {"arm_model": model, "config": PlaceConfig()})()
-        sk = PutBackSkill(_Robot(), None, placer, lambda o: BOX, lambda o, held=held: held,  # type: ignore[arg-type,misc]
+        lifted = _at(0.0, 0.0, 0.3) @ hand_at_origin   # lifted 30 cm, still held as gripped
+        robot = _robot(world2base, lifted, HandState(True, fingers, (True, True, True), True))
+        held = world2base @ lifted @ np.linalg.inv(obj2hand)
+        placer = SimpleNamespace(arm_model=model, config=PlaceConfig())
+        sk = PutBackSkill(robot, None, placer, lambda o: BOX, lambda o, held=held: held,  # type: ignore[arg-type,misc]
                           spots=())
         sk.start(PutBackGoal("b", world2obj_origin=origin))
         (where, pl), = sk._targets
