@@ -426,12 +426,15 @@ class GraspSkill(SkillBase):
                 up = self._line(grasp, lift, down[-1][0])
                 if up is None:
                     continue
-                transit = self._transit(q_now, first.q)
+                transit = self._transit(q_now, first.q, g.splay)
                 if transit is None:
                     unplanned += 1
                     continue
                 self._grasp, self._base2grasp, self._lift = g, grasp, up
                 self._queue = transit + [(first.q, 0.02)] + down
+                splay = getattr(self.robot.hand, "set_splay", None)  # hands without a pre-shape: straight
+                if splay is not None:
+                    splay(g.splay)
                 self.robot.hand.open()
                 spread = getattr(self.robot.hand, "set_spread", None)  # hands without a spread: fixed
                 if spread is not None:
@@ -446,14 +449,15 @@ class GraspSkill(SkillBase):
                                        "had no IK)", tried=tried)
         return SkillResult.failure(FailureReason.NO_IK, f"no IK for any of {tried} grasps", tried=tried)
 
-    def _transit(self, q0: FloatArray, q1: FloatArray) -> list[tuple[FloatArray, float]] | None:
-        """Waypoints of a collision-free joint path to ``q1`` (open hand), [] without a scene, None if none."""
+    def _transit(self, q0: FloatArray, q1: FloatArray, splay: float = 0.0) -> list[tuple[FloatArray, float]] | None:
+        """A collision-free joint path to ``q1`` (hand open at ``splay``): waypoints, [] without a scene, None."""
         if self.scene is None:
             return []
         cfg, arm = self.config, self.robot.arm
         obstacles = list(self.scene(self.goal.object_id))
         checker = ArmCollisionChecker(self.arm_model, obstacles, None, cfg.transit_margin, 0.0,
-                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), (0.0, 0.0, 0.0))
+                                      np.asarray(self.robot.base.odometry(), dtype=np.float64), (-splay,) * 3,
+                                      distal_angles=(0.0, 0.0, 0.0))
         lower, upper = np.asarray(arm.lower), np.asarray(arm.upper)
         out = plan_joint_path(np.clip(q0, lower, upper), q1, escape_valid(checker, np.clip(q0, lower, upper), 0.35),
                               lower, upper, "RRTConnect", 20.0, 0.05, 0.01, 0, max_checks=cfg.transit_max_checks)

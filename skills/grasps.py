@@ -56,6 +56,50 @@ PINCH_PRESS = 0.007
 #: the tips 2 mm and 7 mm into the floor (the descent stops on it; 11-12 slipped on the lift)
 FLAT = 0.02
 FLAT_CLEARANCE = 0.001
+#: the straight open fingers' inner faces stand this far either side of the palm's axis, m
+#: (proximal hinges at +-``urdf.FINGER_X``, fingers ``urdf.FINGER_THICK`` thick: a 9.2 cm gap)
+INNER_GAP_HALF = urdf.FINGER_X - urdf.FINGER_THICK / 2
+#: the finger hinges sit this far beyond the palm's surface, along the approach, m
+HINGE_DEPTH = FINGER_REACH - urdf.PROXIMAL_LEN - urdf.DISTAL_LEN
+#: a part that leaves the straight open fingers less than this either side (m) is straddled by
+#: splayed fingers (:func:`splay_for`); with more, the fingers stay straight, as they were tuned
+SPLAY_FROM = 0.01
+#: the splayed open fingers' inner faces clear the part by this much either side, m (the belief
+#: of an object's pose is within ~2 cm after the close view)
+SPLAY_CLEAR = 0.025
+#: a splayed top grasp's fingertips meet the part's sides at least this far below its top, m
+#: (higher, they slide over the top edge)
+SPLAY_BITE = 0.015
+
+
+def splay_for(depths: FloatArray, half_widths: FloatArray, clear: float = SPLAY_CLEAR) -> float | None:
+    """How far the open fingers must splay (rad past straight) to straddle a part, or None if they cannot.
+
+    Args:
+        depths: (N,) depths of the part's cross-sections below the finger hinges, along the
+            approach (hand z), m; > 0.
+        half_widths: (N,) the part's half-width across the fingers (hand x) at those depths, m.
+        clear: clearance of the fingers' inner faces from the part, m.
+
+    Returns:
+        0 when the straight fingers leave ``SPLAY_FROM`` either side; else the smallest splay
+        whose inner faces (straight lines from the hinges, outwards at that angle) clear every
+        cross-section by ``clear``; None when that is more than ``urdf.SPLAY_MAX``.
+    """
+    d = np.asarray(depths, dtype=np.float64)
+    w = np.asarray(half_widths, dtype=np.float64)
+    if not len(w) or float(w.max()) + SPLAY_FROM <= INNER_GAP_HALF:
+        return 0.0
+    need = w + clear - INNER_GAP_HALF
+    s = float(np.max(np.arctan2(need, np.maximum(d, 1e-4))))
+    return max(s, 0.0) if s <= urdf.SPLAY_MAX else None
+
+
+def tip_contact_depth(half_width: float) -> float:
+    """Depth below the hinges (m) where a closing finger's tip meets a side ``half_width`` from the axis."""
+    reach = urdf.PROXIMAL_LEN + urdf.DISTAL_LEN
+    out = max(half_width - INNER_GAP_HALF, 0.0)
+    return float(reach * np.cos(np.arcsin(min(out / reach, 1.0))))
 
 
 def fingertip_rise(theta: float) -> float:
@@ -97,6 +141,8 @@ class Grasp:
         sweep: while the fingers close, the palm follows them down along the approach by
             :func:`fingertip_rise` of the least closed finger, so the fingertips sweep along the
             support instead of rising off it (the flat grasps of objects lower than ``FLAT``).
+        splay: the open fingers' pre-shape, rad past straight (outwards): parts wider than the
+            straight fingers' gap are straddled by splayed fingers (:func:`splay_for`).
     """
 
     name: str
@@ -106,6 +152,7 @@ class Grasp:
     lift: float = 0.15
     spread: float = 0.0
     sweep: bool = False
+    splay: float = 0.0
 
     @property
     def hand2obj(self) -> FloatArray:
@@ -153,26 +200,62 @@ def _box_grasps(lo: FloatArray, hi: FloatArray, edge: bool = True) -> list[Grasp
     z_top = max(hi[2] + 0.03, lo[2] + FINGER_REACH + FLOOR_CLEARANCE)
     if e[2] < FLAT:   # the fingertips close along the support, under the object's equator
         z_top = lo[2] + FINGER_REACH + FLAT_CLEARANCE
-    at = (float(c[0]), float(c[1]), float(z_top))
     out: list[Grasp] = []
     if max(e[0], e[1]) < NARROW:  # small and round-ish: a tripod, any yaw
-        out.append(Grasp("top", _pose(_TOP, at), yaw_free=True, spread=TRIPOD_SPREAD))
-    elif e[1] <= MAX_SPAN and (e[1] <= e[0] or e[0] > MAX_SPAN):  # close across the narrower side
-        out.append(Grasp("top", _pose(_TOP, at)))
-        out.append(Grasp("top", _pose(_TOP @ np.diag([-1.0, -1.0, 1.0]), at)))
-    elif e[0] <= MAX_SPAN:
-        R = _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-        out.append(Grasp("top", _pose(R, at)))
-        out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), at)))
+        out.append(Grasp("top", _pose(_TOP, (float(c[0]), float(c[1]), float(z_top))), yaw_free=True,
+                         spread=TRIPOD_SPREAD))
+    else:   # close across the narrower side (across y on a tie), splayed if it is wider than the gap
+        across = 1 if e[1] <= e[0] else 0
+        fit = _top_fit(float(e[across]), float(e[2]), float(z_top - hi[2]))
+        if fit is not None:
+            R = _TOP if across == 1 else _TOP @ np.column_stack([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+            at = (float(c[0]), float(c[1]), float(hi[2] + fit[0]))
+            out.append(Grasp("top", _pose(R, at), splay=fit[1]))
+            out.append(Grasp("top", _pose(R @ np.diag([-1.0, -1.0, 1.0]), at), splay=fit[1]))
     if e[2] < FLAT:
         out = [replace(g, sweep=True) for g in out]
-    if not out and edge:  # wider than the hand both ways: pinch an end
+    if edge and min(e[0], e[1]) > MAX_SPAN:  # wider than the straight hand both ways: pinch an end
         R = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
         z = max(hi[2] + 0.02, lo[2] + FINGER_REACH - PINCH_PRESS)
         for s in (1.0, -1.0):
             Rs = R if s > 0 else rot_z(np.pi) @ R
             out.append(Grasp("edge", _pose(Rs, (float(c[0] + s * (e[0] / 2 - 0.01)), float(c[1]), float(z)))))
     return out
+
+
+def _side(r: float, height: float) -> Grasp:
+    """The side grasp of an upright round part of radius ``r``: palm 2 cm off its surface at 60 % height.
+
+    The fingers straddle it splayed when it is near the straight fingers' gap (a 9.2-10.2 cm
+    bottle, :func:`splay_for` over its circular cross-section).
+    """
+    d = np.linspace(0.0, 2 * r, 21)
+    hw = np.sqrt(np.maximum(r * r - (d - r) ** 2, 0.0))
+    s = splay_for(d + 0.02 - HINGE_DEPTH, hw)
+    return Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * height)), yaw_free=True, splay=s or 0.0)
+
+
+def _top_fit(width: float, height: float, gap: float) -> tuple[float, float] | None:
+    """(palm height above the part's top, splay) of a top grasp across ``width``, or None.
+
+    ``gap``: the palm's height above the top as :func:`_box_grasps` sets it. Parts up to
+    ``MAX_SPAN`` wide keep it (splayed as :func:`splay_for` needs); wider ones, not flat, are
+    straddled by splayed fingers, the palm raised until the splay is within ``urdf.SPLAY_MAX``, if
+    the closing fingertips still meet the sides ``SPLAY_BITE`` below the top (up to about 24 cm).
+    """
+    hw = width / 2
+    if height < FLAT:   # swept along the support by straight fingers; a wide one is pinched at an edge
+        return (gap, 0.0) if width <= MAX_SPAN else None
+    depth = gap - HINGE_DEPTH   # the part's top below the hinges
+    s = splay_for(np.array([depth]), np.array([hw]))
+    if width <= MAX_SPAN and s is not None:
+        return gap, s
+    need = hw + SPLAY_CLEAR - INNER_GAP_HALF
+    depth = max(depth, need / float(np.tan(urdf.SPLAY_MAX)) + 1e-4)
+    if tip_contact_depth(hw) < depth + min(SPLAY_BITE, 0.5 * height):
+        return None
+    s = splay_for(np.array([depth]), np.array([hw]))
+    return None if s is None else (depth + HINGE_DEPTH, s)
 
 
 def grasps_for(model: ObjectModel) -> list[Grasp]:
@@ -196,15 +279,13 @@ def grasps_for(model: ObjectModel) -> list[Grasp]:
         out.append(Grasp("rim", _pose(R, (x + r_rim, y, z)), yaw_free=True))
         return out
     if e[2] > 0.2 and max(e[0], e[1]) <= 0.12:
-        r = float(max(e[0], e[1]) / 2)
-        out.append(Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True))
+        out.append(_side(float(max(e[0], e[1]) / 2), float(e[2])))
     # the shape's own bounds: an unmodelled object's box reaches down to the floor under its
     # cloud's centre (skills.infer.box_geometry), the library's models are centred (same as +-e/2)
     b = model.shape.bounds()
     out.extend(_box_grasps(b[0], b[1], edge=not out))
     if model.category in ("martini_glass", "big_bottle", "small_bottle") and not any(g.name == "side" for g in out):
-        r = float(max(e[0], e[1]) / 2)
-        side = Grasp("side", _pose(_SIDE, (-(r + 0.02), 0.0, 0.1 * e[2])), yaw_free=True)
+        side = _side(float(max(e[0], e[1]) / 2), float(e[2]))
         # thinner than the F1-F2 gap (their inner edges are 2 * (SPREAD_Y - FINGER_WIDTH / 2) =
         # 3.2 cm apart, plus play): from above F1 and F2 straddle it and only two fingers touch
         # (measured on the 4.4 cm small bottle: no grasp constraint), from the side they are
@@ -247,5 +328,6 @@ def grasps_for_pose(model: ObjectModel, world2obj: FloatArray, upright_deg: floa
     return out
 
 
-__all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "MAX_SPAN", "NARROW", "PINCH_PRESS",
-           "TRIPOD_SPREAD", "fingertip_rise", "grasps_for", "grasps_for_pose"]
+__all__ = ["FINGER_REACH", "FLAT", "FLAT_CLEARANCE", "FLOOR_CLEARANCE", "Grasp", "HINGE_DEPTH", "INNER_GAP_HALF",
+           "MAX_SPAN", "NARROW", "PINCH_PRESS", "SPLAY_CLEAR", "TRIPOD_SPREAD", "fingertip_rise", "grasps_for",
+           "grasps_for_pose", "splay_for", "tip_contact_depth"]

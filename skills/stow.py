@@ -184,7 +184,9 @@ class StowSkill(SkillBase):
         if scene.finger_angles is not None:
             return scene.finger_angles
         state = self.robot.hand.state()
-        return state.finger_angles if state.closed else (0.0, 0.0, 0.0)
+        # a splayed pre-shape (skills.grasps.splay_for) opens the fingers past straight
+        open_at = -float(getattr(self.robot.hand, "splay", 0.0))
+        return state.finger_angles if state.closed else (open_at, open_at, open_at)
 
     def _start(self, goal: StowGoal) -> None:
         self._phase = "check"

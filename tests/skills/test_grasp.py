@@ -673,3 +673,73 @@ def test_a_place_the_close_view_sees_empty_is_not_grasped_at(there: bool | str) 
                      recognise=lambda o, view, colors, frame: False)
     off.start(GraspGoal("mug-01"))
     assert _run(off).reason is not FailureReason.OBJECT_LOST
+
+
+def test_splay_for_straddles_parts_wider_than_the_straight_gap() -> None:
+    from skills.grasps import INNER_GAP_HALF, SPLAY_CLEAR, splay_for  # noqa: PLC0415
+
+    assert INNER_GAP_HALF == pytest.approx(0.046)   # the straight open fingers' 9.2 cm gap
+    # a 5 cm part leaves 2 cm either side: straight, as tuned
+    assert splay_for(np.array([0.02]), np.array([0.025])) == 0.0
+    # a 12 cm box whose top is 3 cm below the hinges: the inner faces, lines out from the hinges
+    # at the splay, pass its top edge SPLAY_CLEAR outside it
+    s = splay_for(np.array([0.03]), np.array([0.06]))
+    assert s is not None
+    assert INNER_GAP_HALF + 0.03 * np.tan(s) == pytest.approx(0.06 + SPLAY_CLEAR)
+    # the shallowest cross-section decides
+    assert splay_for(np.array([0.03, 0.08]), np.array([0.06, 0.06])) == pytest.approx(s)
+    # 30 cm across, 1 cm below the hinges: more than the fingers open
+    assert splay_for(np.array([0.01]), np.array([0.15])) is None
+
+
+def test_wide_boxes_get_a_splayed_top_grasp_whose_tips_meet_their_sides() -> None:
+    from skills.grasps import HINGE_DEPTH, INNER_GAP_HALF, SPLAY_BITE, tip_contact_depth  # noqa: PLC0415
+
+    for oid in ("box-03", "toy-02", "food-04", "hat_glove-02"):   # 11-19 cm across their narrower side
+        m = get_object(oid)
+        lo, hi = m.shape.bounds()
+        tops = [g for g in grasps_for(m) if g.name == "top"]
+        assert tops and all(g.splay > 0 for g in tops), oid
+        for g in tops:
+            across = np.abs(g.obj2hand[:3, 0])   # hand x: the closing direction, in the object frame
+            hw = float(np.dot(across, hi - lo)) / 2
+            assert hw > INNER_GAP_HALF, oid   # the straight fingers would land on it
+            depth_top = g.obj2hand[2, 3] - HINGE_DEPTH - hi[2]   # its top below the hinges
+            # open: the inner faces clear the top edge; closing: the tips meet the sides below it
+            assert INNER_GAP_HALF + depth_top * np.tan(g.splay) >= hw + 0.02, oid
+            assert depth_top + SPLAY_BITE <= tip_contact_depth(hw) + 1e-9, oid
+            assert g.obj2hand[2, 3] - HINGE_DEPTH - tip_contact_depth(hw) > lo[2], oid   # above the floor
+    # narrow parts keep their straight grasps
+    assert all(g.splay == 0.0 for g in grasps_for(get_object("book-01")) + grasps_for(get_object("mug-01")))
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("splay", [True, False])
+def test_splayed_fingers_lift_a_box_wider_than_the_straight_gap(splay: bool) -> None:
+    # box-03 (25 x 12 x 11 cm): before the splay its only grasps were the edge pinches, which
+    # closed on nothing (polar bench grasp, model) or slipped (box); False: those
+    from worlds.bullet.bodies import body_pose, create_body  # noqa: PLC0415
+    from worlds.bullet.client import BulletClient  # noqa: PLC0415
+
+    m = get_object("box-03")
+    grasps = [g for g in grasps_for(m) if g.name == ("top" if splay else "edge")]
+    assert grasps
+    with BulletClient() as c:
+        robot = _robot_on_floor(c)
+        W = np.eye(4)
+        W[:3, :3] = rot_z(np.pi / 2)   # its 12 cm side across the robot's x
+        W[:3, 3] = (0.62, 0.0, -m.shape.bounds()[0][2] + 0.001)
+        body, com = create_body(c, m.shape, m.mass, W, m.friction)
+        robot.sim_step(120)
+        belief = body_pose(c, body, com)
+        z0 = belief[2, 3]
+        sk = GraspSkill(robot, lambda o: m, lambda o: belief, config=GraspConfig(refine=False))
+        sk._ranked = lambda: grasps  # type: ignore[method-assign]   # only the top grasps, as given
+        sk.start(GraspGoal("box-03"))
+        res = _run(sk)
+        lifted = body_pose(c, body, com)[2, 3] - z0 > 0.05 and robot.hand.state().holding
+        assert lifted == splay, res.message
+        assert res.reason in (None, FailureReason.GRASP_FAILED, FailureReason.GRASP_SLIPPED), res.message   # it tried
+        if splay:
+            assert res.ok and res.data["grasp"] == "top"
+            assert robot.hand.splay == pytest.approx(grasps[0].splay)   # kept for the release

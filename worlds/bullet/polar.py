@@ -288,6 +288,7 @@ class BarrettHand:
         self._slip_time: float | None = None
         self._release_at: float | None = None
         self._unfiltered: list[tuple[int, int]] = []  # (body, finger link) pairs not colliding now
+        self._splay = 0.0   # rad past straight the open fingers stand (set_splay)
         for f in (*self._links, ):
             for link in f:
                 robot.client.changeDynamics(robot.body, link, lateralFriction=1.2, spinningFriction=0.01)
@@ -300,13 +301,30 @@ class BarrettHand:
         for j in self._spread:
             self._r.client.setJointMotorControl2(self._r.body, j, p.POSITION_CONTROL, targetPosition=a, force=20.0)
 
+    @property
+    def splay(self) -> float:
+        """The open fingers' pre-shape, rad past straight (:meth:`set_splay`)."""
+        return self._splay
+
+    def set_splay(self, angle: float) -> None:
+        """Pre-shape: the open fingers stand ``angle`` rad past straight, outwards (0 = straight).
+
+        Applies from the next :meth:`open` (and to an open hand at once); the hand keeps it, so
+        the object a splayed grasp took is let go to the same opening (opening to straight
+        would push the fingers into a part wider than their straight gap).
+        """
+        self._splay = float(np.clip(angle, 0.0, urdf.SPLAY_MAX))
+        if not self._closed:
+            self._command(0.0)
+
     def _command(self, frac: float) -> None:
         c, r = self._r.client, self._r
         cfg = r.config
         f = cfg.finger_force * self._force_scale
+        lo = -self._splay
         for jp, jd in zip(self._prox, self._dist, strict=True):
-            c.setJointMotorControl2(r.body, jp, p.POSITION_CONTROL, targetPosition=frac * urdf.PROXIMAL_MAX, force=f,
-                                    maxVelocity=cfg.finger_speed)
+            c.setJointMotorControl2(r.body, jp, p.POSITION_CONTROL, targetPosition=lo + frac * (urdf.PROXIMAL_MAX - lo),
+                                    force=f, maxVelocity=cfg.finger_speed)
             c.setJointMotorControl2(r.body, jd, p.POSITION_CONTROL,
                                     targetPosition=frac * urdf.PROXIMAL_MAX * urdf.DISTAL_RATIO, force=0.6 * f,
                                     maxVelocity=cfg.finger_speed * urdf.DISTAL_RATIO)
@@ -431,7 +449,7 @@ class BarrettHand:
         r = self._r
         c, f, t = r.client, r.faults, r.time()
         if self._release_at is not None:
-            if t >= self._release_at or max(self.finger_angles()) < 0.1:
+            if t >= self._release_at or max(self.finger_angles()) < 0.1 - self._splay:   # open to the pre-shape
                 self._release()
             return
         if self._unfiltered and self._constraint is None:

@@ -49,6 +49,10 @@ DISTAL_LEN = 0.05
 FINGER_THICK = 0.018      # along the closing direction
 FINGER_WIDTH = 0.024
 PROXIMAL_MAX = 2.44
+#: the proximal joints open this far past straight (rad, outwards): the BarrettHand's fingers
+#: open flat into the palm's plane, and a pre-shape between straight and flat straddles parts
+#: wider than the straight fingers' 9.2 cm gap (skills.grasps.splay_for)
+SPLAY_MAX = 1.0
 DISTAL_RATIO = 1.0 / 3.0
 SPREAD_MAX = np.pi
 
@@ -146,7 +150,7 @@ def _finger(prefix: str, parent: str, xyz: tuple[float, float, float], closing_a
     """Proximal + distal link of one finger, proximal axis at ``xyz`` in ``parent``."""
     grey = (0.25, 0.25, 0.28, 1.0)
     parts.append(_joint(f"{prefix}_proximal", "revolute", parent, f"{prefix}_proximal_link", xyz, axis=closing_axis,
-                        limits=(0.0, PROXIMAL_MAX), effort=5.0, velocity=2.0))
+                        limits=(-SPLAY_MAX, PROXIMAL_MAX), effort=5.0, velocity=2.0))
     parts.append(_link(f"{prefix}_proximal_link", 0.12,
                        _Geom("box", (FINGER_THICK, FINGER_WIDTH, PROXIMAL_LEN), (0, 0, PROXIMAL_LEN / 2), rgba=grey)))
     parts.append(_joint(f"{prefix}_distal", "revolute", f"{prefix}_proximal_link", f"{prefix}_distal_link",
