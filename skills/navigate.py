@@ -155,13 +155,34 @@ def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...
     return test
 
 
-def poses_reach(robot: Robot, world2hands: list[FloatArray]) -> Callable[[FloatArray], bool]:
-    """An IK reachability test ``world2base -> bool``: every palm pose (4, 4, world) has IK from there."""
+#: ``(world2base (4, 4), q (7,)) -> bool``: the arm at ``q`` from that base pose is clear of what
+#: the robot knows is there (arm, hand and held object), :class:`skills.motion.collision.ArmCollisionChecker`
+ArmValid = Callable[[FloatArray, FloatArray], bool]
+
+
+def poses_reach(robot: Robot, world2hands: list[FloatArray], valid: ArmValid | None = None,
+                colliding: list[FloatArray] | None = None) -> Callable[[FloatArray], bool]:
+    """An IK reachability test ``world2base -> bool``: every palm pose (4, 4, world) has IK from there.
+
+    With ``valid``, the first palm pose's IK solution must also be collision-free; a base pose
+    whose poses all have IK but whose solution collides is appended to ``colliding`` (so the
+    caller can fall back on the first such one, the pose it would have taken without the test).
+    """
     poses = [np.asarray(H, dtype=np.float64) for H in world2hands]
 
     def test(world2base: FloatArray) -> bool:
         base2world = invert_transform(world2base)
-        return all(robot.arm.ik(base2world @ H).success for H in poses)
+        sols = []
+        for H in poses:
+            res = robot.arm.ik(base2world @ H)
+            if not res.success:
+                return False
+            sols.append(res.q)
+        if valid is not None and sols and not valid(world2base, np.asarray(sols[0], dtype=np.float64)):
+            if colliding is not None:
+                colliding.append(np.asarray(world2base, dtype=np.float64))
+            return False
+        return True
 
     return test
 
@@ -191,6 +212,12 @@ class NavigateSkill(SkillBase):
             None: the top-down poses above the target point. Why: the top-down test passed
             base poses from which the place pose itself had no IK (measured in tidy-small seed 1
             at 3b17a58: 12 "no IK solution for the place pose" plans, two objects given up).
+        hand_valid: ``goal -> ArmValid or None``, with ``hand_targets``: whether the arm's IK
+            solution for the first palm pose (the place) is clear of the known obstacles from a
+            candidate base pose; candidates whose solution collides are passed over (the first is
+            still taken when no candidate is clear). Why: base poses were chosen by IK alone and
+            the plan then found the place pose colliding (office-1, office-2, apt-1 seed 0 at
+            47eada6 / ff75adc: 6, 3 and 7 plans "every IK solution of the place pose collides").
         obstacle_ids: ``goal -> [object id]``, the ids of ``obstacles(goal)`` in its order. With
             them an ``unreachable`` failure whose goal pose the furniture alone leaves open
             names the objects in the way (``blockers``: those a path planned on the static map
@@ -208,7 +235,8 @@ class NavigateSkill(SkillBase):
                  obstacles: Callable[[NavigateGoal], list[tuple[Shape, FloatArray]]] | None = None,
                  stow: StowSkill | None = None, reach_table: ReachTable | None = None,
                  hand_targets: Callable[[NavigateGoal], list[FloatArray]] | None = None,
-                 obstacle_ids: Callable[[NavigateGoal], list[str]] | None = None) -> None:
+                 obstacle_ids: Callable[[NavigateGoal], list[str]] | None = None,
+                 hand_valid: Callable[[NavigateGoal], ArmValid | None] | None = None) -> None:
         super().__init__(injector)
         cfg = config or NavigateConfig()
         if reach_table is not None and tuple(reach_table.hand_heights) != tuple(cfg.reach_heights):
@@ -216,6 +244,7 @@ class NavigateSkill(SkillBase):
                              f"the config tests {cfg.reach_heights}")
         self.reach_table = reach_table
         self.hand_targets = hand_targets
+        self.hand_valid = hand_valid
         self.arm_model = ArmModel()
         self.robot = robot
         self.stow = stow
@@ -385,9 +414,11 @@ class NavigateSkill(SkillBase):
             rc = cfg.reach.model_copy(update={"distances": dists})
             hands = list(self.hand_targets(g)) if self.hand_targets is not None else []
             ring = point[:2]   # base poses are drawn on rings around what the arm must reach
+            colliding: list[FloatArray] = []
             if hands:
                 ring = np.asarray(hands[0], dtype=np.float64)[:2, 3]
-                reaches = poses_reach(self.robot, hands)
+                valid = self.hand_valid(g) if self.hand_valid is not None else None
+                reaches = poses_reach(self.robot, hands, valid, colliding)
                 # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
                 palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
@@ -422,6 +453,13 @@ class NavigateSkill(SkillBase):
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
                                              prefilter=table_ok, prefer=prefer)
             self.stats["ik_checks"] = checks
+            if found is None and colliding:
+                # every pose with IK has the arm in something at the place: take the first, as
+                # without the test; the plan searches more IK solutions than the one tried here
+                found = se2_of(colliding[0])
+                self.stats["place_collides"] = True
+            elif colliding:
+                self.stats["place_collision_skipped"] = len(colliding)
             if found is None:
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 return SkillResult.failure(FailureReason.UNREACHABLE,

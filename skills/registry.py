@@ -39,6 +39,7 @@ from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
 from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
+from skills.motion.collision import ArmCollisionChecker
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.connectivity import Reachable
 from skills.navigation.footprint import FootprintMap, clear_of_base
@@ -220,6 +221,10 @@ class SkillSettings:
     # again at 3cdfbcf: without it the base stops where the place pose has no IK (tidy-mini
     # seed 0: the book's plan failed no_ik/collision 6 times and it was given up)
     place_hand_targets: bool = True
+    # ... and passes over base poses from which the arm's IK solution for the place pose collides
+    # with what the robot knows is there (NavigateSkill.hand_valid; the first such pose is still
+    # taken when no other has IK)
+    place_collision_check: bool = True
     # the navigation names the objects in the way of a goal they cut off, and the tree tidies
     # those first (NavigateSkill's obstacle_ids): off, as measured worse, one run each, seed 0:
     # office-2 St 41.4 % without (0f82c5b, 7 given up unreachable), 24.1 % with every object
@@ -490,6 +495,25 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pre[2, 3] += planner.config.preplace_distance
         return [place, pre]
 
+    def place_valid(goal: NavigateGoal) -> Callable[[FloatArray, FloatArray], bool] | None:
+        """The plan's descent check of the arm at the place (arm, hand and held object among what is known).
+
+        None without a placement or a known grasp (as :func:`place_hands`).
+        """
+        oid = st.grasped if robot.hand.state().holding else None
+        if goal.world2obj is None or oid is None or oid not in st.hand2obj:
+            return None
+        scene = scene_for(oid)
+        hand = robot.hand.state()
+        pc = planner.config
+
+        def valid(world2base: FloatArray, q: FloatArray) -> bool:
+            return ArmCollisionChecker(planner.arm_model, scene.obstacles, scene.held, pc.descent_margin,
+                                       pc.held_margin, world2base, hand.finger_angles,
+                                       distal_angles=hand.distal_angles).is_valid(q)
+
+        return valid
+
     def model_of(oid: str) -> Any:
         return object_geometry(K, oid) if oid in K.objects else None
 
@@ -582,7 +606,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                                 injector=injector, obstacles=nav_obstacles, stow=stow,
                                                 reach_table=table,
                                                 hand_targets=place_hands if cfg.place_hand_targets else None,
-                                                obstacle_ids=nav_obstacle_ids if cfg.name_blockers else None),
+                                                obstacle_ids=nav_obstacle_ids if cfg.name_blockers else None,
+                                                hand_valid=place_valid if cfg.place_collision_check else None),
                                   on_navigate),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
                                           recognise=recognise if cfg.recognise_on_approach else None,

@@ -639,6 +639,38 @@ def test_navigate_chooses_the_base_pose_for_the_given_hand_poses_not_the_point()
     assert 0.3 < q[0] < 0.9
 
 
+def test_navigate_passes_over_base_poses_whose_arm_collides_at_the_place() -> None:
+    # the arm's IK solution at the place hits something from base poses south of the palm (a
+    # shelf board there, say): the base stands north of it; when every pose collides, it takes
+    # the one it would have taken without the test
+    palm = np.eye(4)
+    palm[:3, 3] = (1.0, 1.45, 0.8)
+    W = np.eye(4)
+    W[:3, 3] = (1.0, 1.45, 0.8)
+    seen: list[np.ndarray] = []
+
+    def valid(world2base: np.ndarray, q: np.ndarray) -> bool:
+        assert q.shape == (7,)
+        seen.append(world2base)
+        return bool(world2base[1, 3] > palm[1, 3])
+
+    def run(check: object) -> tuple[np.ndarray, dict[str, object]]:
+        robot = FakeRobot()
+        nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), hand_targets=lambda g: [palm],  # type: ignore[arg-type]
+                            hand_valid=check)  # type: ignore[arg-type]
+        nav.start(NavigateGoal(target=(1.0, 1.45, 0.8), world2obj=W))
+        res = _run(nav)
+        assert res.ok, res.message
+        return np.asarray(nav._goal_pose, dtype=np.float64), dict(nav.stats)   # the base pose it chose
+
+    plain, _ = run(None)
+    assert plain[1] < palm[1, 3]   # nearest to the start (south-west): south of the palm
+    north, stats = run(lambda g: valid)
+    assert north[1] > palm[1, 3] and seen and stats["place_collision_skipped"] == len(seen) - 1
+    fallback, stats = run(lambda g: (lambda T, q: False))
+    assert stats["place_collides"] is True and np.allclose(fallback, plain)
+
+
 def test_an_object_the_base_came_to_stand_over_since_the_start_does_not_strand_it() -> None:
     # the map is made where the navigation starts; the base then stands over a small object (it
     # ended a leg short of its goal over a USB stick): the next plan clears it again from there
