@@ -33,7 +33,7 @@ from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.goals import PlanGoal
 from skills.motion.approaches import SLIDE_TILT_DEG, slide_approaches
-from skills.motion.collision import ArmCollisionChecker
+from skills.motion.collision import ArmCollisionChecker, CollisionReport
 from skills.motion.ik import solve_ik, straight_line_ik
 from skills.motion.ompl_adapter import PlanOutcome, plan_joint_path
 from skills.motion.trajectory import Trajectory, time_parameterise
@@ -208,7 +208,8 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
                 lower: FloatArray, upper: FloatArray,
                 released_clear: Callable[[FloatArray], bool] | None = None,
                 corridor_valid: Callable[[FloatArray], bool] | None = None,
-                up_base: FloatArray | None = None
+                up_base: FloatArray | None = None,
+                explain: Callable[[FloatArray], str] | None = None
                 ) -> tuple[_Poses | None, FailureReason | None, str]:
     """Place, pre-place and retreat configurations (and the straight paths between them).
 
@@ -219,6 +220,7 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
 
     ``released_clear``: the open hand is clear of the released object at its placed pose
     (see :func:`retreat_path`); None: the retreat is ``cfg.retreat_distance`` long.
+    ``explain``: ``q -> str``, what collides at ``q`` (for the message when every solution does).
     ``corridor_valid``: the stricter check of the descent's waypoints more than
     ``cfg.corridor_from`` above the place pose (see :class:`PlanConfig`); None: none.
 
@@ -232,7 +234,8 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
     if not sols.reachable:
         return None, FailureReason.NO_IK, "no IK solution for the place pose"
     if sols.q is None:
-        return None, FailureReason.COLLISION, "every IK solution of the place pose collides"
+        what = f" ({explain(sols.colliding)})" if explain is not None and sols.colliding is not None else ""
+        return None, FailureReason.COLLISION, f"every IK solution of the place pose collides{what}"
     why = "no collision-free straight descent from pre-place"
     approaches = [np.asarray(approach_base, dtype=np.float64)] if np.ndim(approach_base) == 1 else \
         [np.asarray(a, dtype=np.float64) for a in approach_base]
@@ -366,7 +369,8 @@ class PlanSkill(SkillBase):
         poses, reason, msg = place_poses(self.arm_model, base2hand, approaches, q0, descend.is_valid,
                                          transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
                                          released.is_valid, corridor.is_valid if corridor is not None else None,
-                                         up_base=base2world[:3, :3] @ np.array([0.0, 0.0, 1.0]))
+                                         up_base=base2world[:3, :3] @ np.array([0.0, 0.0, 1.0]),
+                                         explain=lambda q: collision_summary(descend.report(q)))
         ik_s = time.perf_counter() - t0
         if poses is None:
             assert reason is not None
@@ -407,6 +411,15 @@ class PlanSkill(SkillBase):
             stats={"ik_s": c["ik_s"], "plan_s": out.plan_s, "slide": c["slide"], "simplify_s": out.simplify_s,
                    "checks": out.checks, "path_length": out.length, "waypoints": len(out.path), "status": out.status})
         return SkillResult.success("planned", trajectory=plan, **plan.stats)
+
+
+def collision_summary(rep: CollisionReport) -> str:
+    """``"held, palm on obstacles 3, 7; link4-link7"``: the parts that touch obstacles, and self-collisions."""
+    parts = sorted({name for name, _ in rep.world})
+    hit = sorted({k for _, k in rep.world})
+    out = [f"{', '.join(parts)} on obstacle{'s' if len(hit) > 1 else ''} {', '.join(map(str, hit))}"] if parts else []
+    out += [f"{a}-{b}" for a, b in rep.self_pairs]
+    return "; ".join(out) or "nothing at the exact check"
 
 
 def start_tolerant(checker: ArmCollisionChecker, q_start: FloatArray, radius: float) -> Callable[[FloatArray], bool]:

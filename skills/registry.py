@@ -221,10 +221,13 @@ class SkillSettings:
     # again at 3cdfbcf: without it the base stops where the place pose has no IK (tidy-mini
     # seed 0: the book's plan failed no_ik/collision 6 times and it was given up)
     place_hand_targets: bool = True
-    # ... and passes over base poses from which the arm's IK solution for the place pose collides
-    # with what the robot knows is there (NavigateSkill.hand_valid; the first such pose is still
-    # taken when no other has IK)
-    place_collision_check: bool = True
+    # ... and passes over base poses from which the arm's links up to the wrist, at the IK
+    # solution for the place pose, touch what the robot knows is there (NavigateSkill.hand_valid;
+    # the first such pose is still taken when no other has IK). Off: at ff7dde5, where any part
+    # touching counted, one run each, seed 0: office-1 St 62.1 % (79.3 % at 47eada6), office-2
+    # 31.0 % (55.2 % at ba98168), and "every IK solution of the place pose collides" 9 and 17
+    # times (6 and 15): the collisions were not the base pose's to avoid
+    place_collision_check: bool = False
     # the navigation names the objects in the way of a goal they cut off, and the tree tidies
     # those first (NavigateSkill's obstacle_ids): off, as measured worse, one run each, seed 0:
     # office-2 St 41.4 % without (0f82c5b, 7 given up unreachable), 24.1 % with every object
@@ -495,9 +498,15 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pre[2, 3] += planner.config.preplace_distance
         return [place, pre]
 
+    #: the parts a base pose moves with the palm pose fixed: the arm's links up to the wrist
+    base_moved = {p.name for p in planner.arm_model.moving_parts if 1 <= p.chain <= 6}
+
     def place_valid(goal: NavigateGoal) -> Callable[[FloatArray, FloatArray], bool] | None:
         """The plan's descent check of the arm at the place (arm, hand and held object among what is known).
 
+        Only what another base pose could change counts: the links up to the wrist touching an
+        obstacle, or the arm touching the robot. The hand and the held object at the place are
+        where the placement and the grasp put them from any base pose (the plan says so).
         None without a placement or a known grasp (as :func:`place_hands`).
         """
         oid = st.grasped if robot.hand.state().holding else None
@@ -508,9 +517,13 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pc = planner.config
 
         def valid(world2base: FloatArray, q: FloatArray) -> bool:
-            return ArmCollisionChecker(planner.arm_model, scene.obstacles, scene.held, pc.descent_margin,
-                                       pc.held_margin, world2base, hand.finger_angles,
-                                       distal_angles=hand.distal_angles).is_valid(q)
+            checker = ArmCollisionChecker(planner.arm_model, scene.obstacles, scene.held, pc.descent_margin,
+                                          pc.held_margin, world2base, hand.finger_angles,
+                                          distal_angles=hand.distal_angles)
+            if checker.is_valid(q):
+                return True
+            rep = checker.report(q)
+            return not rep.self_pairs and not any(name in base_moved for name, _ in rep.world)
 
         return valid
 

@@ -37,6 +37,7 @@ class IKSolutions:
         reachable: some restart met the pose tolerances (False: no IK at all).
         in_collision: IK solutions existed but every one collided.
         seconds: wall time.
+        colliding: (7,) the first IK solution that collided (to say what it hit), or None.
     """
 
     q: FloatArray | None
@@ -44,6 +45,7 @@ class IKSolutions:
     reachable: bool
     in_collision: bool
     seconds: float
+    colliding: FloatArray | None = None
 
 
 def joint_distance(a: FloatArray, b: FloatArray) -> float:
@@ -83,6 +85,7 @@ def solve_ik(base2hand: FloatArray, q_ref: FloatArray, is_valid: Callable[[Float
     starts = [q_ref, *(seeds or [])] + [rng.uniform(lower, upper) for _ in range(restarts)]
     found: list[FloatArray] = []
     reachable = False
+    colliding: FloatArray | None = None
     for s in starts:
         r = kin.ik(goal, s, flange2tool=f2h, lower=lower, upper=upper, pos_tol=pos_tol, rot_tol=rot_tol,
                    max_iter=150, restarts=0)
@@ -95,10 +98,12 @@ def solve_ik(base2hand: FloatArray, q_ref: FloatArray, is_valid: Callable[[Float
             found.append(r.q)
             if len(found) >= max_solutions:
                 break
+        elif colliding is None:
+            colliding = r.q
     found.sort(key=lambda q: joint_distance(q, q_ref))
     sols = np.asarray(found).reshape(-1, 7)
     return IKSolutions(sols[0] if len(sols) else None, sols, reachable, reachable and not len(sols),
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, colliding)
 
 
 def straight_line_ik(q_start: FloatArray, base2hand_start: FloatArray, direction: FloatArray, distance: float,

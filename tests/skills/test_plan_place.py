@@ -155,7 +155,10 @@ def test_plan_unreachable_no_ik_collision_lost_invalid():
     # the target pose is inside a known obstacle
     w2o = _target(robot)
     blocker = (Shape((box((0.3, 0.3, 0.3)),)), w2o)
-    assert _plan(robot, w2o, [blocker]).reason is FailureReason.COLLISION
+    blocked = _plan(robot, w2o, [blocker])
+    assert blocked.reason is FailureReason.COLLISION
+    # the message says what hit it: the held object (and the hand) in the known obstacle 0
+    assert "held" in blocked.message and "obstacle 0" in blocked.message, blocked.message
     assert _plan(robot, w2o, held=None).reason is FailureReason.OBJECT_LOST
     skill = PlanSkill(robot, lambda g: MotionScene([], (OBJ, H2O)))
     skill.start(PlanGoal("box-1", Placement("p", "box-1", "table")))
