@@ -161,12 +161,15 @@ ArmValid = Callable[[FloatArray, FloatArray], bool]
 
 
 def poses_reach(robot: Robot, world2hands: list[FloatArray], valid: ArmValid | None = None,
-                colliding: list[FloatArray] | None = None) -> Callable[[FloatArray], bool]:
+                colliding: list[FloatArray] | None = None,
+                solutions: dict[bytes, FloatArray] | None = None) -> Callable[[FloatArray], bool]:
     """An IK reachability test ``world2base -> bool``: every palm pose (4, 4, world) has IK from there.
 
     With ``valid``, the first palm pose's IK solution must also be collision-free; a base pose
     whose poses all have IK but whose solution collides is appended to ``colliding`` (so the
     caller can fall back on the first such one, the pose it would have taken without the test).
+    ``solutions``: filled with the first palm pose's solution per base pose that had IK (keyed by
+    ``world2base.tobytes()``), for the plan to start from.
     """
     poses = [np.asarray(H, dtype=np.float64) for H in world2hands]
 
@@ -178,6 +181,8 @@ def poses_reach(robot: Robot, world2hands: list[FloatArray], valid: ArmValid | N
             if not res.success:
                 return False
             sols.append(res.q)
+        if solutions is not None and sols:
+            solutions[np.asarray(world2base, dtype=np.float64).tobytes()] = np.asarray(sols[0], dtype=np.float64)
         if valid is not None and sols and not valid(world2base, np.asarray(sols[0], dtype=np.float64)):
             if colliding is not None:
                 colliding.append(np.asarray(world2base, dtype=np.float64))
@@ -415,10 +420,11 @@ class NavigateSkill(SkillBase):
             hands = list(self.hand_targets(g)) if self.hand_targets is not None else []
             ring = point[:2]   # base poses are drawn on rings around what the arm must reach
             colliding: list[FloatArray] = []
+            solutions: dict[bytes, FloatArray] = {}
             if hands:
                 ring = np.asarray(hands[0], dtype=np.float64)[:2, 3]
                 valid = self.hand_valid(g) if self.hand_valid is not None else None
-                reaches = poses_reach(self.robot, hands, valid, colliding)
+                reaches = poses_reach(self.robot, hands, valid, colliding, solutions)
                 # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
                 palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
@@ -460,6 +466,9 @@ class NavigateSkill(SkillBase):
                 self.stats["place_collides"] = True
             elif colliding:
                 self.stats["place_collision_skipped"] = len(colliding)
+            q_place = solutions.get(se2_matrix(found).tobytes()) if found is not None else None
+            if q_place is not None:   # the place pose's IK solution from there (for the plan to start from)
+                self.stats["place_q"] = [round(float(v), 6) for v in q_place]
             if found is None:
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 return SkillResult.failure(FailureReason.UNREACHABLE,

@@ -54,11 +54,14 @@ class MotionScene:
         held: (shape, hand2obj) of the object in the hand (from grasp/perceive_object).
         finger_angles: proximal finger angles (rad) to model the closed hand with; None: the
             hand's measured angles.
+        ik_seeds: (7,) configurations the place pose's IK starts from first (after the arm's
+            own): the solution the navigation found for it from the base pose it chose.
     """
 
     obstacles: Sequence[tuple[Shape, FloatArray]] = ()
     held: tuple[Shape, FloatArray] | None = None
     finger_angles: tuple[float, float, float] | None = None
+    ik_seeds: Sequence[FloatArray] = ()
 
 
 class PlanConfig(BaseModel):
@@ -209,7 +212,8 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
                 released_clear: Callable[[FloatArray], bool] | None = None,
                 corridor_valid: Callable[[FloatArray], bool] | None = None,
                 up_base: FloatArray | None = None,
-                explain: Callable[[FloatArray], str] | None = None
+                explain: Callable[[FloatArray], str] | None = None,
+                seeds: Sequence[FloatArray] = ()
                 ) -> tuple[_Poses | None, FailureReason | None, str]:
     """Place, pre-place and retreat configurations (and the straight paths between them).
 
@@ -221,6 +225,7 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
     ``released_clear``: the open hand is clear of the released object at its placed pose
     (see :func:`retreat_path`); None: the retreat is ``cfg.retreat_distance`` long.
     ``explain``: ``q -> str``, what collides at ``q`` (for the message when every solution does).
+    ``seeds``: (7,) configurations the place pose's IK starts from after ``q_ref``.
     ``corridor_valid``: the stricter check of the descent's waypoints more than
     ``cfg.corridor_from`` above the place pose (see :class:`PlanConfig`); None: none.
 
@@ -230,7 +235,7 @@ def place_poses(arm_model: ArmModel, base2hand_place: FloatArray, approach_base:
         of the place pose collides.
     """
     sols = solve_ik(base2hand_place, q_ref, descend_valid, lower, upper, restarts=cfg.ik_restarts, seed=cfg.seed,
-                    max_solutions=cfg.ik_solutions)
+                    max_solutions=cfg.ik_solutions, seeds=[np.asarray(q, dtype=np.float64) for q in seeds])
     if not sols.reachable:
         return None, FailureReason.NO_IK, "no IK solution for the place pose"
     if sols.q is None:
@@ -370,7 +375,8 @@ class PlanSkill(SkillBase):
                                          transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
                                          released.is_valid, corridor.is_valid if corridor is not None else None,
                                          up_base=base2world[:3, :3] @ np.array([0.0, 0.0, 1.0]),
-                                         explain=lambda q: collision_summary(descend.report(q)))
+                                         explain=lambda q: collision_summary(descend.report(q)),
+                                         seeds=scene.ik_seeds)
         ik_s = time.perf_counter() - t0
         if poses is None:
             assert reason is not None

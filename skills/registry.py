@@ -78,6 +78,9 @@ class TidyState:
         unreachable_at: object id -> (3,) world points of its placements that the navigation
             found no base pose for while it was held (the strategy keeps every object clear of
             them: :func:`remembered_unreachable`).
+        place_seed: (7,) the IK solution of the place pose the last navigation chose its base
+            pose by (NavigateSkill's ``place_q``), for the plan to start from; None after any
+            other navigation.
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -89,6 +92,7 @@ class TidyState:
     first_seen: dict[str, FloatArray] = field(default_factory=dict)
     grasped: str | None = None
     unreachable_at: dict[str, list[FloatArray]] = field(default_factory=dict)
+    place_seed: FloatArray | None = None
 
 
 def remembered_unreachable(state: TidyState) -> FloatArray:
@@ -353,7 +357,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             others = clear_of_origin(others, shape, origin)
         obstacles = [*K.static_obstacles(), *others]
         held = (shape, st.hand2obj[oid]) if shape is not None and oid is not None and oid in st.hand2obj else None
-        return MotionScene(obstacles, held)
+        seeds = [st.place_seed] if held is not None and st.place_seed is not None else []
+        return MotionScene(obstacles, held, ik_seeds=seeds)
 
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
@@ -596,6 +601,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return True
 
     def on_navigate(goal: Any, res: SkillResult) -> SkillResult:
+        q = res.data.get("place_q") if res.ok else None
+        st.place_seed = np.asarray(q, dtype=np.float64) if q is not None else None
         # the navigation's verdict on a placement (the held object's own hand poses among the
         # objects) overrides the reach table's for the strategy's next inferences (every object's)
         if (res.reason == FailureReason.UNREACHABLE and goal.world2obj is not None and goal.target is not None

@@ -632,6 +632,9 @@ def test_navigate_chooses_the_base_pose_for_the_given_hand_poses_not_the_point()
     p = invert_transform(T) @ np.append(palm[:3, 3], 1.0)
     assert 0.3 < p[0] < 0.9 and np.hypot(p[0], p[1]) < 0.9            # the fake arm's reach
     assert len(asked) == 1 and asked[0].world2obj is W
+    # the palm pose's IK solution from the chosen base pose, for the plan to start from
+    q = np.asarray(res.data["place_q"])
+    assert q.shape == (7,) and robot.arm.ik(invert_transform(se2_matrix(nav._goal_pose)) @ palm).success
     # the same point without a placement: the top-down test above the point
     nav.start(NavigateGoal(target=(1.0, 1.0, 0.8)))
     assert _run(nav).ok

@@ -626,3 +626,28 @@ def test_the_set_down_over_the_base_first_takes_the_object_out_beside_it():
     assert 0.0 < W[2, 3] - 0.05 < 0.04        # let go at most 4 cm above the floor (from HOME_Q's palm)
     # turned about the vertical at most: the object keeps its way up
     np.testing.assert_allclose(W[2, :3], (np.linalg.inv(robot.base.odometry()) @ held0)[2, :3], atol=1e-3)
+
+
+def test_the_place_ik_starts_from_the_navigations_solution(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the navigation chose the base pose by one IK solution of the place pose; the plan's own
+    # search (from the arm's joints, then random restarts) must try it too, or it can miss the
+    # one solution the navigation found clear
+    import skills.plan as plan_mod  # noqa: PLC0415
+
+    robot = FakeRobot()
+    w2o = _target(robot)
+    seen: list[list[np.ndarray]] = []
+    real = plan_mod.solve_ik
+
+    def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
+        seen.append(list(kwargs.get("seeds") or []))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plan_mod, "solve_ik", spy)
+    seed = READY + 0.05
+    skill = PlanSkill(robot, lambda g: MotionScene([], (OBJ, H2O), ik_seeds=[seed]))
+    skill.start(PlanGoal("box-1", Placement("p", "box-1", "table", world2obj=w2o)))
+    res = next(r for r in (skill.step() for _ in range(10)) if r.done)
+    assert res.ok, res.message
+    assert seen and np.allclose(seen[0][0], seed)
+    assert _plan(robot, w2o).ok and seen[-1] == []   # no seed: none passed
