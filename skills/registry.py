@@ -227,11 +227,13 @@ class SkillSettings:
     place_hand_targets: bool = True
     # ... and passes over base poses from which the arm's links up to the wrist, at the IK
     # solution for the place pose, touch what the robot knows is there (NavigateSkill.hand_valid;
-    # the first such pose is still taken when no other has IK). Off: at ff7dde5, where any part
-    # touching counted, one run each, seed 0: office-1 St 62.1 % (79.3 % at 47eada6), office-2
-    # 31.0 % (55.2 % at ba98168), and "every IK solution of the place pose collides" 9 and 17
-    # times (6 and 15): the collisions were not the base pose's to avoid
-    place_collision_check: bool = False
+    # the first such pose is still taken when no other has IK); the plan starts its IK from that
+    # solution (MotionScene.ik_seeds). At ff7dde5, where any part touching counted and the plan
+    # had no seed, one run each, seed 0: office-1 St 62.1 % (79.3 % at 47eada6), office-2 31.0 %
+    # (55.2 % at ba98168), "every IK solution of the place pose collides" 9 and 17 times (6 and
+    # 15). As now (542b083 with it on): office-2 St 58.6 %, 12 failed plans (25 at ba98168), 9 of
+    # them collisions
+    place_collision_check: bool = True
     # the navigation names the objects in the way of a goal they cut off, and the tree tidies
     # those first (NavigateSkill's obstacle_ids): off, as measured worse, one run each, seed 0:
     # office-2 St 41.4 % without (0f82c5b, 7 given up unreachable), 24.1 % with every object
