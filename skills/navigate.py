@@ -160,16 +160,19 @@ def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...
 ArmValid = Callable[[FloatArray, FloatArray], bool]
 
 
+#: a base pose every palm pose had IK from: (world2base (4, 4), the first palm pose's solution
+#: (7,), whether that solution passed the collision test)
+ReachedPose = tuple[FloatArray, FloatArray, bool]
+
+
 def poses_reach(robot: Robot, world2hands: list[FloatArray], valid: ArmValid | None = None,
-                colliding: list[FloatArray] | None = None,
-                solutions: dict[bytes, FloatArray] | None = None) -> Callable[[FloatArray], bool]:
+                reached: list[ReachedPose] | None = None) -> Callable[[FloatArray], bool]:
     """An IK reachability test ``world2base -> bool``: every palm pose (4, 4, world) has IK from there.
 
-    With ``valid``, the first palm pose's IK solution must also be collision-free; a base pose
-    whose poses all have IK but whose solution collides is appended to ``colliding`` (so the
-    caller can fall back on the first such one, the pose it would have taken without the test).
-    ``solutions``: filled with the first palm pose's solution per base pose that had IK (keyed by
-    ``world2base.tobytes()``), for the plan to start from.
+    With ``valid``, the first palm pose's IK solution must also be collision-free. Every base
+    pose whose palm poses all have IK is appended to ``reached``, with that solution and the
+    test's verdict: the caller takes the solution for the plan to start from, and falls back on
+    the first colliding pose (the one it would have taken without the test) when none is clear.
     """
     poses = [np.asarray(H, dtype=np.float64) for H in world2hands]
 
@@ -180,14 +183,11 @@ def poses_reach(robot: Robot, world2hands: list[FloatArray], valid: ArmValid | N
             res = robot.arm.ik(base2world @ H)
             if not res.success:
                 return False
-            sols.append(res.q)
-        if solutions is not None and sols:
-            solutions[np.asarray(world2base, dtype=np.float64).tobytes()] = np.asarray(sols[0], dtype=np.float64)
-        if valid is not None and sols and not valid(world2base, np.asarray(sols[0], dtype=np.float64)):
-            if colliding is not None:
-                colliding.append(np.asarray(world2base, dtype=np.float64))
-            return False
-        return True
+            sols.append(np.asarray(res.q, dtype=np.float64))
+        clear = valid is None or not sols or valid(world2base, sols[0])
+        if reached is not None and sols:
+            reached.append((np.asarray(world2base, dtype=np.float64), sols[0], clear))
+        return clear
 
     return test
 
@@ -419,12 +419,11 @@ class NavigateSkill(SkillBase):
             rc = cfg.reach.model_copy(update={"distances": dists})
             hands = list(self.hand_targets(g)) if self.hand_targets is not None else []
             ring = point[:2]   # base poses are drawn on rings around what the arm must reach
-            colliding: list[FloatArray] = []
-            solutions: dict[bytes, FloatArray] = {}
+            reached: list[ReachedPose] = []
             if hands:
                 ring = np.asarray(hands[0], dtype=np.float64)[:2, 3]
                 valid = self.hand_valid(g) if self.hand_valid is not None else None
-                reaches = poses_reach(self.robot, hands, valid, colliding, solutions)
+                reaches = poses_reach(self.robot, hands, valid, reached)
                 # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
                 palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
@@ -459,16 +458,18 @@ class NavigateSkill(SkillBase):
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
                                              prefilter=table_ok, prefer=prefer)
             self.stats["ik_checks"] = checks
+            colliding = [r for r in reached if not r[2]]
+            taken = reached[-1] if found is not None and reached else None   # the search stops at the pose it takes
             if found is None and colliding:
                 # every pose with IK has the arm in something at the place: take the first, as
                 # without the test; the plan searches more IK solutions than the one tried here
-                found = se2_of(colliding[0])
+                taken = colliding[0]
+                found = se2_of(taken[0])
                 self.stats["place_collides"] = True
             elif colliding:
                 self.stats["place_collision_skipped"] = len(colliding)
-            q_place = solutions.get(se2_matrix(found).tobytes()) if found is not None else None
-            if q_place is not None:   # the place pose's IK solution from there (for the plan to start from)
-                self.stats["place_q"] = [round(float(v), 6) for v in q_place]
+            if taken is not None:   # the place pose's IK solution from there (for the plan to start from)
+                self.stats["place_q"] = [round(float(v), 6) for v in taken[1]]
             if found is None:
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 return SkillResult.failure(FailureReason.UNREACHABLE,

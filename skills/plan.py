@@ -343,19 +343,12 @@ class PlanSkill(SkillBase):
         if max(far) > cfg.max_reach:
             return SkillResult.failure(FailureReason.UNREACHABLE,
                                        f"target {max(far):.2f} m from the shoulder (reach {cfg.max_reach} m)")
-        # the hand as it is (its distal links curl on after the breakaway), unless the scene says
-        distal: tuple[float, float, float] | None = None
-        if scene.finger_angles is not None:
-            fingers = scene.finger_angles
-        else:
-            st = self.robot.hand.state()
-            fingers, distal = st.finger_angles, st.distal_angles
+        fingers, distal = self._hand(scene)
         obstacles = list(scene.obstacles)
         mk = ArmCollisionChecker
         transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers,
                      distal_angles=distal)
-        descend = mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.held_margin, world2base, fingers,
-                     distal_angles=distal)
+        descend = self.descent_checker(scene, world2base)
         retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
         corridor = (mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.corridor_margin, world2base,
                        fingers, distal_angles=distal) if cfg.corridor_margin > 0 else None)
@@ -417,6 +410,24 @@ class PlanSkill(SkillBase):
             stats={"ik_s": c["ik_s"], "plan_s": out.plan_s, "slide": c["slide"], "simplify_s": out.simplify_s,
                    "checks": out.checks, "path_length": out.length, "waypoints": len(out.path), "status": out.status})
         return SkillResult.success("planned", trajectory=plan, **plan.stats)
+
+
+    def _hand(self, scene: MotionScene) -> tuple[tuple[float, float, float], tuple[float, float, float] | None]:
+        """(proximal, distal angles) to model the hand with: the scene's, else the hand as it is.
+
+        As it is: its distal links curl on after the breakaway (None distal: coupled).
+        """
+        if scene.finger_angles is not None:
+            return scene.finger_angles, None
+        st = self.robot.hand.state()
+        return st.finger_angles, st.distal_angles
+
+    def descent_checker(self, scene: MotionScene, world2base: FloatArray) -> ArmCollisionChecker:
+        """The check of the arm, hand and held object at and near the place from base pose ``world2base`` (4, 4)."""
+        cfg = self.config
+        fingers, distal = self._hand(scene)
+        return ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.descent_margin,
+                                   cfg.held_margin, world2base, fingers, distal_angles=distal)
 
 
 def collision_summary(rep: CollisionReport) -> str:

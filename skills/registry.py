@@ -39,7 +39,6 @@ from skills.grasp import GraspConfig, GraspSkill
 from skills.infer import InferConfig, InferStrategySkill, MapAreaModel, object_geometry
 from skills.knowledge import Knowledge, PerceivedObject
 from skills.localise import LocaliseSkill
-from skills.motion.collision import ArmCollisionChecker
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.connectivity import Reachable
 from skills.navigation.footprint import FootprintMap, clear_of_base
@@ -520,13 +519,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         if goal.world2obj is None or oid is None or oid not in st.hand2obj:
             return None
         scene = scene_for(oid)
-        hand = robot.hand.state()
-        pc = planner.config
 
         def valid(world2base: FloatArray, q: FloatArray) -> bool:
-            checker = ArmCollisionChecker(planner.arm_model, scene.obstacles, scene.held, pc.descent_margin,
-                                          pc.held_margin, world2base, hand.finger_angles,
-                                          distal_angles=hand.distal_angles)
+            checker = planner.descent_checker(scene, world2base)
             if checker.is_valid(q):
                 return True
             rep = checker.report(q)
