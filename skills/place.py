@@ -9,6 +9,10 @@ Phases, each stepped a bounded number of physics steps (``PlaceConfig.steps_per_
 3. ``release``: hold the arm where it is and open the hand;
 4. ``retreat``: follow the straight retreat with the open hand.
 
+An arm blocked in transit first backs out (``back_out``): it follows the transit it came
+along back to the plan's start, slowly, and the skill then fails with ``collision``, the
+object still held and the arm where the next plan can start from.
+
 Failures: OBJECT_LOST (nothing in the hand at the start), DROPPED (the fingers lose the
 object before release), COLLISION (the arm lags its set-point in transit: something the
 robot did not know about is in the way), INVALID_GOAL (no plan, or the arm/base moved since
@@ -28,7 +32,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray
 from skills.base import Fault, FaultInjector, FaultKind, SkillBase
 from skills.goals import PlaceGoal
-from skills.motion.trajectory import LagMonitor, Trajectory, TrajectoryFollower, time_parameterise
+from skills.motion.trajectory import LagMonitor, Trajectory, TrajectoryFollower, back_out_path, time_parameterise
 from skills.plan import PlacePlan
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
@@ -77,6 +81,7 @@ class PlaceConfig(BaseModel):
     timeout_s: float = 60.0
     retreat_velocity_scale: float = 0.25
     retreat_from_nearest: bool = False
+    back_out: bool = True
 
 
 class PlaceSkill(SkillBase):
@@ -106,6 +111,7 @@ class PlaceSkill(SkillBase):
         self._contact = False
         self._cmd: FloatArray = np.zeros(7)
         self._lag = LagMonitor(self.config.lag_window_s, self.config.dt)
+        self._blocked: SkillResult | None = None   # the transit's collision, reported after backing out
 
     # -- SkillBase ------------------------------------------------------------------------
     def _start(self, goal: PlaceGoal) -> None:
@@ -115,6 +121,7 @@ class PlaceSkill(SkillBase):
         self._phase_steps = 0
         self._contact = False
         self._follower = None
+        self._blocked = None
 
     def _cancel(self) -> None:
         self._hold()
@@ -135,7 +142,7 @@ class PlaceSkill(SkillBase):
             self._hold()
             return self._fail(FailureReason.TIMEOUT, f"place took longer than {cfg.timeout_s} s (phase {self.phase})")
         handler = {"transit": self._transit, "settle": self._settle, "descend": self._descend,
-                   "release": self._release, "retreat": self._retreat}[self.phase]
+                   "release": self._release, "retreat": self._retreat, "back_out": self._back_out}[self.phase]
         return handler()
 
     # -- phases ---------------------------------------------------------------------------
@@ -158,6 +165,8 @@ class PlaceSkill(SkillBase):
         assert self._follower is not None and self._plan is not None
         bad = self._advance(watch_collision=True)
         if bad is not None:
+            if bad.reason is FailureReason.COLLISION and self.config.back_out:
+                return self._start_back_out(bad)
             return bad
         if self._follower.done:
             self.phase, self._phase_steps = "settle", 0
@@ -219,6 +228,34 @@ class PlaceSkill(SkillBase):
         if self._follower.done:
             return SkillResult.success("placed", holding=None, contact=self._contact)
         return SkillResult.running("retreat")
+
+    def _start_back_out(self, blocked: SkillResult) -> SkillResult:
+        assert self._follower is not None
+        path = back_out_path(self._follower.trajectory, self._follower.t, self.robot.arm.joint_positions())
+        self._blocked = blocked
+        self._begin("back_out", time_parameterise(path, self.robot.arm.max_velocity,
+                                                  velocity_scale=self.config.retreat_velocity_scale))
+        return SkillResult.running(f"{blocked.message}: backing out")
+
+    def _back_out(self) -> SkillResult:
+        assert self._follower is not None and self._blocked is not None
+        first = self._blocked
+        assert first.reason is not None
+        bad = self._advance(watch_collision=True)
+        if bad is not None and bad.reason is not FailureReason.COLLISION:
+            return bad   # dropped on the way back
+        if bad is not None:
+            return self._fail(first.reason, f"{first.message}; blocked backing out too ({bad.message})",
+                              **{**first.data, "backed_out": False})
+        if self._follower.done and self.robot.arm.at_target(0.02):
+            return self._fail(first.reason, f"{first.message}; backed out to the start",
+                              **{**first.data, "backed_out": True})
+        if self._follower.done and self._phase_steps * self.config.dt > \
+                self._follower.trajectory.duration + self.config.settle_s:
+            self._hold()
+            return self._fail(first.reason, f"{first.message}; did not get back to the start",
+                              **{**first.data, "backed_out": False})
+        return SkillResult.running("backing out")
 
     # -- helpers --------------------------------------------------------------------------
     def _begin(self, phase: str, traj: Trajectory) -> None:

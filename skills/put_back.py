@@ -14,8 +14,9 @@ The last resort (``PutBackGoal.set_down``, which the tree asks for only once eve
 put-back failed) plans nothing: the palm goes straight down from where it holds the object,
 slowly, until the object touches something (the place skill's contact test on the palm's lag)
 or its believed bottom is 1 cm above the floor, the hand opens there and the arm goes back up
-the same line. Over the robot's own base (stowed: the object would ride on it) it first moves
-the object out ahead or beside the base (:data:`SET_DOWN_OUT`, a planned path). Why:
+the same line. Over the robot's own base (stowed: the object would ride on it), or where the
+arm cannot go straight down from where it is, it first moves the object out ahead or beside
+the base (:data:`SET_DOWN_OUT`, a planned path). Why:
 an arm left where a failed skill stopped it can have no collision-free path anywhere
 (measured in apt-1 seed 0 at f8a61ac: a shoe held at a kitchen cabinet, 25 spots without a
 plan three times over, no carry configuration for the stow, so no drive back either; the
@@ -322,21 +323,23 @@ class PutBackSkill(SkillBase):
         vmax = np.asarray(arm.max_velocity, dtype=np.float64)
         transit = time_parameterise(q0[None, :], vmax)
         q_down, obj_now = q0, np.asarray(world2obj, dtype=np.float64)
-        if _over_base(in_base):
+        over = _over_base(in_base)
+        found = None if over else self._descent(q0, float(verts[:, 2].min()))
+        if found is not None:
+            path = found
+        else:
             # stowed over the base (measured in office-1 seed 0 at 5e5139e with theta_p trees: a
-            # small bottle no floor spot had IK for, from three base poses): out ahead first
+            # small bottle no floor spot had IK for, from three base poses), or where the arm
+            # cannot go straight down (measured in apt-1 seed 0 at 088057a: the arm stopped by
+            # a kitchen cabinet, "no straight descent from the arm's configuration", and the
+            # mission ended holding clothes): out ahead or beside the base first
             out = self._move_out(oid, q0, hand2obj, verts, world2obj)
             if isinstance(out, str):
-                return out
+                return out if over else f"no straight descent from the arm's configuration, and {out}"
             path_out, path = out
             q_down = path[0]
             transit = time_parameterise(path_out, vmax, velocity_scale=0.5)
             obj_now = world2base @ arm.fk(q_down) @ hand2obj
-        else:
-            found = self._descent(q0, float(verts[:, 2].min()))
-            if found is None:
-                return "no straight descent from the arm's configuration"
-            path = found
         lowered = arm.fk(path[-1])[2, 3] - arm.fk(q_down)[2, 3]
         target = np.array(obj_now, dtype=np.float64)
         target[2, 3] += lowered
@@ -348,14 +351,14 @@ class PutBackSkill(SkillBase):
 
     def _move_out(self, oid: str, q0: FloatArray, hand2obj: FloatArray, verts: FloatArray, world2obj: FloatArray
                   ) -> tuple[FloatArray, FloatArray] | str:
-        """A collision-free joint path taking the held object from over the base to beside it, else why not.
+        """A collision-free joint path taking the held object out ahead of or beside the base, else why not.
 
         The palm keeps its orientation (the object its way up), or is turned about the vertical,
         and goes to the first of :data:`SET_DOWN_OUT` with a collision-free IK solution that
         leaves the object clear of :data:`BASE_KEEP_OUT`; an OMPL path leads there.
         """
         if self.planner is None:
-            return "it is over the robot's base"
+            return "no planner to move it out beside the base"
         arm = self.robot.arm
         world2base = np.asarray(self.robot.base.odometry(), dtype=np.float64)
         scene = self.planner.scene_fn(PlanGoal(oid, Placement(f"{oid}@{SET_DOWN_AREA}", oid, SET_DOWN_AREA,
@@ -396,7 +399,7 @@ class PutBackSkill(SkillBase):
                                 return best[1], best[2]
         if best is not None:
             return best[1], best[2]
-        return "it is over the robot's base, and no collision-free move takes it out beside it"
+        return "no collision-free move takes it out ahead of or beside the base"
 
     def _descent(self, q: FloatArray, bottom_z: float) -> FloatArray | None:
         """(K, 7) the palm straight down from ``q`` until the bottom (world z ``bottom_z``) is at the floor gap.

@@ -17,7 +17,9 @@ the base drove to the next object). :class:`StowSkill`:
    about the vertical;
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
    forgiving near the start whatever the arm touches there (:func:`escape_valid`);
-4. **move**: follow it; an arm that lags its set-points is blocked (``collision``).
+4. **move**: follow it; an arm that lags its set-points is blocked (``collision``), and goes
+   back along the way it came to where it started (:func:`skills.motion.trajectory.back_out_path`)
+   before the skill fails, rather than staying pressed on what it met.
 
 Failures (``no_ik``, ``planning_timeout``, ``collision``) stop the navigation: driving
 with the arm out is what this prevents.
@@ -35,7 +37,7 @@ from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import TOP_DOWN, solve_ik
 from skills.motion.ompl_adapter import plan_joint_path
-from skills.motion.trajectory import LagMonitor, TrajectoryFollower, time_parameterise
+from skills.motion.trajectory import LagMonitor, TrajectoryFollower, back_out_path, time_parameterise
 from skills.plan import MotionScene
 from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
@@ -192,10 +194,13 @@ class StowSkill(SkillBase):
         self._phase = "check"
         self._follower = None
         self._t = 0.0
+        self._blocked = ""
 
     def _step(self) -> SkillResult:
         if self._phase == "check":
             return self._plan()
+        if self._phase == "back_out":
+            return self._back_out()
         return self._move()
 
     def _plan(self) -> SkillResult:
@@ -236,7 +241,14 @@ class StowSkill(SkillBase):
             reason = out.reason if out.reason is not None else FailureReason.PLANNING_TIMEOUT
             return SkillResult.failure(reason, f"no arm path to the carry configuration ({out.status})",
                                        checks=out.checks)
-        traj = time_parameterise(out.path, arm.max_velocity, velocity_scale=cfg.velocity_scale)
+        self._follow(out.path, cfg.velocity_scale)
+        self._checks = out.checks
+        self._phase = "move"
+        return SkillResult.running("stowing the arm", checks=out.checks)
+
+    def _follow(self, path: FloatArray, velocity_scale: float) -> None:
+        cfg, arm = self.config, self.robot.arm
+        traj = time_parameterise(path, arm.max_velocity, velocity_scale=velocity_scale)
 
         def set_targets(q: FloatArray) -> None:
             self._cmd = np.asarray(q, dtype=np.float64)
@@ -245,9 +257,7 @@ class StowSkill(SkillBase):
 
         self._follower = TrajectoryFollower(traj, set_targets, self.robot.sim_step, 1.0 / cfg.physics_hz)
         self._lag = LagMonitor(cfg.lag_window_s, 1.0 / cfg.physics_hz, self._follower.stride)
-        self._checks = out.checks
-        self._phase = "move"
-        return SkillResult.running("stowing the arm", checks=out.checks)
+        self._t = 0.0
 
     def _move(self) -> SkillResult:
         cfg, arm = self.config, self.robot.arm
@@ -256,13 +266,32 @@ class StowSkill(SkillBase):
         f.step(cfg.steps_per_tick)
         lag = self._lag.lag(arm.joint_positions())
         if lag > cfg.collision_tol:
-            self._halt_arm()
-            return SkillResult.failure(FailureReason.COLLISION, f"arm blocked while stowing (lag {lag:.2f} rad)")
+            self._blocked = f"arm blocked while stowing (lag {lag:.2f} rad)"
+            self._follow(back_out_path(f.trajectory, f.t, arm.joint_positions()), cfg.velocity_scale / 2)
+            self._phase = "back_out"
+            return SkillResult.running(f"{self._blocked}: backing out")
         if f.done and (arm.at_target(0.02) or self._t > 2.0):
             return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks)
         if f.done:
             self._t += cfg.steps_per_tick / cfg.physics_hz
         return SkillResult.running("stowing the arm")
+
+    def _back_out(self) -> SkillResult:
+        cfg, arm = self.config, self.robot.arm
+        f = self._follower
+        assert f is not None
+        f.step(cfg.steps_per_tick)
+        lag = self._lag.lag(arm.joint_positions())
+        if lag > cfg.collision_tol or (f.done and self._t > 2.0):
+            self._halt_arm()
+            return SkillResult.failure(FailureReason.COLLISION, f"{self._blocked}; blocked backing out too",
+                                       backed_out=False)
+        if f.done and arm.at_target(0.02):
+            return SkillResult.failure(FailureReason.COLLISION, f"{self._blocked}; backed out to where it started",
+                                       backed_out=True)
+        if f.done:
+            self._t += cfg.steps_per_tick / cfg.physics_hz
+        return SkillResult.running("backing out")
 
     def _halt_arm(self) -> None:
         q = self.robot.arm.joint_positions()

@@ -177,6 +177,40 @@ class TrajectoryFollower:
         return taken
 
 
+def back_out_path(trajectory: Trajectory, t: float, q_now: FloatArray) -> FloatArray:
+    """(K, dof) the way back to the start of ``trajectory`` for an arm stopped at ``q_now`` after ``t`` s of it.
+
+    The arm came along the path, so the way back is the path reversed: from ``q_now`` to the
+    waypoint that begins the segment (of those set-points passed by time ``t``, the last ending
+    at ``sample(t)``) nearest to ``q_now``, then through the earlier waypoints to the first.
+    An arm blocked part-way (a collision the robot did not know about) is left pressed on
+    what it met; this takes it back to where it was valid (measured in apt-1 seed 0 at
+    088057a: a place blocked in transit left the arm where no put-back, stow or set-down
+    could start from, and the mission ended holding the object).
+
+    Args:
+        trajectory: the path being followed.
+        t: how far along it the set-points went, s.
+        q_now: (dof,) the measured joints.
+
+    Returns:
+        (K, dof) waypoints from ``q_now`` to ``trajectory.waypoints[0]``.
+    """
+    W = np.asarray(trajectory.waypoints, dtype=np.float64)
+    q = np.asarray(q_now, dtype=np.float64)
+    k = int(np.searchsorted(trajectory.times, t, side="right"))   # waypoints passed: W[:k]
+    ends = np.vstack([W[1:k], trajectory.sample(t)[None, :]]) if k >= 1 else W[:1]
+    starts = W[:max(k, 1)]
+    best, dist = 0, np.inf
+    for i, (a, b) in enumerate(zip(starts, ends, strict=True)):
+        ab = b - a
+        s = float(np.clip(np.dot(q - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+        d = float(np.linalg.norm(q - (a + s * ab)))
+        if d < dist:
+            best, dist = i, d
+    return np.vstack([q[None, :], W[:best + 1][::-1]])
+
+
 class LagMonitor:
     """How far a position-controlled arm is from the set-points it was sent lately.
 
@@ -207,4 +241,5 @@ class LagMonitor:
         return min(float(np.max(np.abs(q - c))) for c in self._recent)
 
 
-__all__ = ["LagMonitor", "Trajectory", "TrajectoryFollower", "WAM_MAX_ACCELERATION", "time_parameterise"]
+__all__ = ["LagMonitor", "Trajectory", "TrajectoryFollower", "WAM_MAX_ACCELERATION", "back_out_path",
+           "time_parameterise"]

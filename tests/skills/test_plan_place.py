@@ -25,6 +25,7 @@ class FakeArm:
         self.q = READY.copy()
         self.target = READY.copy()
         self.blocked_after: int | None = None
+        self.wall = None              # q -> True where something the arm cannot push through is
         self.delay_steps = 0          # follows the set-point sent this many physics steps before
         self._sent: list[np.ndarray] = []
         self.steps = 0
@@ -54,6 +55,8 @@ class FakeArm:
             self.q = self._sent[max(0, k)].copy() if self._sent else self.q
             return
         d = np.clip(self.target - self.q, -self.max_velocity / 240, self.max_velocity / 240)
+        if self.wall is not None and self.wall(self.q + d):
+            return
         self.q = self.q + d
 
 
@@ -306,12 +309,13 @@ def test_place_dropped_collision_lost_and_injected():
     far_w2o = _target(robot, dx=0.1, dy=0.35, dz=-0.15)
     far = _plan(robot, far_w2o, [_table_under(far_w2o)])
     assert far.ok and far.data["trajectory"].transit.duration > 0.5
-    robot.arm.blocked_after = 20
+    robot.arm.blocked_after = 150   # stuck for good, well out along the transit
     skill = PlaceSkill(robot)
     skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=far_w2o), far.data["trajectory"]))
     res = _run(skill)
     assert res.reason is FailureReason.COLLISION
-    assert np.allclose(robot.arm.target, robot.arm.q)        # stopped where it is
+    assert np.allclose(robot.arm.target, robot.arm.q)        # stopped where it is: blocked backing out too
+    assert res.data["backed_out"] is False and "backing out too" in res.message
     assert robot.hand.closed                                 # the object is still held
 
     # late (80 ms behind the trajectory, measured: the wrist 0.20 rad behind at 2.4 rad/s) is not blocked
@@ -344,6 +348,40 @@ def test_place_dropped_collision_lost_and_injected():
     skill = PlaceSkill(robot)
     skill.start(goal)
     assert _run(skill).reason is FailureReason.INVALID_GOAL  # the arm moved since planning
+
+
+def test_an_arm_blocked_in_transit_backs_out_to_the_start_still_holding():
+    robot = FakeRobot()
+    far_w2o = _target(robot, dx=0.1, dy=0.35, dz=-0.15)
+    far = _plan(robot, far_w2o, [_table_under(far_w2o)])
+    plan = far.data["trajectory"]
+    # a wall across the transit half-way (in joint space): the arm stops on it, lagging
+    mid, d = plan.transit.sample(plan.transit.duration / 2), plan.q_preplace - plan.q_start
+    robot.arm.wall = lambda q: float(np.dot(q - mid, d)) > 0.0
+    skill = PlaceSkill(robot)
+    skill.start(PlaceGoal("box-1", Placement("p", "box-1", "table", world2obj=far_w2o), plan))
+    seen = []
+    for _ in range(2000):
+        res = skill.step()
+        seen.append(skill.phase)
+        if res.done:
+            break
+    assert res.reason is FailureReason.COLLISION and res.data["backed_out"] is True, res.message
+    assert "back_out" in seen and res.data["holding"] == "box-1" and robot.hand.closed and robot.hand.opened == 0
+    assert np.max(np.abs(robot.arm.q - plan.q_start)) < 0.02   # where the next plan starts from
+    assert float(np.dot(robot.arm.q - mid, d)) < 0              # never pushed through
+
+
+def test_back_out_path_goes_back_along_the_waypoints_passed():
+    from skills.motion.trajectory import back_out_path, time_parameterise
+    W = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    traj = time_parameterise(W, np.array([1.0, 1.0]), np.array([1.0, 1.0]))
+    t = float(traj.times[2]) + 0.3            # the set-points are on the third segment
+    path = back_out_path(traj, t, np.array([1.0, 0.4]))   # the arm stuck on the second
+    assert np.allclose(path, [[1.0, 0.4], [1.0, 0.0], [0.0, 0.0]])
+    path = back_out_path(traj, t, np.array([0.9, 1.0]))   # it made it onto the third
+    assert np.allclose(path, [[0.9, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    assert np.allclose(back_out_path(traj, 0.0, np.array([0.1, 0.0])), [[0.1, 0.0], [0.0, 0.0]])
 
 
 def test_place_cancel_is_safe():
@@ -396,6 +434,24 @@ def test_stow_brings_the_hand_and_the_held_box_in_over_the_base_without_touching
     assert again.ok and not again.data["moved"] and robot.arm.steps == n
 
 
+def test_a_stow_blocked_on_the_way_backs_out_to_where_it_started():
+    robot = FakeRobot()
+    q0 = robot.arm.q.copy()
+    # a wall in joint space a third of the way from READY to a stowed configuration
+    from worlds.bullet.polar import HOME_Q
+    d = np.asarray(HOME_Q) - q0
+    robot.arm.wall = lambda q: float(np.dot(q - q0, d)) > 0.3 * float(np.dot(d, d))
+    skill, res = _stow(robot)
+    assert res.reason is FailureReason.COLLISION and res.data["backed_out"] is True, res.message
+    assert "backed out" in res.message and np.max(np.abs(robot.arm.q - q0)) < 0.02
+    # stuck for good: it stops where it is
+    robot = FakeRobot()
+    robot.arm.blocked_after = 200
+    skill, res = _stow(robot)
+    assert res.reason is FailureReason.COLLISION and res.data["backed_out"] is False, res.message
+    assert np.allclose(robot.arm.target, robot.arm.q)
+
+
 def test_lag_monitor_tells_a_late_arm_from_a_stopped_one():
     from skills.motion.trajectory import LagMonitor
     mon = LagMonitor(window_s=0.15, dt=1 / 240, stride=2)     # 18 set-points kept
@@ -424,7 +480,7 @@ def test_stow_tells_an_arm_that_follows_late_from_a_blocked_one():
     skill.start(StowGoal())
     res = _run(skill)
     assert res.reason is FailureReason.COLLISION, res.message
-    assert np.allclose(robot.arm.target, robot.arm.q)         # held where it stopped
+    assert np.max(np.abs(robot.arm.q - READY)) < 0.02         # stopped 20 steps out: that is where it started
 
 
 def test_stow_fails_without_moving_when_no_carry_pose_is_free():
@@ -584,8 +640,39 @@ def test_the_set_down_refuses_over_the_robots_base_and_does_not_move():
     skill = PutBackSkill(robot, None, PlaceSkill(robot), lambda o: OBJ, lambda o: held)  # type: ignore[arg-type]
     skill.start(PutBackGoal("box-1", set_down=True))
     res = _run(skill)
-    assert res.reason is FailureReason.NO_IK and "over the robot's base" in res.message
+    assert res.reason is FailureReason.NO_IK and "beside the base" in res.message
     assert robot.arm.steps == 0 and robot.hand.opened == 0 and res.data["holding"] == "box-1"
+
+
+def test_the_set_down_moves_the_object_out_first_over_the_base_or_where_it_cannot_go_straight_down():
+    from placer_core.geometry import transform_points
+    from skills.goals import PutBackGoal
+    from skills.put_back import BASE_KEEP_OUT, PutBackSkill
+    from worlds.bullet.polar import HOME_Q
+
+    def set_down(q0, no_descent_from_start=False):
+        robot = FakeRobot()
+        robot.arm.q = robot.arm.target = np.asarray(q0, dtype=float).copy()
+        held = robot.base.odometry() @ MODEL.base2hand(robot.arm.q) @ H2O
+        pose = {"T": held}
+        planner = PlanSkill(robot, lambda g: MotionScene([], (OBJ, H2O)))
+        skill = PutBackSkill(robot, planner, PlaceSkill(robot), lambda o: OBJ, lambda o: pose["T"])
+        if no_descent_from_start:   # the arm stopped where it cannot go straight down
+            down = skill._descent
+            skill._descent = lambda q, z: None if np.allclose(q, q0) else down(q, z)   # type: ignore[method-assign]
+        skill.start(PutBackGoal("box-1", set_down=True))
+        res = _run(skill, 4000)
+        return robot, res
+
+    for q0, stuck in ((HOME_Q, False), (READY, True)):
+        robot, res = set_down(q0, stuck)
+        assert res.ok and res.data["where"] == "here", res.message
+        assert robot.hand.opened == 1 and res.data["holding"] is None
+        # let go beside the base, low: the box's centre out of the base's keep-out, its bottom near the floor
+        w2o = res.data["world2obj"]
+        c = transform_points(np.linalg.inv(robot.base.odometry()), w2o[:3, 3][None, :])[0]
+        assert abs(c[0]) > BASE_KEEP_OUT[0] / 2 or abs(c[1]) > BASE_KEEP_OUT[1] / 2, c
+        assert w2o[2, 3] - 0.05 < 0.1
 
 
 def test_stow_turns_a_long_held_object_about_the_vertical_when_it_fits_no_other_way():
