@@ -349,12 +349,17 @@ class PlanSkill(SkillBase):
         transit = mk(self.arm_model, obstacles, scene.held, cfg.margin, cfg.held_margin, world2base, fingers,
                      distal_angles=distal)
         descend = self.descent_checker(scene, world2base)
-        retreat = mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, (0.0, 0.0, 0.0))
+        # the hand opens to straight, and on to its splay when it has one: the retreat and the
+        # release are checked with the fingers at both (a splayed hand's fingers reach wider)
+        opened = self._open_hands()
+        retreat = _all_valid([mk(self.arm_model, obstacles, None, cfg.descent_margin, 0.0, world2base, f,
+                                 distal_angles=d) for f, d in opened])
         corridor = (mk(self.arm_model, obstacles, scene.held, cfg.descent_margin, cfg.corridor_margin, world2base,
                        fingers, distal_angles=distal) if cfg.corridor_margin > 0 else None)
         # the object itself, released at its target: the open hand must end clear of it
-        released = mk(self.arm_model, [(scene.held[0], np.asarray(pl.world2obj, dtype=np.float64))], None,
-                      cfg.retreat_clearance, 0.0, world2base, (0.0, 0.0, 0.0), self_collision=False, check_body=False)
+        released = _all_valid([mk(self.arm_model, [(scene.held[0], np.asarray(pl.world2obj, dtype=np.float64))], None,
+                                  cfg.retreat_clearance, 0.0, world2base, f, self_collision=False, check_body=False,
+                                  distal_angles=d) for f, d in opened])
         q0 = arm.joint_positions()
         t0 = time.perf_counter()
         approaches = [approach]
@@ -365,8 +370,8 @@ class PlanSkill(SkillBase):
             approaches += [base2world[:3, :3] @ d for d in
                            slide_approaches(np.array([0.0, 0.0, -1.0]), away_w, cfg.slide_tilt_deg)]
         poses, reason, msg = place_poses(self.arm_model, base2hand, approaches, q0, descend.is_valid,
-                                         transit.is_valid, retreat.is_valid, cfg, arm.lower, arm.upper,
-                                         released.is_valid, corridor.is_valid if corridor is not None else None,
+                                         transit.is_valid, retreat, cfg, arm.lower, arm.upper,
+                                         released, corridor.is_valid if corridor is not None else None,
                                          up_base=base2world[:3, :3] @ np.array([0.0, 0.0, 1.0]),
                                          explain=lambda q: collision_summary(descend.report(q)),
                                          seeds=scene.ik_seeds)
@@ -422,12 +427,25 @@ class PlanSkill(SkillBase):
         st = self.robot.hand.state()
         return st.finger_angles, st.distal_angles
 
+    def _open_hands(self) -> list[tuple[tuple[float, float, float], tuple[float, float, float] | None]]:
+        """(proximal, distal angles) of the open hand: straight, and splayed when the hand keeps a splay."""
+        splay = float(getattr(self.robot.hand, "splay", 0.0))
+        out: list[tuple[tuple[float, float, float], tuple[float, float, float] | None]] = [((0.0, 0.0, 0.0), None)]
+        if splay > 0.0:
+            out.append(((-splay,) * 3, (0.0, 0.0, 0.0)))
+        return out
+
     def descent_checker(self, scene: MotionScene, world2base: FloatArray) -> ArmCollisionChecker:
         """The check of the arm, hand and held object at and near the place from base pose ``world2base`` (4, 4)."""
         cfg = self.config
         fingers, distal = self._hand(scene)
         return ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.descent_margin,
                                    cfg.held_margin, world2base, fingers, distal_angles=distal)
+
+
+def _all_valid(checkers: Sequence[ArmCollisionChecker]) -> Callable[[FloatArray], bool]:
+    """``q -> bool``: valid for every checker."""
+    return lambda q: all(c.is_valid(q) for c in checkers)
 
 
 def collision_summary(rep: CollisionReport) -> str:

@@ -256,6 +256,30 @@ def test_a_placement_under_an_overhang_is_slid_in_when_the_vertical_descent_is_b
     assert np.allclose(dirs[0], [np.cos(np.radians(10)), 0.0, -np.sin(np.radians(10))])
 
 
+def test_the_release_and_retreat_are_checked_with_the_hand_splayed_when_it_keeps_a_splay():
+    from placer_core.geometry import transform_points
+    robot = FakeRobot()
+    w2o = _target(robot)
+    table = _table_under(w2o)
+    planned = _plan(robot, w2o, [table])
+    assert planned.ok, planned.message
+    q_place = planned.data["trajectory"].q_place
+    world2hand = robot.base.odometry() @ MODEL.base2hand(q_place)
+
+    def tips(fingers, distal):
+        parts = MODEL.parts_in_hand(q_place, fingers, first_link=7, distal_angles=distal)[-3:]   # the distal links
+        return np.array([transform_points(world2hand @ T, sh.mesh().vertices).mean(axis=0) for sh, T in parts])
+
+    splayed, straight = tips((-0.8,) * 3, (0.0, 0.0, 0.0)), tips((0.0,) * 3, None)
+    k = int(np.argmax(np.min(np.linalg.norm(splayed[:, None] - straight[None], axis=2), axis=1)))
+    assert np.min(np.linalg.norm(splayed[k] - straight, axis=1)) > 0.04    # a spot only the splayed tip reaches
+    post = (Shape((box((0.02, 0.02, 0.02)),)), transform_from(np.eye(3), splayed[k]))
+    assert _plan(robot, w2o, [table, post]).ok                               # straight open fingers miss it
+    robot.hand.splay = 0.8
+    res = _plan(robot, w2o, [table, post])
+    assert not res.ok and res.reason in (FailureReason.COLLISION, FailureReason.NO_IK), res.message
+
+
 def test_plan_timeout_injected():
     robot = FakeRobot()
     inj = FaultInjector([Fault("plan", FaultKind.PLANNER_TIMEOUT, attempt=1, at_step=2)])
