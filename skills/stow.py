@@ -165,6 +165,25 @@ class StowSkill(SkillBase):
         self._follower: TrajectoryFollower | None = None
         self._cmd = np.zeros(7)
         self._lag = LagMonitor(self.config.lag_window_s, 1.0 / self.config.physics_hz)
+        self._failed_from: tuple[FloatArray, int] | None = None   # where the last plan failed, and how often
+
+    def _seed(self, q0: FloatArray) -> int:
+        """The IK seed of a stow from ``q0``: ``config.seed``, plus one per failed stow from the same place just before.
+
+        The carry configuration comes from seeded IK, so a stow retried from where it failed
+        aims at the same one (measured in apt-1 seed 0 at 088057a: 14 stows from one
+        configuration, each "no arm path to the carry configuration (Timeout)"); a retry
+        there draws another. (OMPL's own draws differ from query to query anyway: one global
+        sequence, :func:`skills.motion.ompl_adapter.seed_ompl_once`.)
+        """
+        last = self._failed_from
+        n = last[1] if last is not None and float(np.max(np.abs(last[0] - q0))) < 1e-3 else 0
+        return self.config.seed + n
+
+    def _plan_failed(self, q0: FloatArray) -> None:
+        last = self._failed_from
+        same = last is not None and float(np.max(np.abs(last[0] - q0))) < 1e-3
+        self._failed_from = (q0.copy(), (last[1] if same and last is not None else 0) + 1)
 
     def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
         """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
@@ -223,21 +242,24 @@ class StowSkill(SkillBase):
         if scene.held is not None:
             tries += [(p, rot_z(a) @ R_now) for p in points for a in (np.pi / 2, -np.pi / 2, np.pi)]
         goal_q = None
+        seed = self._seed(q0)
         for point, R in tries:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, point
             sols = solve_ik(T, q0, checker.is_valid, np.asarray(arm.lower) + cfg.limit_margin,
                             np.asarray(arm.upper) - cfg.limit_margin, restarts=cfg.ik_restarts,
-                            seed=cfg.seed, max_solutions=cfg.ik_solutions)
+                            seed=seed, max_solutions=cfg.ik_solutions)
             goal_q = next((q for q in sols.solutions if self.stowed(q, scene)), None)
             if goal_q is not None:
                 break
         if goal_q is None:
+            self._plan_failed(q0)
             return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
         out = plan_joint_path(q0, goal_q, escape_valid(checker, q0, cfg.start_escape_rad), arm.lower, arm.upper,
                               "RRTConnect", cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
                               max_checks=cfg.max_checks)
         if not out.ok or out.path is None:
+            self._plan_failed(q0)
             reason = out.reason if out.reason is not None else FailureReason.PLANNING_TIMEOUT
             return SkillResult.failure(reason, f"no arm path to the carry configuration ({out.status})",
                                        checks=out.checks)

@@ -476,6 +476,20 @@ def test_a_stow_blocked_on_the_way_backs_out_to_where_it_started():
     assert np.allclose(robot.arm.target, robot.arm.q)
 
 
+def test_a_stow_retried_from_where_it_failed_draws_another_carry_ik_seed():
+    from skills.stow import StowGoal, StowSkill
+    robot = FakeRobot()
+    lid = (Shape((box((0.9, 0.9, 0.1)),)), transform_from(np.eye(3), (1.0, 2.0, 1.0)))  # no carry pose is free
+    skill = StowSkill(robot, lambda: MotionScene([lid], (OBJ, H2O)))
+    seeds = []
+    for _ in range(3):
+        seeds.append(skill._seed(robot.arm.q))
+        skill.start(StowGoal())
+        assert _run(skill).reason is FailureReason.NO_IK
+    assert seeds == [0, 1, 2]
+    assert skill._seed(robot.arm.q + 0.1) == 0          # from elsewhere: the configured seed again
+
+
 def test_lag_monitor_tells_a_late_arm_from_a_stopped_one():
     from skills.motion.trajectory import LagMonitor
     mon = LagMonitor(window_s=0.15, dt=1 / 240, stride=2)     # 18 set-points kept
