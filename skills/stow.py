@@ -16,7 +16,8 @@ the base drove to the next object). :class:`StowSkill`:
    carry point has either, (holding) the current orientation turned a quarter or half turn
    about the vertical;
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
-   forgiving near the start whatever the arm touches there (:func:`escape_valid`);
+   forgiving near the start whatever the arm touches there (:func:`escape_valid`); failing
+   that, the palm straight up (up to ``lift_m``) and a path from there;
 4. **move**: follow it; an arm that lags its set-points is blocked (``collision``), and goes
    back along the way it came to where it started (:func:`skills.motion.trajectory.back_out_path`)
    before the skill fails, rather than staying pressed on what it met.
@@ -35,7 +36,7 @@ from pydantic import BaseModel, ConfigDict
 from placer_core.geometry import FloatArray, rot_z, transform_points
 from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
-from skills.motion.ik import TOP_DOWN, solve_ik
+from skills.motion.ik import TOP_DOWN, solve_ik, straight_line_ik
 from skills.motion.ompl_adapter import plan_joint_path
 from skills.motion.trajectory import LagMonitor, TrajectoryFollower, back_out_path, time_parameterise
 from skills.plan import MotionScene
@@ -73,6 +74,8 @@ class StowConfig(BaseModel):
         resolution: planner edge-check step, rad.
         check_resolution: dense re-check step of the final path, rad.
         start_escape_rad: collisions present at the start are forgiven this close to it, rad.
+        lift_m: when no path is found, the palm goes straight up as far as this (collision-free)
+            and the path is planned from there, m.
         velocity_scale: fraction of the joint speed limits used.
         collision_tol: joint lag (rad) behind the set-points that means the arm is blocked: the
             distance to the nearest set-point of the last ``lag_window_s`` (see
@@ -98,6 +101,7 @@ class StowConfig(BaseModel):
     resolution: float = 0.05
     check_resolution: float = 0.01
     start_escape_rad: float = 0.35
+    lift_m: float = 0.3
     velocity_scale: float = 0.6
     collision_tol: float = 0.35
     lag_window_s: float = 0.15
@@ -255,16 +259,30 @@ class StowSkill(SkillBase):
         if goal_q is None:
             self._plan_failed(q0)
             return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
-        out = plan_joint_path(q0, goal_q, escape_valid(checker, q0, cfg.start_escape_rad), arm.lower, arm.upper,
-                              "RRTConnect", cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
-                              max_checks=cfg.max_checks)
-        if not out.ok or out.path is None:
+        leave = escape_valid(checker, q0, cfg.start_escape_rad)
+        out = plan_joint_path(q0, goal_q, leave, arm.lower, arm.upper, "RRTConnect", cfg.time_limit_s,
+                              cfg.resolution, cfg.check_resolution, cfg.seed, max_checks=cfg.max_checks)
+        path, checks = out.path, out.checks
+        if (not out.ok or path is None) and out.status != "invalid start":
+            # a hand low among things (just after a put-back on the floor) leaves a narrow way
+            # out, which the sampling planner misses (measured in apt-1 seed 0 at 088057a: 14
+            # stows from the floor, each out of checks): straight up first, then plan from there
+            lift = straight_line_ik(q0, self.arm_model.base2hand(q0), np.array([0.0, 0.0, 1.0]), cfg.lift_m,
+                                    leave, lower=np.asarray(arm.lower), upper=np.asarray(arm.upper), partial=True)
+            if lift is not None and len(lift) > 1:
+                again = plan_joint_path(lift[-1], goal_q, checker.is_valid, arm.lower, arm.upper, "RRTConnect",
+                                        cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
+                                        max_checks=cfg.max_checks)
+                checks += again.checks
+                if again.ok and again.path is not None:
+                    path = np.vstack([lift, np.asarray(again.path)[1:]])
+        if path is None:
             self._plan_failed(q0)
             reason = out.reason if out.reason is not None else FailureReason.PLANNING_TIMEOUT
             return SkillResult.failure(reason, f"no arm path to the carry configuration ({out.status})",
-                                       checks=out.checks)
-        self._follow(out.path, cfg.velocity_scale)
-        self._checks = out.checks
+                                       checks=checks)
+        self._follow(np.asarray(path, dtype=np.float64), cfg.velocity_scale)
+        self._checks = checks
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=out.checks)
 

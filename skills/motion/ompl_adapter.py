@@ -60,8 +60,11 @@ class PlanOutcome:
         return self.reason is None
 
 
-#: rad a measured start configuration may lie past a joint limit and still be planned from
-START_LIMIT_TOL = 0.02
+#: rad a measured start configuration may lie past a joint limit and still be planned from (at
+#: the limit): past it by the controller's overshoot, or pushed there (measured in apt-1 seed 0
+#: at 088057a: the wrist at 3.024 rad against its 3.0 limit after the arm was blocked in
+#: transit, and every stow and put-back from there was "invalid start")
+START_LIMIT_TOL = 0.1
 
 
 def dense_path(path: FloatArray, resolution: float) -> FloatArray:
@@ -189,7 +192,7 @@ def plan_joint_path(q0: FloatArray, q1: FloatArray, is_valid: Callable[[FloatArr
                          f"{q0.shape}/{q1.shape}/{upper.shape}")
     if planner not in PLANNERS:
         raise ValueError(f"skills/motion/ompl_adapter.py: planner: unknown {planner!r}, expected one of {PLANNERS}")
-    # a measured start a hair past a limit (the joint controller's overshoot) starts at the limit
+    # a measured start a little past a limit (START_LIMIT_TOL) starts at the limit
     q0 = np.where((q0 < lower) & (q0 >= lower - START_LIMIT_TOL), lower,
                   np.where((q0 > upper) & (q0 <= upper + START_LIMIT_TOL), upper, q0))
     if np.any(q0 < lower - 1e-9) or np.any(q0 > upper + 1e-9) or not is_valid(q0):

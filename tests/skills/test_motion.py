@@ -78,12 +78,13 @@ def test_ompl_failure_reasons():
     assert out.reason is FailureReason.PLANNING_FAILED    # goal invalid
     with pytest.raises(ValueError, match="planner"):
         plan_joint_path(np.array([-1.0, 0.0]), np.array([-1.0, 1.0]), lambda q: q[1] < 0.5, lo, hi, planner="Nope")
-    # a measured start a hair past a limit (controller overshoot) is planned from the limit;
-    # one well past it is not a start
+    # a measured start a little past a limit (overshoot, or pushed: the wrist 0.024 rad past in
+    # apt-1) is planned from the limit; one well past it is not a start
     free = lambda q: bool(np.all(np.abs(q) <= 2.0 + 1e-9))  # noqa: E731
-    out = plan_joint_path(np.array([-2.015, 0.0]), np.array([1.0, 0.0]), free, lo, hi, time_limit=0.3)
-    assert out.ok and out.path is not None and np.allclose(out.path[0], [-2.0, 0.0])
-    out = plan_joint_path(np.array([-2.05, 0.0]), np.array([1.0, 0.0]), free, lo, hi, time_limit=0.3)
+    for past in (0.015, 0.05):
+        out = plan_joint_path(np.array([-2.0 - past, 0.0]), np.array([1.0, 0.0]), free, lo, hi, time_limit=0.3)
+        assert out.ok and out.path is not None and np.allclose(out.path[0], [-2.0, 0.0])
+    out = plan_joint_path(np.array([-2.15, 0.0]), np.array([1.0, 0.0]), free, lo, hi, time_limit=0.3)
     assert out.reason is FailureReason.COLLISION and out.status == "invalid start"
 
 

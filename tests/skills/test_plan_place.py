@@ -490,6 +490,36 @@ def test_a_stow_retried_from_where_it_failed_draws_another_carry_ik_seed():
     assert skill._seed(robot.arm.q + 0.1) == 0          # from elsewhere: the configured seed again
 
 
+def test_a_stow_the_planner_finds_no_way_for_goes_straight_up_first_and_plans_from_there(monkeypatch):
+    import skills.stow as stow_mod
+    from skills.motion.ompl_adapter import PlanOutcome
+    from skills.stow import StowGoal, StowSkill
+    real = stow_mod.plan_joint_path
+    starts = []
+
+    def planner(q0, q1, *a, **k):   # misses the way out from where the arm is (a narrow passage)
+        starts.append(np.asarray(q0).copy())
+        if len(starts) == 1:
+            return PlanOutcome(None, FailureReason.PLANNING_TIMEOUT, checks=7, status="Timeout")
+        return real(q0, q1, *a, **k)
+
+    monkeypatch.setattr(stow_mod, "plan_joint_path", planner)
+    robot = FakeRobot()
+    p0 = MODEL.base2hand(robot.arm.q)[:3, 3]
+    trail = []
+    step = robot.arm.step
+    robot.arm.step = lambda: (step(), trail.append(MODEL.base2hand(robot.arm.q)[:3, 3]))
+    skill = StowSkill(robot, lambda: MotionScene([], (OBJ, H2O)))
+    skill.start(StowGoal())
+    res = _run(skill)
+    assert res.ok and res.data["moved"], res.message
+    assert len(starts) == 2 and not np.allclose(starts[1], starts[0])
+    lifted = MODEL.base2hand(starts[1])[:3, 3] - p0      # the second plan starts straight above (at most 30 cm)
+    assert np.allclose(lifted[:2], 0.0, atol=0.01) and 0.1 < lifted[2] < 0.31
+    rise = [p for p in trail if p[2] < p0[2] + 0.09]     # on the way up the palm stays over where it was
+    assert len(rise) > 10 and max(float(np.linalg.norm(p[:2] - p0[:2])) for p in rise) < 0.03
+
+
 def test_lag_monitor_tells_a_late_arm_from_a_stopped_one():
     from skills.motion.trajectory import LagMonitor
     mon = LagMonitor(window_s=0.15, dt=1 / 240, stride=2)     # 18 set-points kept
@@ -666,6 +696,22 @@ def test_the_set_down_lowers_the_object_straight_down_lets_go_and_goes_back_up()
     assert min(lowest) == pytest.approx(start[2, 3] - (bottom - 0.01), abs=0.01)
     assert res.data["world2obj"][2, 3] - 0.05 == pytest.approx(0.01, abs=0.01)
     np.testing.assert_allclose(robot.arm.q, READY, atol=0.02)     # back up the same line
+
+
+def test_the_set_down_starts_from_an_arm_pushed_past_a_joint_limit():
+    # apt-1 seed 0 at 088057a: the wrist 0.024 rad past its limit after a blocked transit
+    from skills.goals import PutBackGoal
+    from skills.put_back import PutBackSkill
+    robot = FakeRobot()
+    q0 = READY.copy()
+    q0[6] = robot.arm.upper[6] + 0.024
+    robot.arm.q = q0.copy()
+    held = robot.base.odometry() @ MODEL.base2hand(q0) @ H2O
+    skill = PutBackSkill(robot, None, PlaceSkill(robot), lambda o: OBJ, lambda o: held)  # type: ignore[arg-type]
+    skill.start(PutBackGoal("box-1", set_down=True))
+    res = _run(skill)
+    assert res.ok and res.data["where"] == "here" and robot.hand.opened == 1, res.message
+    assert res.data["world2obj"][2, 3] - 0.05 == pytest.approx(0.01, abs=0.01)   # lowered to the floor
 
 
 def test_the_set_down_refuses_over_the_robots_base_and_does_not_move():
