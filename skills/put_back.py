@@ -166,13 +166,36 @@ class PutBackSkill(SkillBase):
         self.held_pose = held_pose
         self.spots = spots
         self.tried: list[tuple[str, str]] = []
+        # the targets that did not plan, and the state (object, base pose, arm) they failed from
+        self._unplanned: dict[str, FailureReason] = {}
+        self._unplanned_from: tuple[str, FloatArray, FloatArray] | None = None
 
     def _start(self, goal: PutBackGoal) -> None:
         self._targets = self._make_targets(goal)
         self._phase = "next"
         self._current: tuple[str, Placement] | None = None
         self.tried = []
+        self._skipped = 0
         self._last_reason: FailureReason = FailureReason.NO_PLACEMENT
+        # a put-back retried from where it stands, holding the same object with the arm where
+        # it was, plans the same targets from the same start: those that did not plan are not
+        # planned again (measured in apt-1 seed 0 at 151147e: three tries of 25 unplannable
+        # spots each, 3500 ticks and about 100 s of wall time apiece, twice in the mission)
+        now = (goal.object_id, np.asarray(self.robot.base.odometry(), dtype=np.float64),
+               np.asarray(self.robot.arm.joint_positions(), dtype=np.float64))
+        if not self._same_state(now):
+            self._unplanned = {}
+        self._unplanned_from = now
+
+    def _same_state(self, now: tuple[str, FloatArray, FloatArray]) -> bool:
+        """The put-back starts as the last one did: same object, base within 1 cm / 0.01 rad, arm within 0.03 rad."""
+        last = self._unplanned_from
+        if last is None or last[0] != now[0]:
+            return False
+        moved = float(np.linalg.norm(last[1][:3, 3] - now[1][:3, 3]))
+        d = yaw_of(last[1]) - yaw_of(now[1])
+        turned = abs(float(np.arctan2(np.sin(d), np.cos(d))))
+        return moved < 0.01 and turned < 0.01 and float(np.max(np.abs(last[2] - now[2]))) < 0.03
 
     def _make_targets(self, goal: PutBackGoal) -> list[tuple[str, Placement]]:
         oid = goal.object_id
@@ -252,9 +275,16 @@ class PutBackSkill(SkillBase):
         if self._phase != "place" and not self.robot.hand.grasped():
             return SkillResult.success("the hand is empty", holding=None, world2obj=None, where="none")
         if self._phase == "next":
+            while self._targets and self._targets[0][0] != "here" and self._targets[0][1].id in self._unplanned:
+                pl_skip = self._targets.pop(0)[1]
+                self.tried.append((pl_skip.id, self._unplanned[pl_skip.id].value))
+                self._last_reason = self._unplanned[pl_skip.id]
+                self._skipped += 1
             if not self._targets:
-                return SkillResult.failure(self._last_reason, f"no safe spot planned ({len(self.tried)} tried)",
-                                           holding=oid, tried=list(self.tried))
+                again = f", {self._skipped} of them not planned again from here" if self._skipped else ""
+                return SkillResult.failure(self._last_reason,
+                                           f"no safe spot planned ({len(self.tried)} tried{again})",
+                                           holding=oid, tried=list(self.tried), skipped=self._skipped)
             self._current = self._targets.pop(0)
             if self._current[0] == "here":
                 return self._start_set_down()
@@ -272,6 +302,7 @@ class PutBackSkill(SkillBase):
                 assert res.reason is not None
                 self.tried.append((pl.id, res.reason.value))
                 self._last_reason = res.reason
+                self._unplanned[pl.id] = res.reason
                 self._phase = "next"
                 return SkillResult.running(f"{where} not plannable ({res.reason.value})")
             self.placer.start(PlaceGoal(oid, pl, res.data["trajectory"]))

@@ -44,6 +44,9 @@ from skills.result import FailureReason, SkillResult
 from worlds.robot.arm_model import ArmModel
 from worlds.robot.interface import Robot
 
+#: rad (L-inf) within which two stows start from the same place (a backed-out arm is back within 0.02)
+SAME_START = 0.03
+
 
 class StowGoal(BaseModel):
     """No parameters: stow for the robot's current hand state."""
@@ -169,11 +172,13 @@ class StowSkill(SkillBase):
         self._follower: TrajectoryFollower | None = None
         self._cmd = np.zeros(7)
         self._lag = LagMonitor(self.config.lag_window_s, 1.0 / self.config.physics_hz)
-        self._failed_from: tuple[FloatArray, int] | None = None   # where the last plan failed, and how often
+        self._failed_from: tuple[FloatArray, int] | None = None   # where the last stow failed, and how often
+        self._q0: FloatArray = np.zeros(7)
 
     def _seed(self, q0: FloatArray) -> int:
         """The IK seed of a stow from ``q0``: ``config.seed``, plus one per failed stow from the same place just before.
 
+        Failed: no plan, or blocked on the way (backed out to ``q0``, within ``SAME_START``).
         The carry configuration comes from seeded IK, so a stow retried from where it failed
         aims at the same one (measured in apt-1 seed 0 at 088057a: 14 stows from one
         configuration, each "no arm path to the carry configuration (Timeout)"); a retry
@@ -181,12 +186,12 @@ class StowSkill(SkillBase):
         sequence, :func:`skills.motion.ompl_adapter.seed_ompl_once`.)
         """
         last = self._failed_from
-        n = last[1] if last is not None and float(np.max(np.abs(last[0] - q0))) < 1e-3 else 0
+        n = last[1] if last is not None and float(np.max(np.abs(last[0] - q0))) < SAME_START else 0
         return self.config.seed + n
 
     def _plan_failed(self, q0: FloatArray) -> None:
         last = self._failed_from
-        same = last is not None and float(np.max(np.abs(last[0] - q0))) < 1e-3
+        same = last is not None and float(np.max(np.abs(last[0] - q0))) < SAME_START
         self._failed_from = (q0.copy(), (last[1] if same and last is not None else 0) + 1)
 
     def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
@@ -229,6 +234,7 @@ class StowSkill(SkillBase):
     def _plan(self) -> SkillResult:
         cfg, arm = self.config, self.robot.arm
         q0 = np.asarray(arm.joint_positions(), dtype=np.float64)
+        self._q0 = q0
         scene = self.scene_fn()
         if self.stowed(q0, scene):
             return SkillResult.success("already stowed", moved=False, q=q0, checks=0)
@@ -306,6 +312,9 @@ class StowSkill(SkillBase):
         f.step(cfg.steps_per_tick)
         lag = self._lag.lag(arm.joint_positions())
         if lag > cfg.collision_tol:
+            # blocked on the way to this carry configuration: a retry from here aims at another
+            # (measured in apt-1 seed 0 at 151147e: six stows in a row blocked the same way)
+            self._plan_failed(self._q0)
             self._blocked = f"arm blocked while stowing (lag {lag:.2f} rad)"
             self._follow(back_out_path(f.trajectory, f.t, arm.joint_positions()), cfg.velocity_scale / 2)
             self._phase = "back_out"

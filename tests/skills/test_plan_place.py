@@ -468,6 +468,7 @@ def test_a_stow_blocked_on_the_way_backs_out_to_where_it_started():
     skill, res = _stow(robot)
     assert res.reason is FailureReason.COLLISION and res.data["backed_out"] is True, res.message
     assert "backed out" in res.message and np.max(np.abs(robot.arm.q - q0)) < 0.02
+    assert skill._seed(robot.arm.q) == 1     # a retry from here aims at another carry configuration
     # stuck for good: it stops where it is
     robot = FakeRobot()
     robot.arm.blocked_after = 200
@@ -712,6 +713,44 @@ def test_the_set_down_starts_from_an_arm_pushed_past_a_joint_limit():
     res = _run(skill)
     assert res.ok and res.data["where"] == "here" and robot.hand.opened == 1, res.message
     assert res.data["world2obj"][2, 3] - 0.05 == pytest.approx(0.01, abs=0.01)   # lowered to the floor
+
+
+def test_a_put_back_retried_from_the_same_state_does_not_plan_again_what_did_not_plan():
+    from skills.goals import PutBackGoal
+    from skills.put_back import PutBackSkill
+    from skills.result import SkillResult
+
+    class NoPlan:   # every target "collides" (the scripted planner counts what it was asked)
+        def __init__(self):
+            self.asked = []
+
+        def start(self, goal):
+            self.asked.append(goal.placement.id)
+
+        def step(self):
+            return SkillResult.failure(FailureReason.COLLISION, "every IK solution collides")
+
+        def cancel(self):
+            pass
+
+    robot = FakeRobot()
+    held = robot.base.odometry() @ MODEL.base2hand(READY) @ H2O
+    origin = held.copy()
+    origin[2, 3] = 0.05
+    planner = NoPlan()
+    skill = PutBackSkill(robot, planner, PlaceSkill(robot), lambda o: OBJ, lambda o: held)  # type: ignore[arg-type]
+    skill.start(PutBackGoal("box-1", world2obj_origin=origin))
+    first = _run(skill)
+    n = len(planner.asked)
+    assert first.reason is FailureReason.COLLISION and n == 25 and first.data["skipped"] == 0, first.message
+    skill.start(PutBackGoal("box-1", world2obj_origin=origin))      # the tree's retry: nothing changed
+    again = _run(skill)
+    assert again.reason is FailureReason.COLLISION and len(planner.asked) == n
+    assert again.data["skipped"] == 25 and "not planned again" in again.message
+    assert robot.hand.closed and robot.hand.opened == 0 and again.data["holding"] == "box-1"
+    robot.arm.q = READY + 0.1                                         # from elsewhere it plans them again
+    skill.start(PutBackGoal("box-1", world2obj_origin=origin))
+    assert _run(skill).data["skipped"] == 0 and len(planner.asked) == 2 * n
 
 
 def test_the_set_down_refuses_over_the_robots_base_and_does_not_move():

@@ -24,7 +24,8 @@ def _at(x: float, y: float, z: float) -> np.ndarray:
 
 def _robot(world2base: np.ndarray, base2hand: np.ndarray, hand: Any = None) -> Any:
     """A robot that holds something: odometry ``world2base``, forward kinematics ``base2hand``, ``hand.state()``."""
-    return SimpleNamespace(arm=SimpleNamespace(fk=lambda: base2hand), base=SimpleNamespace(odometry=lambda: world2base),
+    return SimpleNamespace(arm=SimpleNamespace(fk=lambda: base2hand, joint_positions=lambda: np.zeros(7)),
+                           base=SimpleNamespace(odometry=lambda: world2base),
                            hand=SimpleNamespace(grasped=lambda: True, state=lambda: hand))
 
 
