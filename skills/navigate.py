@@ -102,6 +102,13 @@ class NavigateConfig(BaseModel):
             before, the estimate stands and the base backs out straight to the nearest free
             pose within this distance, m (at most 0.3: never).
         escape_repeat_m: see ``escape_radius``, m.
+        blockers_below: the objects in the way are named only while the base's part of the free
+            floor (among the perceived objects) is smaller than this fraction of it (1: always).
+            Why: naming them measured worse in office-2 and office-3 (registry
+            ``name_blockers``), but a base walled in by the objects around it has nothing else
+            to do (measured in apt-1 seed 0 at d0e5aef: 1.4 % of the floor reachable among
+            the objects, 100 % on the furniture's map, and 38 objects given up unreachable);
+            picking up the one in the way opens it (a held object is no obstacle).
         max_blockers: an unreachable failure names at most this many objects in the way (with
             ``obstacle_ids``), the first ones a path past the furniture meets from the base:
             they stand at the edge of the base's part of the floor, where it can reach them.
@@ -136,6 +143,7 @@ class NavigateConfig(BaseModel):
     connectivity: ConnectivityConfig | None = ConnectivityConfig(slack=0.035)
     escape_radius: float = Field(default=0.6, ge=0.0)
     escape_repeat_m: float = Field(default=0.1, ge=0.0)
+    blockers_below: float = Field(default=0.1, ge=0.0, le=1.0)
     max_blockers: int = Field(default=2, ge=1)
 
 
@@ -578,7 +586,8 @@ class NavigateSkill(SkillBase):
     def _with_blockers(self, res: SkillResult) -> SkillResult:
         """``res`` with ``blockers``: the perceived objects on a path to the cut-off goal past the furniture alone."""
         assert self._cut_off is not None
-        if not self._pieces:
+        walled_in = float(self.stats.get("reachable_fraction", 0.0)) < self.config.blockers_below
+        if not self._pieces or not (walled_in or self.config.blockers_below >= 1.0):
             return res
         cfg = self.config
         start = se2_of(self.robot.base.odometry())

@@ -237,7 +237,8 @@ class SkillSettings:
     # those first (NavigateSkill's obstacle_ids): off, as measured worse, one run each, seed 0:
     # office-2 St 41.4 % without (0f82c5b, 7 given up unreachable), 24.1 % with every object
     # named (47eada6; its wall-clock budget ran out beside a make test) and 31.0 % with 2
-    # (ff75adc, 10 given up unreachable); office-3 55.2 % without, 48.3 % with
+    # (ff75adc, 10 given up unreachable); office-3 55.2 % without, 48.3 % with. Off, they are
+    # still named to a base walled in by them (NavigateConfig.blockers_below)
     name_blockers: bool = False
     # verify looks again with the arm stowed when it does not find the object at first
     # (VerifySkill's stow): the hand just retreated from the placement hides part of it
@@ -619,11 +620,13 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         "infer_strategy": InferStrategySkill(K, areas, stability, preference, check_placement, cfg.infer,
                                              injector=injector, grasp_fit=rank.fitter,
                                              reachable=reachable_for if table is not None else None),
-        "navigate": ObservedSkill(NavigateSkill(robot, footprint, nav_localiser, resolve, cfg.navigate,
+        "navigate": ObservedSkill(NavigateSkill(robot, footprint, nav_localiser, resolve,
+                                                cfg.navigate.model_copy(update={"blockers_below": 1.0})
+                                                if cfg.name_blockers else cfg.navigate,
                                                 injector=injector, obstacles=nav_obstacles, stow=stow,
                                                 reach_table=table,
                                                 hand_targets=place_hands if cfg.place_hand_targets else None,
-                                                obstacle_ids=nav_obstacle_ids if cfg.name_blockers else None,
+                                                obstacle_ids=nav_obstacle_ids,
                                                 hand_valid=place_valid if cfg.place_collision_check else None),
                                   on_navigate),
         "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,

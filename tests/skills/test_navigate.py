@@ -759,6 +759,26 @@ def _row_of_boxes(x: float, ys: tuple[float, ...], size: float) -> list[tuple[Sh
     return out
 
 
+def test_a_base_walled_in_by_the_objects_around_it_is_told_which_are_in_the_way() -> None:
+    # apt-1 seed 0 at d0e5aef: 1.4 % of the floor reachable among the objects, 100 % on the
+    # furniture's map; every navigation failed and 38 objects were given up
+    fm = FootprintMap.from_geometry([], BOUNDS)
+    ring = []
+    for a in np.arange(0.0, 2 * np.pi, np.pi / 6):
+        T = np.eye(4)
+        T[:3, 3] = (-1.0 + 1.0 * np.cos(a), 1.0 * np.sin(a), 0.0)
+        ring.append((Shape((box((0.45, 0.45, 0.1), at=(0.0, 0.0, 0.05)),)), T))
+    ids = [f"obj-{k}" for k in range(len(ring))]
+    robot = FakeRobot(pose=(-1.0, 0.0, 0.0))
+    nav = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: ring,  # type: ignore[arg-type]
+                        obstacle_ids=lambda g: ids)
+    nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
+    res = _run(nav)
+    assert res.reason is FailureReason.UNREACHABLE and res.data["reachable_fraction"] < 0.1, res.message
+    assert res.data["blockers"] and set(res.data["blockers"]) <= {"obj-0", "obj-1", "obj-11"}, res.data["blockers"]
+    assert "in the way" in res.message and np.allclose(robot.base.true, (-1.0, 0.0, 0.0))
+
+
 def test_the_pieces_in_the_way_of_a_path_are_those_the_footprint_would_touch() -> None:
     from skills.navigation.blockers import blocking_pieces  # noqa: PLC0415
 
@@ -786,14 +806,22 @@ def test_an_unreachable_goal_names_the_objects_in_the_way() -> None:
     row = _row_of_boxes(0.0, tuple(np.arange(-1.8, 1.81, 0.4)), 0.42)
     ids = [f"box-{k}" for k in range(len(row))]
     robot = FakeRobot(pose=(-1.5, 0.0, 0.0))
-    nav = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: row,  # type: ignore[arg-type]
+    always = NavigateConfig(blockers_below=1.0)
+    nav = NavigateSkill(robot, fm, _Localiser(robot), config=always, obstacles=lambda g: row,  # type: ignore[arg-type]
                         obstacle_ids=lambda g: ids)
     nav.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
     res = _run(nav)
     assert res.reason is FailureReason.UNREACHABLE
     assert res.data["blockers"] == ["box-4", "box-5"]   # the two the straight line's footprint meets (y -0.2, 0.2)
-    one = NavigateSkill(robot, fm, _Localiser(robot), config=NavigateConfig(max_blockers=1),  # type: ignore[arg-type]
-                        obstacles=lambda g: row, obstacle_ids=lambda g: ids)
+    # by default only a base walled in is told: here half the floor is its own
+    dflt = NavigateSkill(robot, fm, _Localiser(robot), obstacles=lambda g: row,  # type: ignore[arg-type]
+                         obstacle_ids=lambda g: ids)
+    dflt.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
+    res = _run(dflt)
+    assert res.reason is FailureReason.UNREACHABLE and "blockers" not in res.data
+    assert res.data["reachable_fraction"] > 0.3
+    one = NavigateSkill(robot, fm, _Localiser(robot), config=always.model_copy(update={"max_blockers": 1}),
+                        obstacles=lambda g: row, obstacle_ids=lambda g: ids)  # type: ignore[arg-type]
     one.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
     assert _run(one).data["blockers"] == ["box-4"]
     assert np.allclose(robot.base.true, (-1.5, 0.0, 0.0))   # nothing moved
