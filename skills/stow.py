@@ -305,12 +305,16 @@ class StowSkill(SkillBase):
         self._lag = LagMonitor(cfg.lag_window_s, 1.0 / cfg.physics_hz, self._follower.stride)
         self._t = 0.0
 
-    def _move(self) -> SkillResult:
-        cfg, arm = self.config, self.robot.arm
+    def _advance(self) -> tuple[TrajectoryFollower, float]:
+        """Follow on for a tick; the follower and the arm's lag behind its set-points, rad."""
         f = self._follower
         assert f is not None
-        f.step(cfg.steps_per_tick)
-        lag = self._lag.lag(arm.joint_positions())
+        f.step(self.config.steps_per_tick)
+        return f, self._lag.lag(self.robot.arm.joint_positions())
+
+    def _move(self) -> SkillResult:
+        cfg, arm = self.config, self.robot.arm
+        f, lag = self._advance()
         if lag > cfg.collision_tol:
             # blocked on the way to this carry configuration: a retry from here aims at another
             # (measured in apt-1 seed 0 at 151147e: six stows in a row blocked the same way)
@@ -327,10 +331,7 @@ class StowSkill(SkillBase):
 
     def _back_out(self) -> SkillResult:
         cfg, arm = self.config, self.robot.arm
-        f = self._follower
-        assert f is not None
-        f.step(cfg.steps_per_tick)
-        lag = self._lag.lag(arm.joint_positions())
+        f, lag = self._advance()
         if lag > cfg.collision_tol or (f.done and self._t > 2.0):
             self._halt_arm()
             return SkillResult.failure(FailureReason.COLLISION, f"{self._blocked}; blocked backing out too",
