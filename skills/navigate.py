@@ -478,11 +478,26 @@ class NavigateSkill(SkillBase):
                 self.stats["place_collision_skipped"] = len(colliding)
             if taken is not None:   # the place pose's IK solution from there (for the plan to start from)
                 self.stats["place_q"] = [round(float(v), 6) for v in taken[1]]
+            here_taken = False
+            if reach is not None and reach.fraction() < cfg.blockers_below and (
+                    found is None or not reach.place_reachable(np.asarray(found, dtype=np.float64))):
+                # walled in by the objects around it, the base reaches what it can from where it
+                # stands, turning in place (the ring's poses all lie outside its pocket: measured
+                # in apt-1 seed 0 at dce2f2b, the two objects in its way 0.5-0.65 m from it named,
+                # and every navigation to them "no base pose ... stands where the base can get to")
+                here = self._reach_from_here(current, reaches)
+                if here is not None:
+                    found, here_taken = here, True
+                    self.stats["from_here"] = True
+                    self.stats.pop("place_q", None)
+                    last = reached[-1] if reached else None   # the arm's solution there (hand targets)
+                    if last is not None and np.allclose(se2_of(last[0]), here, atol=1e-6):
+                        self.stats["place_q"] = [round(float(v), 6) for v in last[1]]
             if found is None:
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 return SkillResult.failure(FailureReason.UNREACHABLE,
                                            f"no free base pose reaches {point.round(2)}{where}", **self.stats)
-            if reach is not None and not reach.place_reachable(np.asarray(found, dtype=np.float64)):
+            if reach is not None and not here_taken and not reach.place_reachable(np.asarray(found, dtype=np.float64)):
                 # the best pose left stands where no heading of the base's component comes near
                 # (connected poses come first): the planner would spend its budget, and the next
                 # ``goal_tries`` poses theirs, to say so (apt-1 seed 0 at aef71dc: 100 of 195
@@ -496,6 +511,25 @@ class NavigateSkill(SkillBase):
         self._goal_pose = np.asarray(pose, dtype=np.float64)
         self._phase = "plan"
         return SkillResult.running("goal chosen", goal=se2_matrix(self._goal_pose))
+
+    def _reach_from_here(self, current: FloatArray, reaches: Callable[[FloatArray], bool]) -> FloatArray | None:
+        """(3,) the base where it stands, turned in place (0, then +-45 ... 180 deg), from which ``reaches``; None.
+
+        Only a turn whose every heading on the way (5 deg apart) is free on the map counts.
+        """
+        extra = self.config.planner.plan_extra_margin
+        for turn in (0.0, np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4, np.pi):
+            pose = np.array([current[0], current[1], float(wrap(current[2] + turn))])
+            if self._turn_is_free(current, pose, extra) and reaches(se2_matrix(pose)):
+                return pose
+        return None
+
+    def _turn_is_free(self, start: FloatArray, goal: FloatArray, extra: float) -> bool:
+        """The base turning in place from ``start`` to ``goal`` (same x, y) stays free on the map."""
+        turn = float(wrap(goal[2] - start[2]))
+        steps = max(1, int(np.ceil(abs(turn) / np.radians(5.0))))
+        return all(self.map.is_free(np.array([start[0], start[1], float(wrap(start[2] + turn * k / steps))]), extra)
+                   for k in range(steps + 1))
 
     def _reachable(self, current: FloatArray) -> Reachable | None:
         """The lattice of poses connected to ``current`` on the map now (None when not configured).
@@ -566,6 +600,11 @@ class NavigateSkill(SkillBase):
                     self._backing_out = True
                     return self._drive(np.vstack([start, free]), escaped, "backing out")
             start = free
+        if float(np.hypot(*(self._goal_pose[:2] - start[:2]))) < 1e-3 and \
+                self._turn_is_free(start, self._goal_pose, extra):
+            # a turn in place (a walled-in base reaching from where it stands): the lattice
+            # planner has no room to plan it in the pocket, and needs none
+            return self._drive(np.vstack([start, self._goal_pose]), 0.0, "turning in place")
         res = plan_se2(self.map, start, self._goal_pose, cfg.planner)
         self.stats["plan_seconds"] += res.seconds
         if res.status == "timeout" and self.goal.world2base_target is None \

@@ -766,7 +766,7 @@ def test_a_base_walled_in_by_the_objects_around_it_is_told_which_are_in_the_way(
     ring = []
     for a in np.arange(0.0, 2 * np.pi, np.pi / 6):
         T = np.eye(4)
-        T[:3, 3] = (-1.0 + 1.0 * np.cos(a), 1.0 * np.sin(a), 0.0)
+        T[:3, 3] = (-1.0 + 0.8 * np.cos(a), 0.8 * np.sin(a), 0.0)
         ring.append((Shape((box((0.45, 0.45, 0.1), at=(0.0, 0.0, 0.05)),)), T))
     ids = [f"obj-{k}" for k in range(len(ring))]
     robot = FakeRobot(pose=(-1.0, 0.0, 0.0))
@@ -777,6 +777,17 @@ def test_a_base_walled_in_by_the_objects_around_it_is_told_which_are_in_the_way(
     assert res.reason is FailureReason.UNREACHABLE and res.data["reachable_fraction"] < 0.1, res.message
     assert res.data["blockers"] and set(res.data["blockers"]) <= {"obj-0", "obj-1", "obj-11"}, res.data["blockers"]
     assert "in the way" in res.message and np.allclose(robot.base.true, (-1.0, 0.0, 0.0))
+    # what it can reach from where it stands, it reaches from there (the fake arm reaches 0.3-0.9 m
+    # ahead): an object 0.6 m away at 10 deg, between the base-pose ring's angles
+    a = np.radians(10.0)
+    nav.start(NavigateGoal(target=(-1.0 + 0.6 * np.cos(a), 0.6 * np.sin(a), 0.05), object_id="mug"))
+    res = _run(nav)
+    assert res.ok and res.data["from_here"], res.message
+    assert np.allclose(robot.base.true, (-1.0, 0.0, 0.0), atol=0.03)
+    # one it cannot reach from there without turning, where it cannot turn: the failure as before
+    nav.start(NavigateGoal(target=(-1.0, 0.6, 0.05), object_id="mug"))
+    res = _run(nav)
+    assert res.reason is FailureReason.UNREACHABLE and "from_here" not in res.data, res.message
 
 
 def test_the_pieces_in_the_way_of_a_path_are_those_the_footprint_would_touch() -> None:
