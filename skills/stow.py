@@ -185,14 +185,15 @@ class StowSkill(SkillBase):
         there draws another. (OMPL's own draws differ from query to query anyway: one global
         sequence, :func:`skills.motion.ompl_adapter.seed_ompl_once`.)
         """
+        return self.config.seed + self._failures_from(q0)
+
+    def _failures_from(self, q0: FloatArray) -> int:
+        """How many stows in a row failed from within ``SAME_START`` of ``q0`` just before."""
         last = self._failed_from
-        n = last[1] if last is not None and float(np.max(np.abs(last[0] - q0))) < SAME_START else 0
-        return self.config.seed + n
+        return last[1] if last is not None and float(np.max(np.abs(last[0] - q0))) < SAME_START else 0
 
     def _plan_failed(self, q0: FloatArray) -> None:
-        last = self._failed_from
-        same = last is not None and float(np.max(np.abs(last[0] - q0))) < SAME_START
-        self._failed_from = (q0.copy(), (last[1] if same and last is not None else 0) + 1)
+        self._failed_from = (q0.copy(), self._failures_from(q0) + 1)
 
     def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
         """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
@@ -290,7 +291,7 @@ class StowSkill(SkillBase):
         self._follow(np.asarray(path, dtype=np.float64), cfg.velocity_scale)
         self._checks = checks
         self._phase = "move"
-        return SkillResult.running("stowing the arm", checks=out.checks)
+        return SkillResult.running("stowing the arm", checks=checks)
 
     def _follow(self, path: FloatArray, velocity_scale: float) -> None:
         cfg, arm = self.config, self.robot.arm
