@@ -443,12 +443,17 @@ class NavigateSkill(SkillBase):
 
             pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
 
-            def fresh_and_reaches(world2base: FloatArray) -> bool:
+            def fresh(world2base: FloatArray) -> bool:
+                # not a pose the goal asks to avoid (a grasp failed from there)
                 p = se2_of(world2base)
                 near = (np.hypot(*(avoid[:, :2] - p[:2]).T) < cfg.avoid_xy) & \
                     (np.abs(wrap(avoid[:, 2] - p[2])) < cfg.avoid_yaw)
+                return not bool(np.any(near))
+
+            def fresh_and_reaches(world2base: FloatArray) -> bool:
+                p = se2_of(world2base)
                 walled = np.hypot(*(pockets[:, :2] - p[:2]).T) < cfg.unreachable_radius
-                return not bool(np.any(near)) and not bool(np.any(walled)) and reaches(world2base)
+                return fresh(world2base) and not bool(np.any(walled)) and reaches(world2base)
 
             sight = None
             if cfg.see_target:   # the arm is stowed by now: as it will be while the head looks
@@ -485,7 +490,9 @@ class NavigateSkill(SkillBase):
                 # stands, turning in place (the ring's poses all lie outside its pocket: measured
                 # in apt-1 seed 0 at dce2f2b, the two objects in its way 0.5-0.65 m from it named,
                 # and every navigation to them "no base pose ... stands where the base can get to")
-                here = self._reach_from_here(current, reaches)
+                # the poses to avoid still count (a re-approach after a grasp failed from where
+                # it stands turns first); the planner's pockets do not: a turn in place needs no path
+                here = self._reach_from_here(current, lambda T: fresh(T) and reaches(T))
                 if here is not None:
                     found, here_taken = here, True
                     self.stats["from_here"] = True

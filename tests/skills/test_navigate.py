@@ -784,6 +784,14 @@ def test_a_base_walled_in_by_the_objects_around_it_is_told_which_are_in_the_way(
     res = _run(nav)
     assert res.ok and res.data["from_here"], res.message
     assert np.allclose(robot.base.true, (-1.0, 0.0, 0.0), atol=0.03)
+    # a re-approach told to avoid where it stands (a grasp failed from there) goes elsewhere
+    nav.start(NavigateGoal(target=(-1.0 + 0.6 * np.cos(a), 0.6 * np.sin(a), 0.05), object_id="mug",
+                           avoid=((-1.0, 0.0, 0.0),)))
+    res = _run(nav)
+    moved = float(np.hypot(robot.base.true[0] + 1.0, robot.base.true[1]))
+    assert res.ok and (moved > nav.config.avoid_xy or abs(robot.base.true[2]) > nav.config.avoid_yaw), \
+        (res.message, robot.base.true)
+    robot.base.true[:] = robot.base.odom[:] = (-1.0, 0.0, 0.0)
     # one it cannot reach from there without turning, where it cannot turn: the failure as before
     nav.start(NavigateGoal(target=(-1.0, 0.6, 0.05), object_id="mug"))
     res = _run(nav)
