@@ -41,7 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, invert_transform, transform_points
-from skills.perceive import crop_object
+from skills.perceive import crop_whole_object
 from skills.perception.clouds import nearest_distances, tight_extents
 from skills.perception.free_space import FreeSpace, free_space
 from skills.perception.registration import Candidate, ModelLibrary, register_candidates, unmodelled_pose
@@ -52,6 +52,9 @@ from worlds.robot.interface import CameraFrame, Robot
 #: the object's crop in the close view: a vertical cylinder this wide (m) and +- this high (m)
 #: around its believed centre (:func:`skills.perceive.crop_object`)
 CROP_RADIUS, CROP_HEIGHT = 0.25, 0.3
+#: an object reaching the crop's wall is cropped again, wider, up to this radius (m):
+#: :func:`skills.perceive.crop_whole_object` (the library's longest, a garment, is 1.07 m)
+MAX_CROP_RADIUS = 0.6
 
 
 class CloseRecognitionConfig(BaseModel):
@@ -76,7 +79,8 @@ def close_view_points(robot: Robot, view: FloatArray, colors: FloatArray, centre
     """The object's points in a close view (N, 3, world, with (N, 3) colours) around ``centre`` (3,).
 
     The robot's own arm and hand (``self_margin``) go first, then what lies within ``known_tol``
-    of the ``known`` (M, 3) points (the furniture, the other objects), then the crop; the
+    of the ``known`` (M, 3) points (the furniture, the other objects), then the crop (widened
+    while the object reaches its wall, :func:`skills.perceive.crop_whole_object`); the
     colours keep a thin object lying on the floor, which the support's cut would take.
 
     Returns:
@@ -90,7 +94,7 @@ def close_view_points(robot: Robot, view: FloatArray, colors: FloatArray, centre
     if known is not None and len(view) and len(known):
         away = nearest_distances(view, known) > known_tol
         view, colors = view[away], colors[away]
-    return crop_object(view, centre, radius=CROP_RADIUS, height=CROP_HEIGHT, colors=colors), view, colors
+    return crop_whole_object(view, centre, CROP_RADIUS, CROP_HEIGHT, MAX_CROP_RADIUS, colors=colors), view, colors
 
 
 def seen_through(frame: CameraFrame, library: ModelLibrary, c: Candidate, tol: float) -> FreeSpace:

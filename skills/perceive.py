@@ -328,6 +328,42 @@ def crop_object(points_world: FloatArray, centre: FloatArray, radius: float = 0.
     return Q
 
 
+def crop_whole_object(points_world: FloatArray, centre: FloatArray, radius: float, height: float,
+                      max_radius: float = 0.6, step: float = 0.15, edge: float = 0.03, min_points: int = 40,
+                      colors: FloatArray | None = None) -> FloatArray:
+    """:func:`crop_object`, its cylinder widened (by ``step``, up to ``max_radius``) while the object reaches its wall.
+
+    An object kept within ``edge`` of the cylinder's wall goes on beyond it: the crop cut it.
+    Why: a garment 1.07 m long lying on the floor, re-detected from the close view in a 0.25 m
+    cylinder, became a 0.25 x 0.24 m box; the arm stowed it over the base by that box and was
+    blocked with the real one pressed on the base, five times in a row (apt-1 seed 0 at 9f88609:
+    pybullet's contacts of clothes-05 with the base link, the believed box clear of it).
+
+    Args:
+        points_world: (N, 3) the view, world frame.
+        centre: (3,) believed object centre, world frame.
+        radius: the first crop radius, m.
+        height: vertical crop half-height, m.
+        max_radius: the widest crop, m.
+        step: how much wider each next crop is, m.
+        edge: points this close to the wall (horizontally) mean the object was cut, m.
+        min_points: see :func:`crop_object`.
+        colors: see :func:`crop_object`.
+
+    Returns:
+        (K, 3) world-frame points, as :func:`crop_object`.
+    """
+    c = np.asarray(centre, dtype=np.float64)
+    r = float(radius)
+    while True:
+        Q = crop_object(points_world, c, r, height, min_points, colors=colors)
+        if len(Q) < min_points or r >= max_radius:
+            return Q
+        if float(np.max(np.hypot(Q[:, 0] - c[0], Q[:, 1] - c[1]))) < r - edge:
+            return Q
+        r = min(float(max_radius), r + step)
+
+
 def estimate_object_pose(points_world: FloatArray, prior_world2obj: FloatArray, model_points: FloatArray,
                          radius: float = 0.2, min_points: int = 40, min_fitness: float = 0.6,
                          yaw_hypotheses: int = 4, colors: FloatArray | None = None,
@@ -400,5 +436,4 @@ def observe_area_frame(frame: CameraFrame, area_id: str, world2area: FloatArray,
 
 
 __all__ = ["PerceiveConfig", "PerceiveObjectSkill", "PoseEstimate", "ObjectObservation", "crop_object",
-           "estimate_object_pose",
-           "hand_geometry", "observe_area_frame"]
+           "crop_whole_object", "estimate_object_pose", "hand_geometry", "observe_area_frame"]

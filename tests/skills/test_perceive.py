@@ -129,6 +129,30 @@ def test_the_crop_keeps_the_largest_cluster_near_the_belief_and_what_stands_over
     assert np.all(np.hypot(Q[:, 0] - 0.5, Q[:, 1] - 0.05) > 0.06)   # nothing of the neighbour
 
 
+def test_the_crop_widens_to_take_in_an_object_longer_than_it() -> None:
+    # a garment 1.0 x 0.45 m lying flat on the floor (2 cm thick), seen from above, and a small
+    # box 0.12 m beyond its end: the 0.25 m crop cut the garment to a 0.5 m piece
+    from skills.perceive import crop_whole_object  # noqa: PLC0415
+
+    rng = np.random.default_rng(5)
+    floor = np.column_stack([rng.uniform(-1.5, 1.5, 40000), rng.uniform(-1.5, 1.5, 40000),
+                             rng.normal(0, 0.0015, 40000)])
+    under = (np.abs(floor[:, 0]) < 0.5) & (np.abs(floor[:, 1]) < 0.225)
+    garment = np.column_stack([rng.uniform(-0.5, 0.5, 9000), rng.uniform(-0.225, 0.225, 9000),
+                               0.02 + rng.normal(0, 0.0015, 9000)])
+    box = np.column_stack([rng.uniform(0.62, 0.72, 400), rng.uniform(-0.05, 0.05, 400), rng.uniform(0.0, 0.1, 400)])
+    view = np.vstack([floor[~under], garment, box])
+    centre = np.array([0.05, 0.0, 0.01])
+    cut = crop_object(view, centre, 0.25, 0.3)
+    whole = crop_whole_object(view, centre, 0.25, 0.3, max_radius=0.7)
+    assert float(np.ptp(cut[:, 0])) < 0.51
+    assert float(np.ptp(whole[:, 0])) > 0.97 and float(np.ptp(whole[:, 1])) > 0.43, np.ptp(whole, axis=0)
+    assert not np.any(whole[:, 0] > 0.55)   # nothing of the box beyond it
+    # an object well inside the first crop is cropped as before
+    small = crop_whole_object(view, np.array([0.67, 0.0, 0.05]), 0.25, 0.3)
+    assert len(small) == len(crop_object(view, np.array([0.67, 0.0, 0.05]), 0.25, 0.3)) > 300
+
+
 def test_hand_geometry_covers_palm_and_fingers() -> None:
     g = hand_geometry((0.0, 0.0, 0.0))
     assert g.link_points is not None and g.shape is not None
