@@ -17,7 +17,8 @@ the base drove to the next object). :class:`StowSkill`:
    about the vertical;
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
    forgiving near the start whatever the arm touches there (:func:`escape_valid`); failing
-   that, the palm straight up (up to ``lift_m``) and a path from there;
+   that, the palm straight up (up to ``lift_m``) and a path from there; a stow retried from
+   where the last one failed (within ``SAME_START``) goes straight up first;
 4. **move**: follow it; an arm that lags its set-points is blocked (``collision``), and goes
    back along the way it came to where it started (:func:`skills.motion.trajectory.back_out_path`)
    before the skill fails, rather than staying pressed on what it met.
@@ -267,24 +268,30 @@ class StowSkill(SkillBase):
             self._plan_failed(q0)
             return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
         leave = escape_valid(checker, q0, cfg.start_escape_rad)
-        out = plan_joint_path(q0, goal_q, leave, arm.lower, arm.upper, "RRTConnect", cfg.time_limit_s,
-                              cfg.resolution, cfg.check_resolution, cfg.seed, max_checks=cfg.max_checks)
-        path, checks = out.path, out.checks
-        if (not out.ok or path is None) and out.status != "invalid start":
-            # a hand low among things (just after a put-back on the floor) leaves a narrow way
-            # out, which the sampling planner misses (measured in apt-1 seed 0 at 088057a: 14
-            # stows from the floor, each out of checks): straight up first, then plan from there
-            lift = straight_line_ik(q0, self.arm_model.base2hand(q0), np.array([0.0, 0.0, 1.0]), cfg.lift_m,
-                                    leave, lower=np.asarray(arm.lower), upper=np.asarray(arm.upper), partial=True)
-            if lift is not None and len(lift) > 1:
-                again = plan_joint_path(lift[-1], goal_q, checker.is_valid, arm.lower, arm.upper, "RRTConnect",
-                                        cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
-                                        max_checks=cfg.max_checks)
-                checks += again.checks
-                if again.ok and again.path is not None:
-                    path = np.vstack([lift, np.asarray(again.path)[1:]])
+        path: FloatArray | None = None
+        checks = 0
+        # a stow retried from where the last one failed or was blocked leaves straight up first:
+        # what stopped it is not in the robot's knowledge (measured in apt-1 seed 0 at 9f88609: a
+        # garment held by a truncated box, pressed between the dining table and the shoulder,
+        # blocked 8 stows in a row from the same configuration, each back out and re-plan)
+        retry = self._failures_from(q0) > 0
+        if retry:
+            path, checks = self._via_lift(q0, goal_q, leave, checker)
+        out = None
+        if path is None:
+            out = plan_joint_path(q0, goal_q, leave, arm.lower, arm.upper, "RRTConnect", cfg.time_limit_s,
+                                  cfg.resolution, cfg.check_resolution, cfg.seed, max_checks=cfg.max_checks)
+            checks += out.checks
+            path = out.path if out.ok else None
+            if path is None and out.status != "invalid start" and not retry:
+                # a hand low among things (just after a put-back on the floor) leaves a narrow way
+                # out, which the sampling planner misses (measured in apt-1 seed 0 at 088057a: 14
+                # stows from the floor, each out of checks): straight up first, then plan from there
+                path, more = self._via_lift(q0, goal_q, leave, checker)
+                checks += more
         if path is None:
             self._plan_failed(q0)
+            assert out is not None
             reason = out.reason if out.reason is not None else FailureReason.PLANNING_TIMEOUT
             return SkillResult.failure(reason, f"no arm path to the carry configuration ({out.status})",
                                        checks=checks)
@@ -292,6 +299,24 @@ class StowSkill(SkillBase):
         self._checks = checks
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=checks)
+
+    def _via_lift(self, q0: FloatArray, goal_q: FloatArray, leave: Callable[[FloatArray], bool],
+                  checker: ArmCollisionChecker) -> tuple[FloatArray | None, int]:
+        """(path or None, validity checks spent): the palm straight up first, then a plan to ``goal_q``.
+
+        Up to ``lift_m``, as far as ``leave`` allows; None when there is no lift or no plan from its top.
+        """
+        cfg, arm = self.config, self.robot.arm
+        lift = straight_line_ik(q0, self.arm_model.base2hand(q0), np.array([0.0, 0.0, 1.0]), cfg.lift_m,
+                                leave, lower=np.asarray(arm.lower), upper=np.asarray(arm.upper), partial=True)
+        if lift is None or len(lift) < 2:
+            return None, 0
+        again = plan_joint_path(lift[-1], goal_q, checker.is_valid, arm.lower, arm.upper, "RRTConnect",
+                                cfg.time_limit_s, cfg.resolution, cfg.check_resolution, cfg.seed,
+                                max_checks=cfg.max_checks)
+        if not again.ok or again.path is None:
+            return None, again.checks
+        return np.vstack([lift, np.asarray(again.path)[1:]]), again.checks
 
     def _follow(self, path: FloatArray, velocity_scale: float) -> None:
         cfg, arm = self.config, self.robot.arm

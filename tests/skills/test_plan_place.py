@@ -477,6 +477,28 @@ def test_a_stow_blocked_on_the_way_backs_out_to_where_it_started():
     assert np.allclose(robot.arm.target, robot.arm.q)
 
 
+def test_a_stow_retried_from_where_one_was_blocked_goes_straight_up_first():
+    from skills.stow import StowGoal
+    robot = FakeRobot()
+    q0 = robot.arm.q.copy()
+    from worlds.bullet.polar import HOME_Q
+    d = np.asarray(HOME_Q) - q0
+    robot.arm.wall = lambda q: float(np.dot(q - q0, d)) > 0.3 * float(np.dot(d, d))   # unknown to the robot
+    skill, res = _stow(robot)
+    assert res.reason is FailureReason.COLLISION and res.data["backed_out"] is True, res.message
+    robot.arm.wall = None   # what blocked it has gone (or the lift took the arm clear of it)
+    p0 = MODEL.base2hand(robot.arm.q)[:3, 3]
+    trail = []
+    step = robot.arm.step
+    robot.arm.step = lambda: (step(), trail.append(MODEL.base2hand(robot.arm.q)[:3, 3]))
+    skill.start(StowGoal())
+    res = _run(skill)
+    assert res.ok and res.data["moved"], res.message
+    rise = [p for p in trail if p[2] < p0[2] + 0.09]     # the palm goes up over where it was
+    assert len(rise) > 10 and max(float(np.linalg.norm(p[:2] - p0[:2])) for p in rise) < 0.03
+    assert max(p[2] for p in trail) > p0[2] + 0.09
+
+
 def test_a_stow_retried_from_where_it_failed_draws_another_carry_ik_seed():
     from skills.stow import StowGoal, StowSkill
     robot = FakeRobot()
