@@ -502,6 +502,12 @@ class NavigateSkill(SkillBase):
                         self.stats["place_q"] = [round(float(v), 6) for v in last[1]]
             if found is None:
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
+                if len(pockets):
+                    # the poses that reach it lie about ones the planner found no path to (measured
+                    # in apt-1 seed 0 at f7dadab: each of 16 such failures had every free candidate
+                    # with IK, all within unreachable_radius of 1-3 timed-out goals)
+                    where += f"; no base path to {len(pockets)} of them, the others near those"
+                    self.stats["no_path_poses"] = [p.round(3).tolist() for p in pockets]
                 return SkillResult.failure(FailureReason.UNREACHABLE,
                                            f"no free base pose reaches {point.round(2)}{where}", **self.stats)
             if reach is not None and not here_taken and not reach.place_reachable(np.asarray(found, dtype=np.float64)):

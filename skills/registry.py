@@ -23,7 +23,7 @@ Nothing here touches the simulator: the robot is used through :mod:`worlds.robot
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -80,6 +80,9 @@ class TidyState:
         place_seed: (7,) the IK solution of the place pose the last navigation chose its base
             pose by (NavigateSkill's ``place_q``), for the plan to start from; None after any
             other navigation.
+        no_path_poses: (x, y, yaw) base poses the navigation's planner found no path to since
+            an object was last put down (placed or put back: the floor changed); the strategy's
+            reach test does not stand the base near them (:func:`near_no_path`).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -92,6 +95,24 @@ class TidyState:
     grasped: str | None = None
     unreachable_at: dict[str, list[FloatArray]] = field(default_factory=dict)
     place_seed: FloatArray | None = None
+    no_path_poses: list[FloatArray] = field(default_factory=list)
+
+
+def near_no_path(poses: Sequence[FloatArray], radius: float) -> Callable[[Sequence[float]], bool]:
+    """``(x, y, yaw) -> bool``: the base pose lies within ``radius`` (m, horizontal) of one of ``poses``.
+
+    The navigation excludes such poses once its planner found no path to one of them (its
+    ``unreachable_radius``); the strategy's reach test must too, or it keeps choosing the
+    placements only they reach (measured in apt-1 seed 0 at f7dadab: 61 navigations to a held
+    object's placement failed so, on the far side of the dining table and in the kitchen
+    cabinet, one placement after another).
+    """
+    P = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+
+    def near(pose: Sequence[float]) -> bool:
+        return bool(len(P)) and bool(np.any(np.hypot(P[:, 0] - float(pose[0]), P[:, 1] - float(pose[1])) < radius))
+
+    return near
 
 
 def remembered_unreachable(state: TidyState) -> FloatArray:
@@ -293,12 +314,15 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         stay, fmap = clear_of_base(footprint, stay, world2base, 0.0, nav.planner.plan_extra_margin)
         if fmap is None:
             fmap = footprint.with_obstacles(stay, 0.0) if stay else footprint
-        connected = None
+        connected: Callable[[tuple[float, float, float]], bool] | None = None
         if nav.connectivity is not None:
             # from where the base stands now, the navigation's next start (about 0.3-0.9 s a build)
             lattice = Reachable(fmap, se2_of(world2base), nav.planner.plan_extra_margin - nav.connectivity.slack,
                                 nav.connectivity)
             connected = lattice.place_reachable
+            if st.no_path_poses:
+                blocked = near_no_path(st.no_path_poses, nav.unreachable_radius)
+                connected = lambda pose: lattice.place_reachable(pose) and not blocked(pose)  # noqa: E731
         reach = PointReachability(fmap, table, nav.reach, connected=connected)
         known = remembered_unreachable(st)
         if not len(known) or cfg.unreachable_memory_m <= 0:
@@ -425,6 +449,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return res
 
     def on_place(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok:
+            st.no_path_poses.clear()   # the floor has changed: a way may have opened
         if res.ok and goal.placement.world2obj is not None:
             _move_object(K.objects[goal.object_id], goal.placement.world2obj)
             K.objects[goal.object_id].support = goal.placement.support_id or goal.placement.area_id
@@ -436,6 +462,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         return res
 
     def on_put_back(goal: Any, res: SkillResult) -> SkillResult:
+        if res.ok:
+            st.no_path_poses.clear()
         if res.ok and res.data.get("world2obj") is not None and goal.object_id in K.objects:
             _move_object(K.objects[goal.object_id], res.data["world2obj"])
             st.events.append(f"{goal.object_id}: put back at {res.data.get('where')}")
@@ -606,6 +634,8 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         if (res.reason == FailureReason.UNREACHABLE and goal.world2obj is not None and goal.target is not None
                 and st.grasped is not None and robot.hand.state().holding):
             st.unreachable_at.setdefault(st.grasped, []).append(np.asarray(goal.target, dtype=np.float64))
+        if res.reason == FailureReason.UNREACHABLE:
+            st.no_path_poses.extend(np.asarray(p, dtype=np.float64) for p in res.data.get("no_path_poses", ()))
         return res
 
     put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,

@@ -454,6 +454,21 @@ def test_a_base_pose_walled_in_from_the_robot_is_given_up_for_the_next_one() -> 
     assert not res.ok and "no base path (timeout)" in res.message
 
 
+def test_a_point_reached_only_from_about_a_pose_with_no_path_says_so_and_names_the_pose() -> None:
+    # a point inside the closed pocket: its free candidates all lie inside, within the
+    # unreachable radius of the first one the planner spent its budget on
+    fm, (x0, x1, y0, y1) = _pocket_map(), _POCKET
+    robot = FakeRobot((-2.0, 0.8, 0.0))
+    cfg = NavigateConfig(connectivity=None)
+    cfg.planner.max_checks = 4000
+    nav = NavigateSkill(robot, fm, _Localiser(robot), config=cfg)  # type: ignore[arg-type]
+    nav.start(NavigateGoal(target=(-0.85, 0.5, 0.8)))
+    res = _run(nav)
+    assert res.reason is FailureReason.UNREACHABLE and "no base path to 1 of them" in res.message, res.message
+    (p,) = res.data["no_path_poses"]
+    assert x0 < p[0] < x1 and y0 < p[1] < y1 and np.allclose(robot.base.true, (-2.0, 0.8, 0.0))
+
+
 _POCKET = (-1.4, -0.3, 0.1, 1.5)   # a closed pocket's inside: x0, x1, y0, y1
 
 

@@ -159,6 +159,31 @@ def test_a_point_reachable_only_from_a_walled_off_part_of_the_room_is_not_reacha
     assert PointReachability(fmap, _table(0.85), nav.reach, connected=east.place_reachable)(point).tolist() == [True]
 
 
+def test_a_point_reachable_only_from_near_poses_the_planner_found_no_path_to_is_not_reachable() -> None:
+    from skills.navigate import NavigateConfig  # noqa: PLC0415
+    from skills.registry import near_no_path  # noqa: PLC0415
+
+    blocked = near_no_path([np.array([0.0, 1.1, -np.pi / 2])], 0.3)
+    assert blocked((0.1, 1.2, 0.0)) and not blocked((0.0, 1.6, 0.0)) and not near_no_path([], 0.3)((0, 0, 0))
+    # a 1 m table against a wall at y = -0.6, in a 1.1 m wide alcove 1.7 m deep: its north
+    # edge's middle is reached only by the ring's poses in the alcove, 0.55-0.85 m north of it
+    pieces = [(Shape((box((1.0, 1.0, 0.7), at=(0.0, 0.0, 0.35)),)), np.eye(4)),
+              (Shape((box((4.0, 0.1, 1.0), at=(0.0, -0.55, 0.5)),)), np.eye(4)),
+              (Shape((box((0.1, 1.7, 1.0), at=(0.6, 0.35, 0.5)),)), np.eye(4)),
+              (Shape((box((0.1, 1.7, 1.0), at=(-0.6, 0.35, 0.5)),)), np.eye(4))]
+    fmap = FootprintMap.from_geometry(pieces, np.array([[-3.0, -3.0], [3.0, 3.0]]))
+    nav = NavigateConfig()
+    point = np.array([[0.0, 0.45, 0.75]])
+    assert PointReachability(fmap, _table(0.85), nav.reach)(point).tolist() == [True]
+    # the planner found no path to a pose just north of it (the navigation then rules out every
+    # pose within its unreachable_radius): the reach test rules them out too
+    near = near_no_path([np.array([-0.15, 1.15, -np.pi / 2]), np.array([0.15, 1.15, -np.pi / 2])],
+                        nav.unreachable_radius)
+    far = near_no_path([np.array([0.0, 2.5, -np.pi / 2])], nav.unreachable_radius)
+    assert PointReachability(fmap, _table(0.85), nav.reach, connected=lambda q: not near(q))(point).tolist() == [False]
+    assert PointReachability(fmap, _table(0.85), nav.reach, connected=lambda q: not far(q))(point).tolist() == [True]
+
+
 def test_clear_of_base_drops_the_objects_under_the_base_and_keeps_the_rest(block_map: FootprintMap) -> None:
     from skills.navigation.footprint import clear_of_base  # noqa: PLC0415
     from skills.navigation.reach import se2_matrix  # noqa: PLC0415
