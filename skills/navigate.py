@@ -504,8 +504,8 @@ class NavigateSkill(SkillBase):
                 where = "" if reach is None else f" from here ({reach.fraction():.0%} of the free floor reachable)"
                 if len(pockets):
                     # the poses that reach it lie about ones the planner found no path to (measured
-                    # in apt-1 seed 0 at f7dadab: each of 16 such failures had every free candidate
-                    # with IK, all within unreachable_radius of 1-3 timed-out goals)
+                    # in a replay of apt-1 seed 0 at 9059cbb: in each of the 16 such failures printed,
+                    # every free candidate had IK, all within unreachable_radius of 1-3 timed-out goals)
                     where += f"; no base path to {len(pockets)} of them, the others near those"
                     self.stats["no_path_poses"] = [p.round(3).tolist() for p in pockets]
                 return SkillResult.failure(FailureReason.UNREACHABLE,

@@ -336,7 +336,7 @@ def crop_whole_object(points_world: FloatArray, centre: FloatArray, radius: floa
     An object kept within ``edge`` of the cylinder's wall goes on beyond it: the crop cut it.
     Why: a garment 1.07 m long lying on the floor, re-detected from the close view in a 0.25 m
     cylinder, became a 0.25 x 0.24 m box; the arm stowed it over the base by that box and was
-    blocked with the real one pressed on the base, five times in a row (apt-1 seed 0 at 9f88609:
+    blocked with the real one pressed on the base (a replay of apt-1 seed 0 at 9f88609:
     pybullet's contacts of clothes-05 with the base link, the believed box clear of it).
 
     Args:
