@@ -115,6 +115,21 @@ def near_no_path(poses: Sequence[FloatArray], radius: float) -> Callable[[Sequen
     return near
 
 
+def remember_no_path(state: TidyState, res: SkillResult) -> None:
+    """Keep the poses an ``unreachable`` navigation found no base path to (its ``no_path_poses``)."""
+    if res.reason == FailureReason.UNREACHABLE:
+        state.no_path_poses.extend(np.asarray(p, dtype=np.float64) for p in res.data.get("no_path_poses", ()))
+
+
+def clear_of_no_path(connected: Callable[[tuple[float, float, float]], bool], state: TidyState,
+                     radius: float) -> Callable[[tuple[float, float, float]], bool]:
+    """``connected``, less the base poses within ``radius`` of the remembered no-path poses (:func:`near_no_path`)."""
+    if not state.no_path_poses:
+        return connected
+    blocked = near_no_path(state.no_path_poses, radius)
+    return lambda pose: connected(pose) and not blocked(pose)
+
+
 def remembered_unreachable(state: TidyState) -> FloatArray:
     """(K, 3) world points the navigation found no base pose for, while holding any object.
 
@@ -319,10 +334,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             # from where the base stands now, the navigation's next start (about 0.3-0.9 s a build)
             lattice = Reachable(fmap, se2_of(world2base), nav.planner.plan_extra_margin - nav.connectivity.slack,
                                 nav.connectivity)
-            connected = lattice.place_reachable
-            if st.no_path_poses:
-                blocked = near_no_path(st.no_path_poses, nav.unreachable_radius)
-                connected = lambda pose: lattice.place_reachable(pose) and not blocked(pose)  # noqa: E731
+            connected = clear_of_no_path(lattice.place_reachable, st, nav.unreachable_radius)
         reach = PointReachability(fmap, table, nav.reach, connected=connected)
         known = remembered_unreachable(st)
         if not len(known) or cfg.unreachable_memory_m <= 0:
@@ -634,8 +646,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         if (res.reason == FailureReason.UNREACHABLE and goal.world2obj is not None and goal.target is not None
                 and st.grasped is not None and robot.hand.state().holding):
             st.unreachable_at.setdefault(st.grasped, []).append(np.asarray(goal.target, dtype=np.float64))
-        if res.reason == FailureReason.UNREACHABLE:
-            st.no_path_poses.extend(np.asarray(p, dtype=np.float64) for p in res.data.get("no_path_poses", ()))
+        remember_no_path(st, res)
         return res
 
     put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,

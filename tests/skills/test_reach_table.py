@@ -184,6 +184,24 @@ def test_a_point_reachable_only_from_near_poses_the_planner_found_no_path_to_is_
     assert PointReachability(fmap, _table(0.85), nav.reach, connected=lambda q: not far(q))(point).tolist() == [True]
 
 
+def test_no_path_poses_are_kept_from_unreachable_navigations_and_ruled_out_until_forgotten() -> None:
+    from skills.registry import TidyState, clear_of_no_path, remember_no_path  # noqa: PLC0415
+    from skills.result import FailureReason, SkillResult  # noqa: PLC0415
+
+    st = TidyState()
+    anywhere = lambda pose: True   # noqa: E731
+    assert clear_of_no_path(anywhere, st, 0.3) is anywhere   # nothing remembered: the lattice's answer
+    remember_no_path(st, SkillResult.failure(FailureReason.PLANNING_TIMEOUT, "no path", no_path_poses=[[9, 9, 0]]))
+    remember_no_path(st, SkillResult.success("at goal", no_path_poses=[[9, 9, 0]]))
+    assert st.no_path_poses == []   # only an unreachable navigation's poses count
+    remember_no_path(st, SkillResult.failure(FailureReason.UNREACHABLE, "no free base pose reaches ...",
+                                             no_path_poses=[[1.0, 2.0, 0.5], [1.2, 2.0, 0.5]]))
+    test = clear_of_no_path(anywhere, st, 0.3)
+    assert not test((1.1, 2.25, 0.0)) and test((1.1, 2.35, 0.0)) and test((3.0, 0.0, 0.0))
+    st.no_path_poses.clear()   # what a place or a put-back does (the floor changed)
+    assert clear_of_no_path(anywhere, st, 0.3)((1.1, 2.25, 0.0))
+
+
 def test_clear_of_base_drops_the_objects_under_the_base_and_keeps_the_rest(block_map: FootprintMap) -> None:
     from skills.navigation.footprint import clear_of_base  # noqa: PLC0415
     from skills.navigation.reach import se2_matrix  # noqa: PLC0415
