@@ -42,7 +42,7 @@ from skills.navigation.connectivity import ConnectivityConfig, Reachable
 from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap, clear_of_base
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
-from skills.navigation.reach import ReachConfig, se2_matrix, se2_of, select_base_pose
+from skills.navigation.reach import ReachConfig, near_no_path, se2_matrix, se2_of, select_base_pose
 from skills.navigation.reach_table import ReachTable, topdown_targets
 from skills.navigation.sight import SelfOcclusion
 from skills.result import FailureReason, SkillResult
@@ -450,10 +450,10 @@ class NavigateSkill(SkillBase):
                     (np.abs(wrap(avoid[:, 2] - p[2])) < cfg.avoid_yaw)
                 return not bool(np.any(near))
 
+            walled = near_no_path(pockets, cfg.unreachable_radius)
+
             def fresh_and_reaches(world2base: FloatArray) -> bool:
-                p = se2_of(world2base)
-                walled = np.hypot(*(pockets[:, :2] - p[:2]).T) < cfg.unreachable_radius
-                return fresh(world2base) and not bool(np.any(walled)) and reaches(world2base)
+                return fresh(world2base) and not walled(se2_of(world2base)) and reaches(world2base)
 
             sight = None
             if cfg.see_target:   # the arm is stowed by now: as it will be while the head looks

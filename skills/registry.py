@@ -23,7 +23,7 @@ Nothing here touches the simulator: the robot is used through :mod:`worlds.robot
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -42,7 +42,7 @@ from skills.localise import LocaliseSkill
 from skills.navigate import NavigateConfig, NavigateSkill
 from skills.navigation.connectivity import Reachable
 from skills.navigation.footprint import FootprintMap, clear_of_base
-from skills.navigation.reach import se2_of
+from skills.navigation.reach import near_no_path, se2_of
 from skills.navigation.reach_table import ExcludingReachability, PointReachability, ReachTable, load_reach_table
 from skills.perceive import PerceiveObjectSkill
 from skills.perception.clouds import nearest_distances, upright_box_pose
@@ -82,7 +82,7 @@ class TidyState:
             other navigation.
         no_path_poses: (x, y, yaw) base poses the navigation's planner found no path to since
             an object was last put down (placed or put back: the floor changed); the strategy's
-            reach test does not stand the base near them (:func:`near_no_path`).
+            reach test does not stand the base near them (:func:`clear_of_no_path`).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -98,23 +98,6 @@ class TidyState:
     no_path_poses: list[FloatArray] = field(default_factory=list)
 
 
-def near_no_path(poses: Sequence[FloatArray], radius: float) -> Callable[[Sequence[float]], bool]:
-    """``(x, y, yaw) -> bool``: the base pose lies within ``radius`` (m, horizontal) of one of ``poses``.
-
-    The navigation excludes such poses once its planner found no path to one of them (its
-    ``unreachable_radius``); the strategy's reach test must too, or it keeps choosing the
-    placements only they reach (measured in apt-1 seed 0 at f7dadab: 61 navigations to a held
-    object's placement failed so, on the far side of the dining table and in the kitchen
-    cabinet, one placement after another).
-    """
-    P = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
-
-    def near(pose: Sequence[float]) -> bool:
-        return bool(len(P)) and bool(np.any(np.hypot(P[:, 0] - float(pose[0]), P[:, 1] - float(pose[1])) < radius))
-
-    return near
-
-
 def remember_no_path(state: TidyState, res: SkillResult) -> None:
     """Keep the poses an ``unreachable`` navigation found no base path to (its ``no_path_poses``)."""
     if res.reason == FailureReason.UNREACHABLE:
@@ -123,7 +106,14 @@ def remember_no_path(state: TidyState, res: SkillResult) -> None:
 
 def clear_of_no_path(connected: Callable[[tuple[float, float, float]], bool], state: TidyState,
                      radius: float) -> Callable[[tuple[float, float, float]], bool]:
-    """``connected``, less the base poses within ``radius`` of the remembered no-path poses (:func:`near_no_path`)."""
+    """``connected``, less the base poses within ``radius`` of the remembered no-path poses.
+
+    The navigation rules those poses out once its planner found no path to one of them (its
+    ``unreachable_radius``, :func:`skills.navigation.reach.near_no_path`); the strategy's reach
+    test must too, or it keeps choosing the placements only they reach (measured in apt-1 seed
+    0 at f7dadab: 61 navigations to a held object's placement failed so, on the far side of the
+    dining table and in the kitchen cabinet, one placement after another).
+    """
     if not state.no_path_poses:
         return connected
     blocked = near_no_path(state.no_path_poses, radius)

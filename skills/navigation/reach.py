@@ -10,7 +10,7 @@ in the candidate base frame by the caller) until one passes.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -101,6 +101,21 @@ def select_base_pose(target_xy: FloatsLike, fmap: FootprintMap, current: FloatsL
     return None, checks
 
 
+def near_no_path(poses: Sequence[FloatArray] | FloatArray,
+                 radius: float) -> Callable[[Sequence[float] | FloatArray], bool]:
+    """``(x, y, yaw) -> bool``: the base pose lies within ``radius`` (m, horizontal) of one of ``poses`` (K, 3).
+
+    The base poses near one the planner found no path to (the navigation's pockets, and the
+    strategy's memory of them) stand behind the same narrow way: they are ruled out together.
+    """
+    P = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+
+    def near(pose: Sequence[float] | FloatArray) -> bool:
+        return bool(len(P)) and bool(np.any(np.hypot(P[:, 0] - float(pose[0]), P[:, 1] - float(pose[1])) < radius))
+
+    return near
+
+
 def se2_matrix(pose: FloatsLike) -> FloatArray:
     """(4, 4) world2base of an (x, y, yaw) pose."""
     x, y, yaw = (float(v) for v in pose)
@@ -116,4 +131,4 @@ def se2_of(T: FloatArray) -> FloatArray:
     return np.array([T[0, 3], T[1, 3], yaw_of(T)])
 
 
-__all__ = ["ReachConfig", "candidate_poses", "se2_matrix", "se2_of", "select_base_pose"]
+__all__ = ["ReachConfig", "candidate_poses", "near_no_path", "se2_matrix", "se2_of", "select_base_pose"]

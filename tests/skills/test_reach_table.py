@@ -161,7 +161,7 @@ def test_a_point_reachable_only_from_a_walled_off_part_of_the_room_is_not_reacha
 
 def test_a_point_reachable_only_from_near_poses_the_planner_found_no_path_to_is_not_reachable() -> None:
     from skills.navigate import NavigateConfig  # noqa: PLC0415
-    from skills.registry import near_no_path  # noqa: PLC0415
+    from skills.navigation.reach import near_no_path  # noqa: PLC0415
 
     blocked = near_no_path([np.array([0.0, 1.1, -np.pi / 2])], 0.3)
     assert blocked((0.1, 1.2, 0.0)) and not blocked((0.0, 1.6, 0.0)) and not near_no_path([], 0.3)((0, 0, 0))
