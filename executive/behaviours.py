@@ -352,6 +352,56 @@ class UnhandledObjects(_Condition):
         return Status.SUCCESS if ok else Status.FAILURE
 
 
+class SeenSinceQueue(_Condition):
+    """SUCCESS when some perceived object is neither queued nor handled (seen since the queue was built)."""
+
+    reads = (keys.SCENE_OBJECTS, keys.OUTCOMES, keys.QUEUE)
+
+    def check(self) -> bool:  # noqa: D102
+        queued = set(self.bb.get(keys.QUEUE) or ())
+        new = [o for o in unhandled_objects(self.bb.get(keys.SCENE_OBJECTS), self.bb.get(keys.OUTCOMES))
+               if o not in queued]
+        self.feedback_message = f"{len(new)} objects seen since the queue was built"
+        return bool(new)
+
+    def update(self) -> Status:  # noqa: D102
+        return Status.SUCCESS if self.check() else Status.FAILURE
+
+
+def placed_count(outcomes: Mapping[str, Any] | None) -> int:
+    """How many objects the record says were placed."""
+    return sum(1 for e in (outcomes or {}).values() if isinstance(e, Mapping) and e.get("status") == "placed")
+
+
+class LookDue(_Condition):
+    """SUCCESS once ``every`` objects have been placed since the loop last looked again (:class:`MarkLook`)."""
+
+    reads = (keys.OUTCOMES, keys.LOOK_MARK)
+
+    def __init__(self, name: str, every: int) -> None:
+        if every < 1:
+            raise ValueError(f"LookDue: every must be >= 1, got {every}")
+        super().__init__(name)
+        self.every = every
+
+    def check(self) -> bool:  # noqa: D102
+        return placed_count(self.bb.get(keys.OUTCOMES)) - int(self.bb.get(keys.LOOK_MARK, 0) or 0) >= self.every
+
+
+class MarkLook(py_trees.behaviour.Behaviour):
+    """Note how many objects are placed now: the next look between objects waits for ``every`` more; SUCCESS."""
+
+    def __init__(self, name: str = "MarkLook") -> None:
+        super().__init__(name=name)
+        self.bb = _Client(self, reads=[keys.OUTCOMES], writes=[keys.LOOK_MARK])
+
+    def update(self) -> Status:  # noqa: D102
+        n = placed_count(self.bb.get(keys.OUTCOMES))
+        self.bb.set(keys.LOOK_MARK, n)
+        self.feedback_message = f"{n} placed"
+        return Status.SUCCESS
+
+
 class CheckFlag(py_trees.behaviour.Behaviour):
     """SUCCESS iff the boolean at ``key`` is set and true."""
 
@@ -468,7 +518,7 @@ class InitialiseMission(py_trees.behaviour.Behaviour):
         keys.HOLDING: lambda: None, keys.ORIGIN: lambda: None, keys.QUEUE: list, keys.PLACEMENTS: dict,
         keys.FULL_AREAS: set, keys.REJECTED: set, keys.OUTCOMES: dict, keys.RECOVERIES: dict,
         keys.FAILURE_LOG: list, keys.LAST_FAILURE: lambda: None, keys.CURRENT_PLACEMENT: lambda: None,
-        keys.SURVEY_LOOKS: lambda: 0,
+        keys.SURVEY_LOOKS: lambda: 0, keys.LOOK_MARK: lambda: 0,
     }
 
     def __init__(self, name: str = "InitialiseMission") -> None:

@@ -42,6 +42,9 @@ SURVEY_VIEW = "/tidy/scene/survey_view"
 #: Writers: InitialiseMission and ResetSurveyLooks (each tidy round's survey), CountSurveyLook.
 #: Readers: "LooksLeft?".
 SURVEY_LOOKS = "/tidy/scene/survey_looks"
+#: int: objects placed when the object loop last looked again between objects (or found no
+#: view worth it). Writers: InitialiseMission, MarkLook. Readers: "LookDue?".
+LOOK_MARK = "/tidy/scene/look_mark"
 #: dict[str, list[Placement]]: ranked candidates per object. Writers: SkillActions on
 #: infer_strategy (merge). Readers: BuildQueue, SelectPlacement.
 PLACEMENTS = "/tidy/strategy/placements"
@@ -87,8 +90,8 @@ ORIGIN = "/tidy/robot/origin"
 
 # -- the record ------------------------------------------------------------------------------
 #: dict[str, dict]: per-object outcome {status, reason, attempts, placement, message}.
-#: Writers: RecordOutcome. Readers: Runner (metrics); "NewObjects?", "InferNewObjects" and
-#: BuildQueue (a tidy round's objects are those without one).
+#: Writers: RecordOutcome. Readers: Runner (metrics); "NewObjects?", "SeenSinceQueue?",
+#: "InferNewObjects", BuildQueue (a tidy round's objects are those without one), "LookDue?" and MarkLook.
 OUTCOMES = "/tidy/record/outcomes"
 #: dict[str, int]: recoveries by kind. Writer: CountRecovery. Readers: Runner.
 RECOVERIES = "/tidy/record/recoveries"

@@ -54,7 +54,9 @@ from executive.behaviours import (
     GoalFn,
     InitialiseMission,
     IsHolding,
+    LookDue,
     MarkAreaFull,
+    MarkLook,
     MoreExpected,
     NotHolding,
     OnFailure,
@@ -65,6 +67,7 @@ from executive.behaviours import (
     ResetSurveyLooks,
     ResultFn,
     RetryUnless,
+    SeenSinceQueue,
     SelectPlacement,
     SkillAction,
     SkillTimeout,
@@ -119,6 +122,10 @@ class TreeConfig(BaseModel):
     survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
     survey_skips: int = Field(default=4, ge=0, description="views the robot could not drive to, beyond survey_views, "
                                                            "before the survey ends")
+    look_every: int = Field(default=4, ge=0, description="between objects, once this many more are placed: look "
+                            "from one more view if one shows look_min_gain_cells unseen floor cells (0: never)")
+    look_min_gain_cells: int = Field(default=16, ge=1, description="unseen floor cells (0.25 m) a view between "
+                                     "objects must show")
     tidy_rounds: int = Field(default=2, ge=0, description="once the queue is handled: survey again and tidy the "
                              "objects seen since, up to this many times (0: none; no survey, no rounds)")
     infer_tries: int = Field(default=2, ge=1)
@@ -281,6 +288,19 @@ def _view_goal(v: Mapping[str, Any]) -> NavigateGoal:
     return NavigateGoal(world2base_target=se2_matrix(v[keys.SURVEY_VIEW]))
 
 
+def _next_view(cfg: TreeConfig | None, name: str, min_gain_cells: int | None = None) -> Behaviour:
+    return skill_action(cfg, name, "next_view", lambda v: NextViewGoal(min_gain_cells=min_gain_cells),
+                        writes=(keys.SURVEY_VIEW,), on_result=lambda r, v: {keys.SURVEY_VIEW: r.data.get("view")})
+
+
+def _look_from_view(cfg: TreeConfig | None, name: str, suffix: str = "") -> Behaviour:
+    """Drive to :data:`keys.SURVEY_VIEW` (stowed), re-localise there and segment the room again."""
+    return Sequence(name, memory=True, children=[
+        skill_action(cfg, f"NavigateToView{suffix}", "navigate", _view_goal, reads=(keys.SURVEY_VIEW,), hand=True),
+        skill_action(cfg, f"LocaliseAtView{suffix}", "localise", lambda v: LocaliseGoal()),
+        _segment_action(cfg, f"SegmentFromView{suffix}")])
+
+
 def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
     """Look again from up to ``survey_views`` other base poses (next-best views), then SUCCESS.
 
@@ -294,19 +314,38 @@ def create_survey(cfg: TreeConfig | None = None) -> Behaviour:
     path", ended the survey with 14 of 51 objects perceived).
     """
     c = _cfg(cfg)
-    view = skill_action(cfg, "NextView", "next_view", lambda v: NextViewGoal(), writes=(keys.SURVEY_VIEW,),
-                        on_result=lambda r, v: {keys.SURVEY_VIEW: r.data.get("view")})
-    look = Sequence("LookFromView", memory=True, children=[
-        skill_action(cfg, "NavigateToView", "navigate", _view_goal, reads=(keys.SURVEY_VIEW,), hand=True),
-        skill_action(cfg, "LocaliseAtView", "localise", lambda v: LocaliseGoal()),
-        _segment_action(cfg, "SegmentFromView"), CountSurveyLook("CountSurveyLook")])
+    look = Sequence("LookFromView", memory=True, children=[_look_from_view(cfg, "DriveAndSegment"),
+                                                           CountSurveyLook("CountSurveyLook")])
     step = Sequence("SurveyStep", memory=True, children=[
-        MoreExpected("MoreExpected?"), SurveyLooksLeft("LooksLeft?", c.survey_views), view,
+        MoreExpected("MoreExpected?"), SurveyLooksLeft("LooksLeft?", c.survey_views), _next_view(cfg, "NextView"),
         CheckFlag("ViewLeft?", keys.SURVEY_VIEW),
         Selector("LookOrSkip", memory=True, children=[look, py_trees.behaviours.Success("SkipView")])])
     return Selector("Survey", memory=True, children=[
         py_trees.decorators.Repeat("SurveyViews", step, num_success=c.survey_views + c.survey_skips),
         py_trees.behaviours.Success("SurveyDone")])
+
+
+def create_look_between_objects(cfg: TreeConfig | None = None) -> Behaviour:
+    """Once ``look_every`` more objects are placed, look from one more view and queue what it shows; always SUCCESS.
+
+    Why: the first survey sees only the floor the base can reach among the objects seen then,
+    and the tidy rounds that look again start only once the queue is handled (measured in apt-1
+    seed 0 at a3522dd: the survey saw 36 % of the free floor, 25 % reachable; 19 of 51 objects
+    were never seen, the 1800 s budget ending with 5 of the 41 queued not attempted). Placing
+    objects opens the floor, so between objects ``next_view`` is asked for a view showing at
+    least ``look_min_gain_cells`` unseen cells (the mark moves on whether or not one is found,
+    so a room seen well enough costs one ``next_view`` call per ``look_every`` placements);
+    the objects it shows, and the queued ones, are inferred again and queued afresh, nearest
+    first from where the base stands.
+    """
+    c = _cfg(cfg)
+    look = Sequence("LookNow", memory=True, children=[
+        LookDue("LookDue?", c.look_every), MarkLook("MarkLook"), NotHolding("HandEmptyNow?"),
+        MoreExpected("MoreExpectedNow?"),
+        _next_view(cfg, "NextViewNow", c.look_min_gain_cells), CheckFlag("ViewNow?", keys.SURVEY_VIEW),
+        _look_from_view(cfg, "DriveAndSegmentNow", "Now"), SeenSinceQueue("SeenSinceQueue?"),
+        create_infer_strategy(cfg, unhandled=True), BuildQueue("RebuildQueue", unhandled=True)])
+    return Selector("MaybeLookAgain", memory=True, children=[look, py_trees.behaviours.Success("NoLookNow")])
 
 
 def create_look_at_room(cfg: TreeConfig | None = None) -> Behaviour:
@@ -574,9 +613,16 @@ def create_handle_object(cfg: TreeConfig | None = None) -> Behaviour:
 
 
 def create_object_loop(cfg: TreeConfig | None = None) -> Behaviour:
-    """Handle each queued object in turn; SUCCESS once the queue is empty with an empty hand."""
-    each = py_trees.decorators.Repeat("ForEachObject", Sequence("NextObject", memory=True, children=[
-        PopNextObject("PopNextObject"), create_handle_object(cfg)]), num_success=-1)
+    """Handle each queued object in turn; SUCCESS once the queue is empty with an empty hand.
+
+    Before each object, with ``look_every`` and ``survey_views``: :func:`create_look_between_objects`.
+    """
+    c = _cfg(cfg)
+    children: list[Behaviour] = [PopNextObject("PopNextObject"), create_handle_object(cfg)]
+    if c.look_every > 0 and c.survey_views > 0:
+        children.insert(0, create_look_between_objects(cfg))
+    each = py_trees.decorators.Repeat("ForEachObject", Sequence("NextObject", memory=True, children=children),
+                                      num_success=-1)
     return Selector("TidyObjects", memory=True, children=[
         each, Sequence("AllHandled", memory=True, children=[QueueEmpty("QueueEmpty?"), NotHolding("HandEmpty?")])])
 

@@ -91,7 +91,19 @@ class SegmentGoal:
 
 @dataclass(frozen=True)
 class NextViewGoal:
-    """Choose where to look at the room from next (a survey step after ``segment``)."""
+    """Choose where to look at the room from next (a survey step after ``segment``).
+
+    Attributes:
+        min_gain_cells: a view must show at least this many floor cells not yet seen, None:
+            the coverage grid's own ``min_gain_cells`` (a look between objects asks for more:
+            it interrupts the tidying).
+    """
+
+    min_gain_cells: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.min_gain_cells is not None and self.min_gain_cells < 1:
+            raise ValueError(f"NextViewGoal: min_gain_cells must be >= 1 or None, got {self.min_gain_cells}")
 
 
 @dataclass(frozen=True)

@@ -108,7 +108,7 @@ class NextViewSkill(SkillBase):
         # were then (tidying them may open a path to it)
         signature = _signature(pieces)
         avoid = [v for v, sig in self.offered if sig == signature]
-        view, gain = next_view(grid, target, is_free, current, avoid=avoid)
+        view, gain = next_view(grid, target, is_free, current, avoid=avoid, min_gain=self.goal.min_gain_cells)
         reachable = f"{reach.fraction():.0%} of the free floor reachable"
         if view is None:
             return SkillResult.success(f"{seen:.0%} of the free floor seen; no reachable view shows more "

@@ -123,7 +123,8 @@ def view_gain(grid: CoverageGrid, pose: Sequence[float], unseen_xy: FloatArray) 
 
 def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[tuple[float, float, float]], bool],
               current: Sequence[float],
-              avoid: Sequence[Sequence[float]] = ()) -> tuple[tuple[float, float, float] | None, int]:
+              avoid: Sequence[Sequence[float]] = (),
+              min_gain: int | None = None) -> tuple[tuple[float, float, float] | None, int]:
     """The next base pose to look from, and the unseen target cells it would cover.
 
     Args:
@@ -133,14 +134,16 @@ def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[
         current: the base pose now (x, y, yaw): driving far costs ``travel_cost`` per metre.
         avoid: base poses (x, y, yaw) offered before: like the poses looked from, none within
             ``visited_radius`` of one is offered (a view the robot could not drive to).
+        min_gain: the fewest unseen cells a view must cover, None: the grid's ``min_gain_cells``.
 
     Returns:
-        ``(pose, gain)``, pose None when no view covers ``min_gain_cells`` unseen cells.
+        ``(pose, gain)``, pose None when no view covers that many unseen cells.
     """
     c = grid.config
+    need = c.min_gain_cells if min_gain is None else int(min_gain)
     unseen = target & ~grid.seen()
     unseen_xy = grid.centres()[unseen]
-    if len(unseen_xy) < c.min_gain_cells:
+    if len(unseen_xy) < need:
         return None, 0
     lo, hi = grid.bounds[0] + c.candidate_step / 2, grid.bounds[1]
     xs, ys = np.arange(lo[0], hi[0], c.candidate_step), np.arange(lo[1], hi[1], c.candidate_step)
@@ -155,7 +158,7 @@ def next_view(grid: CoverageGrid, target: NDArray[np.bool_], is_free: Callable[[
             for yaw in yaws:
                 gain = view_gain(grid, (x, y, yaw), unseen_xy)
                 score = gain - c.travel_cost * travel
-                if gain >= c.min_gain_cells and score > best[0]:
+                if gain >= need and score > best[0]:
                     pose = (float(x), float(y), float(yaw))
                     if is_free(pose):
                         best = (score, pose, gain)

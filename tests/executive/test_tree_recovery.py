@@ -617,3 +617,41 @@ def test_a_round_after_a_given_up_object_does_not_try_it_again():
     rep, skills, world, _ = run_tidy(["a"], scripts={"grasp": [FailureReason.NO_GRASP]})
     assert rep.metrics["gave_up"] == 1 and world.held is None
     assert (skills["next_view"].starts, skills["grasp"].starts, skills["infer_strategy"].starts) == (2, 1, 1)
+
+
+def _no_view() -> SkillResult:
+    return SkillResult.success(view=None, gain=0, seen=0.4)
+
+
+def test_the_loop_looks_again_after_look_every_placements_and_queues_what_it_sees():
+    """5 objects seen first; after 2 placed a view shows a 6th, which is tidied with the rest."""
+    first = ["a", "b", "c", "d", "e"]
+    seen = [SkillResult.success(objects=first), SkillResult.success(objects=[*first, "f"])]
+    cfg = TreeConfig(look_every=2, tidy_rounds=0)
+    rep, skills, world, _ = run_tidy(first, cfg=cfg, scripts={
+        "next_view": [_no_view(), _view(1.0, 0.5), _no_view(), _no_view()], "segment": seen})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 6 and world.held is None
+    s = starts(skills)
+    # the survey's call, then one before the 3rd, the 5th and the 7th (none left) object
+    assert (s["next_view"], s["segment"], s["localise"], s["infer_strategy"]) == (4, 2, 2, 2)
+    assert [g.min_gain_cells for g in skills["next_view"].goals] == [None, 16, 16, 16]
+    assert sorted(g.object_id for g in skills["grasp"].goals) == [*first, "f"]
+    assert [g.object_id for g in skills["grasp"].goals][:2] == ["a", "b"]
+    # the re-inference covers the objects not handled yet: the 3 queued and the new one
+    assert sorted(skills["infer_strategy"].goals[1].object_ids) == ["c", "d", "e", "f"]
+
+
+def test_a_look_that_shows_nothing_new_keeps_the_queue_and_infers_nothing():
+    first = ["a", "b", "c"]
+    rep, skills, _, _ = run_tidy(first, cfg=TreeConfig(look_every=1, tidy_rounds=0), scripts={
+        "next_view": [_no_view(), _view(1.0, 0.5)]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 3
+    s = starts(skills)
+    assert (s["next_view"], s["segment"], s["infer_strategy"]) == (1 + 3, 2, 1)
+    assert [g.object_id for g in skills["grasp"].goals] == first
+
+
+def test_no_look_between_objects_when_look_every_is_zero():
+    rep, skills, _, _ = run_tidy(["a", "b", "c"], cfg=TreeConfig(look_every=0, tidy_rounds=0),
+                                 scripts={"next_view": [_no_view(), _view(1.0, 0.5)]})
+    assert rep.status == "SUCCESS" and (skills["next_view"].starts, skills["segment"].starts) == (1, 1)

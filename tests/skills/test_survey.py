@@ -102,6 +102,23 @@ def test_the_next_view_skill_offers_only_views_the_base_can_drive_to() -> None:
     assert _run(sk2, NextViewGoal()).data["view"][0] > 0.5
 
 
+def test_a_goals_min_gain_cells_asks_for_a_view_showing_more() -> None:
+    # a strip of unseen floor 1.5 m wide (about 120 cells): a view shows some of it, never 200
+    K = Knowledge(areas={}, models={}, room_size=(6.0, 5.0))
+    K.coverage = CoverageGrid(ROOM, CoverageConfig(travel_cost=0.0))
+    K.coverage.counts[K.coverage.centres()[..., 0] < 1.5] = 100
+    def skill() -> NextViewSkill:   # a fresh one each time: a skill never offers a view twice
+        return NextViewSkill(_Robot(None), K, FootprintMap.from_geometry([], ROOM))   # type: ignore[arg-type]
+
+    some = _run(skill(), NextViewGoal())
+    assert some.data["view"] is not None and K.coverage.config.min_gain_cells <= some.data["gain"] < 200
+    assert _run(skill(), NextViewGoal(min_gain_cells=200)).data["view"] is None
+    same = _run(skill(), NextViewGoal(min_gain_cells=some.data["gain"]))
+    assert same.data["view"] == some.data["view"]
+    with pytest.raises(ValueError, match="min_gain_cells"):
+        NextViewGoal(min_gain_cells=0)
+
+
 # -- segment sweeps from two poses, and the next_view skill ---------------------------------------
 @dataclass
 class _Frame:
