@@ -230,7 +230,7 @@ class GraspSkill(SkillBase):
             frame = self._still_view()
             view, colors = frame.points, frame.colors
             found = self.recognise(oid, view, colors, frame) if self.recognise is not None else False
-            if found is None:   # the close view shows it is not where it was believed
+            if found is None and not self._hidden(view):   # the close view shows it is not where it was believed
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
             if self.recognise is not None:   # the knowledge may have changed (identified, or found moved)
                 model, prior = self.model_of(oid), self.belief(oid)
@@ -240,6 +240,8 @@ class GraspSkill(SkillBase):
             if empty is not None:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid}'s place is seen empty ({empty:.0%} of it "
                                            "seen through)", seen_through=empty)
+            if found is None:   # out of sight from here: what was believed stands
+                found = False
             if found:
                 # identified from close range: grasp the library model at its registered pose
                 self.info["recognised"] = self._model.id

@@ -83,6 +83,8 @@ class TidyState:
         no_path_poses: (x, y, yaw) base poses the navigation's planner found no path to since
             an object was last put down (placed or put back: the floor changed); the strategy's
             reach test does not stand the base near them (:func:`clear_of_no_path`).
+        doubted: objects believed as a box (no model recognised) that a grasp closed on nothing
+            at or slipped from: the next close view re-detects them (:func:`redetect_reason`).
     """
 
     hand2obj: dict[str, FloatArray] = field(default_factory=dict)
@@ -96,6 +98,42 @@ class TidyState:
     unreachable_at: dict[str, list[FloatArray]] = field(default_factory=dict)
     place_seed: FloatArray | None = None
     no_path_poses: list[FloatArray] = field(default_factory=list)
+    doubted: set[str] = field(default_factory=set)
+
+
+#: failed grasps that cast doubt on a box belief: the hand went where the box was believed and
+#: found nothing to hold (measured in office-1 and office-3 seed 0 at f23a575: 15 of 24 such
+#: failures were 4-108 cm from the nearest object: a second belief of an object taken already,
+#: a standing box since knocked over, the rug's edge taken for an object)
+BOX_DOUBT_REASONS = frozenset({FailureReason.GRASP_FAILED, FailureReason.GRASP_SLIPPED})
+
+
+def doubt_box(state: TidyState, oid: str, res: SkillResult, recognised: bool) -> bool:
+    """After a grasp of ``oid``: doubt its box belief when the grasp found nothing to hold there.
+
+    A recognised model's doubt is the recognition's (it is forgotten instead). Returns whether
+    the belief is doubted now.
+    """
+    if not res.ok and not recognised and res.reason in BOX_DOUBT_REASONS:
+        state.doubted.add(oid)
+    return oid in state.doubted
+
+
+def redetect_reason(state: TidyState, oid: str, close: FloatArray, cloud: FloatArray, tol: float,
+                    min_points: int = 40) -> str | None:
+    """Why the close view's object points ``close`` (N, 3, world) replace the belief of ``oid``, else None.
+
+    ``cloud`` (M, 3, world) is the believed object's. Fewer than ``min_points`` points: never.
+    Less than half of them within ``tol`` of the cloud: it moved since it was seen. Its box
+    doubted after a failed grasp (:func:`doubt_box`): re-detected whatever the view shows.
+    """
+    if len(close) < min_points or not len(cloud):
+        return None
+    if _explained(close, cloud, tol) < 0.5:
+        return "moved since seen"
+    if oid in state.doubted:
+        return "doubted after a failed grasp"
+    return None
 
 
 def remember_no_path(state: TidyState, res: SkillResult) -> None:
@@ -228,6 +266,9 @@ class SkillSettings:
     close_recognition: CloseRecognitionConfig = field(default_factory=CloseRecognitionConfig)
     # the close view's points farther than this from the believed object cloud are not on it, m
     relocate_tol: float = 0.02
+    # a box doubted after a failed grasp with fewer of the close view's points than this near
+    # it is not there (the grasp fails object_lost before the arm moves)
+    doubted_min_points: int = 10
     # forget a close-range recognition after a grasp that failed for one of these reasons. Only
     # "closed on nothing": it disproves the recognised geometry (tidy-small seed 0: an upright
     # small bottle taken for a lying food-05, 2.7 cm off, closed on nothing 9 times in a row);
@@ -391,6 +432,9 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
         oid = goal.object_id
+        o_now = K.objects.get(oid)
+        if o_now is not None:
+            doubt_box(st, oid, res, recognised=o_now.model_id is not None)
         if not res.ok and oid in st.cluster and oid in K.objects and res.reason in cfg.doubt_recognition_after:
             # a close-range recognition the grasp disproved (measured: the book taken for book-02,
             # the bottle for food-05): forget it; the next attempt registers against the others
@@ -402,6 +446,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
             clouds.pop((oid, None), None)
         if res.ok:
             oid = goal.object_id
+            st.doubted.discard(oid)
             st.grasped = oid
             st.hand2obj[oid] = np.asarray(res.data["hand2obj"], dtype=np.float64)
             st.origin[oid] = np.asarray(res.data["world2obj"], dtype=np.float64)
@@ -586,12 +631,19 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pts, view, colors = close_view_points(robot, view, colors, o.world2obj[:3, 3], cfg.self_margin, known,
                                               cfg.relocate_tol)
         moved = False
-        if len(pts) >= 40 and len(o.cloud) and _explained(pts, o.cloud, cfg.relocate_tol) < 0.5:
+        why = redetect_reason(st, oid, pts, o.cloud, cfg.relocate_tol)
+        doubted = oid in st.doubted
+        st.doubted.discard(oid)
+        if why is None and doubted and len(pts) < cfg.doubted_min_points:
+            # a box the hand found nothing at, and the close view shows nothing there either
+            st.events.append(f"{oid}: doubted after a failed grasp, not seen again ({len(pts)} points)")
+            return None
+        if why is not None:
             # What is there now is not the object as believed: knocked over, slid off a failed
             # placement, pushed (measured in tidy-small: a bottle lying 13 cm from where it was
             # placed, a book fallen flat; every later grasp went to the old pose and closed on
             # nothing): re-detect it from this view.
-            st.events.append(f"{oid}: moved since seen: re-detected from close range at {pts.mean(axis=0).round(2)}")
+            st.events.append(f"{oid}: {why}: re-detected from close range at {pts.mean(axis=0).round(2)}")
             # the colours with the points (the segment fuses them pairwise: measured in office-1 at
             # f8a61ac, a re-detected object's 129 colours against its new cloud's points crashed it)
             o.cloud, o.colors, o.world2obj = pts, _colours_of(pts, view, colors), upright_box_pose(pts)

@@ -441,9 +441,12 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     from types import SimpleNamespace  # noqa: PLC0415
 
     robot = FakeRobot()
+    # the support under the believed place is in sight: 20 points 5 cm under its centre
+    support = np.tile([0.7, 0.0, 0.45], (20, 1))
+    view = {"points": support}
     robot.camera = SimpleNamespace(look_at=lambda p: None,  # type: ignore[attr-defined]
-                                   capture=lambda: SimpleNamespace(points=np.zeros((0, 3)),
-                                                                   colors=np.zeros((0, 3))))
+                                   capture=lambda: SimpleNamespace(points=view["points"],
+                                                                   colors=np.zeros((len(view["points"]), 3))))
     mug = get_object("mug-01")
     belief = {"mug-01": np.eye(4)}
     belief["mug-01"][:3, 3] = (0.7, 0.0, 0.5)
@@ -454,6 +457,14 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
     lost.start(GraspGoal("mug-01"))
     res = _run(lost)
     assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed
+    # the same verdict with its place out of sight (no point near it): grasped where it was believed
+    view["points"] = np.zeros((0, 3))
+    hidden = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
+                        recognise=lambda o, view, colors, frame: None)
+    hidden.start(GraspGoal("mug-01"))
+    res = _run(hidden)
+    assert res.ok and res.data["world2obj"][0, 3] == pytest.approx(0.7)
+    robot.hand.open()
 
     def moved(oid: str, view: np.ndarray, colors: np.ndarray, frame: object) -> bool:   # found 8 cm further on
         belief[oid] = belief[oid].copy()
