@@ -531,12 +531,28 @@ class InitialiseMission(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
+def _tail_of(objs: set[str], scene_supports: Mapping[str, str | None],
+             place_supports: Mapping[str, str | None]) -> set[str]:
+    """``objs`` with what must wait for them: what they rest on now, what is to be placed on them (transitively)."""
+    out, todo = set(objs), list(objs)
+    while todo:
+        o = todo.pop()
+        waits = [scene_supports.get(o), *(a for a, b in place_supports.items() if b == o)]
+        for w in waits:
+            if w is not None and w not in out:
+                out.add(w)
+                todo.append(w)
+    return out
+
+
 class BuildQueue(py_trees.behaviour.Behaviour):
     """Order the objects to tidy (:func:`feasible_order`) into :data:`keys.QUEUE`.
 
     With ``remaining=True`` it reorders the current queue (after a re-inference) instead of
     the perceived objects; with ``unhandled=True`` it queues only the perceived objects with
-    no outcome yet (a later tidy round's).
+    no outcome yet (a later tidy round's, or a look between objects'), those deferred before
+    (:class:`DeferObject`) last, with what must wait for them (:func:`_tail_of`): what is
+    around them is tidied first, as their deferral meant.
     """
 
     def __init__(self, name: str = "BuildQueue", remaining: bool = False, unhandled: bool = False) -> None:
@@ -546,14 +562,18 @@ class BuildQueue(py_trees.behaviour.Behaviour):
         self.remaining = remaining
         self.unhandled = unhandled
         self.bb = _Client(self, reads=[keys.SCENE_OBJECTS, keys.SCENE_SUPPORTS, keys.PLACEMENTS, keys.OUTCOMES,
-                                       keys.SCENE_POSITIONS, keys.SCENE_BASE_XY], writes=[keys.QUEUE])
+                                       keys.SCENE_POSITIONS, keys.SCENE_BASE_XY, keys.DEFERRED],
+                          writes=[keys.QUEUE])
 
     def update(self) -> Status:  # noqa: D102
         objs = list(self.bb.get(keys.QUEUE if self.remaining else keys.SCENE_OBJECTS, []) or [])
+        supports = self.bb.get(keys.SCENE_SUPPORTS, {}) or {}
         if self.unhandled:
             objs = unhandled_objects(objs, self.bb.get(keys.OUTCOMES))
         placements: Mapping[str, list[Placement]] = self.bb.get(keys.PLACEMENTS, {}) or {}
         place_supports = {o: (c[0].support_id if (c := placements.get(o)) else None) for o in objs}
+        last = _tail_of({o for o in (self.bb.get(keys.DEFERRED) or {}) if o in objs}, supports,
+                        place_supports) if self.unhandled else set()
         # nearest first from where the robot is, then from each object's destination: the driving
         # is most of a tidy's time (apt-1 seed 0 at 3c1da70: navigation 1286 s of 1822 s, 41 objects
         # queued in the order they were seen, 27 never attempted within the budget)
@@ -563,7 +583,9 @@ class BuildQueue(py_trees.behaviour.Behaviour):
             dest = {o: (float(c[0].world2obj[0, 3]), float(c[0].world2obj[1, 3]))
                     for o in objs if (c := placements.get(o)) and c[0].world2obj is not None}
             travel = TravelPoints(self.bb.get(keys.SCENE_BASE_XY), positions, dest)
-        order = feasible_order(objs, place_supports, self.bb.get(keys.SCENE_SUPPORTS, {}) or {}, travel)
+        order = feasible_order(objs, place_supports, supports, travel)
+        # the deferred (and what waits for them) after the others, each part in the feasible order
+        order = [o for o in order if o not in last] + [o for o in order if o in last]
         self.bb.set(keys.QUEUE, order)
         self.feedback_message = f"{len(order)} objects: {', '.join(order[:5])}{'...' if len(order) > 5 else ''}"
         return Status.SUCCESS

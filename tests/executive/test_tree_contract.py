@@ -262,3 +262,31 @@ def test_simulated_time_budget_halts_at_the_same_tick_whatever_the_wall_clock():
     assert fast.ticks == slow.ticks == 8 and log_fast == log_slow
     with pytest.raises(ValueError, match="sim_clock"):
         Runner(create_root(), skills=make_fake_skills(["mug-1"]), sim_budget_s=4.0)
+
+
+def test_a_rebuilt_queue_keeps_the_deferred_and_what_waits_for_them_last():
+    from executive.behaviours import BuildQueue, _tail_of  # noqa: PLC0415
+
+    # d was deferred; c rests on d now (c must be picked first, so it is not held back) and
+    # e's placement is on d (it waits for d); b rests on nothing deferred
+    assert _tail_of({"d"}, {"c": "d"}, {"e": "d"}) == {"d", "e"}
+    assert _tail_of({"c"}, {"c": "d"}, {}) == {"c", "d"}
+    bb = py_trees.blackboard.Client(name="t")
+    for k in (keys.SCENE_OBJECTS, keys.OUTCOMES, keys.DEFERRED, keys.SCENE_SUPPORTS, keys.PLACEMENTS,
+              keys.SCENE_POSITIONS, keys.SCENE_BASE_XY, keys.QUEUE):
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(keys.SCENE_OBJECTS, ["a", "b", "c", "d", "e", "f"])
+    bb.set(keys.OUTCOMES, {"a": {"status": "placed"}})
+    bb.set(keys.DEFERRED, {"b": 1, "a": 2})
+    bb.set(keys.SCENE_SUPPORTS, {})
+    bb.set(keys.PLACEMENTS, {})
+    bb.set(keys.SCENE_POSITIONS, {o: (float(i), 0.0) for i, o in enumerate("abcdef")})
+    bb.set(keys.SCENE_BASE_XY, (0.0, 0.0))
+    bb.set(keys.QUEUE, ["c", "d", "b"])
+    q = BuildQueue("RebuildQueue", unhandled=True)
+    q.tick_once()
+    # nearest first from the base, b (deferred, the nearest) after the others, a (placed) gone
+    assert bb.get(keys.QUEUE) == ["c", "d", "e", "f", "b"]
+    # a first queue knows no deferral: nearest first
+    BuildQueue("BuildQueue").tick_once()
+    assert bb.get(keys.QUEUE) == ["a", "b", "c", "d", "e", "f"]
