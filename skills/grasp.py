@@ -28,7 +28,8 @@ Phases (each :meth:`step` advances the simulation at most ``max_steps_per_tick``
    observed at its pick position (``confirm_view``) -> ``grasp_slipped``.
 
 SUCCESS data (:mod:`skills.goals`): ``holding``, ``world2obj`` (where it was), ``hand2obj``
-(the believed object pose in the hand), ``grasp`` (name).
+(the believed object pose in the hand), ``grasp`` (name). An ``object_lost`` from the close
+view (the place seen empty, or the object not there) carries ``place_empty=True``.
 """
 
 from __future__ import annotations
@@ -231,7 +232,8 @@ class GraspSkill(SkillBase):
             view, colors = frame.points, frame.colors
             found = self.recognise(oid, view, colors, frame) if self.recognise is not None else False
             if found is None and not self._hidden(view):   # the close view shows it is not where it was believed
-                return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed")
+                return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid} is not where it was believed",
+                                           place_empty=True)
             if self.recognise is not None:   # the knowledge may have changed (identified, or found moved)
                 model, prior = self.model_of(oid), self.belief(oid)
                 if model is not None and prior is not None:
@@ -239,7 +241,7 @@ class GraspSkill(SkillBase):
             empty = self._seen_empty(frame)
             if empty is not None:
                 return SkillResult.failure(FailureReason.OBJECT_LOST, f"{oid}'s place is seen empty ({empty:.0%} of it "
-                                           "seen through)", seen_through=empty)
+                                           "seen through)", seen_through=empty, place_empty=True)
             if found is None:   # out of sight from here: what was believed stands
                 found = False
             if found:

@@ -119,6 +119,17 @@ def doubt_box(state: TidyState, oid: str, res: SkillResult, recognised: bool) ->
     return oid in state.doubted
 
 
+def forget_lost(knowledge: Knowledge, state: TidyState, oid: str, res: SkillResult) -> bool:
+    """Forget ``oid`` when a grasp's close view saw its place empty (``place_empty``); whether it did."""
+    if res.reason != FailureReason.OBJECT_LOST or not res.data.get("place_empty") or oid not in knowledge.objects:
+        return False
+    at = knowledge.objects.pop(oid).world2obj[:3, 3]
+    state.cluster.pop(oid, None)
+    state.doubted.discard(oid)
+    state.events.append(f"{oid}: forgotten, its place at {at.round(2)} seen empty")
+    return True
+
+
 def redetect_reason(state: TidyState, oid: str, close: FloatArray, cloud: FloatArray, tol: float,
                     min_points: int = 40) -> str | None:
     """Why the close view's object points ``close`` (N, 3, world) replace the belief of ``oid``, else None.
@@ -433,6 +444,13 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
         oid = goal.object_id
         o_now = K.objects.get(oid)
+        if o_now is not None and forget_lost(K, st, oid, res):
+            # the close view saw its place empty: the belief is no obstacle and takes no room,
+            # and a later sweep that sees the object elsewhere sees a new one (measured in
+            # office-2 seed 0 at 0d6814e: an unseen pen pushed along by the base pushed 6
+            # objects 0.5-1.2 m away; their places were seen empty and their beliefs stayed)
+            clouds.pop((oid, None), None)
+            return res
         if o_now is not None:
             doubt_box(st, oid, res, recognised=o_now.model_id is not None)
         if not res.ok and oid in st.cluster and oid in K.objects and res.reason in cfg.doubt_recognition_after:

@@ -37,3 +37,23 @@ def test_the_close_view_replaces_a_doubted_belief_even_where_it_agrees() -> None
     assert redetect_reason(st, "obj-1", away, believed, tol=0.02) == "moved since seen"
     assert redetect_reason(TidyState(), "obj-1", away, believed, tol=0.02) == "moved since seen"
     assert redetect_reason(st, "obj-1", lying[:39], believed, tol=0.02) is None
+
+
+def test_an_object_whose_place_the_close_view_saw_empty_is_forgotten() -> None:
+    from skills.knowledge import Knowledge, PerceivedObject  # noqa: PLC0415
+    from skills.registry import forget_lost  # noqa: PLC0415
+
+    W = np.eye(4)
+    W[:3, 3] = (1.0, 0.5, 0.05)
+    K = Knowledge(areas={}, models={})
+    for oid in ("obj-1", "obj-2"):
+        K.objects[oid] = PerceivedObject(oid, _box_cloud((1.0, 0.5, 0.05), (0.1, 0.1, 0.1)), np.zeros((400, 3)), W)
+    st = TidyState(doubted={"obj-1"})
+    empty = SkillResult.failure(FailureReason.OBJECT_LOST, "obj-1's place is seen empty", place_empty=True)
+    assert forget_lost(K, st, "obj-1", empty)
+    assert "obj-1" not in K.objects and "obj-1" not in st.doubted and "forgotten" in st.events[-1]
+    # lost for want of a belief, or another failure: nothing is forgotten
+    assert not forget_lost(K, st, "obj-2", SkillResult.failure(FailureReason.OBJECT_LOST, "no belief about obj-2"))
+    assert not forget_lost(K, st, "obj-2", SkillResult.failure(FailureReason.GRASP_FAILED, "closed on nothing"))
+    assert not forget_lost(K, st, "obj-1", empty)   # twice: already forgotten
+    assert list(K.objects) == ["obj-2"]

@@ -456,7 +456,7 @@ def test_an_object_the_close_view_shows_elsewhere_is_lost_and_a_moved_one_is_gra
                       recognise=lambda o, view, colors, frame: None)
     lost.start(GraspGoal("mug-01"))
     res = _run(lost)
-    assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed
+    assert res.reason is FailureReason.OBJECT_LOST and not robot.hand.closed and res.data["place_empty"] is True
     # the same verdict with its place out of sight (no point near it): grasped where it was believed
     view["points"] = np.zeros((0, 3))
     hidden = GraspSkill(robot, lambda o: mug, belief.get, one,  # type: ignore[arg-type]
