@@ -122,7 +122,9 @@ class TreeConfig(BaseModel):
     survey_views: int = Field(default=4, ge=0, description="looks from other base poses after the first (0: none)")
     survey_skips: int = Field(default=4, ge=0, description="views the robot could not drive to, beyond survey_views, "
                                                            "before the survey ends")
-    look_every: int = Field(default=4, ge=0, description="between objects, once this many more are placed: look "
+    # off by default: seed 0 at 0d6814e, look_every 4 against 0: apt-1 10 / 9 / 8 placed / stable /
+    # correct (at cf280ea) against 12 / 10 / 10; office-2 13 / 13 / 5 against 19 / 18 / 11
+    look_every: int = Field(default=0, ge=0, description="between objects, once this many more are placed: look "
                             "from one more view if one shows look_min_gain_cells unseen floor cells (0: never)")
     look_min_gain_cells: int = Field(default=16, ge=1, description="unseen floor cells (0.25 m) a view between "
                                      "objects must show")
