@@ -169,3 +169,27 @@ def test_a_simulated_time_budget_reads_the_robots_clock_and_needs_one(tmp_path: 
         mission_runner(m, make_fake_skills(["cup-1"]))
     with pytest.raises(MissionError, match="sim_budget_s"):
         load_mission(_write(tmp_path, "kind: tidy_room\nscene: a\nsim_budget_s: 0\n"))
+
+
+def test_the_report_matches_forgotten_objects_where_they_were_first_seen() -> None:
+    """An object forgotten after its place was seen empty is still reported as perceived."""
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from executive.cli.tidy import match_perceived  # noqa: PLC0415
+    from skills.knowledge import Knowledge, PerceivedObject  # noqa: PLC0415
+    from skills.registry import TidyState  # noqa: PLC0415
+
+    def at(x: float) -> np.ndarray:
+        T = np.eye(4)
+        T[0, 3] = x
+        return T
+
+    K = Knowledge(areas={}, models={})
+    K.objects["obj-1"] = PerceivedObject("obj-1", np.zeros((0, 3)), np.zeros((0, 3)), at(2.0))
+    st = TidyState(first_seen={"obj-1": at(1.0), "obj-2": at(3.0), "obj-9": at(9.0)})   # obj-2, obj-9 forgotten
+    world = SimpleNamespace(room=SimpleNamespace(initial_poses={"mug-01": at(1.05), "book-01": at(2.9)}),
+                            knowledge=K, state=st)
+    truth = [{"id": "mug-01"}, {"id": "book-01"}]
+    assert match_perceived(world, truth) == {"obj-1": "mug-01", "obj-2": "book-01"}   # type: ignore[arg-type]
