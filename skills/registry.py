@@ -102,17 +102,17 @@ class TidyState:
 
 
 #: failed grasps that cast doubt on a box belief: the hand went where the box was believed and
-#: found nothing to hold (measured in office-1 and office-3 seed 0 at f23a575: 15 of 24 such
-#: failures were 4-108 cm from the nearest object: a second belief of an object taken already,
-#: a standing box since knocked over, the rug's edge taken for an object)
+#: found nothing to hold (measured in office-1 and office-3 seed 0 at f23a575: 21 of 26 such
+#: failures printed were 4-108 cm from the nearest object: a second belief of an object taken
+#: already, a standing box since knocked over, the rug's edge taken for an object)
 BOX_DOUBT_REASONS = frozenset({FailureReason.GRASP_FAILED, FailureReason.GRASP_SLIPPED})
 
 
 def doubt_box(state: TidyState, oid: str, res: SkillResult, recognised: bool) -> bool:
     """After a grasp of ``oid``: doubt its box belief when the grasp found nothing to hold there.
 
-    A recognised model's doubt is the recognition's (it is forgotten instead). Returns whether
-    the belief is doubted now.
+    A recognised model is not doubted here: the recognition itself is dropped
+    (``SkillSettings.doubt_recognition_after``). Returns whether the belief is doubted now.
     """
     if not res.ok and not recognised and res.reason in BOX_DOUBT_REASONS:
         state.doubted.add(oid)
