@@ -299,10 +299,9 @@ def match_perceived(world: World, truth: list[dict[str, Any]]) -> dict[str, str]
     # the objects believed now, and those forgotten since (skills.registry.forget_lost: their place
     # seen empty), which were perceived all the same
     for pid in dict.fromkeys([*known, *world.state.first_seen]):
-        first = world.state.first_seen.get(pid, world.state.origin.get(pid, known[pid].world2obj if pid in known
-                                                                         else None))
-        if first is None:
-            continue
+        first = world.state.first_seen.get(pid)
+        if first is None:   # then it is believed now (every forgotten object was first seen)
+            first = world.state.origin.get(pid, known[pid].world2obj)
         p = np.asarray(first, dtype=np.float64)[:3, 3]
         best = min(start, key=lambda k: float(np.linalg.norm(start[k] - p)), default=None)
         if best is not None and float(np.linalg.norm(start[best] - p)) < 0.25:
