@@ -132,8 +132,8 @@ class FootprintMap:
     def with_obstacles(self, pieces: Iterable[tuple[Shape, FloatArray]], margin: float = 0.05) -> FootprintMap:
         """A copy with extra (movable, perceived) obstacles, each grown by ``margin``.
 
-        Unlike the static map, nothing is too low: a book lying flat is still in the way of a
-        base with 1 cm ground clearance.
+        Unlike the static map, nothing is too low: a book lying flat would pass under the
+        base's 4 cm deck, but a robot does not drive over what it is there to tidy.
 
         Args:
             pieces: (shape, world2shape (4, 4)) of the perceived objects.

@@ -326,6 +326,22 @@ def test_blocked_path_fault_stalls_the_base(client: BulletClient) -> None:
     assert robot.base.odometry()[0, 3] == pytest.approx(1.0, abs=1e-6)
 
 
+def test_the_base_passes_over_a_pen_but_pushes_a_block(client: BulletClient) -> None:
+    # a pen the survey never saw lies in the base's way: the deck (4 cm up) must pass over it,
+    # not push it ahead for metres; an 8 cm block beside it is pushed (contact is real)
+    create_body(client, Shape((box((8.0, 8.0, 0.1)),)), 0.0, _pose(np.eye(3), (0.0, 0.0, -0.05)))
+    pen, pen_com = create_body(client, Shape((box((0.015, 0.14, 0.016)),)), 0.02, _pose(np.eye(3), (0.8, 0.0, 0.008)))
+    block, block_com = create_body(client, Shape((box((0.1, 0.1, 0.08)),)), 0.3, _pose(np.eye(3), (0.8, -0.15, 0.04)))
+    robot = PolarRobot(client, config=PolarConfig(pose_sigma_xy=0.0, pose_sigma_yaw_deg=0.0))
+    robot.base.command_velocity(0.4, 0.0, 0.0)
+    robot.sim_step(720)   # 1.2 m: the deck's front (0.33 m ahead of the centre) passes both
+    robot.base.stop()
+    robot.sim_step(120)
+    assert robot.true_world2base()[0, 3] == pytest.approx(1.2, abs=0.02)
+    assert np.linalg.norm(body_pose(client, pen, pen_com)[:2, 3] - [0.8, 0.0]) < 0.01
+    assert body_pose(client, block, block_com)[0, 3] > 1.0
+
+
 def test_robot_satisfies_the_protocols(client: BulletClient) -> None:
     robot = PolarRobot(client)
     assert isinstance(robot, interface.Robot)

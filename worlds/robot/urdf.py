@@ -20,9 +20,14 @@ import numpy as np
 
 from worlds.robot.kinematics import WAM_DH, WAM_LOWER, WAM_UPPER
 
-#: base box (x, y, z) full size and its clearance above the floor, metres
-BASE_SIZE = (0.65, 0.55, 0.30)
-BASE_CLEARANCE = 0.01
+#: base box (x, y, z) full size and its clearance above the floor, metres.  The box is the
+#: RMP's deck between its 8-inch wheels (visual only).  With 1 cm of clearance the deck caught
+#: a pen (1.5 cm) that the survey had not seen and pushed it for metres, and the pen pushed
+#: five objects 0.5-1.2 m ahead of it (an office-2 replay); at 4 cm the deck passes over what
+#: the static map already calls traversable (FootprintConfig.min_height, 3 cm).  The top, and
+#: so the arm's mount, stays at 0.31 m.
+BASE_SIZE = (0.65, 0.55, 0.27)
+BASE_CLEARANCE = 0.04
 BASE_TOP = BASE_CLEARANCE + BASE_SIZE[2]
 #: WAM mount on the base top and shoulder height above it (SL: ZSFE = 0.346 m)
 ARM_MOUNT_XY = (0.17, 0.0)
