@@ -7,14 +7,15 @@ a book placed and verified was pushed 1.1 m along the table and off it by the op
 the base drove to the next object). :class:`StowSkill`:
 
 1. **check**: nothing to do when the arm from the shoulder on (the link frames, the elbow
-   among them), the hand's parts and the held object's centre already lie over the base's
-   footprint (``footprint``, base frame XY);
+   among them) and the hand's parts already lie over the base's footprint (``footprint``,
+   base frame XY), and the whole held object over the base itself (``held_footprint``);
 2. **ik**: a carry configuration: the palm at the first of ``carry_points`` (base frame;
    ``carry_points_held`` while holding) that has a collision-free IK solution (arm, hand and
    held object against the known obstacles and the robot's body), keeping the hand's current
    orientation (the held object does not turn in the hand), else palm down, and only when no
    carry point has either, (holding) the current orientation turned a quarter or half turn
-   about the vertical;
+   about the vertical; when none keeps the whole held object over the base, the first that
+   keeps its centre over ``footprint`` (an object longer than the base);
 3. **plan**: an OMPL path to it (work-bounded, :func:`skills.motion.ompl_adapter.plan_joint_path`),
    forgiving near the start whatever the arm touches there (:func:`escape_valid`); failing
    that, the palm straight up (up to ``lift_m``) and a path from there; a stow retried from
@@ -35,6 +36,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from placer_core.geometry import FloatArray, rot_z, transform_points
+from placer_core.shapes import Shape
 from skills.base import FaultInjector, SkillBase
 from skills.motion.collision import ArmCollisionChecker
 from skills.motion.ik import TOP_DOWN, solve_ik, straight_line_ik
@@ -67,6 +69,11 @@ class StowConfig(BaseModel):
             Kinect's line of sight, so the stowed hand does not hide the floor in front.
         carry_points_held: palm positions tried while holding an object (over the middle, high:
             the object hangs below the palm and must clear the base's top at 0.31 m).
+        held_footprint: (length, width) of the rectangle the whole held object (every vertex
+            of its believed shape's hull) is kept over when some carry configuration allows:
+            the base itself, so the base planner's margin keeps the object off the furniture
+            too. When none does, its centre over ``footprint``, as for a long object carried
+            across the base.
         margin: clearance of arm and hand from the obstacles, m.
         ik_restarts: random IK restarts per carry point.
         ik_solutions: distinct collision-free solutions per carry point searched for one
@@ -92,6 +99,7 @@ class StowConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     footprint: tuple[float, float] = (0.8, 0.65)
+    held_footprint: tuple[float, float] = (0.65, 0.55)
     carry_points: tuple[tuple[float, float, float], ...] = ((0.18, -0.2, 0.95), (0.22, -0.12, 1.0),
                                                            (0.2, 0.0, 1.05))
     carry_points_held: tuple[tuple[float, float, float], ...] = ((0.2, 0.0, 1.05), (0.1, 0.0, 1.0),
@@ -157,7 +165,8 @@ class StowSkill(SkillBase):
         injector: shared fault script.
         arm_model: link geometry.
 
-    SUCCESS data: ``moved`` (False when already stowed), ``q`` (7,), ``checks``.
+    SUCCESS data: ``moved`` (False when already stowed), ``q`` (7,), ``checks``, ``whole_held``
+    (False: only the held object's centre is over the base).
     """
 
     name = "stow"
@@ -175,6 +184,8 @@ class StowSkill(SkillBase):
         self._lag = LagMonitor(self.config.lag_window_s, 1.0 / self.config.physics_hz)
         self._failed_from: tuple[FloatArray, int] | None = None   # where the last stow failed, and how often
         self._q0: FloatArray = np.zeros(7)
+        self._whole_held = True
+        self._hull: tuple[Shape, FloatArray] | None = None
 
     def _seed(self, q0: FloatArray) -> int:
         """The IK seed of a stow from ``q0``: ``config.seed``, plus one per failed stow from the same place just before.
@@ -196,14 +207,31 @@ class StowSkill(SkillBase):
     def _plan_failed(self, q0: FloatArray) -> None:
         self._failed_from = (q0.copy(), self._failures_from(q0) + 1)
 
-    def stowed(self, q: FloatArray, scene: MotionScene) -> bool:
-        """Arm links 3-7, hand parts and the held object's centre over the base's footprint at ``q``."""
+    def stowed(self, q: FloatArray, scene: MotionScene, whole_held: bool = True) -> bool:
+        """Arm links 3-7 and hand parts over ``footprint`` at ``q``, and the held object over the base.
+
+        ``whole_held``: every hull vertex of the held object over ``held_footprint``; else only
+        its centre, over ``footprint``.
+        """
         # link frames 3-7 (the elbow is frame 4: a folded arm can still point it out forward), palm, fingers
         poses = self.arm_model.moving_poses(q, self._fingers(scene))[2:]
-        pts = [poses[:, :3, 3]]
-        if scene.held is not None:
-            pts.append(transform_points(self.arm_model.base2hand(q) @ np.asarray(scene.held[1]), np.zeros((1, 3))))
-        return over_footprint(np.vstack(pts), self.config.footprint)
+        if not over_footprint(poses[:, :3, 3], self.config.footprint):
+            return False
+        if scene.held is None:
+            return True
+        base2obj = self.arm_model.base2hand(q) @ np.asarray(scene.held[1])
+        if not whole_held:
+            return over_footprint(transform_points(base2obj, np.zeros((1, 3))), self.config.footprint)
+        # the whole object: a garment (0.5 m wide) carried with only its centre over the base
+        # stuck out 7 cm past the planner's margin, met the dining table on the approach and swept
+        # a placed glass and mug off it (measured in apt-1 seed 0 at 4d6a636)
+        return over_footprint(transform_points(base2obj, self._hull_of(scene.held[0])), self.config.held_footprint)
+
+    def _hull_of(self, shape: Shape) -> FloatArray:
+        """(K, 3) hull vertices of ``shape`` (its frame), kept for the shape last asked about."""
+        if self._hull is None or self._hull[0] is not shape:
+            self._hull = (shape, np.asarray(shape.mesh().convex_hull.vertices, dtype=np.float64))
+        return self._hull[1]
 
     def _fingers(self, scene: MotionScene) -> tuple[float, float, float]:
         """The scene's finger angles, else the hand's own; open (0) when the hand is told to open.
@@ -239,7 +267,7 @@ class StowSkill(SkillBase):
         self._q0 = q0
         scene = self.scene_fn()
         if self.stowed(q0, scene):
-            return SkillResult.success("already stowed", moved=False, q=q0, checks=0)
+            return SkillResult.success("already stowed", moved=False, q=q0, checks=0, whole_held=True)
         checker = ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.margin, 0.0,
                                       np.asarray(self.robot.base.odometry(), dtype=np.float64), self._fingers(scene))
         R_now = self.arm_model.base2hand(q0)[:3, :3]
@@ -253,7 +281,7 @@ class StowSkill(SkillBase):
         tries = [(p, R) for p in points for R in (R_now, TOP_DOWN)]
         if scene.held is not None:
             tries += [(p, rot_z(a) @ R_now) for p in points for a in (np.pi / 2, -np.pi / 2, np.pi)]
-        goal_q = None
+        goal_q = centred = None
         seed = self._seed(q0)
         for point, R in tries:
             T = np.eye(4)
@@ -264,6 +292,15 @@ class StowSkill(SkillBase):
             goal_q = next((q for q in sols.solutions if self.stowed(q, scene)), None)
             if goal_q is not None:
                 break
+            if centred is None and scene.held is not None:
+                centred = next((q for q in sols.solutions if self.stowed(q, scene, whole_held=False)), None)
+        if goal_q is None and centred is not None:
+            # no carry configuration keeps the whole object over the base: its centre, then, and
+            # where that already holds the arm stays (moving gains nothing)
+            if self.stowed(q0, scene, whole_held=False):
+                return SkillResult.success("already stowed (the held object overhangs the base)", moved=False,
+                                           q=q0, checks=0, whole_held=False)
+            goal_q = centred
         if goal_q is None:
             self._plan_failed(q0)
             return SkillResult.failure(FailureReason.NO_IK, "no collision-free carry configuration over the base")
@@ -297,6 +334,7 @@ class StowSkill(SkillBase):
                                        checks=checks)
         self._follow(np.asarray(path, dtype=np.float64), cfg.velocity_scale)
         self._checks = checks
+        self._whole_held = scene.held is None or self.stowed(goal_q, scene)
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=checks)
 
@@ -350,7 +388,8 @@ class StowSkill(SkillBase):
             self._phase = "back_out"
             return SkillResult.running(f"{self._blocked}: backing out")
         if f.done and (arm.at_target(0.02) or self._t > 2.0):
-            return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks)
+            return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks,
+                                       whole_held=self._whole_held)
         if f.done:
             self._t += cfg.steps_per_tick / cfg.physics_hz
         return SkillResult.running("stowing the arm")

@@ -836,7 +836,28 @@ def test_stow_turns_a_long_held_object_about_the_vertical_when_it_fits_no_other_
     hand = MODEL.base2hand(robot.arm.q)
     assert abs(hand[0, 1]) > 0.99                                   # the stick (hand y) along the base's x
     assert hand[2, 2] < -0.99                                       # the palm still down
-    assert isinstance(skill, StowSkill) and skill.stowed(robot.arm.q, MotionScene([], (stick, h2o)))
+    # 70 cm is longer than the base (65 cm): only its centre can be over it
+    assert isinstance(skill, StowSkill) and skill.stowed(robot.arm.q, MotionScene([], (stick, h2o)), whole_held=False)
+    assert res.data["whole_held"] is False
+
+
+def test_stow_keeps_the_whole_of_a_wide_held_garment_over_the_base():
+    # a garment 50 cm wide hanging from the palm: with only its centre over the base it was
+    # carried along the base's x, out to 0.36 m ahead (the base's front is at 0.325), past the
+    # base planner's margin; the stow turns it to keep every corner over the base (0.65 x 0.55)
+    from skills.stow import StowSkill
+    garment = Shape((box((0.5, 0.04, 0.2)),))
+    h2o = transform_from(np.eye(3), (0, 0, 0.13))
+    scene = MotionScene([], (garment, h2o))
+    robot = FakeRobot()
+    skill, res = _stow(robot, [], (garment, h2o))
+    assert res.ok and res.data["moved"] and res.data["whole_held"], res.message
+    corners = np.array([[x, y, z] for x in (-0.25, 0.25) for y in (-0.02, 0.02) for z in (-0.1, 0.1)])
+    base2obj = MODEL.base2hand(robot.arm.q) @ h2o
+    pts = (base2obj[:3, :3] @ corners.T).T + base2obj[:3, 3]
+    assert np.all(np.abs(pts[:, 0]) <= 0.325 + 1e-9) and np.all(np.abs(pts[:, 1]) <= 0.275 + 1e-9)
+    assert pts[:, 2].min() > 0.31                                   # clear of the base's top
+    assert StowSkill(robot, lambda: scene).stowed(robot.arm.q, scene)
 
 
 def test_the_set_down_over_the_base_first_takes_the_object_out_beside_it():
