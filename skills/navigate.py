@@ -7,7 +7,8 @@ Phases, each :meth:`step` advancing the simulation at most ``max_steps_per_tick`
 1. **goal**: a given ``world2base_target``, or for a ``target`` point (or an object/area the
    injected ``resolve_target`` turns into a point) a base pose from which the arm reaches it
    (:func:`skills.navigation.reach.select_base_pose`: free footprint + IK of a top-down hand
-   pose above the point); none -> ``unreachable``;
+   pose above the point; holding an object the stow says reaches past the base, the poses
+   that keep that much more clearance come first); none -> ``unreachable``;
 2. **plan**: OMPL RRTConnect in ``SE2StateSpace`` against the footprint map (straight line
    first); no path -> ``unreachable``; a start believed inside the furniture ->
    ``localisation_failed``, and believed there again after re-localising, a straight back-out
@@ -284,6 +285,7 @@ class NavigateSkill(SkillBase):
             self.stow.start(StowGoal())
             self._phase = "stow"
         self._follower = None
+        self._overhang = 0.0   # how far the held object reaches past the base (the stow says)
         self._stalled = 0
         self._wait = 0
         self._corrections = 0
@@ -328,6 +330,9 @@ class NavigateSkill(SkillBase):
                 return SkillResult.failure(res.reason or FailureReason.COLLISION,
                                            f"cannot stow the arm before driving: {res.message}", **self.stats)
             self.stats["stowed"] = bool(res.data.get("moved", False))
+            self._overhang = float(res.data.get("overhang_m", 0.0))
+            if self._overhang > 0.0:
+                self.stats["held_overhang_m"] = round(self._overhang, 3)
             self._phase = "goal"
             return SkillResult.running(res.message)
         if self._phase in ("goal", "plan"):
@@ -460,12 +465,19 @@ class NavigateSkill(SkillBase):
                 sight = SelfOcclusion(self.arm_model, self.robot.arm.joint_positions(),
                                       self.robot.hand.state().finger_angles, cfg.sight_clearance)
 
+            held_extra = cfg.planner.plan_extra_margin + self._overhang
+
             def prefer(world2base: FloatArray) -> int:
                 # first the poses the base can drive to (by the lattice: a pose it rules out
                 # is still tried, last, as the planner has the last word, unless no heading
-                # reaches its place: below), then those the camera sees the target from
+                # reaches its place: below), then, holding something that reaches past the
+                # base, those that keep that much farther from everything (a garment 0.5 m wide
+                # met the dining table as the base came to stand at it and swept a placed glass
+                # and mug off it: apt-1 seed 0 at 4d6a636), then those the camera sees the target from
                 connected = reach is None or reach.contains(se2_of(world2base))
-                return 2 * int(connected) + int(sight is not None and sight.sees_from(world2base, point))
+                clear = self._overhang <= 0.0 or self.map.is_free(se2_of(world2base), held_extra)
+                sees = sight is not None and sight.sees_from(world2base, point)
+                return 4 * int(connected) + 2 * int(clear) + int(sees)
 
             found, checks = select_base_pose(ring, self.map, current,
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,

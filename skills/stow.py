@@ -166,7 +166,8 @@ class StowSkill(SkillBase):
         arm_model: link geometry.
 
     SUCCESS data: ``moved`` (False when already stowed), ``q`` (7,), ``checks``, ``whole_held``
-    (False: only the held object's centre is over the base).
+    (False: only the held object's centre is over the base) and ``overhang_m`` (how far the held
+    object then reaches past the base, :meth:`overhang`).
     """
 
     name = "stow"
@@ -185,6 +186,7 @@ class StowSkill(SkillBase):
         self._failed_from: tuple[FloatArray, int] | None = None   # where the last stow failed, and how often
         self._q0: FloatArray = np.zeros(7)
         self._whole_held = True
+        self._overhang = 0.0
         self._hull: tuple[Shape, FloatArray] | None = None
 
     def _seed(self, q0: FloatArray) -> int:
@@ -227,6 +229,14 @@ class StowSkill(SkillBase):
         # a placed glass and mug off it (measured in apt-1 seed 0 at 4d6a636)
         return over_footprint(transform_points(base2obj, self._hull_of(scene.held[0])), self.config.held_footprint)
 
+    def overhang(self, q: FloatArray, scene: MotionScene) -> float:
+        """How far (m) the held object's hull reaches past the base's rectangle (``held_footprint``) at q, else 0."""
+        if scene.held is None:
+            return 0.0
+        pts = transform_points(self.arm_model.base2hand(q) @ np.asarray(scene.held[1]), self._hull_of(scene.held[0]))
+        hx, hy = self.config.held_footprint[0] / 2, self.config.held_footprint[1] / 2
+        return float(max(0.0, np.max(np.abs(pts[:, 0])) - hx, np.max(np.abs(pts[:, 1])) - hy))
+
     def _hull_of(self, shape: Shape) -> FloatArray:
         """(K, 3) hull vertices of ``shape`` (its frame), kept for the shape last asked about."""
         if self._hull is None or self._hull[0] is not shape:
@@ -267,7 +277,7 @@ class StowSkill(SkillBase):
         self._q0 = q0
         scene = self.scene_fn()
         if self.stowed(q0, scene):
-            return SkillResult.success("already stowed", moved=False, q=q0, checks=0, whole_held=True)
+            return SkillResult.success("already stowed", moved=False, q=q0, checks=0, whole_held=True, overhang_m=0.0)
         checker = ArmCollisionChecker(self.arm_model, list(scene.obstacles), scene.held, cfg.margin, 0.0,
                                       np.asarray(self.robot.base.odometry(), dtype=np.float64), self._fingers(scene))
         R_now = self.arm_model.base2hand(q0)[:3, :3]
@@ -299,7 +309,7 @@ class StowSkill(SkillBase):
             # where that already holds the arm stays (moving gains nothing)
             if self.stowed(q0, scene, whole_held=False):
                 return SkillResult.success("already stowed (the held object overhangs the base)", moved=False,
-                                           q=q0, checks=0, whole_held=False)
+                                           q=q0, checks=0, whole_held=False, overhang_m=self.overhang(q0, scene))
             goal_q = centred
         if goal_q is None:
             self._plan_failed(q0)
@@ -335,6 +345,7 @@ class StowSkill(SkillBase):
         self._follow(np.asarray(path, dtype=np.float64), cfg.velocity_scale)
         self._checks = checks
         self._whole_held = scene.held is None or self.stowed(goal_q, scene)
+        self._overhang = self.overhang(goal_q, scene)
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=checks)
 
@@ -389,7 +400,7 @@ class StowSkill(SkillBase):
             return SkillResult.running(f"{self._blocked}: backing out")
         if f.done and (arm.at_target(0.02) or self._t > 2.0):
             return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks,
-                                       whole_held=self._whole_held)
+                                       whole_held=self._whole_held, overhang_m=self._overhang)
         if f.done:
             self._t += cfg.steps_per_tick / cfg.physics_hz
         return SkillResult.running("stowing the arm")

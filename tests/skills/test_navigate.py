@@ -864,3 +864,40 @@ def test_an_unreachable_goal_names_the_objects_in_the_way() -> None:
     plain.start(NavigateGoal(world2base_target=se2_matrix((1.5, 0.0, 0.0))))
     res = _run(plain)
     assert res.reason is FailureReason.UNREACHABLE and "blockers" not in res.data
+
+
+class _Stow:
+    """Stands in for StowSkill: already stowed, holding an object that reaches ``overhang_m`` past the base."""
+
+    goal_type = type(None)
+
+    def __init__(self, overhang_m: float) -> None:
+        self.overhang_m = overhang_m
+
+    def start(self, goal: object) -> None:
+        pass
+
+    def step(self) -> SkillResult:
+        return SkillResult.success("already stowed", moved=False, whole_held=self.overhang_m == 0.0,
+                                   overhang_m=self.overhang_m)
+
+    def cancel(self) -> None:
+        pass
+
+
+def test_holding_what_reaches_past_the_base_it_stands_that_much_farther_from_the_furniture() -> None:
+    # a garment 0.5 m wide held over a 0.55 m base reaches past it: in the corner between the
+    # wall and the room's edge, the goal pose keeps that much more clearance where one that
+    # does reaches the target, and where none does the best one is still taken
+    goals = {}
+    for overhang in (0.0, 0.1, 0.2):
+        robot = FakeRobot()
+        nav = NavigateSkill(robot, _wall_map(), _Localiser(robot), stow=_Stow(overhang))  # type: ignore[arg-type]
+        nav.start(NavigateGoal(target=(-0.3, -1.8, 0.8), reach=0.6))
+        res = _run(nav)
+        assert res.ok, res.message
+        goals[overhang] = (_wall_map().footprint_clearance(se2_of(res.data["goal"])), res.data.get("held_overhang_m"))
+    need = _wall_map().need
+    assert goals[0.0][0] < need + 0.1 <= goals[0.1][0]
+    assert goals[0.2][0] < need + 0.2 and goals[0.2][0] == pytest.approx(goals[0.0][0])
+    assert goals[0.0][1] is None and goals[0.1][1] == 0.1

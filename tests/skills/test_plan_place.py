@@ -839,6 +839,8 @@ def test_stow_turns_a_long_held_object_about_the_vertical_when_it_fits_no_other_
     # 70 cm is longer than the base (65 cm): only its centre can be over it
     assert isinstance(skill, StowSkill) and skill.stowed(robot.arm.q, MotionScene([], (stick, h2o)), whole_held=False)
     assert res.data["whole_held"] is False
+    assert res.data["overhang_m"] == pytest.approx(skill.overhang(robot.arm.q, MotionScene([], (stick, h2o))))
+    assert res.data["overhang_m"] > 0.025           # its ends 35 cm either side of the hand; the base's 32.5 cm
 
 
 def test_stow_keeps_the_whole_of_a_wide_held_garment_over_the_base():
@@ -851,7 +853,7 @@ def test_stow_keeps_the_whole_of_a_wide_held_garment_over_the_base():
     scene = MotionScene([], (garment, h2o))
     robot = FakeRobot()
     skill, res = _stow(robot, [], (garment, h2o))
-    assert res.ok and res.data["moved"] and res.data["whole_held"], res.message
+    assert res.ok and res.data["moved"] and res.data["whole_held"] and res.data["overhang_m"] == 0.0, res.message
     corners = np.array([[x, y, z] for x in (-0.25, 0.25) for y in (-0.02, 0.02) for z in (-0.1, 0.1)])
     base2obj = MODEL.base2hand(robot.arm.q) @ h2o
     pts = (base2obj[:3, :3] @ corners.T).T + base2obj[:3, 3]
