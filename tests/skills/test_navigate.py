@@ -514,9 +514,11 @@ def test_base_poses_not_connected_to_the_base_are_ruled_out_before_any_plan() ->
     res = _run(deep)
     assert not res.ok and res.reason == FailureReason.UNREACHABLE and "can get to" in res.message, res.message
     assert res.data["plan_seconds"] == 0.0 and "unreachable_goals" not in res.data
-    # the pocket opened (its wall towards +x gone): the same goal is reached
+    # the pocket opened (its wall towards +x gone): the same goal is reached (with the default
+    # planner budget: the path threads the pocket's mouth, and 4000 checks failed it for some
+    # of OMPL's draws, one global sequence, when the whole skills suite ran in one process)
     robot = FakeRobot((-2.0, 0.8, 0.0))
-    nav = NavigateSkill(robot, _pocket_map(closed=False), _Localiser(robot), config=cfg)  # type: ignore[arg-type]
+    nav = NavigateSkill(robot, _pocket_map(closed=False), _Localiser(robot))  # type: ignore[arg-type]
     nav.start(NavigateGoal(world2base_target=se2_matrix((-0.85, 0.8, 0.0))))
     res = _run(nav)
     assert res.ok, res.message
