@@ -131,18 +131,23 @@ def forget_lost(knowledge: Knowledge, state: TidyState, oid: str, res: SkillResu
 
 
 def redetect_reason(state: TidyState, oid: str, close: FloatArray, cloud: FloatArray, tol: float,
-                    min_points: int = 40) -> str | None:
+                    min_points: int = 40, doubted_min_points: int = 10) -> str | None:
     """Why the close view's object points ``close`` (N, 3, world) replace the belief of ``oid``, else None.
 
-    ``cloud`` (M, 3, world) is the believed object's. Fewer than ``min_points`` points: never.
-    Less than half of them within ``tol`` of the cloud: it moved since it was seen. Its box
-    doubted after a failed grasp (:func:`doubt_box`): re-detected whatever the view shows.
+    ``cloud`` (M, 3, world) is the believed object's. With ``min_points`` points or more, less
+    than half of them within ``tol`` of the cloud: it moved since it was seen. Its box doubted
+    after a failed grasp (:func:`doubt_box`): re-detected from whatever the view shows, from
+    ``doubted_min_points`` points on (fewer: it is not there, the caller's to say).
     """
-    if len(close) < min_points or not len(cloud):
+    if not len(cloud):
         return None
-    if _explained(close, cloud, tol) < 0.5:
+    if len(close) >= min_points and _explained(close, cloud, tol) < 0.5:
         return "moved since seen"
-    if oid in state.doubted:
+    # a doubted belief is not kept for want of points: between the two thresholds it stood
+    # undoubted, and the next grasp went to the same place (measured in office-2 seed 0 at
+    # c19511a: a pen's box, 190 points seen from afar and 3.9 cm too high, closed on nothing
+    # twice with no re-detection between, and the pen was given up)
+    if oid in state.doubted and len(close) >= doubted_min_points:
         return "doubted after a failed grasp"
     return None
 
@@ -649,7 +654,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         pts, view, colors = close_view_points(robot, view, colors, o.world2obj[:3, 3], cfg.self_margin, known,
                                               cfg.relocate_tol)
         moved = False
-        why = redetect_reason(st, oid, pts, o.cloud, cfg.relocate_tol)
+        why = redetect_reason(st, oid, pts, o.cloud, cfg.relocate_tol, doubted_min_points=cfg.doubted_min_points)
         doubted = oid in st.doubted
         st.doubted.discard(oid)
         if why is None and doubted and len(pts) < cfg.doubted_min_points:

@@ -36,7 +36,12 @@ def test_the_close_view_replaces_a_doubted_belief_even_where_it_agrees() -> None
     away = lying + np.array([0.3, 0.0, 0.0])
     assert redetect_reason(st, "obj-1", away, believed, tol=0.02) == "moved since seen"
     assert redetect_reason(TidyState(), "obj-1", away, believed, tol=0.02) == "moved since seen"
-    assert redetect_reason(st, "obj-1", lying[:39], believed, tol=0.02) is None
+    # a doubted belief is re-detected from few points too; an undoubted one is kept
+    assert redetect_reason(st, "obj-1", lying[:39], believed, tol=0.02) == "doubted after a failed grasp"
+    assert redetect_reason(st, "obj-1", away[:39], believed, tol=0.02) == "doubted after a failed grasp"
+    assert redetect_reason(TidyState(), "obj-1", away[:39], believed, tol=0.02) is None
+    # fewer than doubted_min_points: nothing to re-detect from (the caller gives it up as lost)
+    assert redetect_reason(st, "obj-1", lying[:9], believed, tol=0.02, doubted_min_points=10) is None
 
 
 def test_an_object_whose_place_the_close_view_saw_empty_is_forgotten() -> None:
