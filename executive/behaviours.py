@@ -240,6 +240,8 @@ class SkillTimeout(py_trees.decorators.Timeout):
 # ==========================================================================================
 class _Condition(py_trees.behaviour.Behaviour):
     reads: tuple[str, ...] = ()
+    #: the check writes its own feedback message (else "yes" / "no")
+    own_message: bool = False
 
     def __init__(self, name: str) -> None:
         super().__init__(name=name)
@@ -250,7 +252,8 @@ class _Condition(py_trees.behaviour.Behaviour):
 
     def update(self) -> Status:
         ok = self.check()
-        self.feedback_message = "yes" if ok else "no"
+        if not self.own_message:
+            self.feedback_message = "yes" if ok else "no"
         return Status.SUCCESS if ok else Status.FAILURE
 
 
@@ -341,21 +344,19 @@ class UnhandledObjects(_Condition):
     """SUCCESS when some perceived object has no outcome yet (placed or given up)."""
 
     reads = (keys.SCENE_OBJECTS, keys.OUTCOMES)
+    own_message = True
 
     def check(self) -> bool:  # noqa: D102
         new = unhandled_objects(self.bb.get(keys.SCENE_OBJECTS), self.bb.get(keys.OUTCOMES))
         self.feedback_message = f"{len(new)} objects not handled yet"
         return bool(new)
 
-    def update(self) -> Status:  # noqa: D102
-        ok = self.check()
-        return Status.SUCCESS if ok else Status.FAILURE
-
 
 class SeenSinceQueue(_Condition):
     """SUCCESS when some perceived object is neither queued nor handled (seen since the queue was built)."""
 
     reads = (keys.SCENE_OBJECTS, keys.OUTCOMES, keys.QUEUE)
+    own_message = True
 
     def check(self) -> bool:  # noqa: D102
         queued = set(self.bb.get(keys.QUEUE) or ())
@@ -363,9 +364,6 @@ class SeenSinceQueue(_Condition):
                if o not in queued]
         self.feedback_message = f"{len(new)} objects seen since the queue was built"
         return bool(new)
-
-    def update(self) -> Status:  # noqa: D102
-        return Status.SUCCESS if self.check() else Status.FAILURE
 
 
 def placed_count(outcomes: Mapping[str, Any] | None) -> int:

@@ -290,3 +290,30 @@ def test_a_rebuilt_queue_keeps_the_deferred_and_what_waits_for_them_last():
     # a first queue knows no deferral: nearest first
     BuildQueue("BuildQueue").tick_once()
     assert bb.get(keys.QUEUE) == ["a", "b", "c", "d", "e", "f"]
+
+
+def test_the_unhandled_and_seen_since_conditions_say_how_many_and_other_conditions_say_yes_or_no():
+    from executive.behaviours import NotHolding, SeenSinceQueue, UnhandledObjects  # noqa: PLC0415
+
+    bb = py_trees.blackboard.Client(name="t")
+    for k in (keys.SCENE_OBJECTS, keys.OUTCOMES, keys.QUEUE, keys.HOLDING):
+        bb.register_key(k, access=py_trees.common.Access.WRITE)
+    bb.set(keys.SCENE_OBJECTS, ["a", "b", "c"])
+    bb.set(keys.OUTCOMES, {"a": {"status": "placed"}})
+    bb.set(keys.QUEUE, ["b"])
+    bb.set(keys.HOLDING, None)
+    unhandled, seen, empty = UnhandledObjects("New?"), SeenSinceQueue("Seen?"), NotHolding("Empty?")
+    for b in (unhandled, seen, empty):
+        b.tick_once()
+    assert (unhandled.status, unhandled.feedback_message) == (py_trees.common.Status.SUCCESS,
+                                                              "2 objects not handled yet")
+    assert (seen.status, seen.feedback_message) == (py_trees.common.Status.SUCCESS,
+                                                    "1 objects seen since the queue was built")
+    assert (empty.status, empty.feedback_message) == (py_trees.common.Status.SUCCESS, "yes")
+    bb.set(keys.QUEUE, ["b", "c"])
+    bb.set(keys.HOLDING, "b")
+    seen.tick_once()
+    empty.tick_once()
+    assert (seen.status, seen.feedback_message) == (py_trees.common.Status.FAILURE,
+                                                    "0 objects seen since the queue was built")
+    assert (empty.status, empty.feedback_message) == (py_trees.common.Status.FAILURE, "no")
