@@ -304,12 +304,13 @@ class StowSkill(SkillBase):
                 break
             if centred is None and scene.held is not None:
                 centred = next((q for q in sols.solutions if self.stowed(q, scene, whole_held=False)), None)
-        if goal_q is None and centred is not None:
-            # no carry configuration keeps the whole object over the base: its centre, then, and
-            # where that already holds the arm stays (moving gains nothing)
-            if self.stowed(q0, scene, whole_held=False):
-                return SkillResult.success("already stowed (the held object overhangs the base)", moved=False,
-                                           q=q0, checks=0, whole_held=False, overhang_m=self.overhang(q0, scene))
+        if goal_q is None and scene.held is not None and self.stowed(q0, scene, whole_held=False):
+            # no carry configuration keeps the whole object over the base, and its centre already
+            # is: the arm stays, as it did before the whole object was asked for (moving gains
+            # nothing, and where no carry configuration is free at all the base may still drive)
+            return SkillResult.success("already stowed (the held object overhangs the base)", moved=False,
+                                       q=q0, checks=0, whole_held=False, overhang_m=self.overhang(q0, scene))
+        if goal_q is None:
             goal_q = centred
         if goal_q is None:
             self._plan_failed(q0)

@@ -906,3 +906,21 @@ def test_the_place_ik_starts_from_the_navigations_solution(monkeypatch: pytest.M
     assert res.ok, res.message
     assert seen and np.allclose(seen[0][0], seed)
     assert _plan(robot, w2o).ok and seen[-1] == []   # no seed: none passed
+
+
+def test_a_stow_whose_held_object_overhangs_but_is_centred_over_the_base_stays_where_no_carry_pose_is_free():
+    # as before the whole object was asked for: with its centre over the base and no free carry
+    # configuration (a lid over every carry point), the arm stays and the base may drive
+    from skills.stow import StowSkill
+    robot = FakeRobot()
+    long_box = Shape((box((0.7, 0.7, 0.7)),))   # wider than the base whichever way it turns
+    h2o = transform_from(np.eye(3), (0, 0, 0.0))   # its centre at the palm, over the base at HOME_Q
+    scene = MotionScene([], (long_box, h2o))
+    probe = StowSkill(robot, lambda: scene)
+    from worlds.bullet.polar import HOME_Q
+    robot.arm.q = np.array(HOME_Q, dtype=np.float64)
+    assert probe.stowed(robot.arm.q, scene, whole_held=False) and not probe.stowed(robot.arm.q, scene)
+    lid = (Shape((box((0.9, 0.9, 0.1)),)), robot.base.odometry() @ transform_from(np.eye(3), (0.1, 0.0, 1.0)))
+    _, res = _stow(robot, [lid], (long_box, h2o))
+    assert res.ok and not res.data["moved"] and res.data["whole_held"] is False, res.message
+    assert res.data["overhang_m"] >= 0.35 - 0.275 - 1e-9     # half the box past the base's half-width
