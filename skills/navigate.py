@@ -474,8 +474,9 @@ class NavigateSkill(SkillBase):
                 # base, those that keep that much farther from everything (a garment 0.5 m wide
                 # met the dining table as the base came to stand at it and swept a placed glass
                 # and mug off it: apt-1 seed 0 at 4d6a636), then those the camera sees the target from
-                connected = reach is None or reach.contains(se2_of(world2base))
-                clear = self._overhang <= 0.0 or self.map.is_free(se2_of(world2base), held_extra)
+                at = se2_of(world2base)
+                connected = reach is None or reach.contains(at)
+                clear = self._overhang <= 0.0 or self.map.is_free(at, held_extra)
                 sees = sight is not None and sight.sees_from(world2base, point)
                 return 4 * int(connected) + 2 * int(clear) + int(sees)
 

@@ -185,7 +185,6 @@ class StowSkill(SkillBase):
         self._lag = LagMonitor(self.config.lag_window_s, 1.0 / self.config.physics_hz)
         self._failed_from: tuple[FloatArray, int] | None = None   # where the last stow failed, and how often
         self._q0: FloatArray = np.zeros(7)
-        self._whole_held = True
         self._overhang = 0.0
         self._hull: tuple[Shape, FloatArray] | None = None
 
@@ -221,16 +220,19 @@ class StowSkill(SkillBase):
             return False
         if scene.held is None:
             return True
-        base2obj = self.arm_model.base2hand(q) @ np.asarray(scene.held[1])
         if not whole_held:
+            base2obj = self.arm_model.base2hand(q) @ np.asarray(scene.held[1])
             return over_footprint(transform_points(base2obj, np.zeros((1, 3))), self.config.footprint)
         # the whole object: a garment (0.5 m wide) carried with only its centre over the base
         # stuck out 7 cm past the planner's margin, met the dining table on the approach and swept
         # a placed glass and mug off it (measured in apt-1 seed 0 at 4d6a636)
-        return over_footprint(transform_points(base2obj, self._hull_of(scene.held[0])), self.config.held_footprint)
+        return self.overhang(q, scene) == 0.0
 
     def overhang(self, q: FloatArray, scene: MotionScene) -> float:
-        """How far (m) the held object's hull reaches past the base's rectangle (``held_footprint``) at q, else 0."""
+        """How far (m) the held object's hull reaches past the base's rectangle (``held_footprint``) at q, else 0.
+
+        0 exactly when every hull vertex lies over the rectangle (:func:`over_footprint`'s test).
+        """
         if scene.held is None:
             return 0.0
         pts = transform_points(self.arm_model.base2hand(q) @ np.asarray(scene.held[1]), self._hull_of(scene.held[0]))
@@ -345,7 +347,6 @@ class StowSkill(SkillBase):
                                        checks=checks)
         self._follow(np.asarray(path, dtype=np.float64), cfg.velocity_scale)
         self._checks = checks
-        self._whole_held = scene.held is None or self.stowed(goal_q, scene)
         self._overhang = self.overhang(goal_q, scene)
         self._phase = "move"
         return SkillResult.running("stowing the arm", checks=checks)
@@ -401,7 +402,7 @@ class StowSkill(SkillBase):
             return SkillResult.running(f"{self._blocked}: backing out")
         if f.done and (arm.at_target(0.02) or self._t > 2.0):
             return SkillResult.success("arm stowed", moved=True, q=arm.joint_positions(), checks=self._checks,
-                                       whole_held=self._whole_held, overhang_m=self._overhang)
+                                       whole_held=self._overhang == 0.0, overhang_m=self._overhang)
         if f.done:
             self._t += cfg.steps_per_tick / cfg.physics_hz
         return SkillResult.running("stowing the arm")
