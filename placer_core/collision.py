@@ -15,20 +15,31 @@ from placer_core.geometry import FloatArray, matrix_to_quat
 from placer_core.shapes import Part, Shape
 
 
-def _geometry(part: Part) -> fcl.CollisionGeometry:
+def fcl_geometry(part: Part, inflate: float = 0.0) -> fcl.CollisionGeometry:
+    """The fcl geometry of a part, grown by ``inflate`` metres on every side (conservative for boxes).
+
+    Made once per part and margin (:meth:`Part.memo`) and shared by every fcl object of the
+    part: fcl objects hold their geometry by reference and never change it.
+    """
+    return part.memo(f"fcl:{float(inflate)!r}", lambda p: _make_geometry(p, float(inflate)))
+
+
+def _make_geometry(part: Part, m: float) -> fcl.CollisionGeometry:
     if part.kind == "box":
-        return fcl.Box(*part.size)
+        return fcl.Box(*(s + 2 * m for s in part.size))
     if part.kind == "cylinder":
-        return fcl.Cylinder(part.size[0], part.size[1])
+        return fcl.Cylinder(part.size[0] + m, part.size[1] + 2 * m)
     if part.kind == "sphere":
-        return fcl.Sphere(part.size[0])
+        return fcl.Sphere(part.size[0] + m)
     if part.kind == "capsule":
-        return fcl.Capsule(part.size[0], part.size[1])
-    mesh = part.local_mesh()
-    faces = np.asarray(mesh.faces, dtype=np.int64)
+        return fcl.Capsule(part.size[0] + m, part.size[1])
+    V, faces = part.local_arrays()
+    if m > 0:
+        d = V - V.mean(axis=0)
+        V = V + m * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     # fcl.Convex wants a flat face list [n, i0, i1, ..., n, ...]
     flat = np.column_stack([np.full(len(faces), 3), faces]).ravel()
-    return fcl.Convex(np.asarray(mesh.vertices, dtype=np.float64), len(faces), flat)
+    return fcl.Convex(np.ascontiguousarray(V, dtype=np.float64), len(faces), flat)
 
 
 def _transform(T: FloatArray) -> fcl.Transform:
@@ -45,7 +56,7 @@ class CollisionShape:
     """
 
     def __init__(self, shape: Shape, world2shape: FloatArray | None = None) -> None:
-        self._parts = [(p.shape2part, fcl.CollisionObject(_geometry(p))) for p in shape.parts]
+        self._parts = [(p.shape2part, fcl.CollisionObject(fcl_geometry(p))) for p in shape.parts]
         self.set_pose(np.eye(4) if world2shape is None else world2shape)
 
     @property

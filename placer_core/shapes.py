@@ -9,14 +9,16 @@ fcl collide them fastest.  This module knows no simulator.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, TypeVar, cast
 
 import numpy as np
 import trimesh
 
 from placer_core.geometry import FloatArray, check_transform, transform_from, transform_points
 
+_T = TypeVar("_T")
 PartKind = Literal["box", "cylinder", "sphere", "capsule", "convex"]
 _SECTIONS = 24  # facets of a cylinder when turned into a mesh
 
@@ -80,6 +82,48 @@ class Part:
         m = self.local_mesh()
         m.apply_transform(self.shape2part)
         return m
+
+    def memo(self, key: str, make: Callable[[Part], _T]) -> _T:
+        """``make(self)``, computed once per ``key`` and kept with this (immutable) part.
+
+        For what other modules derive from a part (fcl geometries, made per collision checker
+        and per base pose the navigation tries): it lives as long as the part and, like the
+        cached meshes, stays out of pickles.
+        """
+        memo = self.__dict__.get("_cache_memo")
+        if memo is None:
+            memo = {}
+            object.__setattr__(self, "_cache_memo", memo)
+        if key not in memo:
+            memo[key] = make(self)
+        return cast("_T", memo[key])
+
+    def local_arrays(self) -> tuple[FloatArray, np.ndarray]:
+        """(V, 3) vertices and (F, 3) int64 faces of :meth:`local_mesh`, part frame (read-only, made once)."""
+        cached = self.__dict__.get("_cache_arrays")
+        if cached is None:
+            m = self.local_mesh()
+            V = np.array(m.vertices, dtype=np.float64)
+            F = np.array(m.faces, dtype=np.int64)
+            V.flags.writeable = F.flags.writeable = False
+            cached = (V, F)
+            object.__setattr__(self, "_cache_arrays", cached)
+        return cached
+
+    def shape_vertices(self) -> FloatArray:
+        """(V, 3) vertices of :meth:`mesh`, shape frame (read-only, made once).
+
+        Why: collision checkers are built per base pose the navigation tries, each taking
+        every obstacle part's box from its vertices; a mesh copy per part was a fifth of apt-1's
+        goal choice (py-spy at 15efdba).
+        """
+        cached = self.__dict__.get("_cache_shape_vertices")
+        if cached is None:
+            V, _ = self.local_arrays()
+            cached = transform_points(self.shape2part, V)
+            cached.flags.writeable = False
+            object.__setattr__(self, "_cache_shape_vertices", cached)
+        return cached
 
     def contains(self, points_shape: FloatArray, margin: float = 1e-4) -> np.ndarray:
         """Boolean mask of points (N, 3, shape frame) strictly inside the part by ``margin``."""

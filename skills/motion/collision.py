@@ -19,8 +19,9 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from placer_core.collision import fcl_geometry
 from placer_core.geometry import FloatArray, invert_transform
-from placer_core.shapes import Part, Shape
+from placer_core.shapes import Shape
 from worlds.robot.arm_model import BODY_CHAIN, HAND_CHAIN, ArmModel
 
 Obstacle = tuple[Shape, FloatArray]
@@ -28,27 +29,6 @@ Obstacle = tuple[Shape, FloatArray]
 #: link pairs two apart whose primitives overlap by construction (shoulder, elbow and wrist housings)
 STRUCTURAL_PAIRS: frozenset[frozenset[str]] = frozenset(
     {frozenset(("link1", "link3")), frozenset(("link3", "link5")), frozenset(("link5", "link7"))})
-
-
-def fcl_geometry(part: Part, inflate: float = 0.0) -> fcl.CollisionGeometry:
-    """The fcl geometry of a part, grown by ``inflate`` metres on every side (conservative for boxes)."""
-    m = inflate
-    if part.kind == "box":
-        return fcl.Box(*(s + 2 * m for s in part.size))
-    if part.kind == "cylinder":
-        return fcl.Cylinder(part.size[0] + m, part.size[1] + 2 * m)
-    if part.kind == "sphere":
-        return fcl.Sphere(part.size[0] + m)
-    if part.kind == "capsule":
-        return fcl.Capsule(part.size[0] + m, part.size[1])
-    mesh = part.local_mesh()
-    V = np.asarray(mesh.vertices, dtype=np.float64)
-    if m > 0:
-        d = V - V.mean(axis=0)
-        V = V + m * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    flat = np.column_stack([np.full(len(faces), 3), faces]).ravel()
-    return fcl.Convex(V, len(faces), flat)
 
 
 class _Body:
@@ -64,7 +44,7 @@ class _Body:
         self._s2p = [p.shape2part for p in shape.parts]
         self._inflated = [fcl.CollisionObject(fcl_geometry(p, inflate)) for p in shape.parts]
         self._exact = [fcl.CollisionObject(fcl_geometry(p)) for p in shape.parts] if inflate > 0 else self._inflated
-        V = np.concatenate([np.asarray(p.mesh().vertices) for p in shape.parts])
+        V = np.concatenate([p.shape_vertices() for p in shape.parts])
         self.centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
         self.radius = float(np.max(np.linalg.norm(V - self.centre, axis=1))) + inflate + 1e-3
         self.pose = np.eye(4)
@@ -224,7 +204,7 @@ class ArmCollisionChecker:
         for shape, w2s in obstacles:
             T = base2world @ np.asarray(w2s, dtype=np.float64)
             for p in shape.parts:
-                V = np.asarray(p.mesh().vertices) @ T[:3, :3].T + T[:3, 3]
+                V = p.shape_vertices() @ T[:3, :3].T + T[:3, 3]
                 out.append([V.min(axis=0), V.max(axis=0)])
         return np.asarray(out, dtype=np.float64).reshape(-1, 2, 3)
 

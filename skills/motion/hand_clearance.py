@@ -23,11 +23,12 @@ from collections.abc import Callable, Sequence
 import fcl
 import numpy as np
 
+from placer_core.collision import fcl_geometry
 from placer_core.geometry import FloatArray, check_transform, invert_transform
 from placer_core.shapes import Shape
 from skills.goals import Placement
 from skills.motion.approaches import slide_approaches
-from skills.motion.collision import Obstacle, fcl_geometry
+from skills.motion.collision import Obstacle
 from worlds.robot.arm_model import ArmModel
 
 
