@@ -134,6 +134,8 @@ class World:
     state: Any
     tester: Any
     model_info: dict[str, Any]
+    #: the RestKeeper stepping with the robot (off while the judge scores), None for none
+    rest_keeper: Any = None
 
 
 def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str, Any]] | None = None,
@@ -150,6 +152,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     from worlds.bullet.kinect import KinectConfig  # noqa: PLC0415
     from worlds.bullet.polar import PolarConfig, PolarRobot  # noqa: PLC0415
     from worlds.bullet.room import build_room  # noqa: PLC0415
+    from worlds.bullet.sleeping import RestKeeper  # noqa: PLC0415
     from worlds.bullet.stability import StabilityTester, full_test_config  # noqa: PLC0415
     from worlds.library.objects import all_objects  # noqa: PLC0415
     from worlds.sampling import sampling_boxes  # noqa: PLC0415
@@ -168,6 +171,9 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
     bounds = np.array([[-sx / 2, -sy / 2], [sx / 2, sy / 2]])
     pieces = [(p.shape, p.world2shape) for p in room.static]
     robot = PolarRobot(client, scene.world2robot(), PolarConfig(seed=seed, kinect=KinectConfig(resolution_scale=0.5)))
+    # objects jittering in place would keep their neighbours awake for good (see RestKeeper)
+    keeper = RestKeeper(client, room.object_bodies.values(), robot.body, lambda: robot.hand.held_body)
+    robot.add_step_hook(keeper.step)
     lib_objects = {k: v for k, v in all_objects().items() if v.category is not None}
     areas = {a.id: MapAreaModel(a.id, a.model, a.world2area) for a in scene.areas}
     probe = next(iter(lib_objects.values()))
@@ -191,7 +197,7 @@ def build_world(mission: Any, log: Any = print, models: tuple[Any, Any, dict[str
                           footprint=FootprintMap.from_geometry(pieces, bounds), stability=stab, preference=pref,
                           library=library, check_placement=check_placement if check else None,
                           injector=fault_injector(mission), state=state)
-    return World(client, scene, room, robot, knowledge, skills, state, tester, info)
+    return World(client, scene, room, robot, knowledge, skills, state, tester, info, keeper)
 
 
 # ------------------------------------------------------------------------------------------
@@ -228,7 +234,9 @@ def score_world(world: World, duration_s: float = 2.0) -> list[dict[str, Any]]:
     from worlds.labels import category_rule, semantically_correct, stacked_correct  # noqa: PLC0415
 
     room, c = world.room, world.client
-    wake(c, room.object_bodies.values())   # the judge's 2 s are with every object awake
+    if world.rest_keeper is not None:
+        world.rest_keeper.enabled = False   # the judge's 2 s are Bullet's own, every object awake
+    wake(c, room.object_bodies.values())
     start = room.object_poses()
     world.robot.sim_step(int(round(duration_s * 240)))
     out = []

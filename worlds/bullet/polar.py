@@ -19,6 +19,8 @@ movable body a fixed constraint palm->object is made (``grasp_constraint``), rel
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pybullet as p
 from pydantic import BaseModel, ConfigDict
@@ -573,6 +575,7 @@ class PolarRobot:
         self._base_link = self.joints.link["base_link"]
         self._hand_link = self.joints.link["bh_hand"]
         self._t = 0.0
+        self._step_hooks: list[Callable[[], None]] = []
         x, y, yaw = _planar(np.eye(4) if world2base is None else np.asarray(world2base, dtype=np.float64))
         for name, v in (("base_x", x), ("base_y", y), ("base_yaw", yaw)):
             client.resetJointState(self.body, self.joints.joint[name], v, 0.0)
@@ -593,6 +596,12 @@ class PolarRobot:
             self.client.stepSimulation()
             self._t += dt
             self.hand.update()
+            for hook in self._step_hooks:
+                hook()
+
+    def add_step_hook(self, hook: Callable[[], None]) -> None:
+        """Call ``hook()`` after every physics step (world bookkeeping: :class:`~worlds.bullet.sleeping.RestKeeper`)."""
+        self._step_hooks.append(hook)
 
     def time(self) -> float:
         """Simulation time, s."""
