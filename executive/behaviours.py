@@ -419,21 +419,24 @@ class OnFailure(py_trees.behaviour.Behaviour):
         name: behaviour name.
         skills: skill names (None: any); ``behaviours`` likewise matches behaviour names.
         reasons: failure reasons (None: any).
+        blocked: only a failure that names objects in the way (``blockers``).
     """
 
     def __init__(self, name: str, skills: Iterable[str] | None = None, reasons: Iterable[FailureReason] | None = None,
-                 behaviours: Iterable[str] | None = None) -> None:
+                 behaviours: Iterable[str] | None = None, blocked: bool = False) -> None:
         super().__init__(name=name)
         self.skills = None if skills is None else frozenset(skills)
         self.reasons = None if reasons is None else frozenset(reasons)
         self.behaviours = None if behaviours is None else frozenset(behaviours)
+        self.blocked = blocked
         self.bb = _Client(self, reads=[keys.LAST_FAILURE])
 
     def update(self) -> Status:  # noqa: D102
         rec: FailureRecord | None = self.bb.get(keys.LAST_FAILURE)
         ok = rec is not None and (self.skills is None or rec.skill in self.skills) \
             and (self.reasons is None or rec.reason in self.reasons) \
-            and (self.behaviours is None or rec.behaviour in self.behaviours)
+            and (self.behaviours is None or rec.behaviour in self.behaviours) \
+            and (not self.blocked or bool(rec.blockers))
         self.feedback_message = f"last failure {rec.reason.value if rec else None}"
         return Status.SUCCESS if ok else Status.FAILURE
 
@@ -846,18 +849,28 @@ class RetryUnless(py_trees.decorators.Retry):
 
     def __init__(self, name: str, child: py_trees.behaviour.Behaviour, num_failures: int,
                  final: Iterable[FailureReason],
-                 final_of: Mapping[str, Iterable[FailureReason]] | None = None) -> None:
-        """``final``: reasons final from any skill; ``final_of``: skill name -> reasons final from it only."""
+                 final_of: Mapping[str, Iterable[FailureReason]] | None = None,
+                 final_when_blocked: Iterable[str] = ()) -> None:
+        """Store the final reasons.
+
+        ``final``: reasons final from any skill; ``final_of``: skill name -> reasons final from
+        it only; ``final_when_blocked``: skills whose failures naming objects in the way
+        (``blockers``) are final (another try meets the same objects: tidying them first is the
+        way on).
+        """
         super().__init__(name=name, child=child, num_failures=num_failures)
         self.final = frozenset(final)
         self.final_of = {k: frozenset(v) for k, v in (final_of or {}).items()}
+        self.final_when_blocked = frozenset(final_when_blocked)
         self.bb = _Client(self, reads=[keys.LAST_FAILURE])
 
     def update(self) -> Status:
         """Reflect Retry, except FAILURE at once after a final failure."""
         if self.decorated.status == Status.FAILURE:
             rec: FailureRecord | None = self.bb.get(keys.LAST_FAILURE)
-            if rec is not None and (rec.reason in self.final or rec.reason in self.final_of.get(rec.skill, ())):
-                self.feedback_message = f"not retried: {rec.reason.value}"
+            if rec is not None and (rec.reason in self.final or rec.reason in self.final_of.get(rec.skill, ())
+                                    or (rec.blockers and rec.skill in self.final_when_blocked)):
+                self.feedback_message = f"not retried: {rec.reason.value}" + (
+                    f" ({', '.join(rec.blockers)} in the way)" if rec.blockers else "")
                 return Status.FAILURE
         return super().update()

@@ -415,16 +415,18 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
                          writes=(keys.ORIGIN, keys.PERCEIVED), on_result=_grasp_result, hand=True)
     regrasp = Sequence("RegraspRecovery", memory=True, children=[
         # no re-approach once every grasp of the object has failed too often (no_grasp)
-        py_trees.decorators.Inverter("GraspsLeft?", OnFailure("NoGraspLeft", skills=["grasp"],
-                                                             reasons=[*FINAL_GRASP_REASONS,
-                                                                      *FINAL_OF_GRASP["grasp"]])),
+        # ... nor once the objects its grasps' approach meets are named (they are tidied first)
+        py_trees.decorators.Inverter("GraspsLeft?", Selector("NoGraspNow?", memory=False, children=[
+            OnFailure("NoGraspLeft", skills=["grasp"], reasons=[*FINAL_GRASP_REASONS, *FINAL_OF_GRASP["grasp"]]),
+            OnFailure("GraspBlocked", skills=["grasp"], blocked=True)])),
         CountRecovery("CountRegrasp", "regrasp"),
         skill_action(cfg, "ReapproachObject", "navigate", reapproach_goal,
                      reads=(keys.CURRENT_OBJECT, keys.APPROACHED_FROM), writes=(keys.APPROACHED_FROM,),
                      on_result=approached, hand=True),
         py_trees.behaviours.Failure("RegraspNow")])
     retry_grasp = RetryUnless("RetryGrasp", Selector("GraspOrRegrasp", memory=True, children=[grasp, regrasp]),
-                              c.grasp_tries, final=FINAL_GRASP_REASONS, final_of=FINAL_OF_GRASP)
+                              c.grasp_tries, final=FINAL_GRASP_REASONS, final_of=FINAL_OF_GRASP,
+                              final_when_blocked=("grasp",))
     return Selector("Acquire", memory=True, children=[
         IsHolding("Holding?"),
         Sequence("FetchObject", memory=True, children=[
@@ -547,12 +549,17 @@ def create_attempt_recovery(cfg: TreeConfig | None = None) -> Behaviour:
 def create_attempt(cfg: TreeConfig | None = None) -> Behaviour:
     """One attempt at the current object; on failure, its recovery, then FAILURE (for the Retry).
 
-    An object the base cannot get to (empty-handed) goes to the back of the queue instead
+    An object the base cannot get to (empty-handed), or whose every grasp meets other objects
+    on its approach, goes to the back of the queue instead, those in the way queued first
     (SUCCESS: the object loop moves on; :class:`DeferObject` bounds how often).
     """
     defer = Sequence("DeferUnreachable", memory=True, children=[
-        OnFailure("ObjectUnreachable?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
-                  behaviours=["NavigateToObject", "ReapproachObject"]),
+        Selector("UnreachableNow?", memory=True, children=[
+            OnFailure("ObjectUnreachable?", skills=["navigate"], reasons=[FailureReason.UNREACHABLE],
+                      behaviours=["NavigateToObject", "ReapproachObject"]),
+            # the grasps' approach meets other objects (named): they are tidied first
+            OnFailure("GraspApproachBlocked?", skills=["grasp"], reasons=[FailureReason.COLLISION],
+                      behaviours=["Grasp"], blocked=True)]),
         NotHolding("HandEmptyToDefer?"), DeferObject("DeferObject", _cfg(cfg).max_deferrals),
         CountRecovery("CountDefer", "defer")])
     return Selector("Attempt", memory=True, children=[

@@ -172,7 +172,8 @@ class GraspSkill(SkillBase):
                  belief: Callable[[str], FloatArray | None], config: GraspConfig | None = None,
                  injector: FaultInjector | None = None,
                  recognise: Callable[[str, FloatArray, FloatArray, CameraFrame | None], bool | None] | None = None,
-                 scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None) -> None:
+                 scene: Callable[[str], Sequence[tuple[Shape, FloatArray]]] | None = None,
+                 scene_ids: Callable[[str], Sequence[str | None]] | None = None) -> None:
         super().__init__(injector)
         # scene(object_id) -> the known obstacles but that object ((Shape, world2shape), world):
         # the move to the first pose above the object is planned among them (OMPL, the direct
@@ -180,6 +181,9 @@ class GraspSkill(SkillBase):
         # the swing from the stowed pose to above the small bottle flung the placed mug off the
         # table); None: a bare joint move
         self.scene = scene
+        # scene_ids(object_id) -> for each of scene(object_id)'s obstacles, the perceived
+        # object it is (None: the static map): an approach pose that collides names them
+        self.scene_ids = scene_ids
         self.arm_model = ArmModel()
         self.robot = robot
         self.model_of = model_of
@@ -407,7 +411,8 @@ class GraspSkill(SkillBase):
         r, cfg = self.robot, self.config
         base2obj = invert_transform(r.base.odometry()) @ self._world2obj
         q_now = r.arm.joint_positions()
-        tried = unplanned = 0
+        tried = unplanned = colliding = 0
+        blockers: list[str] = []
         far = True
         for g0 in self._ranked():
             for g in g0.variants(cfg.n_yaw):
@@ -433,6 +438,10 @@ class GraspSkill(SkillBase):
                 transit = self._transit(q_now, first.q, g.splay)
                 if transit is None:
                     unplanned += 1
+                    met = self.info.get("approach_meets")
+                    if met is not None:   # the pose above the object itself collides
+                        colliding += 1
+                        blockers.extend(b for b in met if b not in blockers)
                     continue
                 self._grasp, self._base2grasp, self._lift = g, grasp, up
                 self._queue = transit + [(first.q, 0.02)] + down
@@ -447,6 +456,16 @@ class GraspSkill(SkillBase):
                 return SkillResult.running(f"grasp {g.name} chosen ({tried} tried)")
         if far:
             return SkillResult.failure(FailureReason.UNREACHABLE, "the object is beyond the arm's reach", tried=tried)
+        if unplanned and colliding == unplanned:
+            # every grasp with IK has the arm or the open hand in something above the object:
+            # re-approaching from elsewhere rarely changes that; the perceived objects in the
+            # way are named, for the executive to tidy them first (office-2 seed 0 at c179a4c:
+            # a toy's fingers met an upright object 9 cm beside it 9 times, each reported a
+            # planning timeout, and a box believed around a mug in a cabinet blocked it 6 times)
+            what = f"objects {', '.join(blockers)}" if blockers else "the furniture"
+            return SkillResult.failure(FailureReason.COLLISION,
+                                       f"the approach of {colliding} of {tried} grasps meets {what} (the others "
+                                       "had no IK)", tried=tried, blockers=tuple(blockers))
         if unplanned:
             return SkillResult.failure(FailureReason.PLANNING_TIMEOUT,
                                        f"no collision-free arm path to {unplanned} of {tried} grasps (the others "
@@ -466,7 +485,12 @@ class GraspSkill(SkillBase):
         out = plan_joint_path(np.clip(q0, lower, upper), q1, escape_valid(checker, np.clip(q0, lower, upper), 0.35),
                               lower, upper, "RRTConnect", 20.0, 0.05, 0.01, 0, max_checks=cfg.transit_max_checks)
         self.info["transit"] = out.status
+        self.info.pop("approach_meets", None)
         if not out.ok or out.path is None:
+            if out.status == "invalid goal":
+                hit = sorted({k for _, k in checker.report(q1).world})
+                ids = list(self.scene_ids(self.goal.object_id)) if self.scene_ids is not None else []
+                self.info["approach_meets"] = [str(ids[k]) for k in hit if k < len(ids) and ids[k] is not None]
             return None
         pts: list[FloatArray] = []
         for a, b in zip(out.path[:-1], out.path[1:], strict=True):
@@ -537,10 +561,37 @@ class GraspSkill(SkillBase):
 
     def _ranked(self) -> list[Grasp]:
         """The grasps for the way the object lies that may still be tried, least failed first (stable)."""
-        failed = self.failures.get(self.goal.object_id, {})
-        grasps = grasps_for_pose(self._model, self._world2obj, n_yaw=self.config.n_yaw)
+        return self._ranked_for(self.goal.object_id, self._model, self._world2obj)
+
+    def _ranked_for(self, object_id: str, model: ObjectModel, world2obj: FloatArray) -> list[Grasp]:
+        failed = self.failures.get(object_id, {})
+        grasps = grasps_for_pose(model, world2obj, n_yaw=self.config.n_yaw)
         fresh = [g for g in grasps if failed.get(g.name, 0) < self.config.max_grasp_failures]
         return sorted(fresh, key=lambda g: failed.get(g.name, 0))
+
+    def palm_targets(self, object_id: str, limit: int = 8) -> list[tuple[FloatArray, FloatArray]]:
+        """The world palm poses (above, at the grasp) of the grasps :meth:`_choose` would try now.
+
+        From the object's believed model and pose, in the skill's order (least failed first,
+        each yaw variant), at most ``limit``: the pose above the pre-grasp (the arm's first,
+        planned move) and the grasp itself (the end of the line down). [] without a belief.
+        A base pose from which neither of a pair has IK leaves this grasp ``no_ik`` there.
+        """
+        model, prior = self.model_of(object_id), self.belief(object_id)
+        if model is None or prior is None:
+            return []
+        W = np.asarray(prior, dtype=np.float64)
+        out: list[tuple[FloatArray, FloatArray]] = []
+        for g0 in self._ranked_for(object_id, model, W):
+            for g in g0.variants(self.config.n_yaw):
+                grasp = W @ g.obj2hand
+                above = grasp.copy()
+                above[:3, 3] -= g.approach * grasp[:3, 2]
+                above[2, 3] += self.config.above
+                out.append((above, grasp))
+                if len(out) >= limit:
+                    return out
+        return out
 
     def _slipped(self) -> SkillResult:
         self._record_failure()

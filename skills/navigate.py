@@ -26,7 +26,7 @@ SUCCESS data: ``world2base`` (the corrected estimate), ``goal`` (4, 4), ``plan_s
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -164,6 +164,25 @@ def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...
     return test
 
 
+def grasps_reach(robot: Robot, pairs: Sequence[tuple[FloatArray, FloatArray]]) -> Callable[[FloatArray], bool]:
+    """An IK reachability test ``world2base -> bool``: both palm poses (4, 4, world) of one pair have IK.
+
+    ``pairs``: a grasp's pose above its pre-grasp and the grasp itself, in the grasp skill's
+    order (:meth:`skills.grasp.GraspSkill.palm_targets`); the first pair with IK ends the test.
+    """
+    P = [(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)) for a, b in pairs]
+
+    def test(world2base: FloatArray) -> bool:
+        base2world = invert_transform(world2base)
+        for above, grasp in P:
+            first = robot.arm.ik(base2world @ above)
+            if first.success and robot.arm.ik(base2world @ grasp, first.q).success:
+                return True
+        return False
+
+    return test
+
+
 #: ``(world2base (4, 4), q (7,)) -> bool``: the arm at ``q`` from that base pose is clear of what
 #: the robot knows is there (arm, hand and held object), :class:`skills.motion.collision.ArmCollisionChecker`
 ArmValid = Callable[[FloatArray, FloatArray], bool]
@@ -238,6 +257,13 @@ class NavigateSkill(SkillBase):
             would touch, :mod:`skills.navigation.blockers`), for the executive to move first.
             Why: measured in office-2 seed 0 at 0f82c5b, the floor's objects cut the base off
             from a quarter of the floor and 7 objects were given up unreachable.
+        grasp_targets: ``goal -> [(above, grasp)]``, world palm pose pairs of the grasps the
+            grasp skill would try on the goal's object ([] or None: none known). Without
+            ``hand_targets``, a base pose must then have IK for both poses of one pair, and only
+            where no candidate has does the top-down test decide, as without them. Why: the
+            top-down palms (two yaws) passed base poses from which the object's own grasp had
+            no IK (office-2 seed 0 at c179a4c: a toy 66 cm ahead on a table, its two top grasps
+            across the base's heading; 7 grasps "no IK for any of 2 grasps", one object given up).
     """
 
     name = "navigate"
@@ -250,7 +276,9 @@ class NavigateSkill(SkillBase):
                  stow: StowSkill | None = None, reach_table: ReachTable | None = None,
                  hand_targets: Callable[[NavigateGoal], list[FloatArray]] | None = None,
                  obstacle_ids: Callable[[NavigateGoal], list[str]] | None = None,
-                 hand_valid: Callable[[NavigateGoal], ArmValid | None] | None = None) -> None:
+                 hand_valid: Callable[[NavigateGoal], ArmValid | None] | None = None,
+                 grasp_targets: Callable[[NavigateGoal], list[tuple[FloatArray, FloatArray]]] | None = None
+                 ) -> None:
         super().__init__(injector)
         cfg = config or NavigateConfig()
         if reach_table is not None and tuple(reach_table.hand_heights) != tuple(cfg.reach_heights):
@@ -259,6 +287,7 @@ class NavigateSkill(SkillBase):
         self.reach_table = reach_table
         self.hand_targets = hand_targets
         self.hand_valid = hand_valid
+        self.grasp_targets = grasp_targets
         self.arm_model = ArmModel()
         self.robot = robot
         self.stow = stow
@@ -444,6 +473,10 @@ class NavigateSkill(SkillBase):
             else:
                 reaches = arm_reaches(self.robot, point, cfg.reach_heights)
                 table_ok = None if self.reach_table is None else _table_reaches(self.reach_table, point)
+            grasps = list(self.grasp_targets(g)) if not hands and self.grasp_targets is not None else []
+            top_down = reaches
+            if grasps:
+                reaches = grasps_reach(self.robot, grasps)
             avoid = np.asarray(g.avoid, dtype=np.float64).reshape(-1, 3)
 
             pockets = np.asarray(self._unreachable, dtype=np.float64).reshape(-1, 3)
@@ -483,6 +516,17 @@ class NavigateSkill(SkillBase):
             found, checks = select_base_pose(ring, self.map, current,
                                              fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
                                              prefilter=table_ok, prefer=prefer)
+            if found is None and grasps:
+                # no candidate has IK for a grasp of the belief (which the close view may still
+                # change): the top-down palms decide, as without the grasps
+                self.stats["grasp_reach"] = False
+                reaches = top_down
+                found, more = select_base_pose(ring, self.map, current,
+                                               fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
+                                               prefilter=table_ok, prefer=prefer)
+                checks += more
+            elif grasps:
+                self.stats["grasp_reach"] = True
             self.stats["ik_checks"] = checks
             colliding = [r for r in reached if not r[2]]
             taken = reached[-1] if found is not None and reached else None   # the search stops at the pose it takes
@@ -752,4 +796,4 @@ def _table_reaches(table: ReachTable, world_point: FloatArray) -> Callable[[Floa
     return test
 
 
-__all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches", "poses_reach"]
+__all__ = ["NavigateConfig", "NavigateSkill", "TOP_DOWN", "arm_reaches", "grasps_reach", "poses_reach"]

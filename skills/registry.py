@@ -307,6 +307,9 @@ class SkillSettings:
     # again at 3cdfbcf: without it the base stops where the place pose has no IK (tidy-mini
     # seed 0: the book's plan failed no_ik/collision 6 times and it was given up)
     place_hand_targets: bool = True
+    # navigate to an object for its grasps' palm poses (NavigateSkill.grasp_targets), the
+    # top-down palms where no candidate has IK for one
+    grasp_reach: bool = True
     # ... and passes over base poses from which the arm's links up to the wrist, at the IK
     # solution for the place pose, touch what the robot knows is there (NavigateSkill.hand_valid;
     # the first such pose is still taken when no other has IK); the plan starts its IK from that
@@ -444,6 +447,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         held = (shape, st.hand2obj[oid]) if shape is not None and oid is not None and oid in st.hand2obj else None
         seeds = [st.place_seed] if held is not None and st.place_seed is not None else []
         return MotionScene(obstacles, held, ik_seeds=seeds)
+
+    def scene_ids_for(oid: str | None) -> list[str | None]:
+        """For each obstacle of ``scene_for(oid)`` (no origin), the perceived object it is, None for the static map."""
+        return [*([None] * len(K.static_obstacles())), *[other for other in K.objects if other != oid]]
 
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:
@@ -717,6 +724,16 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
     put_back = PutBackSkill(robot, PlanSkill(robot, scene_fn), PlaceSkill(robot), geometry, held_pose,
                             injector=injector)
     rank = RankForGraspSkill(robot, scene_for, object_cloud, injector=injector)
+    grasp = GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
+                       recognise=recognise if cfg.recognise_on_approach else None,
+                       scene=lambda oid: scene_for(oid).obstacles, scene_ids=scene_ids_for)
+
+    def grasp_hands(goal: NavigateGoal) -> list[tuple[FloatArray, FloatArray]]:
+        """The palm poses of the grasps the grasp skill would try on the goal's object; [] holding one."""
+        if goal.object_id is None or robot.hand.state().holding:
+            return []
+        return grasp.palm_targets(goal.object_id)
+
     skills: dict[str, Any] = {
         "localise": localise,
         "segment": ObservedSkill(SegmentSkill(robot, K, library, cfg.segment, injector=injector), on_segment),
@@ -733,11 +750,10 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
                                                 reach_table=table,
                                                 hand_targets=place_hands if cfg.place_hand_targets else None,
                                                 obstacle_ids=nav_obstacle_ids,
-                                                hand_valid=place_valid if cfg.place_collision_check else None),
+                                                hand_valid=place_valid if cfg.place_collision_check else None,
+                                                grasp_targets=grasp_hands if cfg.grasp_reach else None),
                                   on_navigate),
-        "grasp": ObservedSkill(GraspSkill(robot, model_of, belief, cfg.grasp, injector=injector,
-                                          recognise=recognise if cfg.recognise_on_approach else None,
-                                          scene=lambda oid: scene_for(oid).obstacles), on_grasp),
+        "grasp": ObservedSkill(grasp, on_grasp),
         "perceive_object": ObservedSkill(PerceiveObjectSkill(robot, library, lambda o: K.objects[o].model_id
                                                              if o in K.objects else None, injector=injector,
                                                              expected_grasp=st.hand2obj.get),

@@ -502,6 +502,24 @@ def test_the_objects_in_the_way_of_an_unreachable_one_are_tidied_first():
     assert [g.object_id for g in skills["grasp"].goals] == ["b", "c", "a"]
 
 
+def test_an_object_whose_grasps_meet_other_objects_waits_for_them_without_re_approaching():
+    # every grasp of "a" has its approach meet "c": not re-approached (the same objects stand
+    # there), "a" deferred behind the rest with "c" first; a collision that names nothing (the
+    # furniture) is re-approached as before and never deferred
+    blocked = SkillResult.failure(FailureReason.COLLISION, "the approach of 2 of 2 grasps meets objects c",
+                                  blockers=("c",))
+    rep, skills, world, _ = run_tidy(["a", "b", "c"], scripts={"grasp": [blocked]})
+    assert rep.status == "SUCCESS" and rep.metrics["placed"] == 3
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "c", "b", "a"]
+    assert skills["navigate"].starts == 7   # to a; to c, b and a again, each then to its area
+    assert rep.metrics["recoveries_by_kind"]["defer"] == 1 and "regrasp" not in rep.metrics["recoveries_by_kind"]
+    assert world.held is None
+    furniture = SkillResult.failure(FailureReason.COLLISION, "the approach of 2 of 2 grasps meets the furniture")
+    rep, skills, _, _ = run_tidy(["a", "b", "c"], scripts={"grasp": [furniture]})
+    assert [g.object_id for g in skills["grasp"].goals] == ["a", "a", "b", "c"]
+    assert rep.metrics["recoveries_by_kind"]["regrasp"] == 1 and "defer" not in rep.metrics["recoveries_by_kind"]
+
+
 def test_an_object_unreachable_every_time_is_deferred_max_deferrals_times_then_given_up():
     cfg = TreeConfig(max_deferrals=1, max_object_attempts=1, navigate_tries=1)
     # "a" is unreachable whenever it is approached; "b" always is reachable

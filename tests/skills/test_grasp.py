@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from placer_core.geometry import invert_transform, rot_z, transform_points
+from placer_core.shapes import Shape, box
 from skills.goals import GraspGoal
 from skills.grasp import GraspConfig, GraspSkill
 from skills.grasps import grasps_for
@@ -47,6 +48,7 @@ class _Arm:
         self.q = np.zeros(7)
         self.reach_ok = reach_ok
         self.base2shoulder = urdf.base2shoulder()
+        self.lower, self.upper = kin.WAM_LOWER, kin.WAM_UPPER
 
     def joint_positions(self) -> np.ndarray:
         return self.q.copy()
@@ -754,3 +756,43 @@ def test_splayed_fingers_lift_a_box_wider_than_the_straight_gap(splay: bool) -> 
         if splay:
             assert res.ok and res.data["grasp"] == "top"
             assert robot.hand.splay == pytest.approx(grasps[0].splay)   # kept for the release
+
+
+class _BentArm(_Arm):
+    def ik(self, T: np.ndarray, q0: np.ndarray | None = None) -> IKResult:
+        return IKResult(np.array([0.0, 0.9, 0.0, 1.3, 0.0, 0.6, 0.0]), self.reach_ok, 0.0, 0.0, 1)
+
+
+def test_an_approach_pose_in_a_perceived_object_fails_collision_and_names_it() -> None:
+    # the fake arm's IK answers one bent configuration for every pose: a box around the open
+    # hand there blocks every grasp's approach; the grasp names the perceived object, not the map
+    bent = np.array([0.0, 0.9, 0.0, 1.3, 0.0, 0.6, 0.0])
+    robot = FakeRobot()
+    robot.arm = _BentArm(True)
+    hand = robot.arm.fk(bent)
+    around = np.eye(4)
+    around[:3, 3] = hand[:3, 3]
+    block = (Shape((box((0.3, 0.3, 0.3)),)), around)
+    far = np.eye(4)
+    far[:3, 3] = (-3.0, 0.0, 0.5)
+    wall = (Shape((box((0.1, 2.0, 1.0)),)), far)
+    mug = get_object("mug-01")
+    W = np.eye(4)
+    W[:3, 3] = (0.7, 0.0, 0.5)
+
+    def skill(obstacles: list[Any], ids: list[str | None]) -> GraspSkill:
+        return GraspSkill(robot, lambda o: mug, lambda o: W, GraspConfig(refine=False),  # type: ignore[arg-type]
+                          scene=lambda o: obstacles, scene_ids=lambda o: ids)
+
+    sk = skill([wall, block], [None, "book-9"])
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.reason is FailureReason.COLLISION, res.message
+    assert tuple(res.data["blockers"]) == ("book-9",) and "book-9" in res.message
+    sk = skill([block], [None])   # the same box, part of the static map: nothing to tidy first
+    sk.start(GraspGoal("mug-01"))
+    res = _run(sk)
+    assert res.reason is FailureReason.COLLISION and tuple(res.data["blockers"]) == ()
+    sk = skill([wall], [None])
+    sk.start(GraspGoal("mug-01"))
+    assert _run(sk).ok

@@ -9,7 +9,7 @@ from placer_core.geometry import invert_transform
 from placer_core.shapes import Shape, box
 from skills.base import Fault, FaultInjector, FaultKind
 from skills.goals import LocaliseGoal, NavigateGoal
-from skills.navigate import NavigateConfig, NavigateSkill
+from skills.navigate import TOP_DOWN, NavigateConfig, NavigateSkill
 from skills.navigation import FootprintMap, PathFollower, plan_se2
 from skills.navigation.planner import densify
 from skills.navigation.reach import se2_matrix, se2_of, select_base_pose
@@ -903,3 +903,62 @@ def test_holding_what_reaches_past_the_base_it_stands_that_much_farther_from_the
     assert goals[0.0][0] < need + 0.1 <= goals[0.1][0]
     assert goals[0.2][0] < need + 0.2 and goals[0.2][0] == pytest.approx(goals[0.0][0])
     assert goals[0.0][1] is None and goals[0.1][1] == 0.1
+
+
+class _WristArm(_Arm):
+    """The reach disc, and a wrist that turns the palm at most 20 deg from the base's heading."""
+
+    def ik(self, base2hand: np.ndarray, q0: np.ndarray | None = None) -> IKResult:
+        x = base2hand[:3, 0]
+        ok = self._reach(base2hand) and abs(float(np.arctan2(x[1], x[0]))) < np.radians(20.0)
+        return IKResult(np.zeros(7), ok, 0.0, 0.0, 1)
+
+    @staticmethod
+    def _reach(base2hand: np.ndarray) -> bool:
+        return float(np.hypot(*base2hand[:2, 3])) < 0.9 and base2hand[0, 3] > 0.3
+
+
+def test_navigate_to_an_object_stands_where_one_of_its_grasps_has_ik() -> None:
+    # an object's only grasp turns the palm across the line from the robot (hand x along world
+    # y): the top-down palms pass the near side of the object, from where it has no IK
+    palm = np.eye(4)
+    palm[:3, :3] = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]) @ TOP_DOWN
+    palm[:3, 3] = (1.0, 1.0, 0.85)
+    above = palm.copy()
+    above[2, 3] += 0.2
+    asked: list[NavigateGoal] = []
+
+    def grasps(goal: NavigateGoal) -> list[tuple[np.ndarray, np.ndarray]]:
+        asked.append(goal)
+        return [(above, palm)]
+
+    def chosen(with_grasps: bool) -> np.ndarray:
+        robot = FakeRobot()
+        robot.arm = _WristArm()
+        nav = NavigateSkill(robot, _wall_map(), _Localiser(robot),  # type: ignore[arg-type]
+                            grasp_targets=grasps if with_grasps else None)
+        nav.start(NavigateGoal(object_id="toy-1", target=(1.0, 1.0, 0.8)))
+        res = _run(nav)
+        assert res.ok, res.message
+        assert res.data.get("grasp_reach") is (True if with_grasps else None)
+        return invert_transform(se2_matrix(robot.base.true))
+
+    base2world = chosen(True)
+    assert asked and asked[0].object_id == "toy-1"
+    assert all(_WristArm().ik(base2world @ T).success for T in (above, palm))
+    assert not _WristArm().ik(chosen(False) @ palm).success   # what the top-down test alone chose
+
+
+def test_navigate_to_an_object_no_grasp_reaches_falls_back_on_the_top_down_test() -> None:
+    palm = np.eye(4)
+    palm[:3, :3] = TOP_DOWN
+    palm[:3, 3] = (1.0, 3.5, 0.8)   # out of reach from anywhere near the object
+    robot = FakeRobot()
+    nav = NavigateSkill(robot, _wall_map(), _Localiser(robot),  # type: ignore[arg-type]
+                        grasp_targets=lambda g: [(palm, palm)])
+    nav.start(NavigateGoal(object_id="toy-1", target=(1.0, 1.0, 0.8)))
+    res = _run(nav)
+    assert res.ok, res.message
+    assert res.data.get("grasp_reach") is False
+    q = invert_transform(se2_matrix(robot.base.true)) @ np.array([1.0, 1.0, 0.8, 1.0])
+    assert 0.3 < q[0] < 0.9
