@@ -463,9 +463,10 @@ class GraspSkill(SkillBase):
             # a toy's fingers met an upright object 9 cm beside it 9 times, each reported a
             # planning timeout, and a box believed around a mug in a cabinet blocked it 6 times)
             what = f"objects {', '.join(blockers)}" if blockers else "the furniture"
+            others = " (the others had no IK)" if colliding < tried else ""
             return SkillResult.failure(FailureReason.COLLISION,
-                                       f"the approach of {colliding} of {tried} grasps meets {what} (the others "
-                                       "had no IK)", tried=tried, blockers=tuple(blockers))
+                                       f"the approach of {colliding} of {tried} grasps meets {what}{others}",
+                                       tried=tried, blockers=tuple(blockers))
         if unplanned:
             return SkillResult.failure(FailureReason.PLANNING_TIMEOUT,
                                        f"no collision-free arm path to {unplanned} of {tried} grasps (the others "
@@ -575,7 +576,7 @@ class GraspSkill(SkillBase):
         From the object's believed model and pose, in the skill's order (least failed first,
         each yaw variant), at most ``limit``: the pose above the pre-grasp (the arm's first,
         planned move) and the grasp itself (the end of the line down). [] without a belief.
-        A base pose from which neither of a pair has IK leaves this grasp ``no_ik`` there.
+        From a base pose without IK for both poses of a pair, that grasp fails ``no_ik`` there.
         """
         model, prior = self.model_of(object_id), self.belief(object_id)
         if model is None or prior is None:
