@@ -435,10 +435,9 @@ class GraspSkill(SkillBase):
                 up = self._line(grasp, lift, down[-1][0])
                 if up is None:
                     continue
-                transit = self._transit(q_now, first.q, g.splay)
+                transit, met = self._transit(q_now, first.q, g.splay)
                 if transit is None:
                     unplanned += 1
-                    met = self.info.get("approach_meets")
                     if met is not None:   # the pose above the object itself collides
                         colliding += 1
                         blockers.extend(b for b in met if b not in blockers)
@@ -473,10 +472,16 @@ class GraspSkill(SkillBase):
                                        "had no IK)", tried=tried)
         return SkillResult.failure(FailureReason.NO_IK, f"no IK for any of {tried} grasps", tried=tried)
 
-    def _transit(self, q0: FloatArray, q1: FloatArray, splay: float = 0.0) -> list[tuple[FloatArray, float]] | None:
-        """A collision-free joint path to ``q1`` (hand open at ``splay``): waypoints, [] without a scene, None."""
+    def _transit(self, q0: FloatArray, q1: FloatArray, splay: float = 0.0
+                 ) -> tuple[list[tuple[FloatArray, float]] | None, list[str] | None]:
+        """A collision-free joint path to ``q1`` (hand open at ``splay``), and what ``q1`` meets.
+
+        The path: waypoints, [] without a scene, None when none was found. What ``q1`` meets:
+        when ``q1`` itself collides, the perceived objects it touches (maybe none: the static
+        map), else None.
+        """
         if self.scene is None:
-            return []
+            return [], None
         cfg, arm = self.config, self.robot.arm
         obstacles = list(self.scene(self.goal.object_id))
         checker = ArmCollisionChecker(self.arm_model, obstacles, None, cfg.transit_margin, 0.0,
@@ -486,18 +491,17 @@ class GraspSkill(SkillBase):
         out = plan_joint_path(np.clip(q0, lower, upper), q1, escape_valid(checker, np.clip(q0, lower, upper), 0.35),
                               lower, upper, "RRTConnect", 20.0, 0.05, 0.01, 0, max_checks=cfg.transit_max_checks)
         self.info["transit"] = out.status
-        self.info.pop("approach_meets", None)
         if not out.ok or out.path is None:
-            if out.status == "invalid goal":
-                hit = sorted({k for _, k in checker.report(q1).world})
-                ids = list(self.scene_ids(self.goal.object_id)) if self.scene_ids is not None else []
-                self.info["approach_meets"] = [str(ids[k]) for k in hit if k < len(ids) and ids[k] is not None]
-            return None
+            if out.status != "invalid goal":
+                return None, None
+            hit = sorted({k for _, k in checker.report(q1).world})
+            ids = list(self.scene_ids(self.goal.object_id)) if self.scene_ids is not None else []
+            return None, [str(ids[k]) for k in hit if k < len(ids) and ids[k] is not None]
         pts: list[FloatArray] = []
         for a, b in zip(out.path[:-1], out.path[1:], strict=True):
             k = max(1, int(np.ceil(float(np.max(np.abs(b - a))) / cfg.transit_step)))
             pts.extend(a + (b - a) * (j / k) for j in range(1, k + 1))
-        return [(q, cfg.transit_step) for q in pts[:-1]]   # passed within a step: corners cut little
+        return [(q, cfg.transit_step) for q in pts[:-1]], None   # passed within a step: corners cut little
 
     def _sweep(self) -> None:
         """One tick of a sweeping close (:attr:`skills.grasps.Grasp.sweep`): the palm follows the fingers down.

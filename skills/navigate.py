@@ -490,9 +490,6 @@ class NavigateSkill(SkillBase):
 
             walled = near_no_path(pockets, cfg.unreachable_radius)
 
-            def fresh_and_reaches(world2base: FloatArray) -> bool:
-                return fresh(world2base) and not walled(se2_of(world2base)) and reaches(world2base)
-
             sight = None
             if cfg.see_target:   # the arm is stowed by now: as it will be while the head looks
                 sight = SelfOcclusion(self.arm_model, self.robot.arm.joint_positions(),
@@ -513,17 +510,20 @@ class NavigateSkill(SkillBase):
                 sees = sight is not None and sight.sees_from(world2base, point)
                 return 4 * int(connected) + 2 * int(clear) + int(sees)
 
-            found, checks = select_base_pose(ring, self.map, current,
-                                             fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
-                                             prefilter=table_ok, prefer=prefer)
+            def select(test: Callable[[FloatArray], bool]) -> tuple[FloatArray | None, int]:
+                # the best pose passing ``test`` that is not one to avoid, nor near one the
+                # planner found no path to
+                checked = test if not (len(avoid) or len(pockets)) else (
+                    lambda T: fresh(T) and not walled(se2_of(T)) and test(T))
+                return select_base_pose(ring, self.map, current, checked, rc, prefilter=table_ok, prefer=prefer)
+
+            found, checks = select(reaches)
             if found is None and grasps:
                 # no candidate has IK for a grasp of the belief (which the close view may still
                 # change): the top-down palms decide, as without the grasps
                 self.stats["grasp_reach"] = False
                 reaches = top_down
-                found, more = select_base_pose(ring, self.map, current,
-                                               fresh_and_reaches if len(avoid) or len(pockets) else reaches, rc,
-                                               prefilter=table_ok, prefer=prefer)
+                found, more = select(reaches)
                 checks += more
             elif grasps:
                 self.stats["grasp_reach"] = True

@@ -437,10 +437,14 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
         origin = pl.world2obj if pl.area_id == ORIGIN_AREA else None   # the put-back's pick pose
         return scene_for(goal.object_id, origin)
 
+    def others_of(oid: str | None) -> list[str]:
+        """The perceived objects but ``oid``, in the order ``scene_for`` lists them after the static map."""
+        return [other for other in K.objects if other != oid]
+
     def scene_for(oid: str | None, origin: FloatArray | None = None) -> MotionScene:
         # oid: the object in the hand (not an obstacle), None for an empty hand
         shape = geometry(oid) if oid is not None else None
-        others = [(object_geometry(K, other).shape, o.world2obj) for other, o in K.objects.items() if other != oid]
+        others = [(object_geometry(K, other).shape, K.objects[other].world2obj) for other in others_of(oid)]
         if origin is not None and shape is not None:
             others = clear_of_origin(others, shape, origin)
         obstacles = [*K.static_obstacles(), *others]
@@ -450,7 +454,7 @@ def build_skills(robot: Robot, knowledge: Knowledge, *, areas: Mapping[str, MapA
 
     def scene_ids_for(oid: str | None) -> list[str | None]:
         """For each obstacle of ``scene_for(oid)`` (no origin), the perceived object it is, None for the static map."""
-        return [*([None] * len(K.static_obstacles())), *[other for other in K.objects if other != oid]]
+        return [*([None] * len(K.static_obstacles())), *others_of(oid)]
 
     # -- hooks ------------------------------------------------------------------------------
     def on_grasp(goal: Any, res: SkillResult) -> SkillResult:

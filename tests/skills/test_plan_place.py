@@ -684,19 +684,19 @@ def test_the_grasp_plans_its_transit_around_what_the_straight_joint_move_would_h
     assert not path_is_valid(np.stack([q0, q1]), checker.is_valid, 0.01)   # the bare move hits it
     bare = GraspSkill(robot, lambda o: None, lambda o: None)   # type: ignore[arg-type]
     bare.start(GraspGoal("bottle"))
-    assert bare._transit(q0, q1) == []
+    assert bare._transit(q0, q1) == ([], None)
     asked: list[str] = []
     skill = GraspSkill(robot, lambda o: None, lambda o: None,   # type: ignore[arg-type]
                        scene=lambda oid: (asked.append(oid), [mug])[1])
     skill.start(GraspGoal("bottle"))
-    way = skill._transit(q0, q1)
-    assert way is not None and len(way) > 2 and asked == ["bottle"]
+    way, met = skill._transit(q0, q1)
+    assert way is not None and len(way) > 2 and asked == ["bottle"] and met is None
     path = np.stack([q0, *[q for q, _ in way], q1])
     assert path_is_valid(path, checker.is_valid, 0.01)   # every waypoint and the segments between
     assert max(float(np.max(np.abs(b - a))) for a, b in zip(path[:-1], path[1:], strict=True)) <= 0.05 + 1e-9
     blocked = (Shape((box((0.5, 0.5, 0.5)),)), robot.base.odometry() @ MODEL.base2hand(q1))   # around the goal
     skill.scene = lambda oid: [blocked]
-    assert skill._transit(q0, q1) is None
+    assert skill._transit(q0, q1) == (None, [])   # the goal itself collides, with nothing named
 
 
 def test_the_set_down_lowers_the_object_straight_down_lets_go_and_goes_back_up():
