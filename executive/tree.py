@@ -437,6 +437,11 @@ def create_acquire(cfg: TreeConfig | None = None) -> Behaviour:
 def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:
     """Perceive the held object once per grasp; re-infer its placement if it is not what was expected.
 
+    The hand found empty (``object_lost``) ends the attempt at once and the hand is known empty
+    (:data:`keys.HOLDING`), so the next attempt fetches the object again rather than showing
+    the empty hand to the camera (measured in office-2 seed 0 at 5cd73a8: a toy dropped after
+    its grasp, six captures "too few points", given up "perception_failed").
+
     Held and not one of the mission's objects (``not_requested``: the registry, from what is
     known of it after the views) fails the attempt at once; the object is then put back
     (:func:`create_handle_object`'s give-up, recorded "skipped").
@@ -446,15 +451,17 @@ def create_perceive_in_hand(cfg: TreeConfig | None = None) -> Behaviour:
         cfg, "PerceiveInHand", "perceive_object",
         lambda v: PerceiveObjectGoal(_obj(v), views=c.perceive_views, requested=_requested(v)),
         reads=(keys.CURRENT_OBJECT, keys.MISSION_OBJECTS),
-        writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED, keys.ORIGIN), on_result=_perceive_result)
+        writes=(keys.PERCEIVED, keys.MATCHES_EXPECTED, keys.ORIGIN), on_result=_perceive_result, hand=True)
     reinfer = skill_action(cfg, "ReInferHeldObject", "infer_strategy", lambda v: _infer_goal((_obj(v),), v, True),
                            reads=(keys.CURRENT_OBJECT, *_INFER_READS), writes=(keys.PLACEMENTS,),
                            on_result=_merge_placements)
     return Selector("PerceiveOnce", memory=True, children=[
         CheckFlag("Perceived?", keys.PERCEIVED),
         Sequence("PerceiveAndCheck", memory=True, children=[
-            # held and not the mission's: no second look (the attempt ends and it is put back)
-            RetryUnless("RetryPerceive", perceive, c.perceive_tries, final=(FailureReason.NOT_REQUESTED,)),
+            # held and not the mission's: no second look (the attempt ends and it is put back);
+            # the hand found empty: no second look either (the next attempt fetches it again)
+            RetryUnless("RetryPerceive", perceive, c.perceive_tries,
+                        final=(FailureReason.NOT_REQUESTED, FailureReason.OBJECT_LOST)),
             Selector("AsExpectedOrReInfer", memory=True, children=[
                 CheckFlag("AsExpected?", keys.MATCHES_EXPECTED),
                 Sequence("ReInferInHand", memory=True, children=[CountRecovery("CountReInferInHand", "reinfer_in_hand"),

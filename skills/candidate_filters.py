@@ -57,7 +57,7 @@ def reach_keep(reachable: Callable[[FloatArray], NDArray[np.bool_]], vertices: F
 
     The reach point is the object frame's origin; with ``vertices`` (V, 3, object frame) it is
     raised to the object's top at that pose: the hand placing it from above holds it there,
-    and the reach test's palm heights (5 and 20 cm over the point, the navigation's) then
+    and the reach test's palm heights (5 and 15 cm over the point, the navigation's) then
     cover the place and pre-place palms (3 cm over the top plus the 10 cm pre-place). Why:
     measured on apt-1's dining table, top-down palms 5-15 cm over a placement's origin had IK
     from nearly every free base pose around it, 30 cm over it from 0-7 of 60; the strategy

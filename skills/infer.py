@@ -107,7 +107,7 @@ class InferConfig(BaseModel):
     filter_draw_factor: int = 2
     # off by default: with 1 cm (3 cm from a table's edges) tidy-mini seed 0 at 91b6aaa placed
     # nothing (the test's models): the placements left near the small table's centre had no IK
-    # for their place poses, which the reach filter (the object's centre, the palm 5-20 cm
+    # for their place poses, which the reach filter (the object's centre, the palm 5-15 cm
     # above it) does not see; the mug it was for is now kept safe by the grasp's planned swing
     edge_margin: float = 0.0
     inside_only: bool = True

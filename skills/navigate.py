@@ -44,7 +44,7 @@ from skills.navigation.follower import FollowerConfig, PathFollower
 from skills.navigation.footprint import FootprintMap, clear_of_base
 from skills.navigation.planner import PlannerConfig, plan_se2, wrap
 from skills.navigation.reach import ReachConfig, near_no_path, se2_matrix, se2_of, select_base_pose
-from skills.navigation.reach_table import ReachTable, topdown_targets
+from skills.navigation.reach_table import REACH_HEIGHTS, ReachTable, topdown_targets
 from skills.navigation.sight import SelfOcclusion
 from skills.result import FailureReason, SkillResult
 from skills.stow import StowGoal, StowSkill
@@ -129,7 +129,7 @@ class NavigateConfig(BaseModel):
     settle_s: float = 0.3
     time_factor: float = 3.0
     time_slack_s: float = 8.0
-    reach_heights: tuple[float, ...] = (0.05, 0.2)
+    reach_heights: tuple[float, ...] = REACH_HEIGHTS
     avoid_xy: float = 0.08
     avoid_yaw: float = 0.35
     goal_tries: int = Field(default=4, ge=1)
@@ -148,7 +148,7 @@ class NavigateConfig(BaseModel):
     max_blockers: int = Field(default=2, ge=1)
 
 
-def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = (0.05, 0.2),
+def arm_reaches(robot: Robot, world_point: FloatArray, heights: tuple[float, ...] = REACH_HEIGHTS,
                 ) -> Callable[[FloatArray], bool]:
     """An IK reachability test ``world2base -> bool`` for top-down hand poses above ``world_point``.
 
@@ -466,7 +466,7 @@ class NavigateSkill(SkillBase):
                 ring = np.asarray(hands[0], dtype=np.float64)[:2, 3]
                 valid = self.hand_valid(g) if self.hand_valid is not None else None
                 reaches = poses_reach(self.robot, hands, valid, reached)
-                # the table (top-down palms 5-20 cm above a point) rules out only for a top-down hand
+                # the table (top-down palms 5-15 cm above a point) rules out only for a top-down hand
                 down = all(float(np.asarray(H)[2, 2]) < -0.9 for H in hands)
                 palm = np.asarray(hands[0], dtype=np.float64)[:3, 3] - (0.0, 0.0, min(cfg.reach_heights))
                 table_ok = _table_reaches(self.reach_table, palm) if self.reach_table is not None and down else None

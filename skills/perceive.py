@@ -6,8 +6,10 @@ its approach axis (``-90 .. 90`` deg); the head looks at the object.  The arm is
 towards each view pose (bounded physics steps per tick), one frame is captured there, and the
 views are fused in the HAND frame with the hand's own points removed
 (:func:`skills.perception.capture.capture_object`), then completed against the model library
-("with models") or kept raw (``library=None``, "without models").  Too few points or no frame
-(sensor dropout) -> ``perception_failed``.
+("with models") or kept raw (``library=None``, "without models").  No frame (sensor dropout),
+or too few points with no prior belief of the grasp -> ``perception_failed``; too few points
+of an object the fingers hide, with a prior -> success with that prior (``kept_prior``); the
+hand holding nothing -> ``object_lost``.
 
 :func:`estimate_object_pose` refines a believed object pose from one world-frame view (crop
 around the belief, drop the support plane, keep the nearest cluster, ICP of the model cloud
@@ -31,7 +33,7 @@ from skills.perception.capture import CaptureConfig, CaptureView, HandGeometry, 
 from skills.perception.clouds import o3d_threads, to_o3d
 from skills.perception.floor_colour import check_colours
 from skills.perception.registration import ModelLibrary
-from skills.perception.results import AreaObservation, ObjectObservation
+from skills.perception.results import AreaObservation, ObjectObservation, Reason
 from skills.perception.verification import observe_area
 from skills.result import FailureReason, SkillResult
 from worlds.robot import urdf
@@ -85,6 +87,9 @@ class PerceiveConfig(BaseModel):
         joint_tol: joint tolerance for "reached", rad.
         min_views: fewer captured views is a failure.
         capture: fusion parameters.
+        keep_prior_when_hidden: when the views show too few of a held object's points and the
+            goal or the grasp gives a prior (model, hand2obj), succeed with that prior
+            (``kept_prior``) instead of failing ``perception_failed``.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -96,6 +101,7 @@ class PerceiveConfig(BaseModel):
     joint_tol: float = 0.01
     min_views: int = 3
     capture: CaptureConfig = CaptureConfig()
+    keep_prior_when_hidden: bool = True
 
 
 class PerceiveObjectSkill(SkillBase):
@@ -195,9 +201,22 @@ class PerceiveObjectSkill(SkillBase):
             pm = self.expected_model(g.object_id) if self.expected_model is not None else None
             ph = self.expected_grasp(g.object_id)
             prior = (pm, ph) if ph is not None else None
+        if not self.robot.hand.state().holding:
+            # the fingers hold nothing: the object fell before or while it was shown (a capture
+            # of the empty hand is not a perception failure, and another look cannot mend it)
+            return SkillResult.failure(FailureReason.OBJECT_LOST, "the hand holds nothing to perceive",
+                                       views=len(self._views))
         obs = capture_object(self._views, hand_geometry(self._angles, distal_angles=self._distal), self.library,
                              self.config.capture, prior=prior)
         if not obs.ok:
+            if obs.reason == Reason.TOO_FEW_POINTS and prior is not None and self.config.keep_prior_when_hidden:
+                # held but hidden by the fingers (a mouse under the palm): the views cannot say
+                # more than the grasp already believes, so that belief stands (measured in
+                # office-2 seed 0 at 5cd73a8: a held computer accessory, 6 captures of too few
+                # points, was put back and given up "perception_failed")
+                return SkillResult.success(f"capture failed ({obs.reason}): the grasp's belief kept",
+                                           observation=None, hand2obj=prior[1], model_id=prior[0],
+                                           matches_expected=True, kept_prior=True, views=len(self._views))
             return SkillResult.failure(FailureReason.PERCEPTION_FAILED, f"capture failed ({obs.reason})",
                                        views=len(self._views))
         expected = self.expected_model(self.goal.object_id) if self.expected_model is not None else None

@@ -42,6 +42,15 @@ SHIPPED = Path(__file__).with_name("data") / "reach_topdown.json"
 DISTANCES: tuple[float, ...] = tuple(float(v) for v in np.round(np.arange(0.40, 1.1001, 0.05), 3))
 HEIGHTS: tuple[float, ...] = tuple(float(v) for v in np.round(np.arange(0.0, 1.6001, 0.05), 3))
 
+#: palm heights over a point that the reach test asks IK for, m: they bracket the palms of a
+#: top-down grasp or place, a few cm over the object's top, and the pose 10 cm above them that
+#: both approach from (the grasp's ``above``, the plan's ``preplace_distance``). Why not 20 cm, the first guess: the
+#: WAM's wrist (joint 6 within 1.6 rad) points the palm down only up to about 1.1 m, so a palm
+#: 20 cm over a table's 0.75 m ruled out every placement whose top stood above 0.9 m from every
+#: base pose (measured in office-2 seed 0 at 5cd73a8: a held box, 12 cm tall lying, kept 5 of
+#: 129 table candidates, 0 with its grasp, and was placed on the rug, where a box scores 1 of 3)
+REACH_HEIGHTS: tuple[float, ...] = (0.05, 0.15)
+
 
 @dataclass(frozen=True)
 class ReachTable:
@@ -147,7 +156,7 @@ def topdown_reaches(cell: tuple[float, float, tuple[float, ...]]) -> bool:
                for poses in topdown_targets(np.array([d, 0.0, z]), hand_heights))
 
 
-def compute_reach_table(hand_heights: Sequence[float] = (0.05, 0.2),
+def compute_reach_table(hand_heights: Sequence[float] = REACH_HEIGHTS,
                         distances: Sequence[float] = DISTANCES, heights: Sequence[float] = HEIGHTS,
                         executor: Executor | None = None, progress: Callable[[int], None] | None = None,
                         ) -> ReachTable:
@@ -160,7 +169,7 @@ def compute_reach_table(hand_heights: Sequence[float] = (0.05, 0.2),
     return ReachTable(D, Z, np.array(out, dtype=bool).reshape(len(D), len(Z)), hh, kinematics_key(hh))
 
 
-def load_reach_table(hand_heights: Sequence[float] = (0.05, 0.2), path: Path | None = None,
+def load_reach_table(hand_heights: Sequence[float] = REACH_HEIGHTS, path: Path | None = None,
                      cache_dir: Path | None = None, executor: Executor | None = None) -> ReachTable:
     """The shipped table when it matches the kinematics (and hand heights), else a rebuilt one.
 
@@ -277,6 +286,6 @@ class ExcludingReachability:
         return out
 
 
-__all__ = ["DISTANCES", "HEIGHTS", "SHIPPED", "ExcludingReachability", "PointReachability", "ReachTable",
-           "compute_reach_table",
+__all__ = ["DISTANCES", "HEIGHTS", "REACH_HEIGHTS", "SHIPPED", "ExcludingReachability", "PointReachability",
+           "ReachTable", "compute_reach_table",
            "kinematics_key", "load_reach_table", "topdown_reaches", "topdown_targets"]

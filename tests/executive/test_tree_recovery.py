@@ -106,6 +106,17 @@ def test_an_object_lost_after_its_placement_is_still_fetched_again():
     assert world.held is None and set(world.placed) == {"a"}
 
 
+def test_an_empty_hand_at_the_in_hand_views_fetches_the_object_again_without_a_second_look():
+    # the object fell after its grasp (object_lost from perceive): the hand is known empty, the
+    # attempt ends at once and the next one navigates to the object and grasps it again
+    rep, skills, world, _ = run_tidy(["a"], scripts={"perceive_object": [FailureReason.OBJECT_LOST]})
+    assert rep.status == "SUCCESS"
+    s = starts(skills)
+    assert (s["perceive_object"], s["grasp"], s["navigate"], s["place"], s["put_back"]) == (2, 2, 3, 1, 0)
+    assert rep.metrics["skill_failures"] == {"object_lost": 1}
+    assert world.held is None and set(world.placed) == {"a"}
+
+
 def test_an_object_not_requested_is_skipped_at_once_without_a_failure():
     # the close view shows "a" is not one of the mission's objects: no re-approach, no second
     # attempt, nothing moved; recorded "skipped", not a give-up

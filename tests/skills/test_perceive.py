@@ -7,7 +7,7 @@ import pytest
 
 from placer_core.geometry import rot_z, transform_points
 from skills.goals import LocaliseGoal, PerceiveObjectGoal
-from skills.perceive import PerceiveObjectSkill, crop_object, estimate_object_pose, hand_geometry
+from skills.perceive import PerceiveConfig, PerceiveObjectSkill, crop_object, estimate_object_pose, hand_geometry
 from skills.result import FailureReason, SkillResult
 from worlds.library.objects import get_object
 from worlds.robot import kinematics as kin
@@ -161,9 +161,10 @@ def test_hand_geometry_covers_palm_and_fingers() -> None:
 
 
 class _FakeRobot:
-    """Arm from the real kinematics; a camera that sees nothing (sensor dropout)."""
+    """Arm from the real kinematics; a camera that sees nothing (sensor dropout), or with
+    ``far_points`` a wall 3 m away and nothing near the hand (the held object hidden)."""
 
-    def __init__(self) -> None:
+    def __init__(self, far_points: bool = False, holding: bool = True) -> None:
         b2s, f2h = urdf.base2shoulder(), urdf.flange2hand()
         outer = self
 
@@ -192,13 +193,15 @@ class _FakeRobot:
             def capture(self) -> CameraFrame:
                 z = np.zeros((2, 2))
                 e = np.zeros((0, 3))
-                return CameraFrame(z, np.zeros((2, 2, 3), np.uint8), e, e, np.zeros(0, np.int64), np.eye(4),
+                P = np.random.default_rng(0).uniform((3.0, -1.0, 0.0), (3.0, 1.0, 2.0), (200, 3)) if far_points else e
+                C = np.full((len(P), 3), 0.5)
+                return CameraFrame(z, np.zeros((2, 2, 3), np.uint8), P, C, np.zeros(len(P), np.int64), np.eye(4),
                                    np.eye(4), CameraIntrinsics(), 0.0, np.zeros((2, 2), np.int64),
                                    np.zeros((2, 2), np.int64), np.eye(4))
 
         class Hand:
             def state(self) -> HandState:
-                return HandState(True, (1.0, 1.0, 1.0), (True, True, True), True)
+                return HandState(True, (1.0, 1.0, 1.0), (holding,) * 3, holding)
 
         class Base:
             def odometry(self) -> np.ndarray:
@@ -216,6 +219,33 @@ def test_perceive_reports_perception_failed_without_depth() -> None:
     sk.start(PerceiveObjectGoal("mug-01"))
     res = _run(sk)
     assert res.reason is FailureReason.PERCEPTION_FAILED
+
+
+def test_a_held_object_hidden_in_the_views_keeps_the_grasps_belief() -> None:
+    prior = np.eye(4)
+    prior[:3, 3] = (0.0, 0.0, 0.12)
+    sk = PerceiveObjectSkill(_FakeRobot(far_points=True), None)  # type: ignore[arg-type]
+    sk.start(PerceiveObjectGoal("mouse-01", prior_model="mouse-01", prior_hand2obj=prior))
+    res = _run(sk)
+    assert res.ok and res.data["kept_prior"] and res.data["observation"] is None
+    assert res.data["model_id"] == "mouse-01" and res.data["matches_expected"]
+    np.testing.assert_array_equal(res.data["hand2obj"], prior)
+    assert res.data["views"] >= 3
+    # no prior to keep, or the setting off: the capture's failure stands
+    sk = PerceiveObjectSkill(_FakeRobot(far_points=True), None)  # type: ignore[arg-type]
+    sk.start(PerceiveObjectGoal("mouse-01"))
+    assert _run(sk).reason is FailureReason.PERCEPTION_FAILED
+    sk = PerceiveObjectSkill(_FakeRobot(far_points=True), None,  # type: ignore[arg-type]
+                             config=PerceiveConfig(keep_prior_when_hidden=False))
+    sk.start(PerceiveObjectGoal("mouse-01", prior_model="mouse-01", prior_hand2obj=prior))
+    assert _run(sk).reason is FailureReason.PERCEPTION_FAILED
+
+
+def test_an_empty_hand_at_the_views_is_an_object_lost() -> None:
+    sk = PerceiveObjectSkill(_FakeRobot(far_points=True, holding=False), None)  # type: ignore[arg-type]
+    sk.start(PerceiveObjectGoal("mouse-01", prior_model="mouse-01", prior_hand2obj=np.eye(4)))
+    res = _run(sk)
+    assert res.reason is FailureReason.OBJECT_LOST and "holds nothing" in res.message
 
 
 # --- pybullet ---------------------------------------------------------------------------------

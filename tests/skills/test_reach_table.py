@@ -9,6 +9,7 @@ from placer_core.shapes import Shape, box
 from skills.navigation.footprint import FootprintMap
 from skills.navigation.reach import ReachConfig, select_base_pose
 from skills.navigation.reach_table import (
+    REACH_HEIGHTS,
     ExcludingReachability,
     PointReachability,
     ReachTable,
@@ -23,30 +24,40 @@ def _table(max_d: float) -> ReachTable:
     Z = np.round(np.arange(0.0, 1.6001, 0.05), 3)
     R = np.repeat((D <= max_d + 1e-9)[:, None], len(Z), axis=1)
     R[:, Z > 1.0] = False
-    return ReachTable(D, Z, R, (0.05, 0.2), "test")
+    return ReachTable(D, Z, R, REACH_HEIGHTS, "test")
 
 
 def test_shipped_table_is_for_these_kinematics_and_agrees_with_the_ik_at_its_edges() -> None:
-    table = load_reach_table((0.05, 0.2))
-    assert table.key == kinematics_key((0.05, 0.2))
+    table = load_reach_table(REACH_HEIGHTS)
+    assert table.key == kinematics_key(REACH_HEIGHTS)
     # cells on both sides of the reachable region's edge (the IK is run here, a few seconds)
-    for d, z in ((0.85, 0.75), (0.90, 0.75), (0.40, 0.0), (0.45, 0.0), (0.60, 0.90), (0.60, 0.95)):
+    for d, z in ((0.90, 0.75), (0.95, 0.75), (0.40, 0.0), (0.45, 0.0), (0.60, 0.95), (0.65, 0.95)):
         i = int(np.argmin(np.abs(table.distances - d)))
         j = int(np.argmin(np.abs(table.heights - z)))
-        assert bool(table.reachable[i, j]) == topdown_reaches((d, z, (0.05, 0.2))), (d, z)
+        assert bool(table.reachable[i, j]) == topdown_reaches((d, z, REACH_HEIGHTS)), (d, z)
     assert table.reachable.any() and not table.reachable.all()
+
+
+def test_the_reach_heights_cover_a_place_and_its_pre_place_on_a_table() -> None:
+    # a box 12 cm tall lying on a 0.74 m table: its top at 0.86 m, the place palm a few cm over
+    # it and the pre-place 10 cm higher; the test's palms (5 and 15 cm over the top) have IK
+    # from 0.8 m (with palms 5 and 20 cm over it, as first tabulated, from no base pose beyond 0.7 m)
+    assert REACH_HEIGHTS[0] <= 0.05 and 0.10 + 0.03 <= REACH_HEIGHTS[-1] <= 0.15
+    table = load_reach_table(REACH_HEIGHTS)
+    assert table.reaches(0.80, 0.86) and table.reaches(0.60, 0.95)
+    assert topdown_reaches((0.80, 0.85, REACH_HEIGHTS)) and not topdown_reaches((0.80, 0.85, (0.05, 0.2)))
 
 
 def test_load_rebuilds_a_stale_table_into_the_cache(tmp_path) -> None:  # type: ignore[no-untyped-def]
     stale = tmp_path / "stale.json"
     stale.write_text(ReachTable(np.array([0.5, 0.6]), np.array([0.0, 0.1]), np.ones((2, 2), bool),
-                                (0.05, 0.2), "not-this-arm").to_json())
-    cached = tmp_path / "cache" / f"reach-{kinematics_key((0.05, 0.2))}.json"
+                                REACH_HEIGHTS, "not-this-arm").to_json())
+    cached = tmp_path / "cache" / f"reach-{kinematics_key(REACH_HEIGHTS)}.json"
     cached.parent.mkdir()
     fresh = _table(0.7)
-    cached.write_text(ReachTable(fresh.distances, fresh.heights, fresh.reachable, (0.05, 0.2),
-                                 kinematics_key((0.05, 0.2))).to_json())
-    got = load_reach_table((0.05, 0.2), path=stale, cache_dir=cached.parent)
+    cached.write_text(ReachTable(fresh.distances, fresh.heights, fresh.reachable, REACH_HEIGHTS,
+                                 kinematics_key(REACH_HEIGHTS)).to_json())
+    got = load_reach_table(REACH_HEIGHTS, path=stale, cache_dir=cached.parent)
     np.testing.assert_array_equal(got.reachable, fresh.reachable)   # the cached rebuild, not the stale one
 
 
