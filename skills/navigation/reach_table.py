@@ -5,7 +5,9 @@ palm poses a little above the point (:func:`skills.navigate.arm_reaches`). That 
 0.2 s when it passes and about 2.3 s when it fails (every IK restart runs out; measured in
 office-1, 40 failing candidates cost 90 s for one "no free base pose"). This table answers
 the same question for a point straight ahead of the base, at distance ``d`` from the base
-centre and height ``z`` above the floor, from the arm's kinematics alone:
+centre and height ``z`` above the floor, from the arm's kinematics alone, and asks more of it:
+the palm must also rise straight from the lowest hand height to the highest (the plan's
+descent and retreat), so a cell at the reach's edge where each palm has IK alone is out:
 
 - the navigate skill skips candidate poses the table rules out before running IK;
 - the strategy inference keeps only placements some free base pose reaches
@@ -50,6 +52,9 @@ HEIGHTS: tuple[float, ...] = tuple(float(v) for v in np.round(np.arange(0.0, 1.6
 #: base pose (measured in office-2 seed 0 at 5cd73a8: a held box, 12 cm tall lying, kept 5 of
 #: 129 table candidates, 0 with its grasp, and was placed on the rug, where a box scores 1 of 3)
 REACH_HEIGHTS: tuple[float, ...] = (0.05, 0.15)
+
+#: the test's version, part of the table's key (2: the palm rises straight between the heights)
+TEST_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -105,12 +110,12 @@ class ReachTable:
 
 
 def kinematics_key(hand_heights: Sequence[float]) -> str:
-    """Hash of everything the table depends on: mount, palm offset, joint limits, hand rotation, heights."""
+    """Hash of everything the table depends on: mount, palm offset, joint limits, hand rotation, heights, test."""
     from worlds.robot import kinematics as kin  # noqa: PLC0415
     from worlds.robot.urdf import base2shoulder, flange2hand  # noqa: PLC0415
 
     parts = [base2shoulder(), flange2hand(), kin.WAM_LOWER, kin.WAM_UPPER, TOP_DOWN,
-             np.asarray(hand_heights, dtype=np.float64)]
+             np.asarray(hand_heights, dtype=np.float64), np.array([TEST_VERSION], dtype=np.float64)]
     h = hashlib.sha256()
     for p in parts:
         h.update(np.round(np.asarray(p, dtype=np.float64), 6).tobytes())
@@ -142,18 +147,31 @@ def topdown_reaches(cell: tuple[float, float, tuple[float, ...]]) -> bool:
     """The navigate skill's test for a point ``d`` m ahead of the base centre at height ``z``.
 
     ``cell = (d, z, hand_heights)``: palm poses pointing down at every hand height above the
-    point, hand x along or across the base's x; True when one of the two yaws has IK at all
-    heights. The IK is the robot arm's own solver (:func:`worlds.robot.kinematics.ik`, its
-    default restarts), seeded from mid-range with a fixed random stream.
+    point, hand x along or across the base's x; True when, for one of the two yaws, the lowest
+    palm has IK (the robot arm's own solver, :func:`worlds.robot.kinematics.ik`, its default
+    restarts, seeded from mid-range with a fixed random stream) and the palm moves straight up
+    from there through every higher one (:func:`skills.motion.ik.straight_line_ik`, as the
+    plan's descent and retreat do). Why the line and not each height alone: each palm had IK
+    at the reach's edge, but the open hand could not rise straight from the place pose there
+    (measured in office-1 seed 0 at ac26d87: place palms 0.84 m ahead at 0.87 m, the retreat's
+    IK lost 10 cm up, 17 plans failing "no collision-free straight retreat").
     """
+    from skills.motion.ik import straight_line_ik  # noqa: PLC0415
     from worlds.robot import kinematics as kin  # noqa: PLC0415
     from worlds.robot.urdf import base2shoulder, flange2hand  # noqa: PLC0415
 
     d, z, hand_heights = cell
     s2b = invert_transform(base2shoulder())
     f2h = flange2hand()
-    return any(all(kin.ik(s2b @ T, None, flange2tool=f2h, rng=np.random.default_rng(0)).success for T in poses)
-               for poses in topdown_targets(np.array([d, 0.0, z]), hand_heights))
+    for poses in topdown_targets(np.array([d, 0.0, z]), hand_heights):
+        poses = sorted(poses, key=lambda T: float(T[2, 3]))
+        low = kin.ik(s2b @ poses[0], None, flange2tool=f2h, rng=np.random.default_rng(0))
+        if not low.success:
+            continue
+        rise = float(poses[-1][2, 3] - poses[0][2, 3])
+        if rise <= 0.0 or straight_line_ik(low.q, poses[0], np.array([0.0, 0.0, 1.0]), rise) is not None:
+            return True
+    return False
 
 
 def compute_reach_table(hand_heights: Sequence[float] = REACH_HEIGHTS,

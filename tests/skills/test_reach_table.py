@@ -31,7 +31,7 @@ def test_shipped_table_is_for_these_kinematics_and_agrees_with_the_ik_at_its_edg
     table = load_reach_table(REACH_HEIGHTS)
     assert table.key == kinematics_key(REACH_HEIGHTS)
     # cells on both sides of the reachable region's edge (the IK is run here, a few seconds)
-    for d, z in ((0.90, 0.75), (0.95, 0.75), (0.40, 0.0), (0.45, 0.0), (0.60, 0.95), (0.65, 0.95)):
+    for d, z in ((0.80, 0.75), (0.85, 0.75), (0.40, 0.0), (0.45, 0.0), (0.60, 0.95), (0.65, 0.95)):
         i = int(np.argmin(np.abs(table.distances - d)))
         j = int(np.argmin(np.abs(table.heights - z)))
         assert bool(table.reachable[i, j]) == topdown_reaches((d, z, REACH_HEIGHTS)), (d, z)
@@ -40,12 +40,26 @@ def test_shipped_table_is_for_these_kinematics_and_agrees_with_the_ik_at_its_edg
 
 def test_the_reach_heights_cover_a_place_and_its_pre_place_on_a_table() -> None:
     # a box 12 cm tall lying on a 0.74 m table: its top at 0.86 m, the place palm a few cm over
-    # it and the pre-place 10 cm higher; the test's palms (5 and 15 cm over the top) have IK
-    # from 0.8 m (with palms 5 and 20 cm over it, as first tabulated, from no base pose beyond 0.7 m)
+    # it and the pre-place (and the retreat) 10 cm higher; the palm rises straight from 5 to
+    # 15 cm over the top at 0.75 m (with palms up to 20 cm over it, as first tabulated, only
+    # within 0.7 m)
     assert REACH_HEIGHTS[0] <= 0.05 and 0.10 + 0.03 <= REACH_HEIGHTS[-1] <= 0.15
     table = load_reach_table(REACH_HEIGHTS)
-    assert table.reaches(0.80, 0.86) and table.reaches(0.60, 0.95)
-    assert topdown_reaches((0.80, 0.85, REACH_HEIGHTS)) and not topdown_reaches((0.80, 0.85, (0.05, 0.2)))
+    assert table.reaches(0.75, 0.86) and table.reaches(0.60, 0.95)
+    assert topdown_reaches((0.75, 0.85, REACH_HEIGHTS)) and not topdown_reaches((0.75, 0.85, (0.05, 0.2)))
+
+
+def test_the_reach_test_asks_for_the_straight_rise_not_only_each_height() -> None:
+    # at the reach's edge each palm has IK on its own, but the hand cannot rise straight from
+    # the lower to the higher one: the cell is not reachable (the plan's retreat would fail)
+    from skills.navigation.reach_table import topdown_targets  # noqa: PLC0415
+    from worlds.robot import kinematics as kin  # noqa: PLC0415
+    from worlds.robot.urdf import base2shoulder, flange2hand  # noqa: PLC0415
+
+    s2b = np.linalg.inv(base2shoulder())
+    each = [all(kin.ik(s2b @ T, None, flange2tool=flange2hand(), rng=np.random.default_rng(0)).success for T in poses)
+            for poses in topdown_targets(np.array([0.85, 0.0, 0.75]), REACH_HEIGHTS)]
+    assert any(each) and not topdown_reaches((0.85, 0.75, REACH_HEIGHTS))
 
 
 def test_load_rebuilds_a_stale_table_into_the_cache(tmp_path) -> None:  # type: ignore[no-untyped-def]
