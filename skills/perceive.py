@@ -210,7 +210,7 @@ class PerceiveObjectSkill(SkillBase):
                              self.config.capture, prior=prior)
         if not obs.ok:
             if obs.reason == Reason.TOO_FEW_POINTS and prior is not None and self.config.keep_prior_when_hidden:
-                # held but hidden by the fingers (a mouse under the palm): the views cannot say
+                # held but hidden by the fingers (a USB stick under the palm): the views cannot say
                 # more than the grasp already believes, so that belief stands (measured in
                 # office-2 seed 0 at 5cd73a8: a held computer accessory, 6 captures of too few
                 # points, was put back and given up "perception_failed")
