@@ -68,7 +68,8 @@ class ReachTable:
         distances: (I,) ascending, evenly spaced, m.
         heights: (J,) ascending, evenly spaced, m.
         reachable: (I, J) bool.
-        hand_heights: palm heights above the point that must all have IK, m.
+        hand_heights: palm heights above the point: the lowest must have IK and the palm rise
+            straight from it to the highest (:func:`topdown_reaches`), m.
         key: hash of the kinematics the table was computed for (:func:`kinematics_key`).
     """
 
@@ -126,8 +127,8 @@ def topdown_targets(point_base: FloatArray, hand_heights: Sequence[float]) -> li
     """The palm poses of the reach test for a base-frame point: per hand yaw, one per height.
 
     The palm points down, ``h`` above the point for each ``h`` in ``hand_heights``; hand x
-    along the base-to-point line, then across it. The test holds when every pose of one yaw
-    has IK.
+    along the base-to-point line, then across it. :func:`topdown_reaches` holds when, for one
+    yaw, the lowest pose has IK and the palm rises straight from it through the others.
     """
     p = np.asarray(point_base, dtype=np.float64)
     yaw = float(np.arctan2(p[1], p[0]))
